@@ -1,0 +1,157 @@
+"""Run a DEM engine as a subprocess: log, progress, timeout, clear failures.
+
+Both engine drivers (:mod:`pyetc.engines.liggghts`, :mod:`pyetc.engines.yade`)
+start their executable through :func:`run_engine`, which
+
+* writes the engine's combined stdout/stderr to a log file as it runs;
+* shows progress: lines the deck prints as ``PYETC_PROGRESS <done> <total> <text>``
+  drive a tqdm bar (disabled when ``CI`` is set or stderr is not a terminal;
+  then the lines go to the Python logger at INFO level);
+* kills the whole process group on timeout and raises
+  :class:`~pyetc.errors.EngineTimeoutError`;
+* raises :class:`~pyetc.errors.EngineError` with the last lines of the log when
+  the engine exits non-zero or prints a line matching ``error_patterns``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from ..errors import EngineError, EngineNotFoundError, EngineTimeoutError
+
+log = logging.getLogger("pyetc.engines")
+
+PROGRESS_RE = re.compile(r"PYETC_PROGRESS\s+(\S+)\s+(\S+)\s*(.*)")
+#: Lines the decks print when they detect a failure themselves.
+FAIL_RE = re.compile(r"PYETC_FAIL\s+(\S+)\s*(.*)")
+
+
+def progress_enabled():
+    """tqdm bars only for interactive, non-CI runs."""
+    return not os.environ.get("CI") and sys.stderr.isatty()
+
+
+def which(executable):
+    """Full path of an executable, or raise EngineNotFoundError with an install hint."""
+    path = shutil.which(executable)
+    if path is None:
+        raise EngineNotFoundError(
+            f"'{executable}' is not on PATH; install it with "
+            f"'apt-get install liggghts yade openmpi-bin' (or run 'make setup')",
+            engine=executable)
+    return path
+
+
+def tail(path, n=15):
+    """Last ``n`` lines of a text file (for error messages)."""
+    try:
+        with open(path, errors="replace") as fh:
+            return "".join(fh.readlines()[-n:])
+    except OSError:
+        return ""
+
+
+def run_engine(cmd, *, cwd, log_path, timeout, engine, error_patterns=(), env=None,
+               desc=None):
+    """Run ``cmd`` in ``cwd``; return the list of ``PYETC_FAIL``-free output lines.
+
+    Parameters
+    ----------
+    cmd : list of str
+    cwd : path
+    log_path : path
+        Where the engine's output is written (kept after the run).
+    timeout : float
+        Wall-clock limit in s.
+    engine : str
+        Name used in error messages.
+    error_patterns : iterable of str
+        Regular expressions that mark an engine error in its output even when
+        the exit code is 0 (LIGGGHTS prints ``ERROR:`` and sometimes exits 0
+        under MPI).
+    env : dict, optional
+        Extra environment variables.
+
+    Returns
+    -------
+    dict
+        ``wall`` (s), ``returncode``, ``markers`` (PYETC_* lines seen).
+    """
+    full_env = dict(os.environ)
+    full_env.update(env or {})
+    errs = [re.compile(p) for p in error_patterns]
+    markers = []
+    found_error = []
+    bar = None
+    if progress_enabled():
+        from tqdm import tqdm
+
+        bar = tqdm(total=100, desc=desc or engine, unit="%", leave=False,
+                   bar_format="{desc}: {percentage:3.0f}%|{bar}| {postfix}")
+    t0 = time.monotonic()
+    with open(log_path, "w") as logf:
+        logf.write(f"# pyetc: running {' '.join(map(str, cmd))}\n# cwd: {cwd}\n")
+        logf.flush()
+        try:
+            proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                    env=full_env, text=True, errors="replace",
+                                    start_new_session=True, bufsize=1)
+        except FileNotFoundError as exc:
+            raise EngineNotFoundError(str(exc), engine=engine, log=log_path) from None
+
+        timed_out = threading.Event()
+
+        def killer():
+            timed_out.set()
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+        timer = threading.Timer(timeout, killer)
+        timer.start()
+        try:
+            for line in proc.stdout:
+                logf.write(line)
+                m = PROGRESS_RE.search(line)
+                if m:
+                    markers.append(line.strip())
+                    try:
+                        frac = float(m.group(1)) / max(float(m.group(2)), 1e-300)
+                    except ValueError:
+                        frac = None
+                    if bar is not None and frac is not None:
+                        bar.n = min(100.0, 100.0 * frac)
+                        bar.set_postfix_str(m.group(3)[:60], refresh=True)
+                    else:
+                        log.info("%s: %s", engine, m.group(3) or line.strip())
+                    continue
+                if FAIL_RE.search(line):
+                    markers.append(line.strip())
+                    found_error.append(line.strip())
+                    continue
+                if any(p.search(line) for p in errs):
+                    found_error.append(line.strip())
+            proc.wait()
+        finally:
+            timer.cancel()
+            if bar is not None:
+                bar.close()
+        wall = time.monotonic() - t0
+        logf.write(f"# pyetc: exit code {proc.returncode}, wall {wall:.2f} s\n")
+    if timed_out.is_set():
+        raise EngineTimeoutError(f"timed out after {timeout:g} s", engine=engine, log=log_path)
+    if proc.returncode != 0 or found_error:
+        first = found_error[0] if found_error else f"exit code {proc.returncode}"
+        raise EngineError(f"engine run failed: {first}\n--- last lines of the log ---\n"
+                          f"{tail(log_path)}", engine=engine, log=log_path)
+    return {"wall": wall, "returncode": proc.returncode, "markers": markers}

@@ -1,0 +1,117 @@
+"""Material presets and material records.
+
+The presets reproduce Lee, Yun & Choi (2015), Table 3 (specific gravity, shear
+modulus, Poisson ratio, friction, thermal conductivity).  Values the paper does
+not give are our choices and are documented in ``docs/scene.md``:
+
+* restitution 0.5 for every preset (the static packing does not depend on it;
+  it only sets how fast kinetic energy is dissipated);
+* chrome-ball thermal conductivity 46 W/m K (AISI 52100 chrome steel) and its
+  electrical conductivity 1/(219 nOhm m) from Table 3's resistivity;
+* glass electrical conductivity 1e-12 S/m (Table 3: resistivity 1e19-1e23 nOhm m);
+* sand: quartz grains (Jumunjin sand, section 5.1), density 2650 kg/m^3,
+  shear modulus 29 GPa as for glass, Poisson 0.25, friction 0.5, k 3.0 W/m K
+  (the low end of the 3-8 W/m K quoted for quartz).
+
+All values are SI: density kg/m^3, moduli Pa, conductivity W/(m K),
+electrical conductivity S/m.
+"""
+
+from __future__ import annotations
+
+import copy
+
+from .errors import SceneError
+
+#: Fields of a material record, with their SI units.
+MATERIAL_FIELDS = {
+    "density": "kg/m^3",
+    "shear_modulus": "Pa",
+    "poisson": "1",
+    "friction": "1",
+    "restitution": "1",
+    "conductivity": "W/(m K)",
+    "electrical_conductivity": "S/m",
+}
+
+PRESETS = {
+    "glass-bead": {
+        "density": 2510.0,
+        "shear_modulus": 2.9e10,
+        "poisson": 0.31,
+        "friction": 0.31,
+        "restitution": 0.5,
+        "conductivity": 1.124,
+        "electrical_conductivity": 1.0e-12,
+    },
+    "rubber": {
+        "density": 1050.0,
+        "shear_modulus": 2.9e7,
+        "poisson": 0.5,
+        "friction": 0.5,
+        "restitution": 0.5,
+        "conductivity": 0.25,
+        "electrical_conductivity": 1.0e-14,
+    },
+    "chrome-ball": {
+        "density": 7810.0,
+        "shear_modulus": 8.0e10,
+        "poisson": 0.31,
+        "friction": 0.31,
+        "restitution": 0.5,
+        "conductivity": 46.0,
+        "electrical_conductivity": 1.0 / 219e-9,
+    },
+    "sand": {
+        "density": 2650.0,
+        "shear_modulus": 2.9e10,
+        "poisson": 0.25,
+        "friction": 0.5,
+        "restitution": 0.5,
+        "conductivity": 3.0,
+        "electrical_conductivity": 1.0e-12,
+    },
+}
+
+
+def young_modulus(shear_modulus, poisson):
+    """Young's modulus E = 2 G (1 + nu) of an isotropic elastic solid."""
+    return 2.0 * shear_modulus * (1.0 + poisson)
+
+
+def resolve_material(name, spec, *, source=None):
+    """Return a complete material record from a scene entry.
+
+    Parameters
+    ----------
+    name : str
+        Material name used in the scene.
+    spec : dict
+        Either explicit fields, or ``preset`` plus overrides.
+    source : str, optional
+        File name, for error messages.
+
+    Returns
+    -------
+    dict
+        Every field of :data:`MATERIAL_FIELDS` plus ``young`` and ``preset``.
+    """
+    spec = dict(spec or {})
+    preset = spec.pop("preset", None)
+    if preset is not None:
+        if preset not in PRESETS:
+            raise SceneError(
+                f"unknown preset; choose one of {sorted(PRESETS)}",
+                source=source, field=f"materials.{name}.preset", value=preset)
+        record = copy.deepcopy(PRESETS[preset])
+    else:
+        record = {"restitution": 0.5, "electrical_conductivity": 0.0}
+    record.update(spec)
+    missing = [f for f in MATERIAL_FIELDS if f not in record]
+    if missing:
+        raise SceneError(
+            f"material needs {', '.join(missing)} (or a preset)",
+            source=source, field=f"materials.{name}")
+    record["young"] = young_modulus(record["shear_modulus"], record["poisson"])
+    record["preset"] = preset or ""
+    return record

@@ -1,0 +1,122 @@
+"""Neighbour search: contacts and near-contacts from particle geometry.
+
+A KD-tree per radius class keeps the search radius tight for each pair of
+classes, so a bidisperse packing with size ratio 4 does not search every small
+particle out to the large-particle cutoff.  Periodic axes use the tree's
+periodic topology; branch vectors follow the minimum-image convention.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .errors import PackingError
+
+#: Radii within this ratio share a class (one KD-tree each).
+CLASS_RATIO = 1.6
+
+
+def _radius_classes(radii, ratio=CLASS_RATIO):
+    """Label each particle with a class of radii spanning at most ``ratio``."""
+    lr = np.log(radii / radii.min())
+    return np.floor(lr / np.log(ratio)).astype(np.int64)
+
+
+def minimum_image(d, lengths, periodic):
+    """Minimum-image separation vectors (new array)."""
+    d = np.array(d, dtype=float, copy=True)
+    for ax in range(3):
+        if periodic[ax]:
+            d[:, ax] -= lengths[ax] * np.round(d[:, ax] / lengths[ax])
+    return d
+
+
+def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_gap=0.0):
+    """All particle pairs whose surfaces are closer than a cutoff.
+
+    Pair (i, j) is kept when its surface gap h = d - r_i - r_j satisfies
+    h < max(rel_gap * R_ij, abs_gap) with R_ij = 2 r_i r_j / (r_i + r_j);
+    touching pairs (h <= 0) are always kept.
+
+    Parameters
+    ----------
+    positions : (N, 3) array, m
+    radii : (N,) array, m
+    box_lo, box_hi : (3,) arrays, m
+    periodic : (3,) bool
+    rel_gap : float
+        Cutoff relative to the harmonic-mean radius R_ij (epsilon).
+    abs_gap : float
+        Absolute cutoff in m.
+
+    Returns
+    -------
+    i, j : (P,) int64, i < j
+    branch : (P, 3) vector from centre i to centre j (minimum image), m
+    overlap : (P,) r_i + r_j - d, m (negative for a gap)
+    """
+    x = np.asarray(positions, float)
+    r = np.asarray(radii, float)
+    lo = np.asarray(box_lo, float)
+    hi = np.asarray(box_hi, float)
+    per = np.asarray(periodic, bool)
+    L = hi - lo
+    n = r.size
+    if n < 2:
+        z = np.zeros(0, np.int64)
+        return z, z, np.zeros((0, 3)), np.zeros(0)
+    rmax = r.max()
+    # largest possible cutoff between two particles of radius rmax
+    cut_max = 2 * rmax + max(rel_gap * rmax, abs_gap)
+    if np.any(per & (L <= 2 * cut_max)):
+        ax = int(np.flatnonzero(per & (L <= 2 * cut_max))[0])
+        raise PackingError(
+            f"periodic box length {L[ax]:.4g} m along axis {'xyz'[ax]} is not more than twice the "
+            f"largest pair cutoff {cut_max:.4g} m; the minimum-image convention fails")
+    # shift into [0, L) on periodic axes; pad non-periodic axes so they never wrap
+    y = x - lo
+    span = np.ptp(x, axis=0) + 1.0
+    boxsize = np.where(per, L, 3.0 * (np.abs(y).max(axis=0) + span) + 4 * cut_max)
+    y = np.where(per, np.mod(y, L), y - y.min(axis=0) * (~per))
+    y = np.where(per & (y >= L), 0.0, y)  # mod can round to exactly L
+    cls = _radius_classes(r)
+    labels = np.unique(cls)
+    members = [np.flatnonzero(cls == c) for c in labels]
+    trees = [cKDTree(y[m], boxsize=boxsize) for m in members]
+    rcls = [r[m].max() for m in members]
+    out_i, out_j = [], []
+    for a in range(len(labels)):
+        for b in range(a, len(labels)):
+            ra, rb = rcls[a], rcls[b]
+            rstar2 = 2 * ra * rb / (ra + rb)
+            maxd = ra + rb + max(rel_gap * rstar2, abs_gap)
+            if a == b:
+                pr = trees[a].query_pairs(maxd, output_type="ndarray")
+                ii, jj = members[a][pr[:, 0]], members[a][pr[:, 1]]
+            else:
+                sdm = trees[a].sparse_distance_matrix(trees[b], maxd, output_type="ndarray")
+                ii, jj = members[a][sdm["i"]], members[b][sdm["j"]]
+            out_i.append(ii)
+            out_j.append(jj)
+    i = np.concatenate(out_i).astype(np.int64)
+    j = np.concatenate(out_j).astype(np.int64)
+    swap = i > j
+    i[swap], j[swap] = j[swap], i[swap]
+    branch = minimum_image(x[j] - x[i], L, per)
+    d = np.linalg.norm(branch, axis=1)
+    overlap = r[i] + r[j] - d
+    rij = 2 * r[i] * r[j] / (r[i] + r[j])
+    keep = (-overlap) < np.maximum(rel_gap * rij, abs_gap)
+    keep |= overlap > 0
+    order = np.lexsort((j[keep], i[keep]))
+    return (i[keep][order], j[keep][order], branch[keep][order], overlap[keep][order])
+
+
+def contacts_from_geometry(positions, radii, box_lo, box_hi, periodic):
+    """Touching pairs (overlap > 0) as a :class:`~pyetc.packing.Contacts` list."""
+    from .packing import Contacts
+
+    i, j, b, ov = find_pairs(positions, radii, box_lo, box_hi, periodic)
+    m = ov > 0
+    return Contacts(i[m], j[m], ov[m], b[m])

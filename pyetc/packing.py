@@ -1,0 +1,400 @@
+"""The packing: particles, contacts, box and materials, and its HDF5 file.
+
+One layout serves every engine (LIGGGHTS, YADE, a plain particle table).  The
+file format is documented in ``docs/packing-format.md``; in short::
+
+    /particles/id        (N,)   int64
+    /particles/position  (N,3)  float64  m
+    /particles/radius    (N,)   float64  m
+    /particles/material  (N,)   int32    index into /materials
+    /contacts/i, /contacts/j  (C,) int64 particle *indices* (rows of /particles)
+    /contacts/overlap    (C,)   float64  m   (r_i + r_j - d, > 0 for contact)
+    /contacts/normal_force (C,) float64  N   (NaN when unknown)
+    /contacts/area       (C,)   float64  m^2 (engine-reported area, NaN when unknown)
+    /contacts/branch     (C,3)  float64  m   centre i -> centre j, minimum image
+    /materials/<name>    group, one attribute per property (SI)
+    /state/stress        (3,3)  float64  Pa  compression positive
+
+Root attributes hold the box (``box_lo``, ``box_hi``, ``periodic``), porosity,
+coordination number and the provenance (engine, engine version, template hash,
+rendered deck, scene, seed, pyetc version).  Every dataset carries a ``units``
+attribute.  Files are written to a temporary name and renamed when complete.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import __version__
+from .errors import PackingError, PyetcFileError
+
+FORMAT_NAME = "pyetc-packing"
+FORMAT_VERSION = 1
+
+
+@dataclass
+class Contacts:
+    """A contact (or near-contact) list.
+
+    Attributes
+    ----------
+    i, j : ndarray of int64, shape (C,)
+        Row indices of the two particles in the packing arrays.
+    overlap : ndarray, shape (C,)
+        r_i + r_j - |branch|, in m; positive for touching particles.
+    branch : ndarray, shape (C, 3)
+        Vector from the centre of i to the centre of j under the minimum-image
+        convention, in m.
+    normal_force : ndarray, shape (C,)
+        Magnitude of the normal force in N, NaN where unknown.
+    area : ndarray, shape (C,)
+        Contact area reported by the engine in m^2, NaN where unknown.
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    overlap: np.ndarray
+    branch: np.ndarray
+    normal_force: np.ndarray = None
+    area: np.ndarray = None
+
+    def __post_init__(self):
+        self.i = np.asarray(self.i, dtype=np.int64).reshape(-1)
+        self.j = np.asarray(self.j, dtype=np.int64).reshape(-1)
+        n = self.i.size
+        self.overlap = np.asarray(self.overlap, dtype=float).reshape(-1)
+        self.branch = np.asarray(self.branch, dtype=float).reshape(-1, 3)
+        self.normal_force = (np.full(n, np.nan) if self.normal_force is None
+                             else np.asarray(self.normal_force, dtype=float).reshape(-1))
+        self.area = (np.full(n, np.nan) if self.area is None
+                     else np.asarray(self.area, dtype=float).reshape(-1))
+
+    def __len__(self):
+        return int(self.i.size)
+
+    @classmethod
+    def empty(cls):
+        return cls(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 3)))
+
+    def subset(self, mask):
+        """Contacts selected by a boolean mask or index array."""
+        return Contacts(self.i[mask], self.j[mask], self.overlap[mask], self.branch[mask],
+                        self.normal_force[mask], self.area[mask])
+
+
+@dataclass
+class Packing:
+    """A granular packing.
+
+    Attributes
+    ----------
+    positions : ndarray, shape (N, 3)
+        Particle centres in m.
+    radii : ndarray, shape (N,)
+        Particle radii in m.
+    material : ndarray of int, shape (N,)
+        Index into :attr:`materials` for each particle.
+    materials : list of (str, dict)
+        Material names and their property records (SI units).
+    box_lo, box_hi : ndarray, shape (3,)
+        Corners of the simulation box in m.
+    periodic : ndarray of bool, shape (3,)
+        Periodicity per axis.
+    contacts : Contacts
+        Contact list (overlap > 0) as dumped by the engine or derived from geometry.
+    ids : ndarray of int64, shape (N,)
+        Particle ids as the engine numbered them.
+    stress : ndarray, shape (3, 3)
+        Final stress tensor in Pa, compression positive (NaN when unknown).
+    attrs : dict
+        Provenance and scene-derived scalars (engine, version, seed, ...).
+    """
+
+    positions: np.ndarray
+    radii: np.ndarray
+    material: np.ndarray
+    materials: list
+    box_lo: np.ndarray
+    box_hi: np.ndarray
+    periodic: np.ndarray
+    contacts: Contacts = None
+    ids: np.ndarray = None
+    stress: np.ndarray = None
+    attrs: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.positions = np.asarray(self.positions, dtype=float).reshape(-1, 3)
+        self.radii = np.asarray(self.radii, dtype=float).reshape(-1)
+        self.material = np.asarray(self.material, dtype=np.int32).reshape(-1)
+        self.box_lo = np.asarray(self.box_lo, dtype=float).reshape(3)
+        self.box_hi = np.asarray(self.box_hi, dtype=float).reshape(3)
+        per = np.asarray(self.periodic).reshape(-1)
+        self.periodic = np.broadcast_to(per.astype(bool), (3,)).copy()
+        if self.ids is None:
+            self.ids = np.arange(1, self.radii.size + 1, dtype=np.int64)
+        self.ids = np.asarray(self.ids, dtype=np.int64).reshape(-1)
+        if self.contacts is None:
+            self.contacts = Contacts.empty()
+        self.stress = (np.full((3, 3), np.nan) if self.stress is None
+                       else np.asarray(self.stress, dtype=float).reshape(3, 3))
+        self.materials = [(str(n), dict(p)) for n, p in self.materials]
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def n_particles(self):
+        return int(self.radii.size)
+
+    @property
+    def box_lengths(self):
+        return self.box_hi - self.box_lo
+
+    @property
+    def volume(self):
+        """Box volume in m^3."""
+        return float(np.prod(self.box_lengths))
+
+    @property
+    def material_names(self):
+        return [n for n, _ in self.materials]
+
+    def material_index(self, name):
+        """Index of a material by name (raises PackingError naming the choices)."""
+        names = self.material_names
+        if name not in names:
+            raise PackingError(f"no material named {name!r}; the packing has {names}")
+        return names.index(name)
+
+    def material_property(self, key):
+        """Per-material array of one property (NaN where a material lacks it)."""
+        return np.array([float(p.get(key, np.nan)) for _, p in self.materials])
+
+    def solid_volume(self):
+        """Total particle volume in m^3, corrected for pairwise lens overlaps."""
+        v = 4.0 / 3.0 * np.pi * np.sum(self.radii ** 3)
+        c = self.contacts
+        if len(c):
+            ri, rj = self.radii[c.i], self.radii[c.j]
+            d = np.linalg.norm(c.branch, axis=1)
+            ov = np.clip(c.overlap, 0, None)
+            # volume of the lens shared by two overlapping spheres
+            lens = np.pi * ov ** 2 * (d ** 2 + 2 * d * (ri + rj) - 3 * (ri - rj) ** 2) / (12 * d)
+            v -= float(np.sum(lens))
+        return v
+
+    def porosity(self):
+        """Porosity n = 1 - V_solid / V_box."""
+        return 1.0 - self.solid_volume() / self.volume
+
+    def coordination(self):
+        """Mean coordination number 2 C / N over all particles (overlap > 0)."""
+        if self.n_particles == 0:
+            return 0.0
+        return 2.0 * int(np.sum(self.contacts.overlap > 0)) / self.n_particles
+
+    def minimum_image(self, d):
+        """Apply the minimum-image convention to separation vectors ``d`` (..., 3)."""
+        d = np.array(d, dtype=float, copy=True)
+        L = self.box_lengths
+        for ax in range(3):
+            if self.periodic[ax]:
+                d[..., ax] -= L[ax] * np.round(d[..., ax] / L[ax])
+        return d
+
+    # -------------------------------------------------------------- checking
+    def validate(self, *, source=None):
+        """Check the packing for consistency; raise PackingError naming the problem."""
+        where = f"{source}: " if source else ""
+        n = self.n_particles
+        if n == 0:
+            raise PackingError(f"{where}the packing is empty (no particles)")
+        if self.positions.shape != (n, 3):
+            raise PackingError(f"{where}positions have shape {self.positions.shape}, expected ({n}, 3)")
+        if self.material.size != n or self.ids.size != n:
+            raise PackingError(f"{where}particle arrays differ in length")
+        if not np.all(np.isfinite(self.positions)):
+            bad = int(np.flatnonzero(~np.isfinite(self.positions).all(axis=1))[0])
+            raise PackingError(f"{where}particle id {self.ids[bad]} has a non-finite position")
+        bad = np.flatnonzero(~(np.isfinite(self.radii) & (self.radii > 0)))
+        if bad.size:
+            raise PackingError(f"{where}particle id {self.ids[bad[0]]} has radius "
+                               f"{self.radii[bad[0]]!r}; radii must be finite and > 0")
+        uniq, counts = np.unique(self.ids, return_counts=True)
+        if np.any(counts > 1):
+            raise PackingError(f"{where}duplicate particle id {uniq[counts > 1][0]}")
+        nm = len(self.materials)
+        if np.any((self.material < 0) | (self.material >= nm)):
+            raise PackingError(f"{where}material index outside 0..{nm - 1}")
+        if not np.all(self.box_hi > self.box_lo):
+            raise PackingError(f"{where}box has non-positive extent {self.box_lengths}")
+        c = self.contacts
+        if len(c):
+            if np.any((c.i < 0) | (c.i >= n) | (c.j < 0) | (c.j >= n)):
+                raise PackingError(f"{where}a contact names a particle that does not exist")
+            if np.any(c.i == c.j):
+                raise PackingError(f"{where}a contact joins a particle to itself")
+            if not np.all(np.isfinite(c.overlap)) or not np.all(np.isfinite(c.branch)):
+                raise PackingError(f"{where}a contact has a non-finite overlap or branch vector")
+        return self
+
+    # ------------------------------------------------------------- file I/O
+    def write(self, path):
+        """Write the packing to HDF5 at ``path`` atomically (temporary name, then rename)."""
+        write_packing(self, path)
+
+    @classmethod
+    def read(cls, path):
+        return read_packing(path)
+
+
+def _ds(group, name, data, units, **kw):
+    ds = group.create_dataset(name, data=data, **kw)
+    ds.attrs["units"] = units
+    return ds
+
+
+def _attr_value(v):
+    """Convert a provenance value to something HDF5 attributes accept."""
+    if v is None:
+        return ""
+    if isinstance(v, (dict, list, tuple)) and not (
+            isinstance(v, (list, tuple)) and v and all(isinstance(x, (int, float)) for x in v)):
+        return json.dumps(v, sort_keys=True, default=str)
+    if isinstance(v, (np.ndarray, int, float, str, bool, np.generic)):
+        return v
+    if isinstance(v, (list, tuple)):
+        return np.asarray(v)
+    return str(v)
+
+
+def atomic_output(path, suffix=None):
+    """Return a temporary path beside ``path``; rename it to ``path`` when done.
+
+    Used as ``tmp = atomic_output(p); write(tmp); os.replace(tmp, p)`` so that a
+    failure never leaves a partial file under the final name.
+    """
+    path = os.fspath(path)
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    base = os.path.basename(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{base}.", suffix=suffix or ".tmp", dir=d)
+    os.close(fd)
+    return tmp
+
+
+def write_packing(p: Packing, path):
+    """Write ``p`` to ``path`` (HDF5), atomically."""
+    import h5py
+
+    p.validate()
+    tmp = atomic_output(path)
+    try:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = FORMAT_NAME
+            f.attrs["format_version"] = FORMAT_VERSION
+            f.attrs["pyetc_version"] = __version__
+            f.attrs["box_lo"] = p.box_lo
+            f.attrs["box_hi"] = p.box_hi
+            f.attrs["box_units"] = "m"
+            f.attrs["periodic"] = p.periodic.astype(np.int8)
+            f.attrs["n_particles"] = p.n_particles
+            f.attrs["n_contacts"] = len(p.contacts)
+            f.attrs["porosity"] = p.porosity()
+            f.attrs["coordination"] = p.coordination()
+            for k, v in p.attrs.items():
+                f.attrs[k] = _attr_value(v)
+            g = f.create_group("particles")
+            _ds(g, "id", p.ids, "1")
+            _ds(g, "position", p.positions, "m")
+            _ds(g, "radius", p.radii, "m")
+            _ds(g, "material", p.material, "1")
+            c = p.contacts
+            g = f.create_group("contacts")
+            _ds(g, "i", c.i, "1")
+            _ds(g, "j", c.j, "1")
+            _ds(g, "overlap", c.overlap, "m")
+            _ds(g, "normal_force", c.normal_force, "N")
+            _ds(g, "area", c.area, "m^2")
+            _ds(g, "branch", c.branch, "m")
+            g = f.create_group("materials")
+            g.attrs["order"] = json.dumps(p.material_names)
+            for idx, (name, props) in enumerate(p.materials):
+                mg = g.create_group(name)
+                mg.attrs["index"] = idx
+                for k, v in props.items():
+                    mg.attrs[k] = _attr_value(v)
+            g = f.create_group("state")
+            _ds(g, "stress", p.stress, "Pa")
+            g["stress"].attrs["sign"] = "compression positive"
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _decode(v):
+    if isinstance(v, bytes):
+        return v.decode()
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def read_packing(path) -> Packing:
+    """Read a packing HDF5 file written by :func:`write_packing`.
+
+    Returns
+    -------
+    Packing
+        All arrays as numpy arrays in SI units.
+    """
+    import h5py
+
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise PyetcFileError(f"{path}: no such packing file")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise PyetcFileError(f"{path}: not an HDF5 file ({exc})") from exc
+    with f:
+        if _decode(f.attrs.get("format", "")) != FORMAT_NAME:
+            raise PyetcFileError(f"{path}: not a pyetc packing file (attribute 'format' missing)")
+        try:
+            order = json.loads(_decode(f["materials"].attrs["order"]))
+            materials = []
+            for name in order:
+                props = {k: _decode(v) for k, v in f["materials"][name].attrs.items() if k != "index"}
+                materials.append((name, props))
+            attrs = {k: _decode(v) for k, v in f.attrs.items()}
+            c = f["contacts"]
+            contacts = Contacts(c["i"][()], c["j"][()], c["overlap"][()], c["branch"][()],
+                                c["normal_force"][()], c["area"][()])
+            pk = Packing(
+                positions=f["particles/position"][()],
+                radii=f["particles/radius"][()],
+                material=f["particles/material"][()],
+                materials=materials,
+                box_lo=np.asarray(f.attrs["box_lo"]),
+                box_hi=np.asarray(f.attrs["box_hi"]),
+                periodic=np.asarray(f.attrs["periodic"]).astype(bool),
+                contacts=contacts,
+                ids=f["particles/id"][()],
+                stress=f["state/stress"][()],
+                attrs={k: v for k, v in attrs.items()
+                       if k not in ("box_lo", "box_hi", "periodic")},
+            )
+        except KeyError as exc:
+            raise PyetcFileError(f"{path}: packing file lacks {exc}") from exc
+    return pk.validate(source=path)
+
+
+def replace(p: Packing, **changes) -> Packing:
+    """A copy of ``p`` with some fields replaced (dataclasses.replace)."""
+    return dataclasses.replace(p, **changes)

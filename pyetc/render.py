@@ -1,0 +1,50 @@
+"""Render the Jinja DEM decks of ``templates/<engine>/`` from a scene.
+
+The template directory is found next to the package (a source checkout) or
+under ``$PYETC_TEMPLATES``.  :func:`template_hash` fingerprints every file of an
+engine's template directory; it is stored with every packing.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import jinja2
+
+from .errors import PyetcFileError
+
+
+def templates_root():
+    """Directory holding ``liggghts/`` and ``yade/`` templates."""
+    env = os.environ.get("PYETC_TEMPLATES")
+    root = Path(env) if env else Path(__file__).resolve().parent.parent / "templates"
+    if not root.is_dir():
+        raise PyetcFileError(f"{root}: template directory not found (set PYETC_TEMPLATES)")
+    return root
+
+
+def template_dir(engine):
+    d = templates_root() / engine
+    if not d.is_dir():
+        raise PyetcFileError(f"{d}: no templates for engine {engine!r}")
+    return d
+
+
+def template_hash(engine):
+    """SHA-256 (first 16 hex digits) over the names and bytes of an engine's templates."""
+    h = hashlib.sha256()
+    for p in sorted(template_dir(engine).rglob("*")):
+        if p.is_file():
+            h.update(p.name.encode())
+            h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def render_template(engine, name, context):
+    """Render one template file of ``templates/<engine>/`` with ``context``."""
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(template_dir(engine))),
+                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
+                             trim_blocks=True, lstrip_blocks=True)
+    return env.get_template(name).render(**context)

@@ -1,0 +1,383 @@
+"""Scene descriptions: load, validate, and derive particle lists.
+
+A scene (YAML) names the materials, the components (material, share of the
+solid volume, diameter distribution), the boundary and the compression.  It is
+validated against ``pyetc/schemas/scene.schema.json`` and then against the
+physical rules the schema cannot express (fractions summing to 1, positive
+sizes, Poisson ratios the engine accepts, a box large enough for the largest
+particle).  Every error names the file and the field.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from importlib import resources
+
+import numpy as np
+import yaml
+
+from .errors import SceneError
+from .materials import resolve_material
+from .yamlio import load_yaml
+
+#: Highest Poisson ratio each engine accepts for Hertz-Mindlin contacts.
+#: LIGGGHTS 3.8.0 checks 0 <= nu <= 0.5; YADE's MindlinPhys terms (2 - nu), (1 - nu^2)
+#: stay finite at 0.5 but its bulk-modulus-based time step estimate does not.
+ENGINE_POISSON_MAX = {"liggghts": 0.5, "yade": 0.49}
+
+#: Solid fraction used to estimate the final box edge (random close packing).
+DENSE_SOLID_FRACTION = 0.62
+#: The final periodic box must be at least this many largest diameters wide,
+#: so the minimum-image convention holds for contacts and near-contacts.
+MIN_BOX_DIAMETERS = 2.5
+
+
+def _schema():
+    with resources.files("pyetc").joinpath("schemas/scene.schema.json").open() as fh:
+        return json.load(fh)
+
+
+def _fill_defaults(schema, data):
+    """Fill ``default`` values of object properties in place (one level per object)."""
+    if schema.get("type") == "object" and isinstance(data, dict):
+        for key, sub in schema.get("properties", {}).items():
+            if key not in data and "default" in sub:
+                data[key] = copy.deepcopy(sub["default"])
+            if key in data:
+                _fill_defaults(sub, data[key])
+        extra = schema.get("additionalProperties")
+        if isinstance(extra, dict):
+            for key, val in data.items():
+                if key not in schema.get("properties", {}):
+                    _fill_defaults(extra, val)
+    elif schema.get("type") == "array" and isinstance(data, list):
+        for item in data:
+            _fill_defaults(schema.get("items", {}), item)
+    return data
+
+
+def validate_against_schema(data, schema, source, error_cls=SceneError):
+    """Validate ``data`` with jsonschema; raise ``error_cls`` naming the first bad field."""
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(data), key=lambda e: list(e.absolute_path))
+    if errors:
+        err = errors[0]
+        path = ".".join(str(p) for p in err.absolute_path) or "(top level)"
+        msg = err.message
+        if err.validator == "additionalProperties":
+            msg = "unknown key: " + msg
+        raise error_cls(msg, source=source, field=path)
+
+
+@dataclass
+class Distribution:
+    """A diameter distribution: ``value``, ``uniform`` [d_min, d_max] or ``lognormal``."""
+
+    kind: str
+    params: tuple
+
+    def sample(self, rng, n):
+        """Draw ``n`` diameters (m)."""
+        if self.kind == "value":
+            return np.full(n, self.params[0])
+        if self.kind == "uniform":
+            return rng.uniform(self.params[0], self.params[1], n)
+        median, sigma, trunc = self.params
+        d = median * np.exp(sigma * rng.standard_normal(n))
+        if trunc:
+            lo, hi = median * math.exp(-trunc * sigma), median * math.exp(trunc * sigma)
+            bad = (d < lo) | (d > hi)
+            while bad.any():
+                d[bad] = median * np.exp(sigma * rng.standard_normal(int(bad.sum())))
+                bad = (d < lo) | (d > hi)
+        return d
+
+    def moment(self, k):
+        """Raw moment <d^k> of the diameter distribution (analytic)."""
+        if self.kind == "value":
+            return self.params[0] ** k
+        if self.kind == "uniform":
+            a, b = self.params
+            if b == a:
+                return a ** k
+            return (b ** (k + 1) - a ** (k + 1)) / ((k + 1) * (b - a))
+        median, sigma, trunc = self.params
+        mu = math.log(median)
+        if not trunc:
+            return math.exp(k * mu + 0.5 * (k * sigma) ** 2)
+        # truncated lognormal moment: ratio of normal CDFs
+        from scipy.stats import norm
+
+        t = trunc
+        z = norm.cdf(t - k * sigma) - norm.cdf(-t - k * sigma)
+        return math.exp(k * mu + 0.5 * (k * sigma) ** 2) * z / (norm.cdf(t) - norm.cdf(-t))
+
+    @property
+    def d_max(self):
+        if self.kind == "value":
+            return self.params[0]
+        if self.kind == "uniform":
+            return self.params[1]
+        median, sigma, trunc = self.params
+        return median * math.exp((trunc or 4.0) * sigma)
+
+    @property
+    def d_mean(self):
+        return self.moment(1)
+
+    def as_dict(self):
+        if self.kind == "value":
+            return {"value": self.params[0]}
+        if self.kind == "uniform":
+            return {"uniform": list(self.params)}
+        return {"lognormal": {"median": self.params[0], "sigma": self.params[1],
+                              "truncate": self.params[2]}}
+
+
+def _distribution(spec, source, where):
+    kind, val = next(iter(spec.items()))
+    if kind == "value":
+        if not (isinstance(val, (int, float)) and val > 0 and math.isfinite(val)):
+            raise SceneError("diameter must be a positive number (m)", source=source,
+                             field=f"{where}.value", value=val)
+        return Distribution("value", (float(val),))
+    if kind == "uniform":
+        a, b = val
+        if not (a > 0 and b >= a):
+            raise SceneError("uniform diameter range needs 0 < d_min <= d_max (m)", source=source,
+                             field=f"{where}.uniform", value=val)
+        return Distribution("uniform", (float(a), float(b)))
+    median, sigma = val["median"], val["sigma"]
+    if not median > 0:
+        raise SceneError("lognormal median diameter must be positive (m)", source=source,
+                         field=f"{where}.lognormal.median", value=median)
+    return Distribution("lognormal", (float(median), float(sigma), float(val.get("truncate", 3.0))))
+
+
+@dataclass
+class Component:
+    material: str
+    volume_fraction: float
+    diameter: Distribution
+
+
+@dataclass
+class Scene:
+    """A validated scene.  Build with :func:`load_scene` or :func:`scene_from_dict`."""
+
+    name: str
+    engine: str
+    seed: int
+    particles: int
+    boundary: str
+    materials: dict
+    components: list
+    compression: dict
+    engine_options: dict
+    source: str = None
+    raw: dict = field(default_factory=dict)
+
+    # ----------------------------------------------------- derived quantities
+    @property
+    def material_names(self):
+        return list(self.materials)
+
+    def counts(self):
+        """Particle count per component.
+
+        Counts are proportional to volume_fraction / <d^3>; the total is the
+        smallest that reaches ``particles`` with every non-zero component
+        holding at least one particle.
+        """
+        w = np.array([c.volume_fraction / c.diameter.moment(3) for c in self.components])
+        w = w / w.sum()
+        n = np.where(w > 0, np.maximum(1, np.round(w * self.particles)), 0).astype(int)
+        while n.sum() < self.particles:
+            k = int(np.argmax(w * (n.sum() + 1) - n))
+            n[k] += 1
+        return n
+
+    def size_ratio(self):
+        """R_D = mean diameter of the insulating over the conductive component (Lee et al.).
+
+        The conductive component is the one of highest thermal conductivity.
+        NaN for a single-material scene.
+        """
+        comps = [c for c in self.components if c.volume_fraction > 0]
+        mats = {c.material for c in self.components}
+        if len(mats) < 2:
+            return float("nan")
+        k = {m: self.materials[m]["conductivity"] for m in mats}
+        hi = max(k, key=k.get)
+        lo = min(k, key=k.get)
+        dh = [c.diameter.d_mean for c in self.components if c.material == hi]
+        dl = [c.diameter.d_mean for c in self.components if c.material == lo]
+        del comps
+        return float(np.mean(dl) / np.mean(dh))
+
+    def conductive_fraction(self):
+        """F = share of the solid volume held by the most conductive material."""
+        k = {m: self.materials[m]["conductivity"] for m in self.materials}
+        hi = max(k, key=k.get)
+        return float(sum(c.volume_fraction for c in self.components if c.material == hi))
+
+    def sample_particles(self):
+        """Diameters (m) and material indices of all particles, seeded and shuffled.
+
+        Returns
+        -------
+        diameters : (N,) float array
+        material : (N,) int array (index into :attr:`material_names`)
+        """
+        rng = np.random.default_rng(self.seed)
+        names = self.material_names
+        ds, ms = [], []
+        for comp, n in zip(self.components, self.counts()):
+            ds.append(comp.diameter.sample(rng, int(n)))
+            ms.append(np.full(int(n), names.index(comp.material)))
+        d = np.concatenate(ds)
+        m = np.concatenate(ms)
+        return d, m
+
+    def solid_volume_estimate(self):
+        n = self.counts()
+        return float(sum(k * math.pi / 6 * c.diameter.moment(3) for c, k in zip(self.components, n)))
+
+    def box_estimate(self, solid_fraction=DENSE_SOLID_FRACTION):
+        """Edge (m) of the cube holding the solids at ``solid_fraction``."""
+        return (self.solid_volume_estimate() / solid_fraction) ** (1.0 / 3.0)
+
+    def d_max(self):
+        return max(c.diameter.d_max for c in self.components if c.volume_fraction > 0)
+
+    def rayleigh_timestep(self):
+        """Smallest Rayleigh time step over the materials in use (s), physics.md section 6.
+
+        t_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766), with the smallest radius
+        of each material; density scaling is applied to the stiffest material.
+        """
+        out = []
+        for comp in self.components:
+            if comp.volume_fraction <= 0:
+                continue
+            m = self.materials[comp.material]
+            d = comp.diameter
+            rmin = 0.5 * (d.params[0] if d.kind != "lognormal"
+                          else d.params[0] * math.exp(-d.params[2] * d.params[1]))
+            rho = m["density"] * self.density_scale(comp.material)
+            out.append(math.pi * rmin * math.sqrt(rho / m["shear_modulus"])
+                       / (0.1631 * m["poisson"] + 0.8766))
+        return min(out)
+
+    def density_scale(self, material):
+        """Density multiplier for ``material`` (the stiffest material only)."""
+        s = float(self.engine_options.get("density_scale", 1.0))
+        stiff = max(self.materials, key=lambda k: self.materials[k]["shear_modulus"])
+        return s if material == stiff else 1.0
+
+    def timestep(self):
+        return self.engine_options["timestep_factor"] * self.rayleigh_timestep()
+
+    def summary(self):
+        """Scalars stored with every packing made from this scene."""
+        return {
+            "scene_name": self.name,
+            "seed": self.seed,
+            "boundary": self.boundary,
+            "size_ratio": self.size_ratio(),
+            "conductive_fraction": self.conductive_fraction(),
+            "target_pressure": float(self.compression["pressure"]),
+            "pressure_tolerance": float(self.compression["tolerance"]),
+            "n_requested": int(self.particles),
+        }
+
+    def as_dict(self):
+        """The scene with defaults filled in (for provenance)."""
+        return copy.deepcopy(self.raw)
+
+    def to_yaml(self):
+        return yaml.safe_dump(self.as_dict(), sort_keys=False)
+
+    def digest(self):
+        return hashlib.sha256(json.dumps(self.raw, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def scene_from_dict(data, *, source=None, engine=None):
+    """Validate a scene mapping and return a :class:`Scene`.
+
+    Parameters
+    ----------
+    data : dict
+        Parsed YAML.
+    source : str, optional
+        File name used in error messages.
+    engine : str, optional
+        Override of the scene's ``engine``.
+    """
+    if not isinstance(data, dict):
+        raise SceneError("a scene must be a mapping", source=source, value=type(data).__name__)
+    data = copy.deepcopy(data)
+    if engine is not None:
+        data["engine"] = engine
+    schema = _schema()
+    validate_against_schema(data, schema, source)
+    _fill_defaults(schema, data)
+
+    materials = {}
+    for name, spec in data["materials"].items():
+        materials[name] = resolve_material(name, spec, source=source)
+    eng = data["engine"]
+    for name, m in materials.items():
+        if m["poisson"] > ENGINE_POISSON_MAX[eng]:
+            raise SceneError(
+                f"Poisson ratio above {ENGINE_POISSON_MAX[eng]} is not accepted by {eng} "
+                f"(set e.g. poisson: {ENGINE_POISSON_MAX[eng]})",
+                source=source, field=f"materials.{name}.poisson", value=m["poisson"])
+
+    comps = []
+    for k, c in enumerate(data["components"]):
+        where = f"components.{k}"
+        if c["material"] not in materials:
+            raise SceneError(f"unknown material; defined are {sorted(materials)}", source=source,
+                             field=f"{where}.material", value=c["material"])
+        comps.append(Component(c["material"], float(c["volume_fraction"]),
+                               _distribution(c["diameter"], source, f"{where}.diameter")))
+    total = sum(c.volume_fraction for c in comps)
+    if abs(total - 1.0) > 1e-6:
+        raise SceneError("volume fractions of the components must sum to 1", source=source,
+                         field="components.*.volume_fraction", value=round(total, 9))
+    if not any(c.volume_fraction > 0 for c in comps):
+        raise SceneError("no component has a positive volume fraction", source=source,
+                         field="components")
+    # drop materials no component uses? keep them: they are harmless, but must be used once
+    scene = Scene(name=data["name"], engine=eng, seed=int(data["seed"]),
+                  particles=int(data["particles"]), boundary=data["boundary"],
+                  materials=materials, components=comps, compression=data["compression"],
+                  engine_options=data["engine_options"], source=source, raw=data)
+    edge = scene.box_estimate()
+    if edge < MIN_BOX_DIAMETERS * scene.d_max():
+        raise SceneError(
+            f"the packed box (about {edge:.3g} m wide) is smaller than {MIN_BOX_DIAMETERS} largest "
+            f"diameters ({scene.d_max():.3g} m); raise the particle count",
+            source=source, field="particles", value=scene.particles)
+    return scene
+
+
+def load_scene(path, *, engine=None):
+    """Load and validate a YAML scene file."""
+    path = os.fspath(path)
+    try:
+        with open(path) as fh:
+            data = load_yaml(fh)
+    except FileNotFoundError:
+        raise SceneError("no such scene file", source=path) from None
+    except yaml.YAMLError as exc:
+        raise SceneError(f"not valid YAML ({exc})", source=path) from None
+    return scene_from_dict(data, source=path, engine=engine)

@@ -1,0 +1,30 @@
+"""YAML loading with YAML 1.2 floats.
+
+PyYAML follows YAML 1.1, where ``1.0e4`` and ``3e-4`` (no sign, or no dot) are
+strings.  Scientists write them all the time, so pyetc's loader resolves every
+decimal or exponent number as a float.
+"""
+
+import re
+
+import yaml
+
+
+class SciLoader(yaml.SafeLoader):
+    """SafeLoader that reads ``1e4``, ``1.0e4`` and ``3E-4`` as floats."""
+
+
+SciLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                |[-+]?\.(?:inf|Inf|INF)
+                |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."),
+)
+
+
+def load_yaml(stream):
+    """Parse YAML text or a file object with :class:`SciLoader`."""
+    return yaml.load(stream, Loader=SciLoader)
