@@ -1,0 +1,143 @@
+"""``pyetc etc``: build the conductance network of a packing, solve it, report k_eff."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+
+import numpy as np
+
+from .. import __version__
+from ..errors import ConfigError
+from ..etc import measure
+from ..laws import AIR_CONDUCTIVITY, LAWS, LEE_EPSILON, RADIUS_CHOICES
+from ..metrics import packing_metrics
+from ..network import build_network
+from ..packing import atomic_output, read_packing
+from ..solvers import METHODS
+from ._options import parse_assignments
+
+NAME = "etc"
+HELP = "effective thermal conductivity of a packing by a conductance network"
+
+#: packing attributes copied into every result (provenance)
+PROVENANCE_KEYS = ("engine", "engine_version", "template_hash", "seed", "scene_name",
+                   "scene_digest", "size_ratio", "conductive_fraction", "pyetc_version")
+
+
+def add_arguments(p):
+    p.add_argument("packing", help="packing HDF5 file")
+    p.add_argument("--law", default="yun-evans", choices=sorted(LAWS))
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="law parameter: epsilon=0.5, chi=0.8 (all pairs), chi.glass-rubber=0.5")
+    p.add_argument("--radius", choices=RADIUS_CHOICES, default=None,
+                   help="contact radius: hertz (sqrt(R* delta)), lens (geometric), engine (reported area)")
+    p.add_argument("--fluid-conductivity", type=float, default=AIR_CONDUCTIVITY,
+                   help="interstitial fluid conductivity, W/(m K); 0 for vacuum (default air 0.026)")
+    p.add_argument("--conductivity", action="append", default=[], metavar="MATERIAL=K",
+                   help="override a material conductivity, e.g. rubber=0 (adiabatic)")
+    p.add_argument("--boundary", choices=("walls", "periodic"), default="walls")
+    p.add_argument("--axis", choices=("x", "y", "z"), default="z")
+    p.add_argument("--solver", choices=METHODS, default="auto")
+    p.add_argument("--rtol", type=float, default=1e-10, help="iterative solver tolerance")
+    p.add_argument("-o", "--output", help="result JSON (arrays go to the companion .h5)")
+    p.add_argument("--vtk", help="write particle temperatures as a VTK point file")
+
+
+def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conductivity=AIR_CONDUCTIVITY,
+            conductivity=None, boundary="walls", axis="z", solver="auto", rtol=1e-10):
+    """Network + solve + metrics for one packing; returns (result, network, summary dict)."""
+    params = dict(params or {})
+    epsilon = params.pop("epsilon", LEE_EPSILON)
+    chi = {}
+    for k in list(params):
+        if k == "chi":
+            chi["*"] = params.pop(k)
+        elif k.startswith("chi."):
+            chi[k[4:]] = params.pop(k)
+    if params:
+        raise ConfigError(f"unknown law parameter; known: epsilon, chi, chi.A-B",
+                          field="param", value=sorted(params)[0])
+    t0 = time.perf_counter()
+    net = build_network(packing, law, radius=radius, epsilon=epsilon, chi=chi or None,
+                        fluid_conductivity=fluid_conductivity, conductivity=conductivity)
+    t_net = time.perf_counter() - t0
+    res = measure(packing, net, boundary=boundary, axis=axis, method=solver, rtol=rtol)
+    res.times["network"] = t_net
+    summary = res.summary()
+    summary["network"] = net.params
+    summary["metrics"] = packing_metrics(packing, epsilon=epsilon)
+    summary["provenance"] = {k: packing.attrs.get(k) for k in PROVENANCE_KEYS if k in packing.attrs}
+    summary["provenance"]["etc_pyetc_version"] = __version__
+    return res, net, summary
+
+
+def write_result(path, summary, res):
+    """Write RESULT.json and its companion RESULT.h5 (arrays), both atomically."""
+    import h5py
+
+    base, _ = os.path.splitext(path)
+    h5path = base + ".h5"
+    summary = dict(summary)
+    summary["arrays"] = os.path.basename(h5path)
+    tmp = atomic_output(h5path)
+    try:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["k_eff"] = res.k_eff
+            f.attrs["k_planes"] = res.k_planes
+            f.attrs["units"] = "W/(m K)"
+            f.attrs["summary"] = json.dumps(summary, default=_jsonable)
+            for name, arr, unit in (("temperature", res.temperatures, "degC (walls) / K (periodic, per unit gradient)"),
+                                    ("plane_position", res.plane_positions, "m"),
+                                    ("plane_conductivity", res.plane_conductivity, "W/(m K)"),
+                                    ("tensor", res.tensor, "W/(m K)")):
+                if arr is not None:
+                    ds = f.create_dataset(name, data=np.asarray(arr, float))
+                    ds.attrs["units"] = unit
+        os.replace(tmp, h5path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    tmp = atomic_output(path)
+    with open(tmp, "w") as fh:
+        json.dump(summary, fh, indent=2, default=_jsonable)
+    os.replace(tmp, path)
+
+
+def _jsonable(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    return str(o)
+
+
+def run(args):
+    cond = parse_assignments(args.conductivity, "conductivity")
+    params = parse_assignments(args.param, "param")
+    packing = read_packing(args.packing)
+    res, net, summary = compute(packing, law=args.law, params=params, radius=args.radius,
+                                fluid_conductivity=args.fluid_conductivity, conductivity=cond,
+                                boundary=args.boundary, axis=args.axis, solver=args.solver,
+                                rtol=args.rtol)
+    summary["packing_file"] = os.path.abspath(args.packing)
+    if args.output:
+        write_result(args.output, summary, res)
+    if args.vtk:
+        from ..vtk import write_points
+
+        T = res.temperatures if res.temperatures.ndim == 1 else res.temperatures[:, 2]
+        write_points(args.vtk, packing.positions, {"temperature": T, "radius": packing.radii,
+                                                    "material": packing.material})
+    line = f"k_eff = {res.k_eff:.6g} W/(m K)"
+    if args.boundary == "walls":
+        line += f"  (planes: {res.k_planes:.6g}; flux balance {res.flux_balance:.1e})"
+    else:
+        line += "  tensor diag " + " ".join(f"{v:.6g}" for v in np.diag(res.tensor))
+    line += f"; {res.n_spanning} of {res.n_nodes} particles conduct; solver {res.solver}, residual {res.residual:.1e}"
+    print(line)
+    if res.note:
+        print("note:", res.note)
+    return 0

@@ -1,0 +1,27 @@
+"""``pyetc info``: summary and microstructure metrics of a packing file."""
+
+from __future__ import annotations
+
+import json
+
+from ..metrics import packing_metrics
+from ..packing import read_packing
+
+NAME = "info"
+HELP = "print a packing's provenance and microstructure metrics (JSON)"
+
+
+def add_arguments(p):
+    p.add_argument("packing", help="packing HDF5 file")
+    p.add_argument("--epsilon", type=float, default=0.5,
+                   help="effective-zone cutoff for the near-contact coordination (fraction of R_ij)")
+
+
+def run(args):
+    p = read_packing(args.packing)
+    out = {k: v for k, v in p.attrs.items() if k not in ("deck", "scene", "run_info")}
+    out["materials"] = {n: m for n, m in p.materials}
+    out["stress"] = p.stress.tolist()
+    out["metrics"] = packing_metrics(p, epsilon=args.epsilon)
+    print(json.dumps(out, indent=2, default=str))
+    return 0

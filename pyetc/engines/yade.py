@@ -1,0 +1,457 @@
+"""YADE driver: render the packing script, run it, import its output.
+
+The deck ``templates/yade/packing.py.j2`` runs inside YADE's own interpreter
+(Debian's python3 with numpy 1.24, no pyetc), so pyetc does everything that
+needs the scene beforehand: it samples the particle sizes and materials
+(:meth:`~pyetc.scene.Scene.sample_particles`), places them at random without
+overlap at the scene's initial solid fraction (:func:`random_loose_positions`)
+and writes them to ``particles-in.npy``.  The same seed therefore gives the
+same initial state and, run serially, the same packing.
+
+The script compresses the periodic cell with a per-axis servo on
+``O.cell.velGrad`` to the target pressure, relaxes it without the servo,
+checks pressure and equilibrium again and writes
+
+``yade-particles.npy``
+    (N, 6): id, material index, x, y, z (wrapped into the cell), radius;
+``yade-contacts.npy``
+    (C, 11): id1, id2, overlap (penetrationDepth), normal force magnitude,
+    Hertz contact radius sqrt(R* overlap), branch vector (3), cell shift (3);
+``yade-result.json``
+    stress tensor (Pa, compression positive), cell size, YADE version, steps,
+    unbalanced force, wall time.
+
+``pyetc-meta.json`` (written by :func:`render`) holds the material names and
+records so :func:`read_output` can rebuild the packing without the scene.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import (ConfigError, DumpFormatError, EngineError, LostParticlesError,
+                      NoEquilibriumError)
+from ..packing import Contacts, Packing
+from ..render import render_template
+from . import runner
+
+ENGINE = "yade"
+EXECUTABLE = "yade"
+DECK = "packing.py"
+PARTICLES_IN = "particles-in.npy"
+META = "pyetc-meta.json"
+OUT_PREFIX = "yade-"
+PARTICLES_OUT = OUT_PREFIX + "particles.npy"
+CONTACTS_OUT = OUT_PREFIX + "contacts.npy"
+RESULT_OUT = OUT_PREFIX + "result.json"
+PARTICLE_COLUMNS = 6
+CONTACT_COLUMNS = 11
+
+#: Servo and integration settings of the deck (see docs/engines-yade.md).
+#: ``damping`` is Cundall's local (non-viscous) damping of NewtonIntegrator; it
+#: does not change the static state.  ``gain`` scales the Hertz-Newton strain
+#: step of each servo update, ``check_interval`` is the number of steps between
+#: updates, ``rate_gas`` caps the cell strain per step, ``relax_steps`` is the
+#: servo-free relaxation before the final check.
+DEFAULT_SERVO = {
+    "damping": 0.4,
+    "gain": 0.5,
+    "check_interval": 100,
+    "rate_gas": 2e-5,
+    "relax_steps": 2000,
+}
+
+_VERSION = None
+
+
+def version():
+    """YADE's version string (e.g. '2023.02a')."""
+    global _VERSION
+    if _VERSION is None:
+        exe = runner.which(EXECUTABLE)
+        out = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=60,
+                             stdin=subprocess.DEVNULL).stdout
+        m = re.search(r"Yade version:\s*(\S+)", out)
+        _VERSION = m.group(1) if m else out.strip().splitlines()[-1] if out.strip() else "unknown"
+    return _VERSION
+
+
+# ----------------------------------------------------------------- placement
+def random_loose_positions(diameters, box, rng, *, max_tries=100000):
+    """Place spheres at random without overlap in a periodic box (random sequential addition).
+
+    Larger spheres go first, so the small ones fill the gaps left between them.
+    Pure numpy (a cell grid), usable by any engine driver.
+
+    Parameters
+    ----------
+    diameters : (N,) array, m
+    box : (3,) array
+        Box edges in m; the box spans [0, box).
+    rng : numpy.random.Generator
+    max_tries : int
+        Attempts per sphere before giving up.
+
+    Returns
+    -------
+    (N, 3) array of centres in m, in the order of ``diameters``.
+
+    Raises
+    ------
+    ConfigError
+        When a sphere cannot be placed (the solid fraction is too high for
+        random sequential addition, about 0.3 for monodisperse spheres).
+    """
+    d = np.asarray(diameters, float)
+    box = np.asarray(box, float)
+    n = d.size
+    r = 0.5 * d
+    order = np.argsort(-d, kind="stable")
+    # grid cells at least one largest diameter wide: overlap partners of a sphere
+    # lie in the 27 surrounding cells
+    ncell = np.maximum(1, np.floor(box / d.max()).astype(int))
+    csize = box / ncell
+    grid = {}
+    pos = np.empty((n, 3))
+    placed_r = np.empty(n)
+    placed_x = np.empty((n, 3))
+    count = 0
+    offsets = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)]
+    for k in order:
+        rk = r[k]
+        for _ in range(max_tries):
+            x = rng.random(3) * box
+            c = np.floor(x / csize).astype(int) % ncell
+            near = []
+            for o in offsets:
+                key = tuple((c + o) % ncell)
+                lst = grid.get(key)
+                if lst:
+                    near.extend(lst)
+            if near:
+                near = np.unique(near)
+                dx = placed_x[near] - x
+                dx -= box * np.round(dx / box)
+                if np.any(np.einsum("ij,ij->i", dx, dx) < (placed_r[near] + rk) ** 2):
+                    continue
+            break
+        else:
+            raise ConfigError(
+                f"random placement failed after {max_tries} tries for sphere {count + 1} of {n}; "
+                f"lower compression.initial_solid_fraction",
+                field="compression.initial_solid_fraction")
+        placed_x[count] = x
+        placed_r[count] = rk
+        grid.setdefault(tuple(c), []).append(count)
+        pos[k] = x
+        count += 1
+    return pos
+
+
+def initial_state(scene):
+    """Diameters, materials, box and loose positions of a scene's particles.
+
+    Positions come from ``numpy.random.default_rng([scene.seed, 1])``: seeded by
+    the scene seed but independent of the stream that
+    :meth:`~pyetc.scene.Scene.sample_particles` uses for the diameters.
+
+    Returns
+    -------
+    diameters : (N,) array, m
+    material : (N,) int array
+    box : (3,) array, m (cube)
+    positions : (N, 3) array, m
+    """
+    d, m = scene.sample_particles()
+    phi0 = float(scene.compression["initial_solid_fraction"])
+    vs = float(np.sum(np.pi / 6.0 * d ** 3))
+    edge = (vs / phi0) ** (1.0 / 3.0)
+    box = np.full(3, edge)
+    rng = np.random.default_rng([int(scene.seed), 1])
+    x = random_loose_positions(d, box, rng)
+    return d, m, box, x
+
+
+def hertz_strain(scene):
+    """Estimated cell strain between first contact and the target pressure.
+
+    For each material, the Hertz overlap of a same-material contact carrying
+    the mean contact force f = 4 pi R^2 p / (phi Z) (physics.md section 4.7,
+    phi Z about 0.62 x 6), divided by the diameter; the materials are combined
+    harmonically by volume fraction, so the stiffest material dominates unless
+    it is rare.  Sets the step size of the deck's servo.
+    """
+    p = float(scene.compression["pressure"])
+    inv = 0.0
+    for comp in scene.components:
+        if comp.volume_fraction <= 0:
+            continue
+        mat = scene.materials[comp.material]
+        rad = 0.5 * comp.diameter.d_mean
+        estar = mat["young"] / (2.0 * (1.0 - mat["poisson"] ** 2))
+        rstar = 0.5 * rad
+        f = 4.0 * math.pi * rad ** 2 * p / (0.62 * 6.0)
+        delta = (3.0 * f / (4.0 * estar * math.sqrt(rstar))) ** (2.0 / 3.0)
+        inv += comp.volume_fraction / (delta / (2.0 * rad))
+    return 1.0 / inv
+
+
+# ------------------------------------------------------------------- render
+def render(scene, outdir, *, servo=None):
+    """Write the YADE deck, its particle file and the metadata sidecar into ``outdir``.
+
+    Parameters
+    ----------
+    scene : pyetc.scene.Scene
+    outdir : path
+    servo : dict, optional
+        Overrides of :data:`DEFAULT_SERVO` (used by the benchmarks).
+
+    Returns
+    -------
+    pathlib.Path
+        The deck.
+    """
+    if scene.boundary != "periodic":
+        raise ConfigError("the YADE driver makes periodic packings only; use engine liggghts "
+                          "for walls", source=scene.source, field="boundary", value=scene.boundary)
+    opts = dict(DEFAULT_SERVO)
+    unknown = set(servo or {}) - set(opts)
+    if unknown:
+        raise ConfigError(f"unknown servo option(s) {sorted(unknown)}; known: {sorted(opts)}")
+    opts.update(servo or {})
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    d, m, box, x = initial_state(scene)
+    table = np.column_stack([x, 0.5 * d, m.astype(float)])
+    np.save(outdir / PARTICLES_IN, table)
+    names = scene.material_names
+    mats = []
+    for name in names:
+        rec = scene.materials[name]
+        mats.append([name, float(rec["young"]), float(rec["poisson"]),
+                     float(rec["density"]) * scene.density_scale(name),
+                     math.atan(float(rec["friction"]))])
+    ctx = {
+        "scene_name": scene.name,
+        "seed": scene.seed,
+        "deck_name": DECK,
+        "pressure": repr(float(scene.compression["pressure"])),
+        "tolerance": repr(float(scene.compression["tolerance"])),
+        "unbalanced": repr(float(scene.compression["unbalanced"])),
+        "timestep": repr(float(scene.timestep())),
+        "max_steps": int(scene.engine_options["max_steps"]),
+        "damping": repr(float(opts["damping"])),
+        "check_interval": int(opts["check_interval"]),
+        "rate_gas": repr(float(opts["rate_gas"])),
+        "strain_hertz": repr(float(hertz_strain(scene))),
+        "gain": repr(float(opts["gain"])),
+        "relax_steps": int(opts["relax_steps"]),
+        "particles_file": PARTICLES_IN,
+        "output_prefix": OUT_PREFIX,
+        "materials_json": json.dumps(mats),
+        "boundary": scene.boundary,
+        "box": repr([float(v) for v in box]),
+    }
+    deck = outdir / DECK
+    deck.write_text(render_template(ENGINE, "packing.py.j2", ctx))
+    meta = {
+        "engine": ENGINE,
+        "scene_name": scene.name,
+        "seed": scene.seed,
+        "n_particles": int(d.size),
+        "materials": [[name, scene.materials[name]] for name in names],
+        "density_scale": {name: scene.density_scale(name) for name in names},
+        "servo": opts,
+        "strain_hertz": hertz_strain(scene),
+    }
+    (outdir / META).write_text(json.dumps(meta, indent=1, default=float))
+    return deck
+
+
+# ---------------------------------------------------------------------- run
+def _remove_outputs(workdir):
+    for name in (PARTICLES_OUT, CONTACTS_OUT, RESULT_OUT):
+        p = Path(workdir) / name
+        if p.exists():
+            p.unlink()
+
+
+def run(scene, workdir, *, np=1, timeout, log_path):
+    """Run the rendered deck in ``workdir`` with ``yade -x -n -jN``.
+
+    Raises
+    ------
+    NoEquilibriumError
+        The deck printed ``PYETC_FAIL noequilibrium`` (not converged within
+        max_steps, or the relaxed state missed the target).
+    LostParticlesError
+        The deck printed ``PYETC_FAIL lost`` (non-finite positions).
+    EngineTimeoutError, EngineError
+        Timeout, crash, or a Python error in the deck.
+
+    Returns
+    -------
+    dict
+        ``wall``, ``steps``, ``returncode``, ``markers``, ``threads``.
+    """
+    workdir = Path(workdir)
+    exe = runner.which(EXECUTABLE)
+    threads = max(1, int(np or 1))
+    cmd = [exe, "-x", "-n", f"-j{threads}", DECK]
+    _remove_outputs(workdir)
+    try:
+        info = runner.run_engine(cmd, cwd=workdir, log_path=log_path, timeout=timeout,
+                                 engine=ENGINE, desc=f"yade {scene.name}",
+                                 error_patterns=(r"^Traceback \(most recent call last\)",
+                                                 r"^\w*Error: "),
+                                 env={"OMP_NUM_THREADS": str(threads)})
+    except EngineError as exc:
+        _remove_outputs(workdir)
+        text = str(exc)
+        m = runner.FAIL_RE.search(text)
+        if m and m.group(1) == "noequilibrium":
+            raise NoEquilibriumError(m.group(2), log=log_path, engine=ENGINE) from None
+        if m and m.group(1) == "lost":
+            raise LostParticlesError(m.group(2), log=log_path, engine=ENGINE) from None
+        raise
+    result = workdir / RESULT_OUT
+    if not result.exists():
+        raise EngineError(f"the run ended without writing {RESULT_OUT}\n--- last lines of the log "
+                          f"---\n{runner.tail(log_path)}", log=log_path, engine=ENGINE)
+    res = _read_result(result)
+    info["steps"] = int(res["steps"])
+    info["threads"] = threads
+    info["engine_wall"] = float(res.get("wall", float("nan")))
+    return info
+
+
+# -------------------------------------------------------------------- read
+def _load_table(path, ncols):
+    if not path.exists():
+        raise DumpFormatError("file missing (the run did not finish)", path=path)
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as exc:
+        raise DumpFormatError(f"not a readable .npy table ({exc})", path=path) from None
+    if arr.ndim != 2 or arr.shape[1] != ncols:
+        raise DumpFormatError(f"expected a table of {ncols} columns, got shape {arr.shape}",
+                              path=path)
+    if not np.all(np.isfinite(arr)):
+        raise DumpFormatError("table holds non-finite values", path=path)
+    return arr
+
+
+def _read_result(path):
+    path = Path(path)
+    if not path.exists():
+        raise DumpFormatError("file missing (the run did not finish)", path=path)
+    try:
+        res = json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise DumpFormatError(f"not valid JSON ({exc})", path=path) from None
+    if not isinstance(res, dict) or res.get("format") != "pyetc-yade-output":
+        raise DumpFormatError("not a pyetc YADE result file (key 'format' missing)", path=path)
+    need = ("stress", "cell_size", "steps", "yade_version", "n_particles", "n_contacts")
+    missing = [k for k in need if k not in res]
+    if missing:
+        raise DumpFormatError(f"lacks key(s) {missing}", path=path)
+    try:
+        stress = np.asarray(res["stress"], float)
+        size = np.asarray(res["cell_size"], float)
+    except (TypeError, ValueError):
+        raise DumpFormatError("'stress' or 'cell_size' is not numeric", path=path) from None
+    if stress.shape != (3, 3) or size.shape != (3,) or not np.all(size > 0):
+        raise DumpFormatError(f"'stress' must be 3x3 and 'cell_size' 3 positive lengths, got "
+                              f"{stress.shape} and {size.tolist()}", path=path)
+    return res
+
+
+def read_output(workdir, *, scene=None):
+    """Import a finished YADE run from ``workdir`` as a :class:`~pyetc.packing.Packing`.
+
+    Particles keep YADE's order (ids 0..N-1 as YADE numbered them); contacts
+    hold row indices, overlaps, normal forces and the branch vector under the
+    minimum-image convention.  The area is NaN: YADE reports no contact area
+    (the Hertz radius sqrt(R* overlap) is in the raw contact table).
+
+    Raises
+    ------
+    DumpFormatError
+        A file is missing, truncated or malformed; the message names it.
+    LostParticlesError
+        Fewer particles in the output than the deck was given.
+    """
+    workdir = Path(workdir)
+    res = _read_result(workdir / RESULT_OUT)
+    meta_path = workdir / META
+    if scene is not None:
+        names = scene.material_names
+        materials = [(n, scene.materials[n]) for n in names]
+    else:
+        try:
+            meta = json.loads(meta_path.read_text())
+            materials = [(n, rec) for n, rec in meta["materials"]]
+        except FileNotFoundError:
+            raise DumpFormatError("metadata sidecar missing (needed without a scene)",
+                                  path=meta_path) from None
+        except (ValueError, KeyError, TypeError) as exc:
+            raise DumpFormatError(f"malformed metadata ({exc})", path=meta_path) from None
+    ppath = workdir / PARTICLES_OUT
+    P = _load_table(ppath, PARTICLE_COLUMNS)
+    if P.shape[0] != int(res["n_particles"]):
+        raise DumpFormatError(f"{P.shape[0]} rows, the result file says {res['n_particles']}",
+                              path=ppath)
+    cpath = workdir / CONTACTS_OUT
+    C = _load_table(cpath, CONTACT_COLUMNS)
+    if C.shape[0] != int(res["n_contacts"]):
+        raise DumpFormatError(f"{C.shape[0]} rows, the result file says {res['n_contacts']}",
+                              path=cpath)
+    inp = workdir / PARTICLES_IN
+    if inp.exists():
+        n_in = np.load(inp, mmap_mode="r").shape[0]
+        if P.shape[0] != n_in:
+            raise LostParticlesError(f"{P.shape[0]} particles in {ppath}, {n_in} were placed",
+                                     engine=ENGINE)
+    ids = P[:, 0].astype(np.int64)
+    mat = P[:, 1].astype(np.int64)
+    if np.any((mat < 0) | (mat >= len(materials))):
+        raise DumpFormatError(f"material index outside 0..{len(materials) - 1}", path=ppath)
+    size = np.asarray(res["cell_size"], float)
+    box_lo = np.zeros(3)
+    box_hi = size
+    pos = P[:, 2:5]
+    rad = P[:, 5]
+    row = {int(b): k for k, b in enumerate(ids)}
+    try:
+        ci = np.array([row[int(v)] for v in C[:, 0]], dtype=np.int64)
+        cj = np.array([row[int(v)] for v in C[:, 1]], dtype=np.int64)
+    except KeyError as exc:
+        raise DumpFormatError(f"a contact names particle id {exc} that is not in {ppath.name}",
+                              path=cpath) from None
+    branch = C[:, 5:8]
+    # YADE's branch (pos2 + hSize cellDist - pos1) is already the shortest image for
+    # touching spheres in a cell wider than two diameters; enforce it anyway
+    branch = branch - size * np.round(branch / size)
+    # keep only touching pairs: YADE keeps interactions alive until the bounds separate
+    keep = C[:, 2] > 0
+    swap = ci > cj
+    ci2 = np.where(swap, cj, ci)
+    cj2 = np.where(swap, ci, cj)
+    branch = np.where(swap[:, None], -branch, branch)
+    contacts = Contacts(ci2[keep], cj2[keep], C[keep, 2], branch[keep], C[keep, 3],
+                        np.full(int(keep.sum()), np.nan))
+    packing = Packing(positions=pos, radii=rad, material=mat, materials=materials,
+                      box_lo=box_lo, box_hi=box_hi, periodic=np.ones(3, bool),
+                      contacts=contacts, ids=ids, stress=np.asarray(res["stress"], float),
+                      attrs={"yade_version": str(res["yade_version"]),
+                             "yade_steps": int(res["steps"]),
+                             "yade_unbalanced": float(res.get("unbalanced", float("nan"))),
+                             "contact_radius_definition": "sqrt(R* overlap) (Hertz), not stored"})
+    return packing.validate(source=str(ppath))

@@ -1,0 +1,353 @@
+"""Measure the effective conductivity of a network (docs/network.md, eqs. M1-M6).
+
+Two boundary kinds:
+
+``walls``
+    fixed temperatures on the particles within one own radius of the bottom and
+    top boundary along a chosen axis (Lee et al. 2015); k_eff by boundary flux
+    (eq. M1) and by the harmonic mean over cross-sectional planes (eq. M2),
+    whose per-plane values are the conductivity profile;
+``periodic``
+    an imposed mean gradient on a periodic cell, T_i = -g . x_i + t_i with
+    periodic t (eq. M3), giving the full 3x3 tensor (eq. M4).
+
+Before solving only what carries heat is kept: the components touching both
+boundary sets (walls) or wrapping around the cell (periodic).  Rattlers and
+floating clusters are dropped and counted; no spanning cluster gives
+k_eff = 0 with a note, never NaN or an exception.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+from .errors import ConfigError, PackingError
+from .network import laplacian
+from .solvers import solve
+
+AXES = {"x": 0, "y": 1, "z": 2}
+#: Number of cross-sectional planes (Lee et al. 2015).
+N_PLANES = 50
+
+
+@dataclass
+class EtcResult:
+    """Result of one network solve (all SI)."""
+
+    boundary: str
+    axis: str
+    k_eff: float
+    k_planes: float = float("nan")
+    tensor: np.ndarray = None
+    temperatures: np.ndarray = None
+    plane_positions: np.ndarray = None
+    plane_conductivity: np.ndarray = None
+    q_in: float = 0.0
+    q_out: float = 0.0
+    flux_balance: float = 0.0
+    residual: float = 0.0
+    solver: str = ""
+    iterations: int = 0
+    n_nodes: int = 0
+    n_edges: int = 0
+    n_spanning: int = 0
+    n_rattlers: int = 0
+    n_floating: int = 0
+    n_components_dropped: int = 0
+    length: float = float("nan")
+    area: float = float("nan")
+    note: str = ""
+    times: dict = field(default_factory=dict)
+
+    def summary(self):
+        """Scalars of the result (JSON-friendly)."""
+        out = {k: v for k, v in self.__dict__.items()
+               if k not in ("temperatures", "plane_positions", "plane_conductivity", "tensor")}
+        out["tensor"] = None if self.tensor is None else np.asarray(self.tensor).tolist()
+        return out
+
+
+def _components(n, i, j):
+    adj = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n)).tocsr()
+    return connected_components(adj, directed=False)
+
+
+def _counts(n, i, j, keep_node):
+    deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+    rattlers = int(np.sum(deg == 0))
+    floating = int(np.sum(~keep_node & (deg > 0)))
+    return rattlers, floating
+
+
+def boundary_sets(positions, radii, lo, hi, ax, band=2.0):
+    """Bottom and top boundary particles along axis ``ax`` (eq. M0).
+
+    A particle belongs to a boundary set when its centre lies within ``band``
+    radii of the boundary plane, i.e. its surface is within one own radius of
+    it for the default band of 2.
+    """
+    z = positions[:, ax]
+    # a relative slack of 1e-9 keeps particles that touch the boundary exactly
+    tol = band * radii * (1 + 1e-9)
+    bottom = (z - lo[ax]) <= tol
+    top = (hi[ax] - z) <= tol
+    return bottom, top
+
+
+def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
+                n_planes=N_PLANES, method="auto", rtol=1e-10):
+    """Fixed-temperature walls along ``axis``: k_eff by flux and by planes.
+
+    Parameters
+    ----------
+    packing : Packing
+    net : Network
+    axis : {'x', 'y', 'z'}
+    t_hot, t_cold : float
+        Temperatures of the top (high coordinate) and bottom sets, degC or K.
+    band : float
+        Boundary band in particle radii (see :func:`boundary_sets`).
+    n_planes : int
+        Cross-sectional planes for the profile (Lee et al.: 50).
+    method, rtol
+        Passed to :func:`pyetc.solvers.solve`.
+
+    Returns
+    -------
+    EtcResult
+    """
+    if axis not in AXES:
+        raise ConfigError("axis must be x, y or z", field="axis", value=axis)
+    if not t_hot > t_cold:
+        raise ConfigError("the hot temperature must exceed the cold one", field="t_hot", value=t_hot)
+    t0 = time.perf_counter()
+    ax = AXES[axis]
+    n = packing.n_particles
+    x = packing.positions
+    lo, hi = packing.box_lo, packing.box_hi
+    L = hi - lo
+    i, j, H, l = net.i, net.j, net.H, net.branch
+    # an edge that wraps across the heat axis would short-circuit the walls
+    wraps = np.abs((x[j, ax] - x[i, ax]) - l[:, ax]) > 0.5 * L[ax]
+    i, j, H, l = i[~wraps], j[~wraps], H[~wraps], l[~wraps]
+    bottom, top = boundary_sets(x, packing.radii, lo, hi, ax, band)
+    if np.any(bottom & top):
+        raise PackingError(f"the box is too thin along {axis}: a particle touches both boundaries")
+    res = EtcResult(boundary="walls", axis=axis, k_eff=0.0, n_nodes=n)
+    area = float(np.prod(np.delete(L, ax)))
+    length = float(x[top, ax].mean() - x[bottom, ax].mean()) if top.any() and bottom.any() else np.nan
+    res.area, res.length = area, length
+    ncomp, lab = _components(n, i, j)
+    has_b = np.bincount(lab[bottom], minlength=ncomp) > 0
+    has_t = np.bincount(lab[top], minlength=ncomp) > 0
+    deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+    span_comp = has_b & has_t & (np.bincount(lab, weights=(deg > 0).astype(float), minlength=ncomp) > 0)
+    keep = span_comp[lab] & (deg > 0)
+    res.n_rattlers, res.n_floating = _counts(n, i, j, keep)
+    res.n_components_dropped = int(np.sum(~span_comp & (np.bincount(lab, weights=(deg > 0).astype(float), minlength=ncomp) > 0)))
+    res.n_spanning = int(keep.sum())
+    temps = np.full(n, np.nan)
+    res.times["prune"] = time.perf_counter() - t0
+    if not keep.any():
+        res.note = "no spanning cluster: no conducting path joins the two boundaries; k_eff = 0"
+        res.k_planes = 0.0
+        res.temperatures = temps
+        return res
+    ek = keep[i] & keep[j]
+    i, j, H, l = i[ek], j[ek], H[ek], l[ek]
+    res.n_edges = int(i.size)
+    fixed = keep & (bottom | top)
+    free = keep & ~fixed
+    temps[keep & bottom] = t_cold
+    temps[keep & top] = t_hot
+    idx = np.full(n, -1)
+    idx[free] = np.arange(int(free.sum()))
+    nf = int(free.sum())
+    t1 = time.perf_counter()
+    if nf:
+        Lap = laplacian(n, i, j, H)
+        Lff = Lap[free][:, free]
+        rhs = -(Lap[free][:, fixed] @ temps[fixed])
+        info = solve(Lff, rhs, method=method, rtol=rtol)
+        temps[free] = info.x
+        res.residual, res.solver, res.iterations = info.residual, info.method, info.iterations
+        res.times["setup"] = info.setup_time
+        res.times["solve"] = info.solve_time
+    else:
+        res.solver = "none (no free node)"
+    res.times["assemble_solve"] = time.perf_counter() - t1
+    q = H * (temps[i] - temps[j])  # heat from i to j
+    # heat entering through the top set and leaving through the bottom set
+    q_in = np.sum(q[top[i] & ~top[j]]) - np.sum(q[top[j] & ~top[i]])
+    q_out = np.sum(q[~bottom[i] & bottom[j]]) - np.sum(q[bottom[i] & ~bottom[j]])
+    res.q_in, res.q_out = float(q_in), float(q_out)
+    res.flux_balance = float(abs(q_in - q_out) / max(abs(q_in), abs(q_out), 1e-300))
+    dT = t_hot - t_cold
+    Q = 0.5 * (q_in + q_out)
+    res.k_eff = float(Q * length / (area * dT))
+    res.temperatures = temps
+    # cross-sectional planes (Lee et al.): flux through the plane over the local gradient
+    zb, zt = x[bottom, ax].mean(), x[top, ax].mean()
+    zs = zb + (np.arange(n_planes) + 0.5) / n_planes * (zt - zb)
+    zi = x[i, ax]
+    zj = zi + l[:, ax]
+    lo_z, hi_z = np.minimum(zi, zj), np.maximum(zi, zj)
+    # heat flowing downwards (towards the cold bottom) along each edge
+    q_down = np.where(zj > zi, -q, q)
+    order = np.argsort(lo_z)
+    prof = np.full(n_planes, np.nan)
+    halfw = max(float(np.mean(2 * packing.radii[keep])), (zt - zb) / n_planes)
+    zk, tk = x[keep, ax], temps[keep]
+    sort_k = np.argsort(zk)
+    zk, tk = zk[sort_k], tk[sort_k]
+    for m, zm in enumerate(zs):  # 50 planes: a loop over planes, not over edges
+        cross = (lo_z < zm) & (hi_z >= zm)
+        qm = float(np.sum(q_down[cross]))
+        a_, b_ = np.searchsorted(zk, [zm - halfw, zm + halfw])
+        if b_ - a_ < 3:
+            continue
+        slope = np.polyfit(zk[a_:b_], tk[a_:b_], 1)[0]
+        if slope > 0:
+            prof[m] = qm / (area * slope)
+    del order
+    good = np.isfinite(prof) & (prof > 0)
+    res.plane_positions = zs
+    res.plane_conductivity = prof
+    res.k_planes = float(good.sum() / np.sum(1.0 / prof[good])) if good.any() else 0.0
+    res.times["total"] = time.perf_counter() - t0
+    return res
+
+
+def unwrap_offsets(n, i, j, l, labels):
+    """Positions of nodes relative to their component's root along a BFS tree.
+
+    Pointer jumping over the tree's parent array: O(N log depth), vectorised.
+
+    Returns
+    -------
+    u : (n, 3) array
+        Unwrapped position of each node relative to its component root, m.
+    """
+    ncomp = labels.max() + 1 if labels.size else 0
+    # a super-root joined to one representative per component gives one BFS for all
+    rep = np.full(ncomp, -1)
+    rep[labels[::-1]] = np.arange(n)[::-1]
+    sr = n
+    rows = np.concatenate([i, j, np.full(ncomp, sr), rep])
+    cols = np.concatenate([j, i, rep, np.full(ncomp, sr)])
+    g = sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(n + 1, n + 1))
+    _, pred = breadth_first_order(g, sr, directed=False, return_predecessors=True)
+    pred = pred[:n]
+    anc = np.where((pred < 0) | (pred == sr), np.arange(n), pred)
+    # displacement from parent to node along the connecting edge
+    key = np.minimum(i, j) * (n + 1) + np.maximum(i, j)
+    order = np.argsort(key)
+    skey = key[order]
+    child = np.arange(n)
+    has_parent = anc != child
+    pk = np.minimum(anc, child) * (n + 1) + np.maximum(anc, child)
+    pos = np.clip(np.searchsorted(skey, pk[has_parent]), 0, max(skey.size - 1, 0))
+    e = order[pos]
+    sign = np.where(i[e] == anc[has_parent], 1.0, -1.0)
+    off = np.zeros((n, 3))
+    off[has_parent] = sign[:, None] * l[e]
+    while True:
+        nxt = anc[anc]
+        if np.array_equal(nxt, anc):
+            break
+        off = off + off[anc]
+        anc = nxt
+    return off
+
+
+def wrapping_components(n, i, j, l, lengths):
+    """Labels and per-component winding: which components wrap around the periodic cell."""
+    ncomp, lab = _components(n, i, j)
+    u = unwrap_offsets(n, i, j, l, lab)
+    w = u[i] + l - u[j]
+    wound = np.any(np.abs(w) > 0.25 * np.asarray(lengths)[None, :], axis=1)
+    wraps = np.bincount(lab[i], weights=wound.astype(float), minlength=ncomp) > 0
+    return ncomp, lab, wraps
+
+
+def solve_periodic(packing, net, *, method="auto", rtol=1e-10):
+    """Periodic cell with imposed mean gradients along x, y, z: the full k tensor (eqs. M3-M4)."""
+    if not np.all(packing.periodic):
+        raise ConfigError("periodic boundary needs a packing periodic along x, y and z; "
+                          "use --boundary walls", field="boundary", value="periodic")
+    t0 = time.perf_counter()
+    n = packing.n_particles
+    i, j, H, l = net.i, net.j, net.H, net.branch
+    V = packing.volume
+    res = EtcResult(boundary="periodic", axis="xyz", k_eff=0.0, n_nodes=n,
+                    tensor=np.zeros((3, 3)))
+    ncomp, lab, wraps = wrapping_components(n, i, j, l, packing.box_lengths)
+    deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+    keep = wraps[lab] & (deg > 0)
+    res.n_rattlers, res.n_floating = _counts(n, i, j, keep)
+    res.n_spanning = int(keep.sum())
+    comp_nonempty = np.bincount(lab, weights=(deg > 0).astype(float), minlength=ncomp) > 0
+    res.n_components_dropped = int(np.sum(comp_nonempty & ~wraps))
+    res.times["prune"] = time.perf_counter() - t0
+    temps = np.full((n, 3), np.nan)
+    if not keep.any():
+        res.note = "no cluster wraps around the periodic cell; k_eff = 0"
+        res.k_planes = 0.0
+        res.temperatures = temps
+        return res
+    ek = keep[i] & keep[j]
+    i, j, H, l = i[ek], j[ek], H[ek], l[ek]
+    res.n_edges = int(i.size)
+    # rhs for unit gradients g = e_x, e_y, e_z: b_i = -sum_j H_ij g.l_ij
+    B = np.zeros((n, 3))
+    for a in range(3):
+        B[:, a] = (np.bincount(j, weights=H * l[:, a], minlength=n)
+                   - np.bincount(i, weights=H * l[:, a], minlength=n))
+    # one pinned node per kept component removes the constant null space
+    kept_comps = np.unique(lab[keep])
+    first = np.full(lab.max() + 1, -1)
+    kidx = np.flatnonzero(keep)
+    first[lab[kidx[::-1]]] = kidx[::-1]
+    pinned = np.zeros(n, bool)
+    pinned[first[kept_comps]] = True
+    free = keep & ~pinned
+    t1 = time.perf_counter()
+    Lap = laplacian(n, i, j, H)
+    info = solve(Lap[free][:, free], B[free], method=method, rtol=rtol)
+    t = np.zeros((n, 3))
+    t[free] = info.x
+    res.residual, res.solver, res.iterations = info.residual, info.method, info.iterations
+    res.times["setup"], res.times["solve"] = info.setup_time, info.solve_time
+    res.times["assemble_solve"] = time.perf_counter() - t1
+    K = np.zeros((3, 3))
+    for b in range(3):
+        q = H * (l[:, b] - (t[j, b] - t[i, b]))  # Q_c from i to j for g = e_b, |g| = 1 K/m
+        K[:, b] = (q[:, None] * l).sum(axis=0) / V
+    res.tensor = K
+    res.k_eff = float(np.trace(K) / 3.0)
+    res.temperatures = np.where(keep[:, None], t - packing.positions * 1.0, np.nan)
+    # the heat balance of every node: net inflow must vanish (a free check of the solve)
+    inflow = np.zeros(n)
+    q = H * (l[:, 2] - (t[j, 2] - t[i, 2]))
+    inflow -= np.bincount(i, weights=q, minlength=n)
+    inflow += np.bincount(j, weights=q, minlength=n)
+    scale = np.sum(np.abs(q)) + 1e-300
+    res.flux_balance = float(np.sum(np.abs(inflow[free])) / scale)
+    res.q_in = res.q_out = float(K[2, 2] * V / packing.box_lengths[2])
+    res.length, res.area = float(packing.box_lengths[2]), float(np.prod(packing.box_lengths[:2]))
+    res.times["total"] = time.perf_counter() - t0
+    return res
+
+
+def measure(packing, net, *, boundary="walls", axis="z", method="auto", rtol=1e-10, **kw):
+    """Dispatch to :func:`solve_walls` or :func:`solve_periodic`."""
+    if boundary == "walls":
+        return solve_walls(packing, net, axis=axis, method=method, rtol=rtol, **kw)
+    if boundary == "periodic":
+        return solve_periodic(packing, net, method=method, rtol=rtol)
+    raise ConfigError("boundary must be 'walls' or 'periodic'", field="boundary", value=boundary)

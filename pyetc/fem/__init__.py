@@ -1,0 +1,18 @@
+"""Continuum references for steady conduction in the solid union of spheres.
+
+:mod:`pyetc.fem.axisym`
+    axisymmetric P2 finite elements (gmsh + scikit-fem) for a periodic chain of
+    overlapping spheres, very fine near the contact neck;
+:mod:`pyetc.fem.voxel`
+    a finite-volume solve on a voxel grid of the solid indicator for 3D cells
+    (simple-cubic, BCC, FCC) and small periodic random packings;
+:mod:`pyetc.fem.richardson`
+    observed order and Richardson extrapolation of refinement studies;
+:mod:`pyetc.fem.compare`
+    network and parallel-column values for the same geometries, the pair laws
+    used for the comparison, and the chi fit of the Yun-Evans law.
+
+Pores are insulated exactly (solid-only conduction): the voxel solver keeps
+only solid voxels as unknowns.  Details and measured accuracy are in
+``docs/validation.md``.
+"""

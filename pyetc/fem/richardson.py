@@ -1,0 +1,102 @@
+"""Observed order of convergence and Richardson extrapolation of a refinement study."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ModelError
+
+
+@dataclass
+class RefinementStudy:
+    """Values of one quantity on successively refined discretisations.
+
+    Attributes
+    ----------
+    h : list of float
+        Discretisation size of each level (any unit, decreasing).
+    values : list of float
+        The quantity at each level.
+    order : float or None
+        Observed order p from the last three levels, None when the last three
+        differences do not decrease monotonically (no asymptotic range).
+    extrapolated : float
+        Richardson value v_n + (v_n - v_{n-1}) / (q^p - 1) with q the last
+        refinement ratio; equals the finest value when ``order`` is None.
+    error_estimate : float
+        |extrapolated - finest| (or |v_n - v_{n-1}| when ``order`` is None):
+        the estimated discretisation error of the finest value.
+    assumed_order : float or None
+        Order used when only two levels were given.
+    results : list
+        Per-level solver records (solver-specific).
+    """
+
+    h: list
+    values: list
+    order: float | None
+    extrapolated: float
+    error_estimate: float
+    assumed_order: float | None = None
+    results: list = field(default_factory=list)
+
+    @property
+    def finest(self):
+        return self.values[-1]
+
+    @property
+    def relative_error_estimate(self):
+        return self.error_estimate / abs(self.extrapolated)
+
+    def as_dict(self):
+        return {"h": list(map(float, self.h)), "values": list(map(float, self.values)),
+                "order": self.order, "extrapolated": float(self.extrapolated),
+                "error_estimate": float(self.error_estimate),
+                "relative_error_estimate": float(self.relative_error_estimate),
+                "assumed_order": self.assumed_order,
+                "results": [r.as_dict() if hasattr(r, "as_dict") else r for r in self.results]}
+
+
+def richardson(h, values, *, assumed_order=None):
+    """Observed order and Richardson extrapolation.
+
+    Parameters
+    ----------
+    h : sequence of float
+        Discretisation sizes, strictly decreasing.
+    values : sequence of float
+        The quantity on each level.
+    assumed_order : float, optional
+        Order to use with only two levels (required then).
+
+    Returns
+    -------
+    RefinementStudy
+    """
+    h = [float(x) for x in h]
+    v = [float(x) for x in values]
+    if len(h) != len(v) or len(h) < 2:
+        raise ModelError("a refinement study needs at least two levels of equal-length h and values")
+    if any(b >= a for a, b in zip(h, h[1:])):
+        raise ModelError(f"refinement sizes must decrease strictly, got {h}")
+    q = h[-2] / h[-1]
+    if len(h) == 2:
+        if assumed_order is None:
+            raise ModelError("two levels need an assumed order")
+        p = None
+        ext = v[-1] + (v[-1] - v[-2]) / (q ** assumed_order - 1.0)
+        return RefinementStudy(h, v, None, ext, abs(ext - v[-1]), assumed_order=assumed_order)
+    d1, d2 = v[-2] - v[-3], v[-1] - v[-2]
+    q1 = h[-3] / h[-2]
+    p = None
+    if d1 != 0 and d2 != 0 and np.sign(d1) == np.sign(d2) and abs(d2) < abs(d1):
+        # equal ratios give p = log(d1/d2)/log(q); unequal ones are rare here
+        # and the same formula with the mean ratio is adequate for an estimate
+        p = math.log(abs(d1 / d2)) / math.log(math.sqrt(q * q1))
+    if p is None:
+        return RefinementStudy(h, v, None, v[-1], abs(d2))
+    ext = v[-1] + d2 / (q ** p - 1.0)
+    return RefinementStudy(h, v, p, ext, abs(ext - v[-1]))

@@ -1,0 +1,159 @@
+"""Microstructure metrics of a packing (docs/network.md, section "Metrics").
+
+Coordination per material pair (direct contacts, and within the effective
+zone), contact-normal fabric tensor and its deviator, contact-angle
+distribution, porosity, conductive volume fraction V = (1 - n) F, and the
+spanning cluster of the conducting phase.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse.csgraph import connected_components
+import scipy.sparse as sp
+
+from .neighbors import find_pairs
+
+
+def pair_coordination(material, i, j, n_materials):
+    """Mean number of partners of material b per particle of material a, (M, M).
+
+    Z_ab = (number of a-b edge ends on a particles) / (number of a particles).
+    The total coordination of material a is the row sum.
+    """
+    counts = np.bincount(material, minlength=n_materials).astype(float)
+    z = np.zeros((n_materials, n_materials))
+    np.add.at(z, (material[i], material[j]), 1.0)
+    np.add.at(z, (material[j], material[i]), 1.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts[:, None] > 0, z / np.where(counts[:, None] > 0, counts[:, None], 1), 0.0)
+
+
+def fabric_tensor(branch):
+    """Contact-normal fabric tensor F = <n n> (trace 1) and its deviator norm.
+
+    The deviator norm sqrt(3/2 F':F') / tr F is 0 for an isotropic fabric.
+    """
+    b = np.asarray(branch, float)
+    if b.shape[0] == 0:
+        return np.full((3, 3), np.nan), float("nan")
+    nrm = b / np.linalg.norm(b, axis=1)[:, None]
+    F = nrm.T @ nrm / nrm.shape[0]
+    dev = F - np.eye(3) * np.trace(F) / 3
+    return F, float(np.sqrt(1.5 * np.sum(dev * dev)))
+
+
+def contact_angle_histogram(branch, axis=2, bins=18):
+    """Histogram of contact polar angles from ``axis`` against the isotropic expectation.
+
+    For isotropic normals |cos theta| is uniform on [0, 1], so the expected
+    count per bin of theta in [0, pi/2] is proportional to the difference of cos.
+
+    Returns
+    -------
+    edges : (bins+1,) angles in rad, counts : (bins,), expected : (bins,)
+    """
+    b = np.asarray(branch, float)
+    nrm = b / np.linalg.norm(b, axis=1)[:, None]
+    theta = np.arccos(np.clip(np.abs(nrm[:, axis]), 0, 1))
+    edges = np.linspace(0, np.pi / 2, bins + 1)
+    counts, _ = np.histogram(theta, edges)
+    expected = len(theta) * (np.cos(edges[:-1]) - np.cos(edges[1:]))
+    return edges, counts, expected
+
+
+def spanning_cluster(packing, conducting, axis=2, i=None, j=None):
+    """Largest cluster of conducting particles in direct contact and whether it spans.
+
+    Parameters
+    ----------
+    packing : Packing
+    conducting : (N,) bool
+        Mask of conducting particles.
+    axis : int
+        Axis along which spanning is tested (bottom to top band of one radius).
+
+    Returns
+    -------
+    dict
+        ``largest`` (particle count), ``spanning`` (bool), ``spanning_size``
+        (particles in clusters joining both boundaries).
+    """
+    if i is None:
+        c = packing.contacts
+        i, j = c.i[c.overlap > 0], c.j[c.overlap > 0]
+    n = packing.n_particles
+    m = conducting[i] & conducting[j]
+    x = packing.positions[:, axis]
+    L = packing.box_lengths[axis]
+    bvec = packing.minimum_image(packing.positions[j[m]] - packing.positions[i[m]])
+    # do not let contacts wrapping across the test axis join the boundaries
+    wrap = np.abs((x[j[m]] - x[i[m]]) - bvec[:, axis]) > 0.5 * L
+    ii, jj = i[m][~wrap], j[m][~wrap]
+    adj = sp.coo_matrix((np.ones(ii.size), (ii, jj)), shape=(n, n)).tocsr()
+    ncomp, lab = connected_components(adj, directed=False)
+    lab = np.where(conducting, lab, -1)
+    sizes = np.bincount(lab[lab >= 0], minlength=ncomp)
+    r = packing.radii
+    bottom = conducting & ((x - packing.box_lo[axis]) <= 2 * r)
+    top = conducting & ((packing.box_hi[axis] - x) <= 2 * r)
+    hb = np.zeros(ncomp, bool)
+    ht = np.zeros(ncomp, bool)
+    hb[lab[bottom]] = True
+    ht[lab[top]] = True
+    span = hb & ht
+    return {"largest": int(sizes.max()) if sizes.size else 0,
+            "spanning": bool(span.any()),
+            "spanning_size": int(sizes[span].sum()),
+            "n_conducting": int(conducting.sum())}
+
+
+def packing_metrics(packing, *, epsilon=0.5, conductive=None):
+    """All scalar metrics of a packing as a JSON-friendly dict.
+
+    Parameters
+    ----------
+    packing : Packing
+    epsilon : float
+        Effective-zone cutoff (fraction of R_ij) for the near-contact coordination.
+    conductive : str, optional
+        Name of the conducting material (default: highest ``conductivity``).
+    """
+    names = packing.material_names
+    nm = len(names)
+    k = packing.material_property("conductivity")
+    cmat = names.index(conductive) if conductive else int(np.nanargmax(k))
+    c = packing.contacts
+    touch = c.overlap > 0
+    ci, cj = c.i[touch], c.j[touch]
+    z_direct = pair_coordination(packing.material, ci, cj, nm)
+    i, j, b, ov = find_pairs(packing.positions, packing.radii, packing.box_lo, packing.box_hi,
+                             packing.periodic, rel_gap=epsilon)
+    z_zone = pair_coordination(packing.material, i, j, nm)
+    F, dev = fabric_tensor(c.branch[touch])
+    vol = 4 / 3 * np.pi * packing.radii ** 3
+    frac = float(vol[packing.material == cmat].sum() / vol.sum())
+    n = packing.porosity()
+    span = spanning_cluster(packing, packing.material == cmat, i=ci, j=cj)
+    counts = np.bincount(packing.material, minlength=nm)
+    out = {
+        "n_particles": packing.n_particles,
+        "n_contacts": int(touch.sum()),
+        "porosity": n,
+        "solid_fraction": 1 - n,
+        "coordination": packing.coordination(),
+        "coordination_zone": 2 * i.size / packing.n_particles,
+        "conductive_material": names[cmat],
+        "conductive_fraction": frac,
+        "conductive_volume_fraction": (1 - n) * frac,
+        "fabric": F.tolist(),
+        "fabric_deviator": dev,
+        "rattlers": int(np.sum(np.bincount(np.concatenate([ci, cj]), minlength=packing.n_particles) == 0)),
+        "spanning_cluster": span,
+        "counts": {names[a]: int(counts[a]) for a in range(nm)},
+    }
+    for a in range(nm):
+        for bb in range(nm):
+            out[f"Z_{names[a]}_{names[bb]}"] = float(z_direct[a, bb])
+            out[f"Zzone_{names[a]}_{names[bb]}"] = float(z_zone[a, bb])
+    return out

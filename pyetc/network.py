@@ -1,0 +1,197 @@
+"""Assemble the thermal conductance network of a packing (docs/network.md).
+
+Nodes are particles; edges are contacts (overlap > 0) and, for laws that use
+them, near-contacts with surface gap below epsilon R_ij.  Everything is
+vectorised over edges: no Python loop over particles or contacts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import laws
+from .errors import ConfigError
+from .neighbors import find_pairs
+
+
+@dataclass
+class Network:
+    """A conductance network.
+
+    Attributes
+    ----------
+    n : int
+        Number of nodes (particles).
+    i, j : (E,) int64
+        Edge end nodes, i < j.
+    H : (E,) float
+        Edge conductances, W/K (all > 0).
+    branch : (E, 3) float
+        Vector from node i to node j (minimum image), m.
+    overlap : (E,) float
+        r_i + r_j - d, m (negative for near-contacts).
+    a : (E,) float
+        Contact radius, m (0 for near-contacts).
+    params : dict
+        Law, radius choice, chi, epsilon, fluid conductivity, conductivities used.
+    """
+
+    n: int
+    i: np.ndarray
+    j: np.ndarray
+    H: np.ndarray
+    branch: np.ndarray
+    overlap: np.ndarray
+    a: np.ndarray
+    params: dict = field(default_factory=dict)
+
+    @property
+    def n_edges(self):
+        return int(self.i.size)
+
+    def laplacian(self):
+        """Weighted graph Laplacian L = D - W as CSR (n x n)."""
+        return laplacian(self.n, self.i, self.j, self.H)
+
+    def subset(self, mask):
+        """Edges selected by ``mask`` (nodes unchanged)."""
+        return Network(self.n, self.i[mask], self.j[mask], self.H[mask], self.branch[mask],
+                       self.overlap[mask], self.a[mask], dict(self.params))
+
+
+def laplacian(n, i, j, w):
+    """Graph Laplacian of an undirected weighted edge list (CSR)."""
+    deg = np.bincount(i, weights=w, minlength=n) + np.bincount(j, weights=w, minlength=n)
+    rows = np.concatenate([i, j, np.arange(n)])
+    cols = np.concatenate([j, i, np.arange(n)])
+    vals = np.concatenate([-w, -w, deg])
+    return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+
+
+def material_conductivities(packing, prop="conductivity", overrides=None):
+    """Per-material conductivity array, with ``overrides`` {name: k} applied."""
+    k = packing.material_property(prop)
+    names = packing.material_names
+    for name, v in (overrides or {}).items():
+        if name not in names:
+            raise ConfigError(f"no material named {name!r}; the packing has {names}",
+                              field="conductivity", value=name)
+        v = float(v)
+        if not (np.isfinite(v) and v >= 0):
+            raise ConfigError("conductivity must be finite and >= 0",
+                              field=f"conductivity.{name}", value=v)
+        k[names.index(name)] = v
+    bad = ~(np.isfinite(k) & (k >= 0))
+    if bad.any():
+        raise ConfigError(f"material has no usable {prop}", field=f"materials.{names[int(np.argmax(bad))]}",
+                          value=float(k[bad][0]))
+    return k
+
+
+def _engine_area(packing, i, j):
+    """Engine-reported contact area for pairs (i, j), NaN where the engine gave none."""
+    c = packing.contacts
+    n = packing.n_particles
+    out = np.full(i.size, np.nan)
+    if not len(c):
+        return out
+    ci, cj = np.minimum(c.i, c.j), np.maximum(c.i, c.j)
+    key_c = ci * n + cj
+    key = i * n + j
+    order = np.argsort(key_c)
+    pos = np.searchsorted(key_c[order], key)
+    pos = np.clip(pos, 0, key_c.size - 1)
+    hit = key_c[order][pos] == key
+    out[hit] = c.area[order][pos[hit]]
+    return out
+
+
+def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPSILON,
+                  chi=None, fluid_conductivity=laws.AIR_CONDUCTIVITY, conductivity=None,
+                  insulator_ratio=1e-9):
+    """Build the conductance network of ``packing`` with a named law.
+
+    Parameters
+    ----------
+    packing : Packing
+    law : {'bob', 'yun-evans', 'liggghts', 'electrical'}
+    radius : {'hertz', 'lens', 'engine'}, optional
+        Contact radius choice; the law's default when None.
+    epsilon : float
+        Effective-zone cutoff of near-contacts, as a fraction of R_ij (yun-evans).
+    chi : dict, optional
+        chi overrides by material pair (``{"glass-rubber": 0.5}``, ``{"*": 0.8}``).
+    fluid_conductivity : float
+        Interstitial fluid conductivity k_f, W/(m K); 0 for vacuum (yun-evans).
+    conductivity : dict, optional
+        Per-material conductivity overrides {name: k}; k = 0 makes a material adiabatic.
+    insulator_ratio : float
+        ``electrical`` only: materials below this fraction of the best conductor are
+        insulators and carry nothing.
+
+    Returns
+    -------
+    Network
+    """
+    info = laws.law_info(law)
+    radius = radius or info.default_radius
+    if radius not in laws.RADIUS_CHOICES:
+        raise ConfigError(f"unknown contact radius; choose one of {list(laws.RADIUS_CHOICES)}",
+                          field="radius", value=radius)
+    if not (np.isfinite(epsilon) and epsilon >= 0):
+        raise ConfigError("epsilon must be >= 0", field="epsilon", value=epsilon)
+    if not (np.isfinite(fluid_conductivity) and fluid_conductivity >= 0):
+        raise ConfigError("fluid conductivity must be >= 0", field="fluid_conductivity",
+                          value=fluid_conductivity)
+    kmat = material_conductivities(packing, info.property, conductivity)
+    if law == "electrical":
+        kmat = np.where(kmat >= insulator_ratio * kmat.max(), kmat, 0.0)
+    rel_gap = epsilon if info.near_contacts else 0.0
+    i, j, branch, overlap = find_pairs(packing.positions, packing.radii, packing.box_lo,
+                                       packing.box_hi, packing.periodic, rel_gap=rel_gap)
+    ri, rj = packing.radii[i], packing.radii[j]
+    mi, mj = packing.material[i], packing.material[j]
+    ki, kj = kmat[mi], kmat[mj]
+    d = np.linalg.norm(branch, axis=1)
+    if radius == "hertz":
+        a = laws.hertz_radius(ri, rj, overlap)
+    elif radius == "lens":
+        a = laws.lens_radius(ri, rj, d)
+    else:
+        area = _engine_area(packing, i, j)
+        missing = (overlap > 0) & ~np.isfinite(area)
+        if missing.any():
+            raise ConfigError("the packing has no engine contact area for "
+                              f"{int(missing.sum())} contacts; use --radius hertz or lens",
+                              field="radius", value="engine")
+        a = np.where(overlap > 0, laws.engine_radius(np.nan_to_num(area)), 0.0)
+    chim = laws.chi_matrix(packing.materials, chi)
+    if law == "bob":
+        H = laws.bob(a, ki, kj)
+    elif law == "liggghts":
+        a_l = a if radius != "hertz" else laws.lens_radius(ri, rj, d)
+        H = laws.liggghts(a_l, ki, kj)
+    elif law == "electrical":
+        H = laws.electrical(a, ki, kj)
+    else:
+        H = laws.yun_evans(ri, rj, ki, kj, a, -overlap, chi=chim[mi, mj], kf=fluid_conductivity)
+    keep = H > 0
+    params = {
+        "law": law,
+        "radius": radius,
+        "epsilon": float(epsilon) if info.near_contacts else 0.0,
+        "fluid_conductivity": float(fluid_conductivity) if law == "yun-evans" else 0.0,
+        "chi": {f"{a_}-{b_}": float(chim[x, y]) for x, a_ in enumerate(packing.material_names)
+                for y, b_ in enumerate(packing.material_names) if x <= y} if law == "yun-evans" else {},
+        "conductivity": {n: float(v) for n, v in zip(packing.material_names, kmat)},
+        "conducting_property": info.property,
+        "n_pairs_found": int(i.size),
+        "n_contacts": int(np.sum(overlap > 0)),
+        "n_near_contacts": int(np.sum(overlap <= 0)),
+        "n_zero_edges": int(np.sum(~keep)),
+    }
+    return Network(packing.n_particles, i[keep], j[keep], H[keep], branch[keep], overlap[keep],
+                   a[keep], params)

@@ -1,0 +1,114 @@
+"""Plain particle tables: ``x y z r [material]``, whitespace or CSV, from any source.
+
+Lines starting with ``#`` are comments; a first line whose fields are not all
+numbers (besides the material) is a header.  Contacts are derived from the
+geometry (:func:`pyetc.neighbors.contacts_from_geometry`).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..errors import DumpFormatError, SceneError
+from ..materials import PRESETS, resolve_material
+from ..neighbors import contacts_from_geometry
+from ..packing import Packing
+
+#: Short names accepted for presets in a material column.
+ALIASES = {"glass": "glass-bead", "chrome": "chrome-ball", "steel": "chrome-ball"}
+
+
+def _material_record(name, materials, path):
+    if materials and name in materials:
+        return resolve_material(name, materials[name], source=path)
+    preset = ALIASES.get(name, name)
+    if preset in PRESETS:
+        return resolve_material(name, {"preset": preset}, source=path)
+    raise SceneError(f"unknown material; use a preset name {sorted(PRESETS)} or give its "
+                     "properties with --materials", source=path, field="material", value=name)
+
+
+def read_table(path, *, material=None, materials=None, box=None, periodic=False):
+    """Read a particle table into a :class:`Packing`.
+
+    Parameters
+    ----------
+    path : path
+        Whitespace- or comma-separated file with columns x y z r [material] (m).
+    material : str, optional
+        Material of every particle, for a table without a material column.
+    materials : dict, optional
+        Material records {name: {preset: ...} or explicit fields}.
+    box : sequence of 6 floats, optional
+        xlo xhi ylo yhi zlo zhi in m; default the particles' bounding box.
+    periodic : bool
+        Treat the box as periodic (needs ``box``).
+    """
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise DumpFormatError("no such file", path=path)
+    rows = []
+    with open(path) as fh:
+        for lineno, line in enumerate(fh, 1):
+            s = line.split("#", 1)[0].strip()
+            if not s:
+                continue
+            parts = [p for p in s.replace(",", " ").replace(";", " ").split()]
+            rows.append((lineno, parts))
+    if not rows:
+        raise DumpFormatError("the table has no particle rows", path=path)
+
+    def numeric(tok):
+        try:
+            float(tok)
+            return True
+        except ValueError:
+            return False
+
+    if not all(numeric(t) for t in rows[0][1][:4]):
+        rows = rows[1:]  # header
+    if not rows:
+        raise DumpFormatError("the table has a header but no particle rows", path=path)
+    ncol = len(rows[0][1])
+    if ncol < 4:
+        raise DumpFormatError(f"line {rows[0][0]}: {ncol} columns, need x y z r [material]", path=path)
+    for lineno, parts in rows:
+        if len(parts) != ncol:
+            raise DumpFormatError(f"line {lineno}: {len(parts)} columns, expected {ncol} "
+                                  "(truncated or ragged table)", path=path)
+    try:
+        xyzr = np.array([[float(t) for t in p[:4]] for _, p in rows])
+    except ValueError as exc:
+        raise DumpFormatError(f"non-numeric coordinate or radius ({exc})", path=path) from None
+    if ncol >= 5:
+        names = [p[4] for _, p in rows]
+        if material is not None:
+            names = [material] * len(rows)
+    else:
+        if material is None:
+            raise SceneError("the table has no material column; give --material NAME",
+                             source=path, field="material")
+        names = [material] * len(rows)
+    uniq = list(dict.fromkeys(names))
+    mats = [(u, _material_record(u, materials, path)) for u in uniq]
+    mat_idx = np.array([uniq.index(n) for n in names])
+    pos, r = xyzr[:, :3], xyzr[:, 3]
+    if box is None:
+        if periodic:
+            raise SceneError("a periodic table needs --box", source=path, field="box")
+        lo = (pos - r[:, None]).min(axis=0)
+        hi = (pos + r[:, None]).max(axis=0)
+    else:
+        b = np.asarray(box, float).reshape(3, 2)
+        lo, hi = b[:, 0], b[:, 1]
+        if not np.all(hi > lo):
+            raise SceneError("box needs xlo < xhi, ylo < yhi, zlo < zhi", source=path,
+                             field="box", value=list(map(float, box)))
+    p = Packing(pos, r, mat_idx, mats, lo, hi, [periodic] * 3)
+    p.validate(source=path)
+    p.contacts = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)
+    p.attrs.update({"engine": "table", "engine_version": "", "source_file": os.path.abspath(path),
+                    "template_hash": "", "seed": -1})
+    return p

@@ -1,0 +1,183 @@
+"""Sparse solvers for symmetric positive definite network systems (docs/solvers.md).
+
+``solve(A, b, method=...)`` solves A x = b for one or several right-hand sides
+with a named, swappable method:
+
+``direct``
+    sparse LU (SuperLU, minimum-degree ordering on A + A^T); exact, for small systems;
+``amg``
+    conjugate gradients preconditioned by classical (Ruge-Stueben) algebraic
+    multigrid from pyamg; robust to conductivity contrasts of 1e6 and more;
+``jacobi``
+    conjugate gradients with a diagonal preconditioner (cheap, contrast-sensitive);
+``gauss-seidel``
+    the classic network-model relaxation: sweeps until the largest temperature
+    change falls below ``rtol`` times the temperature range (kept for comparison);
+``auto``
+    ``direct`` up to :data:`DIRECT_LIMIT` unknowns, ``amg`` above.
+
+Every method returns the relative residual ||b - A x|| / ||b||; an iterative
+method that misses its tolerance raises :class:`~pyetc.errors.SolverError`.
+The system is symmetrically scaled by its diagonal first (D^-1/2 A D^-1/2),
+which makes the conditioning independent of the overall conductivity scale.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .errors import ConfigError, SolverError
+
+METHODS = ("auto", "direct", "amg", "jacobi", "gauss-seidel")
+#: ``auto`` uses the direct solver up to this many unknowns.
+DIRECT_LIMIT = 20000
+#: Residual above which even a direct solve is reported as failed.
+DIRECT_RESIDUAL_LIMIT = 1e-8
+
+
+@dataclass
+class SolveInfo:
+    """Solution and diagnostics of one solve."""
+
+    x: np.ndarray
+    method: str
+    residual: float
+    iterations: int
+    setup_time: float
+    solve_time: float
+
+
+def _threadlimit():
+    try:
+        from threadpoolctl import threadpool_limits
+
+        # BLAS threads fight over 2 cores inside iterative solvers (docs/solvers.md)
+        return threadpool_limits(limits=1, user_api="blas")
+    except Exception:  # pragma: no cover - threadpoolctl missing
+        import contextlib
+
+        return contextlib.nullcontext()
+
+
+def _relres(A, x, b):
+    r = b - A @ x
+    nb = np.linalg.norm(b, axis=0)
+    nb = np.where(nb > 0, nb, 1.0)
+    return float(np.max(np.linalg.norm(r, axis=0) / nb))
+
+
+def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None):
+    """Solve the SPD system A x = b.
+
+    Parameters
+    ----------
+    A : sparse matrix (n, n)
+        Symmetric positive definite (a Dirichlet-reduced Laplacian).
+    b : array (n,) or (n, k)
+    method : str
+        One of :data:`METHODS`.
+    rtol : float
+        Relative residual target of iterative methods.
+    maxiter : int, optional
+        Iteration limit (default: 2000 for CG methods, 200000 sweeps for Gauss-Seidel).
+
+    Returns
+    -------
+    SolveInfo
+    """
+    if method not in METHODS:
+        raise ConfigError(f"unknown solver; choose one of {list(METHODS)}", field="solver", value=method)
+    A = sp.csr_matrix(A)
+    b = np.asarray(b, float)
+    single = b.ndim == 1
+    B = b.reshape(A.shape[0], -1)
+    n = A.shape[0]
+    if n == 0:
+        return SolveInfo(np.zeros_like(b), method, 0.0, 0, 0.0, 0.0)
+    if method == "auto":
+        method = "direct" if n <= DIRECT_LIMIT else "amg"
+    d = A.diagonal()
+    if np.any(~(d > 0)) or not np.all(np.isfinite(d)):
+        raise SolverError("system has a zero or non-finite diagonal entry: a node without "
+                          "conducting edges reached the solver (prune first)")
+    s = 1.0 / np.sqrt(d)
+    S = sp.diags(s)
+    As = (S @ A @ S).tocsr()
+    Bs = B * s[:, None]
+    t0 = time.perf_counter()
+    iters = 0
+    if method == "direct":
+        try:
+            lu = spla.splu(As.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                           options={"SymmetricMode": True})
+        except RuntimeError as exc:
+            raise SolverError(f"direct factorisation failed: {exc}") from exc
+        t1 = time.perf_counter()
+        Y = lu.solve(Bs)
+        # one step of iterative refinement recovers the digits lost to
+        # conductivity contrasts of 1e8 without pivoting
+        Y += lu.solve(Bs - As @ Y)
+    elif method == "gauss-seidel":
+        from pyamg.relaxation.relaxation import gauss_seidel
+
+        t1 = time.perf_counter()
+        Y = np.zeros_like(Bs) if x0 is None else (np.asarray(x0, float).reshape(Bs.shape) / s[:, None])
+        maxit = maxiter or 200000
+        for col in range(Bs.shape[1]):
+            y = np.ascontiguousarray(Y[:, col])
+            rhs = np.ascontiguousarray(Bs[:, col])
+            scale = None
+            for it in range(1, maxit + 1):
+                prev = y.copy()
+                gauss_seidel(As, y, rhs, iterations=1, sweep="symmetric")
+                # relaxation's own stopping test, on the physical (unscaled) values
+                change = np.max(np.abs((y - prev) * s))
+                if scale is None:
+                    scale = max(np.ptp(y * s), 1e-300)
+                if change <= rtol * scale:
+                    break
+            else:
+                raise SolverError(f"Gauss-Seidel did not converge in {maxit} sweeps "
+                                  f"(last change {change:.3g})")
+            iters = max(iters, it)
+            Y[:, col] = y
+    else:
+        maxit = maxiter or 2000
+        if method == "amg":
+            import pyamg
+
+            ml = pyamg.ruge_stuben_solver(As, max_coarse=500)
+            M = ml.aspreconditioner(cycle="V")
+        else:
+            M = None  # the symmetric scaling already is the Jacobi preconditioner
+        t1 = time.perf_counter()
+        Y = np.zeros_like(Bs)
+        with _threadlimit():
+            for col in range(Bs.shape[1]):
+                count = [0]
+
+                def cb(_xk, count=count):
+                    count[0] += 1
+
+                guess = None if x0 is None else np.asarray(x0, float).reshape(Bs.shape)[:, col] / s
+                y, info = spla.cg(As, Bs[:, col], x0=guess, rtol=rtol, atol=0.0, maxiter=maxit,
+                                  M=M, callback=cb)
+                if info != 0:
+                    rr = _relres(As, y, Bs[:, col])
+                    raise SolverError(f"CG ({method}) did not converge in {maxit} iterations "
+                                      f"(relative residual {rr:.3g}, target {rtol:g})")
+                iters = max(iters, count[0])
+                Y[:, col] = y
+    t2 = time.perf_counter()
+    X = Y * s[:, None]
+    # residual of the diagonally scaled system: independent of the conductivity scale
+    res = _relres(As, Y, Bs)
+    limit = max(DIRECT_RESIDUAL_LIMIT, 100 * rtol) if method == "direct" else max(1e3 * rtol, 1e-6)
+    if not np.all(np.isfinite(X)) or res > limit:
+        raise SolverError(f"{method} solve failed: relative residual {res:.3g}")
+    return SolveInfo(X[:, 0] if single else X, method, res, iters, t1 - t0, t2 - t1)

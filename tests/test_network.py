@@ -1,0 +1,241 @@
+"""Exact checks of the network model (physics spec section 7, docs/network.md)."""
+
+import numpy as np
+import pytest
+
+from pyetc import laws, synthetic
+from pyetc.errors import ConfigError, PackingError, SolverError
+from pyetc.etc import measure, solve_periodic, solve_walls
+from pyetc.network import build_network
+from pyetc.packing import Contacts, Packing
+from pyetc.solvers import solve
+import scipy.sparse as sp
+
+R = 1e-3
+DELTA = 1e-6
+SOLVERS = ["direct", "amg", "jacobi"]
+
+
+def sc_expected(k=1.0, r=R, delta=DELTA):
+    """bob on a simple-cubic lattice: k_eff = H / s with H = 2 k a_H, s = 2 r - delta."""
+    a = np.sqrt(0.5 * r * delta)
+    return 2 * k * a / (2 * r - delta)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_simple_cubic_walls_exact(solver):
+    p = synthetic.simple_cubic(6, periodic=False, k=2.0)
+    res = solve_walls(p, build_network(p, "bob"), method=solver, rtol=1e-12)
+    exp = sc_expected(2.0)
+    assert res.k_eff == pytest.approx(exp, rel=1e-10)
+    assert res.k_planes == pytest.approx(exp, rel=1e-10)
+    assert res.flux_balance < 1e-10
+    # k a / r in the limit of vanishing overlap
+    a = np.sqrt(0.5 * R * DELTA)
+    assert res.k_eff == pytest.approx(2.0 * a / R, rel=DELTA / R)
+
+
+def test_simple_cubic_periodic_tensor_exact():
+    p = synthetic.simple_cubic(5, periodic=True, k=3.0)
+    res = solve_periodic(p, build_network(p, "bob"))
+    np.testing.assert_allclose(res.tensor, np.eye(3) * sc_expected(3.0), rtol=1e-10,
+                               atol=1e-12 * sc_expected(3.0))
+    assert res.n_spanning == p.n_particles
+
+
+@pytest.mark.parametrize("n", [2, 3, 10, 40])
+def test_series_chain(n):
+    p = synthetic.chain(np.full(n, R), overlap=DELTA, k=1.5)
+    net = build_network(p, "bob")
+    res = solve_walls(p, net, t_hot=3.0, t_cold=1.0)
+    H = laws.bob(np.sqrt(0.5 * R * DELTA), 1.5, 1.5)
+    G = (res.q_in / 2.0)
+    assert G == pytest.approx(H / (n - 1), rel=1e-12)
+
+
+def test_bidisperse_chain_size_ratios():
+    # size ratios 0.25 and 4: a chain alternating r and 4 r is still a series sum
+    radii = np.array([R, 4 * R, R, 4 * R, R, 0.25 * R, R])
+    p = synthetic.chain(radii, overlap=DELTA)
+    # band 1: only the end spheres, which touch the boundaries, are fixed
+    res = solve_walls(p, build_network(p, "bob"), band=1.0)
+    ri, rj = radii[:-1], radii[1:]
+    H = laws.bob(laws.hertz_radius(ri, rj, DELTA), 1.0, 1.0)
+    G = 1.0 / np.sum(1.0 / H)
+    assert res.q_in / 4.0 == pytest.approx(G, rel=1e-12)
+
+
+@pytest.mark.parametrize("contrast", [1e-8, 1e-3, 1.0, 1e3, 1e8])
+@pytest.mark.parametrize("solver", ["direct", "amg"])
+def test_layered_lattice_series_parallel(contrast, solver):
+    k1, k2 = 1.0, contrast
+    p = synthetic.simple_cubic((4, 4, 6), periodic=True, layers=(k1, k2))
+    res = solve_periodic(p, build_network(p, "bob"), method=solver, rtol=1e-12)
+    base = sc_expected(1.0)
+    parallel = base * 0.5 * (k1 + k2)
+    series = base * 2 * k1 * k2 / (k1 + k2)
+    assert res.tensor[0, 0] == pytest.approx(parallel, rel=1e-8)
+    assert res.tensor[1, 1] == pytest.approx(parallel, rel=1e-8)
+    assert res.tensor[2, 2] == pytest.approx(series, rel=1e-8)
+    # walls across the layers give the series mean too
+    pw = synthetic.simple_cubic((4, 4, 6), periodic=False, layers=(k1, k2))
+    rw = solve_walls(pw, build_network(pw, "bob"), method=solver, rtol=1e-12)
+    assert np.isfinite(rw.k_eff) and rw.flux_balance < 1e-6
+
+
+def test_scaling_all_conductivities():
+    p = synthetic.jittered_packing(6, seed=3)
+    base = solve_periodic(p, build_network(p, "bob")).tensor
+    for s in (1e-6, 7.0, 1e6):
+        net = build_network(p, "bob", conductivity={"glass": s})
+        np.testing.assert_allclose(solve_periodic(p, net).tensor, s * base, rtol=1e-9,
+                                   atol=1e-12 * s * np.abs(base).max())
+
+
+def test_translation_and_rotation_invariance():
+    p = synthetic.jittered_packing(6, seed=5, jitter=0.15)
+    K = solve_periodic(p, build_network(p, "bob")).tensor
+    assert np.allclose(K, K.T, rtol=1e-8, atol=1e-10 * np.abs(K).max())
+    # translate and wrap
+    shift = np.array([0.37, -1.91, 2.2]) * R
+    L = p.box_lengths
+    pt = Packing(np.mod(p.positions + shift, L), p.radii, p.material, p.materials, p.box_lo,
+                 p.box_hi, p.periodic)
+    Kt = solve_periodic(pt, build_network(pt, "bob")).tensor
+    np.testing.assert_allclose(Kt, K, rtol=1e-9, atol=1e-12 * np.abs(K).max())
+    # rotate by 90 degrees about z: (x, y, z) -> (-y, x, z), a symmetry of the cubic cell
+    Rz = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]], float)
+    pr = Packing(np.mod(p.positions @ Rz.T, L), p.radii, p.material, p.materials, p.box_lo,
+                 p.box_hi, p.periodic)
+    Kr = solve_periodic(pr, build_network(pr, "bob")).tensor
+    np.testing.assert_allclose(Kr, Rz @ K @ Rz.T, rtol=1e-9, atol=1e-12 * np.abs(K).max())
+
+
+@pytest.mark.parametrize("law", ["bob", "yun-evans", "liggghts"])
+def test_flux_balance_and_solvers_agree(law):
+    p = synthetic.jittered_packing(7, seed=11, periodic=False)
+    net = build_network(p, law)
+    ks = []
+    for solver in ("direct", "amg", "jacobi", "gauss-seidel"):
+        r = solve_walls(p, net, method=solver, rtol=1e-12)
+        assert r.flux_balance < 1e-6
+        ks.append(r.k_eff)
+    np.testing.assert_allclose(ks, ks[0], rtol=1e-6)
+
+
+def test_network_below_affine_estimate():
+    p = synthetic.jittered_packing(7, seed=2, jitter=0.12)
+    net = build_network(p, "bob")
+    K = solve_periodic(p, net).tensor
+    affine = (net.H[:, None, None] * net.branch[:, :, None] * net.branch[:, None, :]).sum(0) / p.volume
+    assert np.all(np.diag(K) <= np.diag(affine) * (1 + 1e-12))
+    assert np.all(np.diag(K) > 0.5 * np.diag(affine))
+
+
+def test_no_spanning_cluster_gives_zero():
+    # two halves of a lattice separated by a gap along z
+    p = synthetic.simple_cubic((3, 3, 6), periodic=False)
+    pos = p.positions.copy()
+    pos[pos[:, 2] > 3 * 2 * R - 1e-9, 2] += 0.5 * R
+    q = Packing(pos, p.radii, p.material, p.materials, p.box_lo, p.box_hi + [0, 0, 0.5 * R],
+                p.periodic)
+    res = solve_walls(q, build_network(q, "bob"))
+    assert res.k_eff == 0.0 and res.k_planes == 0.0
+    assert "no spanning" in res.note
+    assert res.n_spanning == 0
+    # periodic: isolated particles only
+    iso = synthetic.simple_cubic(3, overlap=-0.1 * R, periodic=True)
+    rp = solve_periodic(iso, build_network(iso, "bob"))
+    assert rp.k_eff == 0.0 and np.all(rp.tensor == 0) and rp.note
+
+
+def test_percolation_just_above_and_below():
+    # a chain with one link just touching / just open
+    for ov, conducts in ((1e-12 * R, True), (-1e-12 * R, False)):
+        radii = np.full(5, R)
+        p = synthetic.chain(radii, overlap=DELTA)
+        pos = p.positions.copy()
+        pos[3:, 2] += DELTA - ov  # the 3rd link now overlaps by ov
+        q = Packing(pos, radii, p.material, p.materials, p.box_lo, p.box_hi + [0, 0, DELTA - ov],
+                    p.periodic)
+        res = solve_walls(q, build_network(q, "bob"))
+        assert np.isfinite(res.k_eff)
+        assert (res.k_eff > 0) == conducts
+
+
+def test_tiny_overlaps_are_finite():
+    p = synthetic.simple_cubic(4, overlap=1e-12 * R, periodic=True)
+    res = solve_periodic(p, build_network(p, "bob"))
+    # positions of ~1e-2 m resolve overlaps to ~1e-18 m, i.e. 1e-3 of this overlap;
+    # a ~ sqrt(delta) halves that relative error
+    assert np.isfinite(res.k_eff) and res.residual < 1e-8
+    assert res.k_eff == pytest.approx(sc_expected(1.0, delta=1e-12 * R), rel=2e-3)
+
+
+def test_zero_conductivity_material_and_rattlers():
+    p = synthetic.simple_cubic((4, 4, 6), periodic=True, layers=(1.0, 0.0))
+    net = build_network(p, "bob")
+    res = solve_periodic(p, net)
+    base = sc_expected(1.0)
+    # the k = 0 layers cut every z path; the in-plane layers still conduct
+    assert res.tensor[2, 2] == 0.0
+    assert res.tensor[0, 0] == pytest.approx(0.5 * base, rel=1e-9)
+    assert res.n_rattlers == p.n_particles // 2
+    # Yun-Evans with air: an adiabatic particle still kills its edges
+    rw = solve_walls(p, build_network(p, "yun-evans"), axis="z")
+    assert rw.k_eff == 0.0 and rw.note
+
+
+def test_many_rattlers_are_dropped_and_counted():
+    p = synthetic.simple_cubic((3, 3, 5), periodic=False)
+    rng = np.random.default_rng(0)
+    extra = rng.uniform(0.1, 0.9, (200, 3)) * p.box_lengths + p.box_lo
+    # tiny particles in the pores touch nothing
+    extra = extra[np.min(np.linalg.norm(extra[:, None] - p.positions[None], axis=2), axis=1) > 1.3 * R]
+    pos = np.vstack([p.positions, extra])
+    rad = np.concatenate([p.radii, np.full(len(extra), 0.05 * R)])
+    q = Packing(pos, rad, np.zeros(len(rad), int), p.materials, p.box_lo, p.box_hi, p.periodic)
+    ref = solve_walls(p, build_network(p, "bob"))
+    res = solve_walls(q, build_network(q, "bob"), method="jacobi")
+    assert res.n_rattlers >= len(extra) - 5
+    assert res.k_eff == pytest.approx(ref.k_eff, rel=1e-9)
+
+
+def test_bad_inputs():
+    mats = synthetic.simple_cubic(3).materials
+    good = dict(positions=np.zeros((2, 3)) + [[0, 0, 0], [1e-3, 0, 0]], radii=[5e-4, 5e-4],
+                material=[0, 0], materials=mats, box_lo=[-1e-3] * 3, box_hi=[2e-3] * 3,
+                periodic=False)
+    with pytest.raises(PackingError, match="radius"):
+        Packing(**{**good, "radii": [np.nan, 5e-4]}).validate()
+    with pytest.raises(PackingError, match="radius"):
+        Packing(**{**good, "radii": [-1e-4, 5e-4]}).validate()
+    with pytest.raises(PackingError, match="duplicate"):
+        Packing(**good, ids=[7, 7]).validate()
+    with pytest.raises(PackingError, match="empty"):
+        Packing(**{**good, "positions": np.zeros((0, 3)), "radii": [], "material": []}).validate()
+    bad_c = Contacts([0], [5], [1e-6], [[1e-3, 0, 0]])
+    with pytest.raises(PackingError, match="does not exist"):
+        Packing(**good, contacts=bad_c).validate()
+    p = synthetic.simple_cubic(3)
+    with pytest.raises(ConfigError, match="law"):
+        build_network(p, "nonsense")
+    with pytest.raises(ConfigError, match="conductivity"):
+        build_network(p, "bob", conductivity={"glass": -1})
+    with pytest.raises(ConfigError, match="no material"):
+        build_network(p, "bob", conductivity={"steel": 1})
+    with pytest.raises(ConfigError, match="boundary"):
+        measure(p, build_network(p, "bob"), boundary="sideways")
+
+
+def test_solver_nonconvergence_is_an_error():
+    # 12^3 unknowns: more than AMG's coarsest level, so it must iterate
+    p = synthetic.simple_cubic(12, periodic=True)
+    A = build_network(p, "bob").laplacian()[1:, 1:]
+    b = np.random.default_rng(0).normal(size=A.shape[0])
+    for method in ("amg", "jacobi", "gauss-seidel"):
+        with pytest.raises(SolverError, match="did not converge"):
+            solve(A, b, method=method, rtol=1e-14, maxiter=2)
+    # an unpruned isolated node is refused, not turned into NaN
+    with pytest.raises(SolverError, match="diagonal"):
+        solve(sp.csr_matrix((3, 3)), np.ones(3), method="direct")
