@@ -35,7 +35,7 @@ from .errors import ConfigError, SolverError
 
 METHODS = ("auto", "direct", "amg", "jacobi", "gauss-seidel")
 #: ``auto`` uses the direct solver up to this many unknowns.
-DIRECT_LIMIT = 20000
+DIRECT_LIMIT = 3000
 #: Residual above which even a direct solve is reported as failed.
 DIRECT_RESIDUAL_LIMIT = 1e-8
 

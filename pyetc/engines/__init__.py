@@ -4,6 +4,8 @@ A driver module (``liggghts.py``, ``yade.py``) provides:
 
 ``ENGINE``
     its name;
+``DECK``
+    the file name of the rendered deck inside the run directory;
 ``version() -> str``
     the engine's version string;
 ``render(scene, outdir) -> pathlib.Path``
@@ -83,11 +85,75 @@ def check_packing(packing, scene, *, log_path=None):
             log=log_path, engine=scene.engine)
 
 
+RUN_INFO = "pyetc-run.json"
+
+
+def run_deck(scene, workdir, *, np_=1, timeout=None, log_path):
+    """Run an already rendered deck in ``workdir``; record the run facts in ``pyetc-run.json``."""
+    drv = driver(scene.engine)
+    timeout = float(timeout or scene.engine_options["timeout"])
+    info = drv.run(scene, Path(workdir), np=np_, timeout=timeout, log_path=log_path)
+    info = {k: v for k, v in info.items() if k != "markers"}
+    info["mpi_ranks"] = int(np_)
+    (Path(workdir) / RUN_INFO).write_text(json.dumps(info, default=str))
+    return info
+
+
+def finalize(scene, workdir, output, *, log_path=None, t_start=None):
+    """Import a finished run, check it against the scene, add provenance, write ``output``.
+
+    Raises
+    ------
+    LostParticlesError, NoEquilibriumError
+        When the run lost particles or missed the target state; no output is written.
+    """
+    from ..errors import LostParticlesError
+
+    drv = driver(scene.engine)
+    workdir = Path(workdir)
+    info = {}
+    if (workdir / RUN_INFO).exists():
+        info = json.loads((workdir / RUN_INFO).read_text())
+    packing = drv.read_output(workdir, scene=scene)
+    if packing.n_particles != int(scene.counts().sum()):
+        raise LostParticlesError(
+            f"{packing.n_particles} particles in the output, {int(scene.counts().sum())} requested",
+            log=log_path, engine=scene.engine)
+    check_packing(packing, scene, log_path=log_path)
+    deck = workdir / drv.DECK
+    packing.attrs.update(scene.summary())
+    packing.attrs.update({
+        "engine": scene.engine,
+        "engine_version": drv.version(),
+        "template_hash": template_hash(scene.engine),
+        "deck": deck.read_text() if deck.exists() else "",
+        "scene": scene.to_yaml(),
+        "scene_digest": scene.digest(),
+        "pyetc_version": __version__,
+        "mpi_ranks": int(info.get("mpi_ranks", 1)),
+        "timestep": scene.timestep(),
+        "engine_wall_time": float(info.get("wall", np.nan)),
+        "steps": int(info.get("steps", -1) or -1),
+        "max_overlap_fraction": overlap_fraction(packing),
+        "run_info": json.dumps(info, default=str),
+    })
+    if t_start is not None:
+        packing.attrs["wall_time"] = time.monotonic() - t_start
+    else:
+        packing.attrs["wall_time"] = float(info.get("wall", np.nan))
+    packing.write(output)
+    log.info("%s: %d particles, porosity %.4f, Z %.3f", output, packing.n_particles,
+             packing.porosity(), packing.coordination())
+    return packing
+
+
 def pack(scene, output, *, np_=1, workdir=None, keep_workdir=False, timeout=None):
     """Make a packing of ``scene`` with its engine and write it to ``output`` (HDF5).
 
-    The engine log is kept as ``<output stem>.log`` next to the output.  On any
-    failure no output file is written and the error names the log.
+    Renders the deck, runs the engine and imports the result
+    (:func:`run_deck`, :func:`finalize`).  The engine log is kept as
+    ``<output stem>.log`` next to the output.  On any failure no output file is
+    written and the error names the log.
 
     Parameters
     ----------
@@ -98,7 +164,7 @@ def pack(scene, output, *, np_=1, workdir=None, keep_workdir=False, timeout=None
     workdir : path, optional
         Where to render and run; a temporary directory by default.
     keep_workdir : bool
-        Keep the run directory (dumps, deck) after success.
+        Keep the temporary run directory (dumps, deck) after success.
     timeout : float, optional
         Wall-clock limit in s (default: scene ``engine_options.timeout``).
 
@@ -112,49 +178,18 @@ def pack(scene, output, *, np_=1, workdir=None, keep_workdir=False, timeout=None
     log_path = output.with_suffix(".log")
     tmpdir = None
     if workdir is None:
-        tmpdir = tempfile.mkdtemp(prefix=f"pyetc-{scene.name}-", dir=output.parent)
+        tmpdir = tempfile.mkdtemp(prefix=f".pyetc-{scene.name}-", dir=output.parent)
         workdir = Path(tmpdir)
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
-    timeout = float(timeout or scene.engine_options["timeout"])
+    t0 = time.monotonic()
     try:
-        t0 = time.monotonic()
-        deck = drv.render(scene, workdir)
-        info = drv.run(scene, workdir, np=np_, timeout=timeout, log_path=log_path)
-        packing = drv.read_output(workdir, scene=scene)
-        if packing.n_particles != int(scene.counts().sum()):
-            from ..errors import LostParticlesError
-
-            raise LostParticlesError(
-                f"{packing.n_particles} particles in the output, {int(scene.counts().sum())} requested",
-                log=log_path, engine=scene.engine)
-        check_packing(packing, scene, log_path=log_path)
-        packing.attrs.update(scene.summary())
-        packing.attrs.update({
-            "engine": scene.engine,
-            "engine_version": drv.version(),
-            "template_hash": template_hash(scene.engine),
-            "deck": Path(deck).read_text(),
-            "scene": scene.to_yaml(),
-            "scene_digest": scene.digest(),
-            "pyetc_version": __version__,
-            "mpi_ranks": int(np_),
-            "timestep": scene.timestep(),
-            "wall_time": time.monotonic() - t0,
-            "engine_wall_time": float(info.get("wall", np.nan)),
-            "steps": int(info.get("steps", -1)),
-            "max_overlap_fraction": overlap_fraction(packing),
-            "run_info": json.dumps({k: v for k, v in info.items() if k != "markers"}, default=str),
-        })
-        packing.write(output)
+        drv.render(scene, workdir)
+        run_deck(scene, workdir, np_=np_, timeout=timeout, log_path=log_path)
+        packing = finalize(scene, workdir, output, log_path=log_path, t_start=t0)
+    finally:
         if tmpdir is not None and not keep_workdir:
             shutil.rmtree(tmpdir, ignore_errors=True)
-    except BaseException:
-        if tmpdir is not None and not keep_workdir:
-            shutil.rmtree(tmpdir, ignore_errors=True)
-        raise
-    log.info("%s: %d particles, porosity %.4f, Z %.3f, %.1f s", output, packing.n_particles,
-             packing.porosity(), packing.coordination(), time.monotonic() - t0)
     return packing
 
 
