@@ -28,3 +28,25 @@ SciLoader.add_implicit_resolver(
 def load_yaml(stream):
     """Parse YAML text or a file object with :class:`SciLoader`."""
     return yaml.load(stream, Loader=SciLoader)
+
+
+_FLOAT_RE = re.compile(r"^[-+]?(?:[0-9][0-9_]*\.?[0-9_]*|\.[0-9_]+)(?:[eE][-+]?[0-9]+)?$")
+
+
+def coerce_numbers(obj):
+    """Turn number-like strings (``"1.0e4"`` from a YAML 1.1 loader) into floats, recursively.
+
+    Snakemake reads config files with PyYAML's 1.1 rules; this restores the
+    floats a scientist meant.  Dicts and lists are changed in place and returned.
+    """
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            obj[k] = coerce_numbers(v)
+        return obj
+    if isinstance(obj, list):
+        for i, v in enumerate(obj):
+            obj[i] = coerce_numbers(v)
+        return obj
+    if isinstance(obj, str) and _FLOAT_RE.match(obj.strip()) and any(c.isdigit() for c in obj):
+        return float(obj)
+    return obj

@@ -19,6 +19,8 @@ def add_arguments(p):
     p.add_argument("--box", nargs=6, type=float, metavar=("XLO", "XHI", "YLO", "YHI", "ZLO", "ZHI"),
                    help="table: box in m (default: bounding box of the particles)")
     p.add_argument("--periodic", action="store_true", help="table: the box is periodic")
+    p.add_argument("--scene", help="liggghts/yade: the scene the run was made from; checks the "
+                   "target pressure, overlaps and particle count, and records provenance")
 
 
 def run(args):
@@ -30,9 +32,16 @@ def run(args):
             mats = mats.get("materials", mats)
         p = read_table(args.source, material=args.material, materials=mats, box=args.box,
                        periodic=args.periodic)
+    elif args.scene:
+        from ..engines import finalize
+        from ..scene import load_scene
+
+        scene = load_scene(args.scene, engine=args.kind)
+        p = finalize(scene, args.source, args.output)
     else:
         p = driver(args.kind).read_output(args.source)
-    p.write(args.output)
+    if not args.scene:
+        p.write(args.output)
     print(f"{args.output}: {p.n_particles} particles, {len(p.contacts)} contacts, "
           f"porosity {p.porosity():.4f}, coordination {p.coordination():.3f}")
     return 0

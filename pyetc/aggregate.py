@@ -1,0 +1,188 @@
+"""Collect per-packing results of a sweep into one tidy table (CSV and HDF5).
+
+One row per packing: scene parameters, seed, porosity, conductive volume
+fraction V, coordination numbers, k_eff by flux and planes (main network and
+variants), the parallel-column prediction and the classic models, solver
+residual, and the wall time of each stage.  The column names follow
+:data:`pyetc.fitting.COLUMNS` where they overlap, so ``pyetc fit`` reads the
+table directly.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+
+import numpy as np
+
+from .packing import atomic_output, read_packing
+
+
+def _load(path):
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def _benchmark_seconds(path):
+    """Wall time from a Snakemake benchmark TSV (column ``s``), NaN when absent."""
+    if not path or not os.path.exists(path):
+        return float("nan")
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh, delimiter="\t"))
+    try:
+        return float(rows[-1]["s"])
+    except (IndexError, KeyError, ValueError):
+        return float("nan")
+
+
+def _diag_zz(pred, key, axis=2):
+    p = pred.get(key) or {}
+    if "diagonal" in p:
+        return float(p["diagonal"][axis])
+    if "value" in p:
+        return float(p["value"])
+    return float("nan")
+
+
+def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=None):
+    """One table row for one packing.
+
+    Parameters
+    ----------
+    sample : pyetc.sweep.Sample
+    packing : path of the packing HDF5 file
+    etc : path of the main network result JSON
+    predict : path of the ``pyetc predict`` JSON, optional
+    variants : dict name -> path of a variant network result JSON
+    benchmarks : dict stage -> path of a Snakemake benchmark TSV
+    """
+    p = read_packing(packing)
+    e = _load(etc)
+    m = e["metrics"]
+    names = p.material_names
+    row = {
+        "sample": sample.id, "packing": sample.id, "engine": sample.engine, "case": sample.case,
+        "F_nominal": sample.fraction, "seed": sample.seed, "particles_requested": sample.particles,
+        "n_particles": p.n_particles, "size_ratio": float(p.attrs.get("size_ratio", float("nan"))),
+        "conductive_fraction": m["conductive_fraction"], "porosity": m["porosity"],
+        "solid_fraction": m["solid_fraction"], "V": m["conductive_volume_fraction"],
+        "z": m["coordination"], "z_zone": m["coordination_zone"], "rattlers": m["rattlers"],
+        "fabric_deviator": m["fabric_deviator"],
+        "spanning_conductive": int(m["spanning_cluster"]["spanning"]),
+        "spanning_conductive_size": m["spanning_cluster"]["spanning_size"],
+        "mean_stress": float(np.trace(p.stress) / 3),
+        "max_overlap_fraction": float(p.attrs.get("max_overlap_fraction", float("nan"))),
+        "k_eff": e["k_eff"], "k_planes": e["k_planes"], "law": e["network"]["law"],
+        "solver": e["solver"], "residual": e["residual"], "flux_balance": e["flux_balance"],
+        "n_spanning": e["n_spanning"], "n_rattlers_network": e["n_rattlers"],
+        "engine_version": str(p.attrs.get("engine_version", "")),
+        "template_hash": str(p.attrs.get("template_hash", "")),
+        "steps": int(p.attrs.get("steps", -1)),
+        "t_dem_engine": float(p.attrs.get("engine_wall_time", float("nan"))),
+        "t_network_build": float(e["times"].get("network", float("nan"))),
+        "t_network_solve": float(e["times"].get("total", float("nan"))),
+    }
+    row["k_fluid"] = 0.0
+    counts = np.bincount(p.material, minlength=len(names))
+    vol = np.bincount(p.material, weights=4 / 3 * math.pi * p.radii ** 3, minlength=len(names))
+    for a, name in enumerate(names):
+        row[f"k_{name}"] = float(e["network"]["conductivity"].get(name, float("nan")))
+        row[f"x_{name}"] = float(counts[a] / counts.sum())
+        row[f"v_{name}"] = float(vol[a] / vol.sum())
+        row[f"r_{name}"] = float(p.radii[p.material == a].mean()) if counts[a] else float("nan")
+        for b, other in enumerate(names):
+            row[f"z_{name}_{other}"] = m.get(f"Z_{name}_{other}", float("nan"))
+            row[f"zzone_{name}_{other}"] = m.get(f"Zzone_{name}_{other}", float("nan"))
+    for vname, path in (variants or {}).items():
+        v = _load(path)
+        row[f"k_eff_{vname}"] = v["k_eff"]
+        row[f"k_planes_{vname}"] = v["k_planes"]
+        row[f"n_spanning_{vname}"] = v["n_spanning"]
+    if predict:
+        pr = _load(predict)
+        pred, inputs = pr["predictions"], pr["inputs"]
+        row["strain"] = float(inputs.get("strain", float("nan")))
+        row["pc_closed_form"] = _diag_zz(pred, "parallel_column")
+        row["pc_contact_list"] = _diag_zz(pred, "contact_list")
+        row["pc_series_parallel"] = _diag_zz(pred, "series_parallel_contact_list")
+        row["pc_stress_hertz"] = _diag_zz(pred, "stress_hertz")
+        for key, val in (pred.get("classic") or {}).items():
+            if isinstance(val, (int, float)):
+                row[f"classic_{key}"] = float(val)
+    for stage, path in (benchmarks or {}).items():
+        row[f"t_{stage}"] = _benchmark_seconds(path)
+    return row
+
+
+def write_table(rows, csv_path, h5_path=None):
+    """Write rows (list of dicts) as CSV and, optionally, as an HDF5 table; both atomic."""
+    cols = []
+    for r in rows:
+        for k in r:
+            if k not in cols:
+                cols.append(k)
+    tmp = atomic_output(csv_path)
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols, restval="")
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
+    os.replace(tmp, csv_path)
+    if h5_path:
+        import h5py
+
+        tmp = atomic_output(h5_path)
+        with h5py.File(tmp, "w") as f:
+            g = f.create_group("table")
+            g.attrs["columns"] = json.dumps(cols)
+            for c in cols:
+                vals = [r.get(c, None) for r in rows]
+                if all(isinstance(v, (int, float, np.integer, np.floating)) or v is None for v in vals):
+                    g.create_dataset(c, data=np.array([np.nan if v is None else v for v in vals], float))
+                else:
+                    g.create_dataset(c, data=np.array(["" if v is None else str(v) for v in vals], dtype="S"))
+            for c, unit in (("k_eff", "W/(m K)"), ("k_planes", "W/(m K)"), ("mean_stress", "Pa"),
+                            ("t_dem_engine", "s")):
+                if c in g:
+                    g[c].attrs["units"] = unit
+        os.replace(tmp, h5_path)
+
+
+def read_table(csv_path):
+    """Read an aggregated CSV back as a list of dicts with floats where possible."""
+    out = []
+    with open(csv_path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            row = {}
+            for k, v in r.items():
+                try:
+                    row[k] = float(v)
+                except (TypeError, ValueError):
+                    row[k] = v
+            out.append(row)
+    return out
+
+
+def characteristic_fraction(F, k):
+    """Lee et al.'s characteristic fraction: where k = k_min + (k_max - k_min)/e.
+
+    Linear interpolation on the curve k(F) sorted by F, from the high-F end
+    (the first crossing below the level when coming from F = 1).  NaN when the
+    curve does not cross the level.
+    """
+    F = np.asarray(F, float)
+    k = np.asarray(k, float)
+    ok = np.isfinite(F) & np.isfinite(k)
+    F, k = F[ok], k[ok]
+    if F.size < 2:
+        return float("nan")
+    order = np.argsort(F)
+    F, k = F[order], k[order]
+    level = k.min() + (k.max() - k.min()) / math.e
+    for a in range(F.size - 1, 0, -1):
+        k1, k0 = k[a], k[a - 1]
+        if (k1 - level) * (k0 - level) <= 0 and k1 != k0:
+            return float(F[a - 1] + (level - k0) / (k1 - k0) * (F[a] - F[a - 1]))
+    return float("nan")

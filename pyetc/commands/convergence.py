@@ -1,0 +1,82 @@
+"""``pyetc convergence``: speed against error of the solvers on one packing.
+
+Each solver is run at each tolerance on the same network; the error is the
+relative deviation of k_eff from a reference solve (direct factorisation with
+refinement, or AMG at rtol 1e-13 above the direct limit).  This is the
+"speed against error" table of the report and of docs/benchmarks.md.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+
+from ..errors import SolverError
+from ..etc import measure
+from ..network import build_network
+from ..packing import atomic_output, read_packing
+from ..solvers import DIRECT_LIMIT
+from ._options import parse_assignments
+from .etc import add_arguments as etc_arguments
+
+NAME = "convergence"
+HELP = "time each solver at several tolerances on one packing against a reference k_eff"
+
+
+def add_arguments(p):
+    etc_arguments(p)
+    p.add_argument("--solvers", default="direct,amg,jacobi,gauss-seidel",
+                   help="comma-separated solver names")
+    p.add_argument("--rtols", default="1e-4,1e-6,1e-8,1e-10", help="comma-separated tolerances")
+
+
+def study(packing, net, *, solvers, rtols, boundary="walls", axis="z"):
+    """Rows of (solver, rtol, time, k_eff, relative error) for one network."""
+    ref_method = "direct" if net.n <= 4 * DIRECT_LIMIT else "amg"
+    ref = measure(packing, net, boundary=boundary, axis=axis, method=ref_method, rtol=1e-13)
+    rows = []
+    for solver in solvers:
+        for rtol in (rtols if solver != "direct" else [0.0]):
+            t0 = time.perf_counter()
+            try:
+                r = measure(packing, net, boundary=boundary, axis=axis, method=solver,
+                            rtol=rtol or 1e-10)
+                err = abs(r.k_eff - ref.k_eff) / abs(ref.k_eff) if ref.k_eff else abs(r.k_eff)
+                row = {"solver": solver, "rtol": rtol, "time": time.perf_counter() - t0,
+                       "k_eff": r.k_eff, "rel_error": err, "iterations": r.iterations,
+                       "residual": r.residual, "flux_balance": r.flux_balance, "failed": ""}
+            except SolverError as exc:
+                row = {"solver": solver, "rtol": rtol, "time": time.perf_counter() - t0,
+                       "k_eff": float("nan"), "rel_error": float("nan"), "iterations": -1,
+                       "residual": float("nan"), "flux_balance": float("nan"), "failed": str(exc)}
+            rows.append(row)
+    return {"reference": {"solver": ref_method, "rtol": 1e-13, "k_eff": ref.k_eff},
+            "n_particles": packing.n_particles, "n_edges": net.n_edges, "rows": rows}
+
+
+def run(args):
+    packing = read_packing(args.packing)
+    params = parse_assignments(args.param, "param")
+    epsilon = params.pop("epsilon", 0.5)
+    chi = {("*" if k == "chi" else k[4:]): v for k, v in params.items() if k.startswith("chi")}
+    t0 = time.perf_counter()
+    net = build_network(packing, args.law, radius=args.radius, epsilon=epsilon, chi=chi or None,
+                        fluid_conductivity=args.fluid_conductivity,
+                        conductivity=parse_assignments(args.conductivity, "conductivity"))
+    t_net = time.perf_counter() - t0
+    out = study(packing, net, solvers=[s for s in args.solvers.split(",") if s],
+                rtols=[float(r) for r in args.rtols.split(",") if r], boundary=args.boundary,
+                axis=args.axis)
+    out["network_time"] = t_net
+    out["packing_file"] = os.path.abspath(args.packing)
+    out["network"] = net.params
+    for row in out["rows"]:
+        print(f"{row['solver']:>13} rtol {row['rtol']:<8g} {row['time']:8.4f} s  "
+              f"k_eff {row['k_eff']:.10g}  error {row['rel_error']:.2e} {row['failed']}")
+    if args.output:
+        tmp = atomic_output(args.output)
+        with open(tmp, "w") as fh:
+            json.dump(out, fh, indent=2)
+        os.replace(tmp, args.output)
+    return 0

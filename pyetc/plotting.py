@@ -1,0 +1,299 @@
+"""Report figures (matplotlib, Agg backend).  Each function writes one PNG.
+
+Inputs are the aggregated table (list of dict rows, :mod:`pyetc.aggregate`)
+or per-packing result files; figures are the ones of Lee, Yun & Choi (2015)
+Figs. 4-7 and 10-12, plus the fit and the speed-against-error panel.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .aggregate import characteristic_fraction  # noqa: E402
+from .packing import atomic_output  # noqa: E402
+
+
+def _save(fig, path):
+    tmp = atomic_output(path, suffix=".png")
+    fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def _groups(rows, key="case"):
+    out = {}
+    for r in rows:
+        out.setdefault((r[key], r.get("engine", "")), []).append(r)
+    return out
+
+
+def _mean_spread(rows, xkey, ykey):
+    """Mean and standard deviation of ykey over replicates sharing xkey."""
+    xs = sorted({round(float(r[xkey]), 6) for r in rows if _finite(r.get(ykey))})
+    mean, std = [], []
+    for x in xs:
+        ys = [float(r[ykey]) for r in rows if round(float(r[xkey]), 6) == x and _finite(r.get(ykey))]
+        mean.append(np.mean(ys))
+        std.append(np.std(ys) if len(ys) > 1 else 0.0)
+    return np.array(xs), np.array(mean), np.array(std)
+
+
+def _finite(v):
+    try:
+        return math.isfinite(float(v))
+    except (TypeError, ValueError):
+        return False
+
+
+def main_rows(rows, convergence_ids=()):
+    """Rows of the main sweep (the convergence study's extra particle counts excluded)."""
+    return [r for r in rows if r["sample"] not in set(convergence_ids)]
+
+
+def k_vs_fraction(rows, path, *, xkey="F_nominal", ykey="k_eff", xlabel="conductive fraction F",
+                  title="network ETC", ylabel="k_eff (W/m K)"):
+    """k against F (or V) per size-ratio case, mean and replicate spread (Lee et al. Figs. 4-5)."""
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    table = []
+    for (case, engine), rs in sorted(_groups(rows).items()):
+        x, m, s = _mean_spread(rs, xkey, ykey)
+        if not x.size:
+            continue
+        lab = f"{case} ({engine}, R_D {np.nanmean([float(r['size_ratio']) for r in rs]):.2g})"
+        ax.errorbar(x, m, yerr=s, marker="o", capsize=3, label=lab)
+        fch = characteristic_fraction(x, m)
+        table.append({"case": case, "engine": engine, "characteristic_fraction": fch})
+        if xkey == "F_nominal" and np.isfinite(fch):
+            ax.axvline(fch, ls=":", lw=1, color=ax.lines[-1].get_color())
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
+    return table
+
+
+def coordination_panel(rows, path, variant="adiabatic"):
+    """Adiabatic-insulator k and glass-glass coordination within the effective zone (Fig. 7)."""
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    cond = None
+    for r in rows:
+        for k in r:
+            if k.startswith("zzone_"):
+                a, b = k[6:].split("_", 1)
+                if a == b and cond is None and float(r.get(f"k_{a}", 0) or 0) >= max(
+                        float(r.get(f"k_{m}", 0) or 0) for m in _materials(r)):
+                    cond = a
+    for (case, engine), rs in sorted(_groups(rows).items()):
+        key = f"k_eff_{variant}"
+        if any(_finite(r.get(key)) for r in rs):
+            x, m, s = _mean_spread(rs, "F_nominal", key)
+            axs[0].errorbar(x, m, yerr=s, marker="o", capsize=3, label=f"{case} ({engine})")
+        if cond:
+            x, m, s = _mean_spread(rs, "F_nominal", f"zzone_{cond}_{cond}")
+            axs[1].errorbar(x, m, yerr=s, marker="s", capsize=3, label=f"{case} ({engine}) zone")
+            x, m, s = _mean_spread(rs, "F_nominal", f"z_{cond}_{cond}")
+            axs[1].plot(x, m, ls="--", marker=".", label=f"{case} ({engine}) direct")
+    axs[0].set_xlabel("conductive fraction F")
+    axs[0].set_ylabel(f"k_eff, {variant} (W/m K)")
+    axs[0].set_title("insulator made adiabatic (Lee et al. Fig. 7a)")
+    axs[1].set_xlabel("conductive fraction F")
+    axs[1].set_ylabel(f"Z {cond}-{cond}")
+    axs[1].set_title("coordination of the conductive phase (Fig. 7b)")
+    for a in axs:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    _save(fig, path)
+
+
+def _materials(row):
+    return [k[2:] for k in row if k.startswith("k_") and not k.startswith(("k_eff", "k_planes", "k_fluid"))]
+
+
+def percolation_panel(rows, path, kkey="k_eff"):
+    """Conductivity, connected conducting particles and threshold against F (Figs. 10-12)."""
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    thresholds = []
+    for (case, engine), rs in sorted(_groups(rows).items()):
+        x, m, s = _mean_spread(rs, "F_nominal", kkey)
+        axs[0].errorbar(x, m, yerr=s, marker="o", capsize=3, label=f"{case} ({engine})")
+        x2, n, ns = _mean_spread(rs, "F_nominal", "n_spanning")
+        axs[1].errorbar(x2, n, yerr=ns, marker="s", capsize=3, label=f"{case} ({engine})")
+        pos = x[m > 0]
+        thr = float(pos.min()) if pos.size else float("nan")
+        thresholds.append({"case": case, "engine": engine, "threshold_F": thr})
+        if np.isfinite(thr):
+            axs[0].axvline(thr, ls=":", lw=1, color=axs[0].lines[-1].get_color() if axs[0].lines else "k")
+    axs[0].set_xlabel("conductive fraction F")
+    axs[0].set_ylabel(f"{kkey} (network)")
+    axs[0].set_title("conductivity and percolation threshold")
+    axs[1].set_xlabel("conductive fraction F")
+    axs[1].set_ylabel("particles in the spanning network")
+    axs[1].set_title("connected conducting particles")
+    for a in axs:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    _save(fig, path)
+    return thresholds
+
+
+def temperature_profile(packing, etc_h5, path, *, title=""):
+    """Particle temperatures against height and the per-plane conductivity profile (Fig. 6)."""
+    import h5py
+
+    with h5py.File(etc_h5, "r") as f:
+        T = f["temperature"][()]
+        zs = f["plane_position"][()] if "plane_position" in f else None
+        prof = f["plane_conductivity"][()] if "plane_conductivity" in f else None
+        k_eff = float(f.attrs["k_eff"])
+    if T.ndim == 2:
+        T = T[:, 2]
+    z = packing.positions[:, 2]
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4.2))
+    ok = np.isfinite(T)
+    sc = axs[0].scatter(packing.positions[ok, 0] * 1e3, z[ok] * 1e3, c=T[ok], s=8, cmap="coolwarm")
+    fig.colorbar(sc, ax=axs[0], label="T (degC)")
+    axs[0].set_xlabel("x (mm)")
+    axs[0].set_ylabel("z (mm)")
+    axs[0].set_title("temperature of conducting particles")
+    if zs is not None:
+        axs[1].plot(prof, zs * 1e3, marker=".")
+        axs[1].axvline(k_eff, ls="--", color="k", label=f"k_eff (flux) {k_eff:.4g}")
+        axs[1].legend(fontsize=8)
+    axs[1].set_xlabel("plane conductivity (W/m K)")
+    axs[1].set_ylabel("z (mm)")
+    axs[1].set_title("conductivity profile along the height")
+    fig.suptitle(title, fontsize=9)
+    for a in axs:
+        a.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def fit_panel(fit_json, path):
+    """Network k_eff against the fitted model, and the residuals."""
+    with open(fit_json) as fh:
+        fit = json.load(fh)
+    obs = np.asarray(fit["observed"], float)
+    pred = np.asarray(fit["predicted"], float)
+    res = obs - pred
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    axs[0].scatter(pred, obs)
+    lim = [0, max(np.nanmax(obs), np.nanmax(pred)) * 1.05]
+    axs[0].plot(lim, lim, "k--", lw=1)
+    axs[0].set_xlabel(f"{fit['model']} (fitted) (W/m K)")
+    axs[0].set_ylabel("network k_eff (W/m K)")
+    pars = ", ".join(f"{k}={v:.3g}±{fit['stderr'][k]:.2g}" for k, v in fit["params"].items())
+    axs[0].set_title(f"fit: {pars}; R²={fit['r2']:.3f}", fontsize=9)
+    x = np.asarray(fit.get("x", np.arange(obs.size)), float)
+    axs[1].scatter(x, res)
+    axs[1].axhline(0, color="k", lw=1)
+    axs[1].set_xlabel(fit.get("x_label", "point"))
+    axs[1].set_ylabel("residual (W/m K)")
+    axs[1].set_title("residuals")
+    for a in axs:
+        a.grid(alpha=0.3)
+    _save(fig, path)
+
+
+def speed_error_panel(conv_jsons, n_rows, path):
+    """Time per stage against k_eff deviation: solver settings, and particle counts."""
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    for cj in conv_jsons:
+        with open(cj) as fh:
+            c = json.load(fh)
+        by = {}
+        for r in c["rows"]:
+            if _finite(r["rel_error"]):
+                by.setdefault(r["solver"], []).append((r["time"], max(r["rel_error"], 1e-16)))
+        for solver, pts in sorted(by.items()):
+            t, e = zip(*pts)
+            axs[0].loglog(t, e, marker="o", label=f"{solver} (N={c['n_particles']})")
+    axs[0].set_xlabel("solve time (s)")
+    axs[0].set_ylabel("|k_eff - k_ref| / k_ref")
+    axs[0].set_title("solvers: speed against error")
+    if n_rows:
+        n_rows = sorted(n_rows, key=lambda r: float(r["n_particles"]))
+        ref = float(n_rows[-1]["k_eff"])
+        for stage, key in (("DEM", "t_dem_engine"), ("network", "t_network_solve")):
+            t = [float(r[key]) + (float(r.get("t_network_build", 0)) if stage == "network" else 0)
+                 for r in n_rows]
+            e = [abs(float(r["k_eff"]) - ref) / ref for r in n_rows]
+            axs[1].loglog(t[:-1], np.maximum(e[:-1], 1e-6), marker="o", label=stage)
+            for ti, ei, r in zip(t[:-1], e[:-1], n_rows[:-1]):
+                axs[1].annotate(f"N={int(float(r['n_particles']))}", (ti, max(ei, 1e-6)), fontsize=7)
+        axs[1].set_title(f"particle count: deviation from N={int(float(n_rows[-1]['n_particles']))}")
+    axs[1].set_xlabel("time per stage (s)")
+    axs[1].set_ylabel("|k_eff(N) - k_eff(N_max)| / k_eff(N_max)")
+    for a in axs:
+        a.grid(alpha=0.3, which="both")
+        a.legend(fontsize=7)
+    _save(fig, path)
+
+
+def rose_panel(packing, path, *, title=""):
+    """Contact-angle histogram against the isotropic expectation (isotropy check)."""
+    from .metrics import contact_angle_histogram, fabric_tensor
+
+    c = packing.contacts
+    b = c.branch[c.overlap > 0]
+    fig = plt.figure(figsize=(10, 4))
+    ax = fig.add_subplot(1, 2, 1)
+    for axis, name in ((0, "x"), (1, "y"), (2, "z")):
+        edges, counts, expected = contact_angle_histogram(b, axis=axis)
+        mid = 0.5 * (edges[1:] + edges[:-1])
+        ax.plot(np.degrees(mid), counts / expected, marker=".", label=f"from {name}")
+    ax.axhline(1, color="k", lw=1)
+    ax.set_xlabel("contact angle from axis (deg)")
+    ax.set_ylabel("count / isotropic expectation")
+    F, dev = fabric_tensor(b)
+    ax.set_title(f"fabric deviator {dev:.3f}")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax2 = fig.add_subplot(1, 2, 2, projection="polar")
+    nrm = b / np.linalg.norm(b, axis=1)[:, None]
+    phi = np.arctan2(nrm[:, 1], nrm[:, 0])
+    phi = np.concatenate([phi, phi + np.pi])
+    counts, edges = np.histogram(np.mod(phi, 2 * np.pi), bins=36, range=(0, 2 * np.pi))
+    ax2.bar(edges[:-1], counts, width=edges[1] - edges[0], align="edge", alpha=0.7)
+    ax2.set_title("rose diagram of contact normals (x-y)")
+    fig.suptitle(title, fontsize=9)
+    _save(fig, path)
+
+
+#: analytic predictions drawn against the network, table column -> label
+MODEL_COLUMNS = {
+    "pc_contact_list": "parallel-column, contact list (affine)",
+    "pc_closed_form": "parallel-column, closed form",
+    "pc_series_parallel": "series-parallel lower bound",
+    "pc_stress_hertz": "parallel-column, stress-controlled Hertz",
+}
+
+
+def models_panel(rows, path):
+    """Network k_eff (solid-only law) against the analytic models, per case."""
+    groups = sorted(_groups(rows).items())
+    fig, axs = plt.subplots(1, max(len(groups), 1), figsize=(4.2 * max(len(groups), 1), 4),
+                            squeeze=False)
+    for ax, ((case, engine), rs) in zip(axs[0], groups):
+        x, m, s = _mean_spread(rs, "F_nominal", "k_eff")
+        ax.errorbar(x, m, yerr=s, marker="o", color="k", capsize=3, label="network (k_eff)")
+        for col, lab in MODEL_COLUMNS.items():
+            if any(_finite(r.get(col)) for r in rs):
+                x2, m2, _ = _mean_spread(rs, "F_nominal", col)
+                ax.plot(x2, m2, marker=".", ls="--", label=lab)
+        ax.set_yscale("log")
+        ax.set_xlabel("conductive fraction F")
+        ax.set_ylabel("k (W/m K)")
+        ax.set_title(f"{case} ({engine})")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=6)
+    _save(fig, path)

@@ -1,0 +1,25 @@
+# Stage 6: one tidy table (CSV + HDF5), one row per packing.
+
+
+
+rule aggregate:
+    input:
+        packings=sample_files("packing.h5"),
+        etc=sample_files("etc.json"),
+        predict=sample_files("predict.json"),
+        variants=[os.path.join(OUT, "runs", s, f"etc_{v}.json") for s in SAMPLES for v in VARIANTS],
+        benchmarks=[os.path.join(OUT, "benchmarks", st, f"{s}.tsv")
+                    for s in SAMPLES for st in ("dem", "import", "network", "analytic")],
+    output:
+        csv=os.path.join(OUT, "table.csv"),
+        h5=os.path.join(OUT, "table.h5"),
+    log:
+        os.path.join(OUT, "logs", "aggregate.log"),
+    params:
+        samples=list(SAMPLES),
+        variants=VARIANTS,
+        stages=["dem", "import", "network", "analytic"],
+    conda:
+        "../envs/pyetc.yaml"
+    script:
+        "../scripts/aggregate.py"

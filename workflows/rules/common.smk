@@ -1,0 +1,85 @@
+# Shared helpers: config validation (schema + every scene), the sample table, paths.
+import json
+import os
+import sys
+
+from snakemake.utils import validate
+
+from pyetc.errors import ConfigError
+from pyetc.sweep import check_scenes, parse_sample_id, samples, scene_dict
+from pyetc.yamlio import coerce_numbers
+
+report: "../report/workflow.rst"
+
+# Snakemake's YAML 1.1 loader reads 1.0e4 as a string
+coerce_numbers(config)
+validate(config, schema="../schemas/config.schema.yaml", set_default=True)
+try:
+    # refuse impossible scenes before any job starts, naming sample and field
+    check_scenes(config, source="config")
+except ConfigError as exc:
+    raise WorkflowError(f"invalid config: {exc}")
+
+OUT = config["out"]
+SAMPLES = {s.id: s for s in samples(config)}
+VARIANTS = list(config["network"]["variants"])
+# how rules call pyetc: the Python running Snakemake (the project venv) unless the config says
+PYETC = config.get("pyetc_command") or f"{sys.executable} -m pyetc.cli"
+
+
+def sample(wildcards):
+    return SAMPLES[wildcards.sample]
+
+
+def run_dir(*parts):
+    return os.path.join(OUT, "runs", "{sample}", *parts)
+
+
+def network_args(variant=None):
+    """Command-line options of 'pyetc etc' for the main network or a variant."""
+    net = dict(config["network"])
+    var = net["variants"].get(variant, {}) if variant else {}
+    law = var.get("law", net["law"])
+    params = {**net["params"], **var.get("params", {})}
+    if law != "yun-evans":
+        params.pop("epsilon", None)
+        params = {k: v for k, v in params.items() if not k.startswith("chi")}
+    args = [f"--law {law}", f"--radius {net['radius']}", f"--boundary {net['boundary']}",
+            f"--axis {net['axis']}", f"--solver {net['solver']}", f"--rtol {net['rtol']}",
+            f"--fluid-conductivity {var.get('fluid_conductivity', net['fluid_conductivity'])}"]
+    args += [f"--param {k}={v}" for k, v in params.items()]
+    args += [f"--conductivity {m}={k}" for m, k in var.get("conductivity", {}).items()]
+    return " ".join(args)
+
+
+def convergence_samples():
+    conv = config.get("convergence")
+    if not conv:
+        return []
+    return [s for s in SAMPLES.values()
+            if s.case == conv["case"] and abs(s.fraction - conv["fraction"]) < 1e-9
+            and s.particles in conv.get("particles", [])]
+
+
+def dem_threads(wildcards):
+    return config["mpi_ranks"] if sample(wildcards).engine == "liggghts" else 1
+
+
+def sample_files(name):
+    return [os.path.join(OUT, "runs", s, name) for s in SAMPLES]
+
+
+FIG = os.path.join(OUT, "figures")
+ALL_LABELS = {"engine": "all", "case": "all", "fraction": "all", "seed": "all", "particles": "all"}
+
+
+def sample_labels(wildcards):
+    s = sample(wildcards)
+    return {"figure": "", "engine": s.engine, "case": s.case, "fraction": f"{s.fraction:.2f}",
+            "seed": str(s.seed), "particles": str(s.particles)}
+
+
+def all_targets():
+    targets = [os.path.join(OUT, "table.csv"), os.path.join(OUT, "fit.json"),
+               os.path.join(OUT, "figures", "k_vs_F.png")]
+    return targets

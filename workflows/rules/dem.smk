@@ -1,0 +1,31 @@
+# Stage 2: run the DEM engine on the rendered deck (LIGGGHTS under MPI with threads > 1).
+
+
+rule dem:
+    input:
+        scene=run_dir("scene.yaml"),
+        deck=run_dir("deck"),
+    output:
+        directory(run_dir("dem")),
+    benchmark:
+        os.path.join(OUT, "benchmarks", "dem", "{sample}.tsv")
+    log:
+        engine=os.path.join(OUT, "logs", "dem", "{sample}.engine.log"),
+        pyetc=os.path.join(OUT, "logs", "dem", "{sample}.log"),
+    # pyetc itself from the conda env; the engines from Debian packages or site modules
+    conda:
+        "../envs/pyetc.yaml"
+    envmodules:
+        "liggghts",
+        "yade",
+        "openmpi",
+    threads: lambda wildcards: dem_threads(wildcards)
+    resources:
+        mem_mb=2000,
+        runtime=int(config["engine_options"].get("timeout", 3600) / 60) + 5,
+        mpi_tasks=lambda wildcards: dem_threads(wildcards),
+    params:
+        pyetc=PYETC,
+    shell:
+        "rm -rf {output} && cp -r {input.deck} {output} && "
+        "{params.pyetc} run {input.scene} {output} --np {threads} --log {log.engine} > {log.pyetc} 2>&1"

@@ -1,0 +1,18 @@
+# Stage 7: fit the parallel-column expression's free parameters to the network ETCs.
+
+
+rule fit:
+    input:
+        os.path.join(OUT, "table.csv"),
+    output:
+        os.path.join(OUT, "fit.json"),
+    log:
+        os.path.join(OUT, "logs", "fit.log"),
+    params:
+        pyetc=PYETC,
+        model=config["fit"]["model"],
+        free=",".join(config["fit"]["free"]),
+    conda:
+        "../envs/pyetc.yaml"
+    shell:
+        "{params.pyetc} fit {input} --model {params.model} --free {params.free} -o {output} > {log} 2>&1"

@@ -1,0 +1,31 @@
+# Stage 1: one scene file and one rendered deck (pyetc's Jinja renderer) per sample.
+
+
+rule scene:
+    output:
+        run_dir("scene.yaml"),
+    log:
+        os.path.join(OUT, "logs", "scene", "{sample}.log"),
+    conda:
+        "../envs/pyetc.yaml"
+    params:
+        scene=lambda wildcards: scene_dict(config, sample(wildcards)),
+    conda:
+        "../envs/pyetc.yaml"
+    script:
+        "../scripts/scene.py"
+
+
+rule render:
+    input:
+        run_dir("scene.yaml"),
+    output:
+        directory(run_dir("deck")),
+    log:
+        os.path.join(OUT, "logs", "render", "{sample}.log"),
+    params:
+        pyetc=PYETC,
+    conda:
+        "../envs/pyetc.yaml"
+    shell:
+        "{params.pyetc} render {input} -o {output} > {log} 2>&1"

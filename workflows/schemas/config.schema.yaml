@@ -1,0 +1,149 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: pyetc sweep configuration
+description: >
+  A parameter sweep: size-ratio cases x conductive fractions x replicate seeds
+  (x engines), or an explicit table of rows; network and analytic settings.
+  SI units throughout.
+type: object
+additionalProperties: false
+required: [materials, conductive, insulating, cases]
+properties:
+  out: {type: string, default: results/demo, description: output directory}
+  title: {type: string, default: pyetc sweep}
+  pyetc_command: {type: string, description: "command that runs pyetc in rules (default: the Python running Snakemake, -m pyetc.cli)"}
+  engines:
+    type: array
+    items: {enum: [liggghts, yade]}
+    minItems: 1
+    default: [liggghts]
+  particles: {type: integer, minimum: 2, default: 3000}
+  seeds:
+    type: array
+    items: {type: integer, minimum: 0}
+    minItems: 1
+    default: [1]
+  boundary: {enum: [periodic, walls], default: periodic}
+  mpi_ranks: {type: integer, minimum: 1, default: 1, description: LIGGGHTS MPI ranks per DEM job}
+  materials:
+    type: object
+    minProperties: 1
+    additionalProperties: {type: object}
+  conductive:
+    type: object
+    additionalProperties: false
+    required: [material, diameter]
+    properties:
+      material: {type: string}
+      diameter: {type: object}
+  insulating:
+    type: object
+    additionalProperties: false
+    required: [material]
+    properties:
+      material: {type: string}
+  cases:
+    type: object
+    minProperties: 1
+    description: size-ratio cases; each gives the insulating component's diameter distribution
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [diameter]
+      properties:
+        diameter: {type: object}
+        label: {type: string}
+        engine_options: {type: object}
+        compression: {type: object}
+  fractions:
+    type: array
+    items: {type: number, minimum: 0, maximum: 1}
+    minItems: 1
+    default: [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+  rows:
+    type: array
+    description: explicit parameter rows instead of the cross product
+    items:
+      type: object
+      additionalProperties: false
+      required: [case, fraction]
+      properties:
+        case: {type: string}
+        fraction: {type: number, minimum: 0, maximum: 1}
+        seed: {type: integer, minimum: 0}
+        particles: {type: integer, minimum: 2}
+        engine: {enum: [liggghts, yade]}
+  rows_file: {type: string, description: "CSV/TSV with columns case, fraction and optionally seed, particles, engine"}
+  compression:
+    type: object
+    default: {}
+  engine_options:
+    type: object
+    default: {}
+  network:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      law: {enum: [bob, yun-evans, liggghts, electrical], default: yun-evans}
+      radius: {enum: [hertz, lens, engine], default: hertz}
+      params:
+        type: object
+        default: {epsilon: 0.5}
+        additionalProperties: {type: number}
+      fluid_conductivity: {type: number, minimum: 0, default: 0.026}
+      boundary: {enum: [walls, periodic], default: walls}
+      axis: {enum: [x, y, z], default: z}
+      solver: {enum: [auto, direct, amg, jacobi, gauss-seidel], default: auto}
+      rtol: {type: number, exclusiveMinimum: 0, default: 1.0e-10}
+      variants:
+        type: object
+        default: {}
+        description: extra network runs on every packing, e.g. adiabatic insulator
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          properties:
+            law: {enum: [bob, yun-evans, liggghts, electrical]}
+            conductivity: {type: object, additionalProperties: {type: number, minimum: 0}}
+            params: {type: object, additionalProperties: {type: number}}
+            fluid_conductivity: {type: number, minimum: 0}
+  analytic:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      radius: {enum: [hertz, lens], default: hertz}
+  fit:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      model: {type: string, default: parallel-column}
+      free:
+        type: array
+        items: {type: string}
+        default: [contact_factor]
+      target: {type: string, default: k_eff}
+  convergence:
+    type: object
+    additionalProperties: false
+    description: speed-against-error study on one case and fraction
+    properties:
+      case: {type: string}
+      fraction: {type: number, minimum: 0, maximum: 1}
+      engine: {enum: [liggghts, yade]}
+      particles:
+        type: array
+        items: {type: integer, minimum: 2}
+      seeds:
+        type: array
+        items: {type: integer, minimum: 0}
+      solvers:
+        type: array
+        items: {type: string}
+        default: [direct, amg, jacobi, gauss-seidel]
+      rtols:
+        type: array
+        items: {type: number}
+        default: [1.0e-4, 1.0e-6, 1.0e-8, 1.0e-10]
+    required: [case, fraction]

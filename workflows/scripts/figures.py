@@ -1,0 +1,37 @@
+"""Snakemake script: the sweep-level report figures from the aggregated table."""
+import csv
+import shutil
+import sys
+
+from pyetc import plotting
+from pyetc.aggregate import read_table
+
+sm = snakemake  # noqa: F821
+with open(sm.log[0], "w") as log:
+    sys.stderr = log
+    rows = read_table(sm.input.table)
+    conv_ids = set(sm.params.convergence_ids)
+    # the main sweep: drop the extra particle counts of the convergence study
+    counts = {}
+    for r in rows:
+        counts.setdefault(int(r["particles_requested"]), 0)
+        counts[int(r["particles_requested"])] += 1
+    main_n = max(counts, key=counts.get)
+    main = [r for r in rows if int(r["particles_requested"]) == main_n]
+    chf = plotting.k_vs_fraction(main, sm.output.k_F, title="network ETC against F (Lee et al. Figs. 4-5)")
+    plotting.k_vs_fraction(main, sm.output.k_V, xkey="V", xlabel="conductive volume fraction V = (1-n) F",
+                           title="network ETC against V")
+    with open(sm.output.chf, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["case", "engine", "characteristic_fraction"])
+        w.writeheader()
+        w.writerows(chf)
+    variant = sm.params.variants[0] if sm.params.variants else "none"
+    plotting.coordination_panel(main, sm.output.coord, variant=variant)
+    kkey = f"k_eff_{variant}" if sm.params.variants else "k_eff"
+    plotting.percolation_panel(main, sm.output.perc, kkey=kkey)
+    plotting.fit_panel(sm.input.fit, sm.output.fit)
+    plotting.models_panel(main, sm.output.models)
+    conv_rows = [r for r in rows if r["sample"] in conv_ids]
+    plotting.speed_error_panel(list(sm.input.convergence), conv_rows, sm.output.speed)
+    shutil.copyfile(sm.input.table, sm.output.table)
+    log.write("done\n")
