@@ -27,7 +27,6 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from .errors import ConfigError, PackingError
-from .network import laplacian
 from .solvers import solve
 
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -70,6 +69,69 @@ class EtcResult:
                if k not in ("temperatures", "plane_positions", "plane_conductivity", "tensor")}
         out["tensor"] = None if self.tensor is None else np.asarray(self.tensor).tolist()
         return out
+
+
+def _spread_bits(v):
+    """Insert two zero bits between the low 21 bits of ``v`` (for 3D Morton codes)."""
+    v = v.astype(np.uint64) & np.uint64(0x1FFFFF)
+    v = (v | (v << np.uint64(32))) & np.uint64(0x1F00000000FFFF)
+    v = (v | (v << np.uint64(16))) & np.uint64(0x1F0000FF0000FF)
+    v = (v | (v << np.uint64(8))) & np.uint64(0x100F00F00F00F00F)
+    v = (v | (v << np.uint64(4))) & np.uint64(0x10C30C30C30C30C3)
+    v = (v | (v << np.uint64(2))) & np.uint64(0x1249249249249249)
+    return v
+
+
+def spatial_order(positions, cell):
+    """Permutation sorting points along a Morton (Z-order) curve of cells of size ``cell``.
+
+    Engines number particles in insertion order, which is random in space;
+    sparse matrix-vector products on a spatially sorted system run about twice
+    as fast (docs/benchmarks.md).
+    """
+    x = np.asarray(positions, float)
+    c = np.floor((x - x.min(axis=0)) / cell).astype(np.int64)
+    code = _spread_bits(c[:, 0]) | (_spread_bits(c[:, 1]) << np.uint64(1)) | \
+        (_spread_bits(c[:, 2]) << np.uint64(2))
+    return np.argsort(code, kind="stable")
+
+
+def reduced_system(n, i, j, H, free, fixed_values):
+    """Dirichlet-reduced Laplacian and right-hand side, assembled from the edge list.
+
+    Parameters
+    ----------
+    n : int
+        Number of nodes.
+    i, j, H : edge arrays
+    free : (n,) bool
+        Unknown nodes.
+    fixed_values : (n,) or (n, k) array
+        Values of the fixed nodes (ignored at free nodes).
+
+    Returns
+    -------
+    A : CSR (nf, nf), b : (nf,) or (nf, k), index : (n,) int
+        ``index[node]`` is the row of a free node, -1 otherwise.
+    """
+    index = np.full(n, -1, np.int64)
+    nf = int(free.sum())
+    index[free] = np.arange(nf)
+    fi, fj = free[i], free[j]
+    deg = np.bincount(i, weights=H, minlength=n) + np.bincount(j, weights=H, minlength=n)
+    both = fi & fj
+    ri, rj, w = index[i[both]], index[j[both]], H[both]
+    rows = np.concatenate([ri, rj, np.arange(nf)])
+    cols = np.concatenate([rj, ri, np.arange(nf)])
+    vals = np.concatenate([-w, -w, deg[free]])
+    A = sp.csr_matrix((vals, (rows, cols)), shape=(nf, nf))
+    fv = np.asarray(fixed_values, float)
+    b = np.zeros((nf,) + fv.shape[1:])
+    a_side = fi & ~fj  # free i, fixed j
+    b_side = fj & ~fi
+    np.add.at(b, index[i[a_side]], (H[a_side] * fv[j[a_side]].T).T)
+    np.add.at(b, index[j[b_side]], (H[b_side] * fv[i[b_side]].T).T)
+    return A, b, index
 
 
 def _components(n, i, j):
@@ -165,16 +227,17 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     free = keep & ~fixed
     temps[keep & bottom] = t_cold
     temps[keep & top] = t_hot
-    idx = np.full(n, -1)
-    idx[free] = np.arange(int(free.sum()))
     nf = int(free.sum())
     t1 = time.perf_counter()
     if nf:
-        Lap = laplacian(n, i, j, H)
-        Lff = Lap[free][:, free]
-        rhs = -(Lap[free][:, fixed] @ temps[fixed])
-        info = solve(Lff, rhs, method=method, rtol=rtol)
-        temps[free] = info.x
+        # number the unknowns along a space-filling curve for cache-friendly products
+        order = spatial_order(x, 2 * float(np.mean(packing.radii)))
+        rank = np.empty(n, np.int64)
+        rank[order] = np.arange(n)
+        fixed_T = np.where(fixed, temps, 0.0)
+        A, rhs, index = reduced_system(n, rank[i], rank[j], H, free[order], fixed_T[order])
+        info = solve(A, rhs, method=method, rtol=rtol)
+        temps[order[free[order]]] = info.x
         res.residual, res.solver, res.iterations = info.residual, info.method, info.iterations
         res.times["setup"] = info.setup_time
         res.times["solve"] = info.solve_time
@@ -317,10 +380,14 @@ def solve_periodic(packing, net, *, method="auto", rtol=1e-10):
     pinned[first[kept_comps]] = True
     free = keep & ~pinned
     t1 = time.perf_counter()
-    Lap = laplacian(n, i, j, H)
-    info = solve(Lap[free][:, free], B[free], method=method, rtol=rtol)
+    order = spatial_order(np.mod(packing.positions - packing.box_lo, packing.box_lengths),
+                          2 * float(np.mean(packing.radii)))
+    rank = np.empty(n, np.int64)
+    rank[order] = np.arange(n)
+    A, _, index = reduced_system(n, rank[i], rank[j], H, free[order], np.zeros(n))
+    info = solve(A, B[order][free[order]], method=method, rtol=rtol)
     t = np.zeros((n, 3))
-    t[free] = info.x
+    t[order[free[order]]] = info.x
     res.residual, res.solver, res.iterations = info.residual, info.method, info.iterations
     res.times["setup"], res.times["solve"] = info.setup_time, info.solve_time
     res.times["assemble_solve"] = time.perf_counter() - t1
