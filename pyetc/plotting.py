@@ -179,26 +179,30 @@ def temperature_profile(packing, etc_h5, path, *, title=""):
 
 
 def fit_panel(fit_json, path):
-    """Network k_eff against the fitted model, and the residuals."""
+    """Network k_eff against the fitted model, and the standardized residuals (flagged in red)."""
     with open(fit_json) as fh:
         fit = json.load(fh)
-    obs = np.asarray(fit["observed"], float)
-    pred = np.asarray(fit["predicted"], float)
-    res = obs - pred
+    pts = fit["points"]
+    obs = np.array([p["observed"] for p in pts], float)
+    pred = np.array([p["predicted"] for p in pts], float)
+    z = np.array([p["standardized"] for p in pts], float)
+    flag = np.array([p["flagged"] for p in pts], bool)
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
-    axs[0].scatter(pred, obs)
-    lim = [0, max(np.nanmax(obs), np.nanmax(pred)) * 1.05]
-    axs[0].plot(lim, lim, "k--", lw=1)
+    axs[0].scatter(pred[~flag], obs[~flag], label="points")
+    axs[0].scatter(pred[flag], obs[flag], color="r", label="flagged (model departs)")
+    top = max(np.nanmax(obs), np.nanmax(pred)) * 1.05 if obs.size else 1.0
+    axs[0].plot([0, top], [0, top], "k--", lw=1)
     axs[0].set_xlabel(f"{fit['model']} (fitted) (W/m K)")
     axs[0].set_ylabel("network k_eff (W/m K)")
-    pars = ", ".join(f"{k}={v:.3g}±{fit['stderr'][k]:.2g}" for k, v in fit["params"].items())
-    axs[0].set_title(f"fit: {pars}; R²={fit['r2']:.3f}", fontsize=9)
-    x = np.asarray(fit.get("x", np.arange(obs.size)), float)
-    axs[1].scatter(x, res)
+    pars = ", ".join(f"{k}={v:.3g}+/-{fit['stderr'][k]:.2g}" for k, v in fit["params"].items())
+    axs[0].set_title(f"{pars}; R^2={fit['r2']:.3f}", fontsize=9)
+    axs[0].legend(fontsize=7)
+    axs[1].bar(np.arange(z.size), z, color=np.where(flag, "r", "C0"))
     axs[1].axhline(0, color="k", lw=1)
-    axs[1].set_xlabel(fit.get("x_label", "point"))
-    axs[1].set_ylabel("residual (W/m K)")
-    axs[1].set_title("residuals")
+    axs[1].set_xticks(np.arange(z.size))
+    axs[1].set_xticklabels([p["label"] for p in pts], rotation=90, fontsize=5)
+    axs[1].set_ylabel("standardized residual")
+    axs[1].set_title("residual per packing")
     for a in axs:
         a.grid(alpha=0.3)
     _save(fig, path)
@@ -273,7 +277,7 @@ def rose_panel(packing, path, *, title=""):
 MODEL_COLUMNS = {
     "pc_contact_list": "parallel-column, contact list (affine)",
     "pc_closed_form": "parallel-column, closed form",
-    "pc_series_parallel": "series-parallel lower bound",
+    "pc_series_parallel": "series-parallel estimate",
     "pc_stress_hertz": "parallel-column, stress-controlled Hertz",
 }
 

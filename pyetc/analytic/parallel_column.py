@@ -122,7 +122,7 @@ def contact_radius(r_i, r_j, overlap, model="hertz", *, d=None, area=None):
     elif model == "lens":
         dd = (r_i + r_j - ov) if d is None else np.asarray(d, dtype=float)
         a = lens_radius(r_i, r_j, dd)
-    elif model == "area":
+    elif model in ("area", "engine"):
         if area is None:
             raise ModelError("contact radius model 'area' needs the engine contact areas")
         area = np.asarray(area, dtype=float)
@@ -131,7 +131,8 @@ def contact_radius(r_i, r_j, overlap, model="hertz", *, d=None, area=None):
                              "contact area (NaN) for some contacts; use 'hertz' or 'lens'")
         a = np.sqrt(np.clip(np.nan_to_num(area, nan=0.0), 0.0, None) / np.pi)
     else:
-        raise ModelError(f"unknown contact radius model {model!r}; choose hertz, lens or area")
+        raise ModelError(f"unknown contact radius model {model!r}; choose hertz, lens or "
+                         f"area (alias engine)")
     return np.where(touching, a, 0.0)
 
 
@@ -632,9 +633,10 @@ def series_parallel_closed_form(strain, phi, coordination, *, conductivity, radi
                                                   fractions, pair_probabilities)
     L = float(np.sum(p * _pair_means(dists, _L_TERMS)))
     T = _pair_means(dists, _T_TERMS)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        Tk = np.where(p > 0, p * T / np.where(kab > 0, kab, 0.0), 0.0)
-    Tk = float(np.sum(np.nan_to_num(Tk, nan=np.inf)))
+    if np.any((p > 0) & (kab <= 0)):
+        Tk = np.inf                      # an adiabatic contact class sits in every column
+    else:
+        Tk = float(np.sum(np.where(p > 0, p * T / np.where(kab > 0, kab, 1.0), 0.0)))
     K = inverse_j_diagonal(strain, n_nodes=n_nodes)
     den = Tk * K
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -1,0 +1,301 @@
+"""Classic mixture models of the effective thermal conductivity.
+
+Formulas, references and the choices made here are in ``docs/mixture-models.md``
+(equation numbers "M1".. are cited below).  Conductivities in W/(m K), volume
+fractions in [0, 1].  Multiphase functions take ``k`` and ``v`` as sequences over
+phases (last axis); two-phase functions take scalars or broadcastable arrays.
+A phase with k = 0 is allowed everywhere and never produces NaN.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..errors import ModelError
+
+#: Chan & Tien (1973) constant of the sphere conductance between two contact spots.
+CHAN_TIEN_CONSTANT = 0.531
+
+#: Regular packings: solid fraction, coordination, and the Chan & Tien (1973,
+#: Table 2) geometry constants for heat flow along a cube axis, with r the sphere
+#: radius: S, N_A r^2 (contacts per unit area of a plane normal to the flow),
+#: N_L r (contact planes per unit length), and S_F (force per contact =
+#: S_F p/N_A under isotropic pressure p).
+LATTICES = {
+    "sc": {"phi": np.pi / 6, "Z": 6, "S": 1.0, "NA_r2": 1.0 / 4.0, "NL_r": 1.0 / 2.0, "SF": 1.0},
+    "bcc": {"phi": np.sqrt(3) * np.pi / 8, "Z": 8, "S": 1.0 / 4.0, "NA_r2": 3.0 / 16.0,
+            "NL_r": np.sqrt(3) / 2.0, "SF": np.sqrt(3) / 4.0},
+    "fcc": {"phi": np.pi / (3 * np.sqrt(2)), "Z": 12, "S": 1.0 / 3.0,
+            "NA_r2": 1.0 / (2 * np.sqrt(3)), "NL_r": np.sqrt(3.0 / 8.0), "SF": 1.0 / np.sqrt(6)},
+}
+
+
+def _phases(k, v):
+    k = np.asarray(k, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if k.shape[-1:] != v.shape[-1:] or k.shape[-1] == 0:
+        raise ModelError(f"need one volume fraction per phase (k has shape {k.shape}, "
+                         f"v has shape {v.shape})")
+    if not np.all(np.isfinite(k)) or np.any(k < 0):
+        raise ModelError(f"conductivities must be finite and >= 0 (got {k.tolist()})")
+    if not np.all(np.isfinite(v)) or np.any(v < 0) or np.any(v > 1):
+        raise ModelError(f"volume fractions must lie in [0, 1] (got {v.tolist()})")
+    if np.any(np.abs(v.sum(axis=-1) - 1) > 1e-6):
+        raise ModelError(f"volume fractions must sum to 1 (got sum {v.sum(axis=-1)})")
+    return k, v
+
+
+def _frac(v, what="volume fraction"):
+    v = np.asarray(v, dtype=float)
+    if not np.all(np.isfinite(v)) or np.any(v < 0) or np.any(v > 1):
+        raise ModelError(f"{what} must lie in [0, 1] (got {v.tolist()})")
+    return v
+
+
+def _cond(*ks):
+    out = []
+    for k in ks:
+        k = np.asarray(k, dtype=float)
+        if not np.all(np.isfinite(k)) or np.any(k < 0):
+            raise ModelError(f"conductivities must be finite and >= 0 (got {k.tolist()})")
+        out.append(k)
+    return out
+
+
+def _safe_div(a, b):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(b != 0, a / np.where(b != 0, b, 1.0), 0.0)
+
+
+# ------------------------------------------------------------------ bounds
+def wiener_parallel(k, v):
+    """Wiener upper bound, arithmetic mean sum v_i k_i (eq. M1)."""
+    k, v = _phases(k, v)
+    return np.sum(v * k, axis=-1)
+
+
+def wiener_series(k, v):
+    """Wiener lower bound, harmonic mean [sum v_i/k_i]^-1 (eq. M2); 0 if a k = 0 phase is present."""
+    k, v = _phases(k, v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(v > 0, v / np.where(k > 0, k, 0.0), 0.0)
+    s = np.sum(np.nan_to_num(terms, nan=np.inf, posinf=np.inf), axis=-1)
+    return np.where(np.isfinite(s) & (s > 0), 1.0 / np.where(s > 0, s, 1.0), 0.0)
+
+
+def _hs(k, v, k0):
+    # [sum v_i/(k_i + 2 k0)]^-1 - 2 k0   (eq. M3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(v > 0, v / (k + 2 * k0[..., None]), 0.0)
+    s = np.sum(np.nan_to_num(terms, nan=np.inf, posinf=np.inf), axis=-1)
+    return np.where(np.isfinite(s), 1.0 / s - 2 * k0, 0.0)
+
+
+def hashin_shtrikman(k, v):
+    """Hashin-Shtrikman bounds (lower, upper) for an isotropic multiphase mixture (eq. M3).
+
+    k_HS(k0) = [sum_i v_i/(k_i + 2 k0)]^-1 - 2 k0 with k0 = min k (lower) and
+    max k (upper) over the phases present.
+
+    Returns
+    -------
+    (lower, upper)
+    """
+    k, v = _phases(k, v)
+    present = v > 0
+    kmax = np.max(np.where(present, k, -np.inf), axis=-1)
+    kmin = np.min(np.where(present, k, np.inf), axis=-1)
+    return _hs(k, v, kmin), _hs(k, v, kmax)
+
+
+def maxwell_eucken(k_continuous, k_dispersed, v_dispersed):
+    """Maxwell-Eucken: spheres of k_d dispersed in a continuous k_c (eq. M4).
+
+    k = k_c [2 k_c + k_d - 2 (k_c - k_d) v_d]/[2 k_c + k_d + (k_c - k_d) v_d].
+    With the more conductive phase continuous this is the HS upper bound, with
+    the less conductive phase continuous the HS lower bound ("both phase choices":
+    call it with the phases swapped).
+    """
+    kc, kd = _cond(k_continuous, k_dispersed)
+    vd = _frac(v_dispersed)
+    num = 2 * kc + kd - 2 * (kc - kd) * vd
+    den = 2 * kc + kd + (kc - kd) * vd
+    return kc * _safe_div(num, den)
+
+
+def hamilton_crosser(k_continuous, k_dispersed, v_dispersed, sphericity=1.0):
+    """Hamilton-Crosser (1962) with shape factor n = 3/sphericity (eq. M5).
+
+    k = k_c [k_d + (n-1) k_c - (n-1) v_d (k_c - k_d)]/[k_d + (n-1) k_c + v_d (k_c - k_d)];
+    n = 3 (spheres) is Maxwell-Eucken.
+    """
+    kc, kd = _cond(k_continuous, k_dispersed)
+    vd = _frac(v_dispersed)
+    psi = np.asarray(sphericity, dtype=float)
+    if np.any(psi <= 0) or np.any(psi > 1):
+        raise ModelError(f"sphericity must lie in (0, 1] (got {psi.tolist()})")
+    n = 3.0 / psi
+    num = kd + (n - 1) * kc - (n - 1) * vd * (kc - kd)
+    den = kd + (n - 1) * kc + vd * (kc - kd)
+    return kc * _safe_div(num, den)
+
+
+def bruggeman(k1, k2, v2):
+    """Bruggeman symmetric effective-medium theory, two phases, closed form (eq. M6).
+
+    Root of v1 (k1 - k)/(k1 + 2k) + v2 (k2 - k)/(k2 + 2k) = 0:
+    k = [b + sqrt(b^2 + 8 k1 k2)]/4, b = (3 v1 - 1) k1 + (3 v2 - 1) k2.
+    With k2 = 0 this is k1 (3 v1 - 1)/2 above the threshold v1 = 1/3 and 0 below.
+    """
+    k1, k2 = _cond(k1, k2)
+    v2 = _frac(v2)
+    v1 = 1.0 - v2
+    b = (3 * v1 - 1) * k1 + (3 * v2 - 1) * k2
+    return 0.25 * (b + np.sqrt(b * b + 8 * k1 * k2))
+
+
+def bruggeman_multiphase(k, v):
+    """Bruggeman EMT for any number of phases: root of sum v_i (k_i - k)/(k_i + 2k) = 0 (eq. M6).
+
+    Scalar phases only (k, v 1-D).  The root is bracketed in [0, max k] and found
+    by Brent's method; 0 when the conducting phases are below percolation.
+    """
+    k, v = _phases(np.atleast_1d(k), np.atleast_1d(v))
+    if k.ndim != 1:
+        raise ModelError("bruggeman_multiphase takes 1-D phase arrays")
+    m = v > 0
+    k, v = k[m], v[m]
+    if k.size == 1:
+        return float(k[0])
+    if k.size == 2:
+        return float(bruggeman(k[0], k[1], v[1]))
+    kmax = k.max()
+    if kmax == 0:
+        return 0.0
+
+    def g(x):
+        return float(np.sum(v * (k - x) / (k + 2 * x)))
+
+    lo = 1e-300 * kmax
+    if g(lo) <= 0:             # even a vanishing medium balances: below percolation
+        return 0.0
+    return float(brentq(g, lo, kmax, xtol=1e-15 * kmax, rtol=1e-13))
+
+
+def zehner_schlunder(k_solid, k_fluid, porosity, shape_factor=1.25):
+    """Zehner-Schlunder (1970) packed-bed model without radiation or flattening (eq. M7).
+
+    k/k_f = 1 - sqrt(1-e) + 2 sqrt(1-e)/(1 - lam B) [ (1-lam) B/(1 - lam B)^2 ln(1/(lam B))
+            - (B+1)/2 - (B-1)/(1 - lam B) ],
+    lam = k_f/k_s, B = C ((1-e)/e)^(10/9), C = 1.25 for spheres.
+    Point contacts only: with k_f = 0 the result is 0 (no solid-solid path).
+    """
+    ks, kf = _cond(k_solid, k_fluid)
+    e = _frac(porosity, "porosity")
+    if np.any(e <= 0):
+        raise ModelError("Zehner-Schlunder needs porosity > 0")
+    ks, kf, e = np.broadcast_arrays(ks, kf, e)
+    B = shape_factor * ((1 - e) / e) ** (10.0 / 9.0)
+    out = np.zeros(ks.shape)
+    ok = (kf > 0) & (ks > 0)
+    lam = np.where(ok, kf / np.where(ks > 0, ks, 1.0), 1.0)
+    lB = lam * B
+    near = np.abs(1 - lB) < 1e-6
+    # the bracket has a removable singularity at lam B = 1; nudge and average
+    def bracket(lamv):
+        lBv = lamv * B
+        return (2 / (1 - lBv)) * ((1 - lamv) * B / (1 - lBv) ** 2 * np.log(1 / lBv)
+                                   - (B + 1) / 2 - (B - 1) / (1 - lBv))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        br = np.where(near, 0.5 * (bracket(lam * (1 + 1e-4)) + bracket(lam * (1 - 1e-4))),
+                      bracket(lam))
+    val = kf * (1 - np.sqrt(1 - e) + np.sqrt(1 - e) * br)
+    out = np.where(ok, val, 0.0)
+    # solid as conductive as nothing: only the fluid conducts, through its own fraction
+    out = np.where((ks == 0) & (kf > 0), kf * (1 - np.sqrt(1 - e)), out)
+    return out if out.ndim else float(out)
+
+
+# ---------------------------------------------------------- Chan & Tien 1973
+def chan_tien(k_solid, contact_radius, radius, lattice="sc"):
+    """Chan & Tien (1973) solid-phase ETC of a regular packing in vacuum (eq. M8).
+
+    k_e = k_s a (N_A/N_L)/(0.531 S), heat flow along a cube axis.
+
+    Parameters
+    ----------
+    k_solid : float
+        Sphere conductivity in W/(m K).
+    contact_radius : float
+        Contact radius a in m (see :func:`chan_tien_contact_radius`).
+    radius : float
+        Sphere radius r in m.
+    lattice : {"sc", "bcc", "fcc"}
+    """
+    L = _lattice(lattice)
+    (ks,) = _cond(k_solid)
+    if np.any(np.asarray(radius) <= 0) or np.any(np.asarray(contact_radius) < 0):
+        raise ModelError("Chan & Tien needs radius > 0 and contact radius >= 0")
+    na_over_nl = (L["NA_r2"] / L["NL_r"]) / np.asarray(radius, dtype=float)
+    return ks * np.asarray(contact_radius, dtype=float) * na_over_nl / (CHAN_TIEN_CONSTANT * L["S"])
+
+
+def chan_tien_contact_radius(radius, pressure, young, poisson, lattice="sc"):
+    """Hertz contact radius in a regular packing under isotropic pressure (eq. M9).
+
+    F = S_F p/N_A, a = (3 F (1 - nu^2) r/(4 E))^(1/3) for identical spheres.
+    """
+    L = _lattice(lattice)
+    if pressure < 0 or young <= 0 or radius <= 0:
+        raise ModelError("need pressure >= 0, Young's modulus > 0, radius > 0")
+    F = L["SF"] * pressure * radius ** 2 / L["NA_r2"]
+    return (3.0 * F * (1 - poisson ** 2) * radius / (4.0 * young)) ** (1.0 / 3.0)
+
+
+def _lattice(name):
+    try:
+        return LATTICES[str(name).lower()]
+    except KeyError:
+        raise ModelError(f"unknown lattice {name!r}; choose sc, bcc or fcc") from None
+
+
+# ------------------------------------------------------------ all at once
+def classic_models(k, v, *, fluid_index=None, sphericity=1.0):
+    """Every classic model for one mixture, as a dict name -> value in W/(m K).
+
+    Parameters
+    ----------
+    k, v : sequences over phases
+        Conductivities and volume fractions (of the whole sample, pores included).
+    fluid_index : int, optional
+        Which phase is the pore fluid.  The two-phase models (Maxwell-Eucken,
+        Hamilton-Crosser, Zehner-Schlunder, two-phase Bruggeman) use a lumped
+        solid: the solids' own Bruggeman EMT conductivity at their relative
+        volume fractions (docs/mixture-models.md, "lumped solid").
+
+    Returns
+    -------
+    dict
+    """
+    k, v = _phases(np.atleast_1d(k), np.atleast_1d(v))
+    out = {"wiener_parallel": float(wiener_parallel(k, v)),
+           "wiener_series": float(wiener_series(k, v))}
+    lo, hi = hashin_shtrikman(k, v)
+    out["hs_lower"], out["hs_upper"] = float(lo), float(hi)
+    out["bruggeman"] = bruggeman_multiphase(k, v)
+    if fluid_index is not None:
+        fi = int(fluid_index)
+        solid = np.ones(k.size, bool)
+        solid[fi] = False
+        vs = v[solid].sum()
+        kf, ef = float(k[fi]), float(v[fi])
+        if vs > 0:
+            ks = bruggeman_multiphase(k[solid], v[solid] / vs)
+            out["lumped_solid_k"] = ks
+            out["maxwell_eucken_solid_continuous"] = float(maxwell_eucken(ks, kf, ef))
+            out["maxwell_eucken_fluid_continuous"] = float(maxwell_eucken(kf, ks, vs))
+            # particles (shape factor n = 3/sphericity) dispersed in the pore fluid
+            out["hamilton_crosser"] = float(hamilton_crosser(kf, ks, vs, sphericity))
+            out["zehner_schlunder"] = float(zehner_schlunder(ks, kf, ef)) if ef > 0 else ks
+    return out

@@ -1,0 +1,73 @@
+"""``pyetc fit``: fit free parameters of an analytic model to a table of network ETCs.
+
+The table (CSV, one row per packing) is described in docs/parallel-column.md,
+section "Fitting"; ``pyetc fit --columns`` lists the columns.
+"""
+
+from __future__ import annotations
+
+import os
+
+from .. import __version__
+from ..fitting import COLUMNS, MODELS, fit_table, read_results_csv
+from ._options import parse_assignments
+from .predict import write_json
+
+NAME = "fit"
+HELP = "fit model parameters (e.g. contact factor, pair factors) to network ETCs in a CSV"
+
+
+def add_arguments(p):
+    p.add_argument("results", nargs="?", help="results CSV (one row per packing)")
+    p.add_argument("--model", choices=MODELS, default="parallel-column")
+    p.add_argument("--free", default="c",
+                   help="comma-separated free parameters: c, z_scale, f_<a>_<b> "
+                        "(parallel-column); sphericity; shape_factor (default c)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="hold a parameter fixed at a value")
+    p.add_argument("--initial", action="append", default=[], metavar="NAME=VALUE",
+                   help="starting value of a free parameter")
+    p.add_argument("--contact", choices=("hertz", "lens"), default="hertz",
+                   help="contact model setting the default c (1 hertz, 2 lens)")
+    p.add_argument("--conductive", default=None,
+                   help="material that conductive_fraction and size_ratio refer to "
+                        "(default: first k_<m> column)")
+    p.add_argument("--threshold", type=float, default=3.0,
+                   help="flag points with |residual|/sigma above this (default 3)")
+    p.add_argument("--columns", action="store_true", help="list the CSV columns and exit")
+    p.add_argument("-o", "--output", help="write the fit as JSON (atomically)")
+
+
+def run(args):
+    if args.columns:
+        for k, v in COLUMNS.items():
+            print(f"{k:22s} {v}")
+        return 0
+    if not args.results:
+        from ..errors import ConfigError
+        raise ConfigError("give the results CSV", field="results")
+    rows = read_results_csv(args.results)
+    free = [f for f in args.free.split(",") if f.strip()]
+    res = fit_table(rows, args.model, free, fixed=parse_assignments(args.set, "set"),
+                    initial=parse_assignments(args.initial, "initial"), contact=args.contact,
+                    conductive=args.conductive, threshold=args.threshold)
+    print(f"# {args.results}: model {res.model}, {len(res.observed)} points, dof {res.dof}")
+    for nm, v in res.params.items():
+        print(f"  {nm:16s} {v:.6g} +/- {res.stderr[nm]:.2g}")
+    for nm, v in res.fixed.items():
+        print(f"  {nm:16s} {v:.6g} (fixed)")
+    print(f"  R^2 {res.r2:.5f}   rms residual {res.rms:.4g} W/(m K)")
+    for lab, why in res.skipped:
+        print(f"  skipped {lab}: {why}")
+    nflag = int(res.flagged.sum())
+    print(f"  {nflag} point(s) beyond {res.threshold:g} sigma" + (":" if nflag else ""))
+    for lab, o, p_, z, f in zip(res.labels, res.observed, res.predicted, res.standardized,
+                                res.flagged):
+        if f:
+            print(f"    {lab}: observed {o:.4g}, model {p_:.4g} ({z:+.1f} sigma)")
+    if args.output:
+        out = res.to_dict()
+        out["results"] = os.path.abspath(args.results)
+        out["pyetc_version"] = __version__
+        write_json(args.output, out)
+    return 0

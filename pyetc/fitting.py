@@ -1,0 +1,534 @@
+"""Least-squares fits of analytic ETC models to a table of network ETCs.
+
+The table has one row per packing (the pipeline writes it as CSV; columns are
+documented in ``docs/parallel-column.md``, section "Fitting", and in
+:data:`COLUMNS`).  A model maps a row and a parameter dict to a predicted
+k_eff; :func:`fit_table` fits the chosen free parameters with
+``scipy.optimize.least_squares`` and returns a :class:`FitResult` with the
+parameters, their standard errors (from the Jacobian), the residual of every
+point, R^2, and the points where the model departs from the data.
+
+Python API: :func:`read_results_csv`, :func:`fit_table`, :func:`predict_table`,
+:func:`least_squares_fit`, :data:`MODELS`.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .analytic import mixture_models as mm
+from .analytic import parallel_column as pc
+from .errors import ConfigError, FitError, ModelError
+
+#: CSV columns understood by the models (<m> is a material name, e.g. glass).
+COLUMNS = {
+    "k_eff": "network ETC, W/(m K) (the fitted quantity; required)",
+    "k_eff_err": "standard error of k_eff, W/(m K) (optional; weights the fit, absolute)",
+    "porosity": "porosity n (or give solid_fraction = 1 - n)",
+    "solid_fraction": "solid fraction phi",
+    "strain": "effective isotropic compressive strain (parallel-column)",
+    "k_<m>": "conductivity of material <m>, W/(m K) (defines the materials, in column order)",
+    "r_<m>": "mean radius of material <m>, m (or size_ratio)",
+    "size_ratio": "r_other / r_conductive for two materials (Lee et al. R_D); only ratios matter",
+    "x_<m>": "number fraction of material <m>",
+    "v_<m>": "solid-volume fraction of material <m>",
+    "conductive_fraction": "solid-volume fraction of the conductive material (two materials)",
+    "z": "mean coordination number Z",
+    "z_<a>_<b>": "mean number of b-neighbours of an a particle (coordination per pair)",
+    "k_fluid": "pore-fluid conductivity, W/(m K) (classic models; default 0)",
+    "packing": "identifier of the packing (optional, echoed in the output)",
+}
+
+#: Default value of every parameter a model knows (pair factors f_<a>_<b> default 1).
+DEFAULTS = {
+    "parallel-column": {"c": None, "z_scale": 1.0},
+    "hamilton-crosser": {"sphericity": 1.0},
+    "zehner-schlunder": {"shape_factor": 1.25},
+}
+
+MODELS = tuple(DEFAULTS)
+
+
+@dataclass
+class FitResult:
+    """Outcome of a least-squares fit.
+
+    Attributes
+    ----------
+    params, stderr : dict
+        Fitted free parameters and their standard errors.
+    fixed : dict
+        Parameters held fixed.
+    covariance : ndarray (p, p)
+    observed, predicted, residuals, standardized : ndarray (n,)
+        residuals = observed - predicted; standardized = residuals / sigma_i.
+    flagged : ndarray of bool (n,)
+        |standardized| > ``threshold``: points where the model departs.
+    r2 : float
+        1 - SS_res/SS_tot (unweighted).
+    sigma : ndarray (n,)
+        The scale each residual was divided by (given errors, or the robust
+        residual scale 1.4826 MAD when no errors are given).
+    """
+
+    model: str
+    params: dict
+    stderr: dict
+    fixed: dict
+    covariance: np.ndarray
+    observed: np.ndarray
+    predicted: np.ndarray
+    residuals: np.ndarray
+    standardized: np.ndarray
+    flagged: np.ndarray
+    sigma: np.ndarray
+    r2: float
+    rms: float
+    dof: int
+    threshold: float
+    labels: list = field(default_factory=list)
+    message: str = ""
+    skipped: list = field(default_factory=list)
+
+    def to_dict(self):
+        """JSON-friendly dict."""
+        return {
+            "model": self.model, "params": self.params, "stderr": self.stderr,
+            "fixed": self.fixed, "covariance": self.covariance.tolist(),
+            "r2": self.r2, "rms": self.rms, "dof": self.dof, "threshold": self.threshold,
+            "message": self.message,
+            "skipped": [{"label": lab, "reason": why} for lab, why in self.skipped],
+            "points": [{"label": lab, "observed": float(o), "predicted": float(p),
+                        "residual": float(r), "standardized": float(z), "flagged": bool(f)}
+                       for lab, o, p, r, z, f in zip(self.labels, self.observed, self.predicted,
+                                                     self.residuals, self.standardized,
+                                                     self.flagged)],
+        }
+
+
+# ------------------------------------------------------------------ generic
+def least_squares_fit(func, x0, y, *, names, sigma=None, relative=False, bounds=None,
+                      threshold=3.0, labels=None, model="custom", fixed=None):
+    """Fit ``func(p) -> predictions`` to ``y`` by least squares.
+
+    Parameters
+    ----------
+    func : callable
+        Maps a parameter vector (p,) to predictions (n,).
+    x0 : (p,)
+        Starting values.
+    y : (n,)
+        Observations.
+    names : list of str
+        Parameter names.
+    sigma : (n,), optional
+        Absolute standard errors of y.  Without them the covariance is scaled
+        by the residual variance RSS/(n - p) and points are flagged against the
+        robust residual scale (1.4826 x median absolute deviation).
+    relative : bool
+        Without ``sigma``: weight each point by 1/|y_i| (minimise relative
+        residuals), for data spanning decades.
+    bounds : (lo, hi), optional
+    threshold : float
+        Flag points with |residual|/sigma_i > threshold.
+
+    Returns
+    -------
+    FitResult
+
+    Raises
+    ------
+    FitError
+        Fewer points than parameters, non-finite model values, failed
+        optimisation, or parameters the data cannot separate.
+    """
+    y = np.asarray(y, dtype=float)
+    x0 = np.asarray(x0, dtype=float)
+    n, p = y.size, x0.size
+    if p == 0:
+        raise FitError("no free parameters to fit")
+    if n <= p:
+        raise FitError(f"{n} data points cannot determine {p} parameters ({', '.join(names)})")
+    w = None
+    if sigma is not None:
+        sigma = np.asarray(sigma, dtype=float)
+        if np.any(~np.isfinite(sigma)) or np.any(sigma <= 0):
+            raise FitError("k_eff_err must be finite and > 0 for every point")
+        w = 1.0 / sigma
+    elif relative:
+        if np.any(y == 0):
+            raise FitError("relative residuals need k_eff != 0 at every point; give k_eff_err")
+        w = 1.0 / np.abs(y)
+
+    def resid(q):
+        try:
+            f = np.asarray(func(q), dtype=float)
+        except ModelError as exc:
+            raise FitError(f"model failed at parameters {dict(zip(names, q))}: {exc}") from exc
+        r = f - y
+        return r * w if w is not None else r
+
+    r0 = resid(x0)
+    if not np.all(np.isfinite(r0)):
+        raise FitError(f"model gives non-finite values at the starting parameters "
+                       f"{dict(zip(names, x0.tolist()))}")
+    kw = {} if bounds is None else {"bounds": bounds}
+    sol = least_squares(resid, x0, x_scale="jac", **kw)
+    if not sol.success:
+        raise FitError(f"least squares did not converge: {sol.message}")
+    J = sol.jac
+    # identifiability: a (near) null direction of J means the data fix only a
+    # combination of the parameters
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    # (the Jacobian is a finite-difference one, accurate to ~1e-8 relative)
+    if s.size == 0 or s[0] == 0 or s[-1] <= 1e-6 * s[0]:
+        v = Vt[-1]
+        involved = [nm for nm, c in zip(names, v) if abs(c) > 0.1]
+        raise FitError(f"parameters {involved} are not separately identifiable from these data "
+                       f"(Jacobian singular); fix some with --set or vary the inputs more")
+    cov = (Vt.T / s ** 2) @ Vt
+    pred = np.asarray(func(sol.x), dtype=float)
+    res = y - pred
+    dof = n - p
+    if sigma is None:
+        wres = res * w if w is not None else res
+        cov = cov * float(np.sum(wres ** 2)) / dof
+        mad = 1.4826 * float(np.median(np.abs(wres - np.median(wres))))
+        scale = mad if mad > 0 else float(np.sqrt(np.sum(wres ** 2) / dof))
+        scale = scale if scale > 0 else 1.0
+        sig = np.full(n, scale) / (w if w is not None else 1.0)
+    else:
+        sig = sigma
+    z = res / sig
+    sst = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(np.sum(res ** 2)) / sst if sst > 0 else float("nan")
+    se = np.sqrt(np.clip(np.diag(cov), 0, None))
+    return FitResult(model=model, params=dict(zip(names, sol.x.tolist())),
+                     stderr=dict(zip(names, se.tolist())), fixed=dict(fixed or {}),
+                     covariance=cov, observed=y, predicted=pred, residuals=res, standardized=z,
+                     flagged=np.abs(z) > threshold, sigma=sig, r2=r2,
+                     rms=float(np.sqrt(np.mean(res ** 2))), dof=dof, threshold=threshold,
+                     labels=list(labels) if labels is not None else [str(i) for i in range(n)],
+                     message=str(sol.message))
+
+
+# ------------------------------------------------------------------ tables
+def read_results_csv(path):
+    """Rows of a results CSV as a list of dicts (numbers parsed; other cells kept as text)."""
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise ConfigError("no such results file", source=path)
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        raise ConfigError("results table has no rows", source=path)
+    out = []
+    for row in rows:
+        d = {}
+        for k, v in row.items():
+            if k is None:
+                raise ConfigError("a row has more cells than the header", source=path)
+            k = k.strip()
+            v = (v or "").strip()
+            try:
+                d[k] = float(v)
+            except ValueError:
+                d[k] = v
+        out.append(d)
+    return out
+
+
+def _rows(table):
+    if hasattr(table, "to_dict"):                      # pandas DataFrame
+        return table.to_dict(orient="records")
+    return list(table)
+
+
+def _num(row, key, i, *, default=None):
+    if key not in row or row[key] == "" or row[key] is None:
+        if default is not None:
+            return default
+        raise ConfigError("column missing or empty", field=f"row {i}: {key}")
+    v = row[key]
+    if isinstance(v, str):
+        raise ConfigError("not a number", field=f"row {i}: {key}", value=v)
+    v = float(v)
+    if not np.isfinite(v):
+        raise ConfigError("not finite", field=f"row {i}: {key}", value=v)
+    return v
+
+
+_RESERVED_K = ("k_eff", "k_planes", "k_fluid")
+
+
+def material_names(row):
+    """Material names from the k_<m> columns, in column order.
+
+    Columns starting with k_eff, k_planes or k_fluid are results, not
+    materials.  When some k_<m> columns have a companion r_<m>, x_<m> or v_<m>
+    column, only those count (a pipeline table has other k_ columns too).
+    """
+    cand = [k[2:] for k in row if k.startswith("k_") and not k.startswith(_RESERVED_K)]
+    comp = [m for m in cand if any(f"{p}_{m}" in row for p in ("r", "x", "v"))]
+    return comp or cand
+
+
+def _finite_or_nan(row, key, i):
+    """A number (NaN allowed) or ConfigError for text."""
+    v = row.get(key, "")
+    if v == "" or v is None:
+        return float("nan")
+    if isinstance(v, str):
+        raise ConfigError("not a number", field=f"row {i}: {key}", value=v)
+    return float(v)
+
+
+def _row_inputs(row, i, conductive=None):
+    """Parsed per-row inputs: names, k, radii, number x, volume v, phi."""
+    names = material_names(row)
+    if not names:
+        raise ConfigError("no conductivity columns k_<material>", field=f"row {i}")
+    m = len(names)
+    k = np.array([_num(row, f"k_{n}", i) for n in names])
+    cond = conductive or names[0]
+    if cond not in names:
+        raise ConfigError(f"conductive material not among {names}", field="conductive", value=cond)
+    ci = names.index(cond)
+    if all(f"r_{n}" in row and row[f"r_{n}"] != "" for n in names):
+        r = np.array([_finite_or_nan(row, f"r_{n}", i) for n in names])
+        # a material absent from this packing has no mean radius; its fraction is 0
+        present = np.array([_finite_or_nan(row, f"x_{n}", i) > 0 if f"x_{n}" in row else
+                            _finite_or_nan(row, f"v_{n}", i) > 0 if f"v_{n}" in row else True
+                            for n in names])
+        if np.any(~np.isfinite(r) & present):
+            raise ConfigError("radius is not finite", field=f"row {i}: r_{names[int(np.flatnonzero(~np.isfinite(r) & present)[0])]}")
+        r = np.where(np.isfinite(r), r, 1.0)
+    elif m == 2 and "size_ratio" in row:
+        r = np.ones(2)
+        r[1 - ci] = _num(row, "size_ratio", i)
+    elif m == 1:
+        r = np.ones(1)
+    else:
+        raise ConfigError("need r_<material> for every material, or size_ratio for two",
+                          field=f"row {i}")
+    if np.any(r <= 0):
+        raise ConfigError("radii must be > 0", field=f"row {i}", value=r.tolist())
+    if all(f"x_{n}" in row and row[f"x_{n}"] != "" for n in names):
+        x = np.array([_num(row, f"x_{n}", i) for n in names])
+        v = x * r ** 3 / np.sum(x * r ** 3)
+    else:
+        if all(f"v_{n}" in row and row[f"v_{n}"] != "" for n in names):
+            v = np.array([_num(row, f"v_{n}", i) for n in names])
+        elif m == 2 and "conductive_fraction" in row:
+            v = np.zeros(2)
+            v[ci] = _num(row, "conductive_fraction", i)
+            v[1 - ci] = 1 - v[ci]
+        elif m == 1:
+            v = np.ones(1)
+        else:
+            raise ConfigError("need x_<m> or v_<m> for every material, or conductive_fraction",
+                              field=f"row {i}")
+        if np.any(v < 0) or np.any(v > 1):
+            raise ConfigError("volume fractions must lie in [0, 1]", field=f"row {i}",
+                              value=v.tolist())
+        x = v / r ** 3
+        x = x / x.sum()
+    if "solid_fraction" in row and row["solid_fraction"] != "":
+        phi = _num(row, "solid_fraction", i)
+    else:
+        phi = 1.0 - _num(row, "porosity", i)
+    if not 0 < phi <= 1:
+        raise ConfigError("solid fraction must lie in (0, 1]", field=f"row {i}", value=phi)
+    return names, k, r, x, v, phi
+
+
+def _coordination(row, i, names, x):
+    m = len(names)
+    pair_cols = [f"z_{a}_{b}" for a in names for b in names]
+    if any(c in row and row[c] != "" for c in pair_cols):
+        Z = np.full((m, m), np.nan)
+        for ia, a in enumerate(names):
+            for ib, b in enumerate(names):
+                c = f"z_{a}_{b}"
+                if c in row and row[c] != "":
+                    Z[ia, ib] = _finite_or_nan(row, c, i)
+        for ia in range(m):               # fill the transposed entry: x_a Z_ab = x_b Z_ba
+            for ib in range(m):
+                if np.isnan(Z[ia, ib]) and not np.isnan(Z[ib, ia]) and x[ia] > 0:
+                    Z[ia, ib] = x[ib] * Z[ib, ia] / x[ia]
+        bad = np.isnan(Z) & (x[:, None] > 0) & (x[None, :] > 0)
+        if np.any(bad):
+            a, b = np.argwhere(bad)[0]
+            raise ConfigError("coordination missing or not finite",
+                              field=f"row {i}: z_{names[a]}_{names[b]}")
+        if np.any(Z < 0):
+            raise ConfigError("coordination must be >= 0", field=f"row {i}", value=Z.tolist())
+        return np.nan_to_num(Z, nan=0.0)
+    return _num(row, "z", i)
+
+
+def _pair_factor_matrix(params, names):
+    m = len(names)
+    F = np.ones((m, m))
+    for key, val in params.items():
+        mt = re.fullmatch(r"f_(.+)", key)
+        if not mt:
+            continue
+        hit = False
+        for ia, a in enumerate(names):
+            for ib, b in enumerate(names):
+                if mt.group(1) in (f"{a}_{b}",):
+                    F[ia, ib] = F[ib, ia] = val
+                    hit = True
+        if not hit:
+            raise ConfigError(f"pair factor names no material pair of {names}", field=key)
+    return F
+
+
+def _predict_row(model, row, i, params, contact, conductive):
+    names, k, r, x, v, phi = _row_inputs(row, i, conductive)
+    if model == "parallel-column":
+        eps = _num(row, "strain", i)
+        Z = _coordination(row, i, names, x)
+        F = _pair_factor_matrix(params, names)
+        c = params.get("c")
+        c = pc.contact_factor(contact) if c is None else c
+        if c <= 0:
+            raise ModelError(f"contact factor c must be > 0 (got {c})")
+        zs = params.get("z_scale", 1.0)
+        if np.ndim(Z) == 0:
+            # scalar Z with surface-weighted pairing; pair factors scale k_ab
+            p = pc.surface_pair_probabilities(x, pc._as_distributions(list(r), len(names)))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                Zm = np.where(x[:, None] > 0, Z * p / np.where(x > 0, x, 1.0)[:, None], 0.0)
+        else:
+            Zm = Z
+        lam = pc.etc_tensor(eps, phi, zs * Zm * F, conductivity=k, radius=list(r),
+                            fractions=x, contact=c)
+        return float(np.trace(lam) / 3.0)
+    kf = _num(row, "k_fluid", i, default=0.0)
+    ks = mm.bruggeman_multiphase(k, v)                 # lumped solid
+    if model == "hamilton-crosser":
+        return float(mm.hamilton_crosser(kf, ks, phi, params.get("sphericity", 1.0)))
+    if model == "zehner-schlunder":
+        return float(mm.zehner_schlunder(ks, kf, 1 - phi, params.get("shape_factor", 1.25)))
+    raise ConfigError(f"unknown model; choose one of {list(MODELS)}", field="model", value=model)
+
+
+def predict_table(table, model="parallel-column", params=None, *, contact="hertz",
+                  conductive=None):
+    """Model k_eff for every row of a results table (W/(m K))."""
+    params = dict(params or {})
+    return np.array([_predict_row(model, row, i, params, contact, conductive)
+                     for i, row in enumerate(_rows(table))])
+
+
+def _check_param_name(model, name, rows, conductive):
+    if name in DEFAULTS[model]:
+        return
+    if model == "parallel-column" and name.startswith("f_"):
+        names = material_names(rows[0])
+        _pair_factor_matrix({name: 1.0}, names)
+        return
+    raise ConfigError(f"model {model!r} has no parameter of that name; it knows "
+                      f"{sorted(DEFAULTS[model])}" + (" and f_<a>_<b>" if model == "parallel-column"
+                                                      else ""), field="free", value=name)
+
+
+def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initial=None,
+              contact="hertz", conductive=None, threshold=3.0, relative=True):
+    """Fit the free parameters of ``model`` to the k_eff column of a results table.
+
+    Parameters
+    ----------
+    table : list of dict or pandas.DataFrame
+        One row per packing, columns as in :data:`COLUMNS`.
+    model : {"parallel-column", "hamilton-crosser", "zehner-schlunder"}
+    free : sequence of str
+        Parameters to fit: parallel-column ``c`` (contact-radius factor, eq. 3),
+        ``z_scale`` (effective coordination factor) and ``f_<a>_<b>`` (pair
+        conductance factor for materials a, b); hamilton-crosser ``sphericity``;
+        zehner-schlunder ``shape_factor``.
+    fixed : dict, optional
+        Values for parameters held fixed (defaults in :data:`DEFAULTS`, pair factors 1).
+    initial : dict, optional
+        Starting values of free parameters.
+    contact : {"hertz", "lens"}
+        Sets the default c (1 or 2).
+    conductive : str, optional
+        Material that ``conductive_fraction``/``size_ratio`` refer to (default:
+        the first k_<m> column).
+    threshold : float
+        Flag points with |standardized residual| > threshold.
+    relative : bool
+        Without a k_eff_err column, minimise relative residuals (default), since
+        network ETCs span decades; with it, the errors weight the fit (absolute).
+
+    Returns
+    -------
+    FitResult
+    """
+    if model not in DEFAULTS:
+        raise ConfigError(f"unknown model; choose one of {list(MODELS)}", field="model",
+                          value=model)
+    rows = _rows(table)
+    if not rows:
+        raise FitError("the results table is empty")
+    free = [f.strip() for f in free if f.strip()]
+    if len(set(free)) != len(free):
+        raise ConfigError("a parameter is listed twice", field="free", value=free)
+    fixed = dict(fixed or {})
+    for nm in list(free) + list(fixed):
+        _check_param_name(model, nm, rows, conductive)
+    overlap = set(free) & set(fixed)
+    if overlap:
+        raise ConfigError("parameter both free and fixed", field="free", value=sorted(overlap))
+    # rows without a network result are skipped; with relative residuals so are
+    # rows with k_eff = 0 (no spanning cluster: no scale to compare with)
+    skipped = []
+    keep = []
+    for i, r in enumerate(rows):
+        v = _finite_or_nan(r, "k_eff", i)
+        has_err = "k_eff_err" in r and r["k_eff_err"] not in ("", None)
+        if not np.isfinite(v):
+            skipped.append((str(r.get("packing", i)), "k_eff missing or not finite"))
+        elif v <= 0 and relative and not has_err:
+            skipped.append((str(r.get("packing", i)), "k_eff = 0 (no spanning cluster)"))
+        else:
+            keep.append(r)
+    rows = keep
+    if not rows:
+        raise FitError("no row of the results table has a usable k_eff "
+                       f"({len(skipped)} skipped)")
+    y = np.array([_num(r, "k_eff", i) for i, r in enumerate(rows)])
+    sig = None
+    if all("k_eff_err" in r and r["k_eff_err"] not in ("", None) for r in rows):
+        sig = np.array([_num(r, "k_eff_err", i) for i, r in enumerate(rows)])
+    start = {}
+    for nm in free:
+        d = DEFAULTS[model].get(nm, 1.0)
+        if nm == "c" and d is None:
+            d = pc.contact_factor(contact)
+        start[nm] = float((initial or {}).get(nm, d))
+    # all parameters here are positive scale factors; sphericity is also <= 1
+    lo = np.full(len(free), 1e-9)
+    hi = np.array([1.0 if nm == "sphericity" else np.inf for nm in free])
+    x0 = np.clip(np.array([start[nm] for nm in free]), lo * 10, np.where(np.isfinite(hi), hi, 1e300))
+
+    def func(q):
+        params = dict(fixed)
+        params.update(dict(zip(free, q)))
+        return predict_table(rows, model, params, contact=contact, conductive=conductive)
+
+    labels = [str(r.get("packing", i)) for i, r in enumerate(rows)]
+    res = least_squares_fit(func, x0, y, names=free, sigma=sig, relative=relative,
+                            bounds=(lo, hi), threshold=threshold, labels=labels, model=model,
+                            fixed=fixed)
+    res.skipped = skipped
+    return res

@@ -1,0 +1,133 @@
+"""Least-squares fits recover known parameters; errors are clear."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from pyetc import fitting
+from pyetc.errors import ConfigError, FitError
+
+
+def test_least_squares_linear_recovers_and_stderr():
+    rng = np.random.default_rng(0)
+    x = np.linspace(0, 1, 200)
+    y = 2.0 + 3.0 * x + rng.normal(0, 0.05, x.size)
+    res = fitting.least_squares_fit(lambda p: p[0] + p[1] * x, [1.0, 1.0], y, names=["a", "b"])
+    X = np.column_stack([np.ones_like(x), x])
+    beta, rss, *_ = np.linalg.lstsq(X, y, rcond=None)
+    cov = np.linalg.inv(X.T @ X) * rss[0] / (x.size - 2)
+    assert res.params["a"] == pytest.approx(beta[0], rel=1e-6)
+    assert res.params["b"] == pytest.approx(beta[1], rel=1e-6)
+    assert res.stderr["b"] == pytest.approx(np.sqrt(cov[1, 1]), rel=1e-4)
+    assert abs(res.params["b"] - 3.0) < 4 * res.stderr["b"]
+    assert 0.99 < res.r2 < 1
+    assert res.flagged.sum() <= 2
+
+
+def synthetic_rows(rng, truth, noise=0.01):
+    rows = []
+    for i in range(40):
+        cf = rng.uniform(0.2, 1.0)
+        sr = rng.choice([0.25, 1.0, 4.0])
+        row = {"packing": f"p{i}", "k_glass": 1.124, "k_rubber": 0.25,
+               "conductive_fraction": cf, "size_ratio": sr,
+               "porosity": rng.uniform(0.36, 0.42), "strain": rng.uniform(1e-5, 1e-3),
+               "z_glass_glass": rng.uniform(2, 5), "z_glass_rubber": rng.uniform(0.5, 2),
+               "z_rubber_rubber": rng.uniform(1, 4)}
+        rows.append(row)
+    k = fitting.predict_table(rows, "parallel-column", truth)
+    for row, kk in zip(rows, k):
+        row["k_eff"] = kk * (1 + noise * rng.normal())
+    return rows
+
+
+def test_parallel_column_fit_recovers_pair_factors():
+    rng = np.random.default_rng(1)
+    truth = {"c": 1.7, "f_glass_rubber": 0.6}
+    rows = synthetic_rows(rng, truth)
+    res = fitting.fit_table(rows, "parallel-column", ["c", "f_glass_rubber"])
+    for nm, v in truth.items():
+        assert abs(res.params[nm] - v) < 4 * res.stderr[nm]
+        assert res.params[nm] == pytest.approx(v, rel=0.1)
+    assert res.r2 > 0.99
+    assert not res.flagged.any() or res.flagged.sum() <= 1
+
+
+def test_outlier_is_flagged():
+    rng = np.random.default_rng(2)
+    rows = synthetic_rows(rng, {"c": 1.0}, noise=0.005)
+    rows[7]["k_eff"] *= 1.5
+    res = fitting.fit_table(rows, "parallel-column", ["c"])
+    assert res.flagged[7]
+    assert res.flagged.sum() == 1
+    d = res.to_dict()
+    assert d["points"][7]["flagged"] and d["points"][7]["label"] == "p7"
+
+
+def test_degenerate_parameters_raise():
+    rng = np.random.default_rng(3)
+    rows = synthetic_rows(rng, {"c": 1.0})
+    with pytest.raises(FitError, match="identifiable"):
+        fitting.fit_table(rows, "parallel-column", ["c", "z_scale"])
+    with pytest.raises(FitError, match="cannot determine"):
+        fitting.fit_table(rows[:1], "parallel-column", ["c"])
+    with pytest.raises(ConfigError, match="f_glass_sand"):
+        fitting.fit_table(rows, "parallel-column", ["f_glass_sand"])
+    with pytest.raises(ConfigError, match="no parameter"):
+        fitting.fit_table(rows, "parallel-column", ["chi"])
+
+
+def test_csv_roundtrip_and_missing_column(tmp_path):
+    rng = np.random.default_rng(4)
+    rows = synthetic_rows(rng, {"c": 2.0})
+    f = tmp_path / "results.csv"
+    with open(f, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    back = fitting.read_results_csv(f)
+    res = fitting.fit_table(back, "parallel-column", ["c"], contact="lens")
+    assert res.params["c"] == pytest.approx(2.0, rel=0.05)
+    for r in back:
+        del r["strain"]
+    with pytest.raises(ConfigError, match="strain"):
+        fitting.fit_table(back, "parallel-column", ["c"])
+
+
+def test_hamilton_crosser_fit_recovers_sphericity():
+    rng = np.random.default_rng(5)
+    rows = [{"k_glass": 1.124, "k_fluid": 0.026, "porosity": e, "k_eff": 0.0}
+            for e in rng.uniform(0.3, 0.6, 30)]
+    k = fitting.predict_table(rows, "hamilton-crosser", {"sphericity": 0.7})
+    for r, kk in zip(rows, k):
+        r["k_eff"] = kk * (1 + 0.002 * rng.normal())
+    res = fitting.fit_table(rows, "hamilton-crosser", ["sphericity"], initial={"sphericity": 0.9})
+    assert res.params["sphericity"] == pytest.approx(0.7, rel=0.03)
+
+
+def test_pipeline_like_table():
+    """Extra k_ result columns, an absent material with NaN radius, a k_eff = 0 row."""
+    rng = np.random.default_rng(6)
+    rows = synthetic_rows(rng, {"c": 1.5})
+    for r in rows:
+        r["x_glass"] = 0.5
+        r["x_rubber"] = 0.5
+        r["r_glass"] = 1e-4
+        r["r_rubber"] = 1e-4 * r["size_ratio"]
+    k = fitting.predict_table(rows, "parallel-column", {"c": 1.5})
+    for r, kk in zip(rows, k):
+        r["k_eff"] = kk
+        r["k_planes"] = kk
+        r["k_eff_bob"] = 2 * kk
+    pure = dict(rows[0], x_glass=1.0, x_rubber=0.0, r_rubber=float("nan"),
+                z_glass_rubber=float("nan"), z_rubber_rubber=float("nan"), packing="pure")
+    pure["k_eff"] = fitting.predict_table([pure], "parallel-column", {"c": 1.5})[0]
+    rows.append(pure)
+    rows.append(dict(rows[1], k_eff=0.0, packing="dead"))
+    rows.append(dict(rows[2], k_eff=float("nan"), packing="failed"))
+    assert fitting.material_names(rows[0]) == ["glass", "rubber"]
+    res = fitting.fit_table(rows, "parallel-column", ["c"])
+    assert res.params["c"] == pytest.approx(1.5, rel=1e-6)
+    assert [lab for lab, _ in res.skipped] == ["dead", "failed"]
+    assert "pure" in res.labels

@@ -1,0 +1,124 @@
+"""The packing file, the table reader and the command line's error behaviour."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pyetc import synthetic
+from pyetc.cli import main
+from pyetc.errors import DumpFormatError, PackingError, PyetcFileError, SceneError
+from pyetc.neighbors import find_pairs
+from pyetc.packing import Packing, read_packing
+from pyetc.readers.table import read_table
+
+
+def test_round_trip(tmp_path):
+    p = synthetic.jittered_packing(5, seed=4)
+    p.stress = np.diag([1e4, 1.1e4, 0.9e4])
+    p.attrs.update({"engine": "test", "seed": 4, "scene": {"a": 1}})
+    path = tmp_path / "p.h5"
+    p.write(path)
+    q = read_packing(path)
+    np.testing.assert_array_equal(q.positions, p.positions)
+    np.testing.assert_array_equal(q.radii, p.radii)
+    np.testing.assert_array_equal(q.contacts.i, p.contacts.i)
+    np.testing.assert_array_equal(q.contacts.overlap, p.contacts.overlap)
+    np.testing.assert_array_equal(q.stress, p.stress)
+    assert q.materials == p.materials
+    assert q.attrs["engine"] == "test" and q.attrs["seed"] == 4
+    assert json.loads(q.attrs["scene"]) == {"a": 1}
+    assert q.porosity() == pytest.approx(p.porosity())
+    import h5py
+
+    with h5py.File(path) as f:
+        assert f["particles/radius"].attrs["units"] == "m"
+        assert f["contacts/normal_force"].attrs["units"] == "N"
+        assert f["state/stress"].attrs["units"] == "Pa"
+    assert [x.name for x in tmp_path.iterdir()] == ["p.h5"]  # no temporary left behind
+
+
+def test_invalid_packing_is_not_written(tmp_path):
+    p = synthetic.simple_cubic(3)
+    bad = Packing(p.positions, np.where(np.arange(p.n_particles) == 4, np.nan, p.radii), p.material,
+                  p.materials, p.box_lo, p.box_hi, p.periodic)
+    with pytest.raises(PackingError, match="radius"):
+        bad.write(tmp_path / "bad.h5")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_not_a_packing_file(tmp_path):
+    f = tmp_path / "x.h5"
+    f.write_text("hello")
+    with pytest.raises(PyetcFileError, match="not an HDF5"):
+        read_packing(f)
+    with pytest.raises(PyetcFileError, match="no such"):
+        read_packing(tmp_path / "none.h5")
+
+
+def test_table_reader_formats(tmp_path):
+    p = synthetic.jittered_packing(4, seed=9, periodic=False)
+    ws = tmp_path / "t.txt"
+    np.savetxt(ws, np.column_stack([p.positions, p.radii]), header="x y z r")
+    csv = tmp_path / "t.csv"
+    with open(csv, "w") as fh:
+        fh.write("x,y,z,r,material\n")
+        for (x, y, z), r in zip(p.positions, p.radii):
+            fh.write(f"{x:.17g},{y:.17g},{z:.17g},{r:.17g},glass\n")
+    a = read_table(ws, material="glass")
+    b = read_table(csv)
+    np.testing.assert_allclose(a.positions, b.positions, rtol=1e-15)
+    assert b.material_names == ["glass"]
+    assert b.materials[0][1]["conductivity"] == pytest.approx(1.124)
+    i, j, _, ov = find_pairs(b.positions, b.radii, b.box_lo, b.box_hi, b.periodic)
+    assert len(b.contacts) == int(np.sum(ov > 0))
+    np.testing.assert_allclose(np.sort(b.contacts.overlap), np.sort(ov[ov > 0]))
+    box = read_table(csv, box=[-1e-3, 9e-3, -1e-3, 9e-3, -1e-3, 9e-3])
+    np.testing.assert_allclose(box.box_lo, -1e-3)
+
+
+def test_table_reader_errors(tmp_path):
+    ragged = tmp_path / "ragged.txt"
+    ragged.write_text("0 0 0 1e-3\n1e-3 0 0\n")
+    with pytest.raises(DumpFormatError, match="line 2"):
+        read_table(ragged, material="glass")
+    nomat = tmp_path / "nomat.txt"
+    nomat.write_text("0 0 0 1e-3\n")
+    with pytest.raises(SceneError, match="--material"):
+        read_table(nomat)
+    unknown = tmp_path / "unknown.txt"
+    unknown.write_text("0 0 0 1e-3 unobtainium\n")
+    with pytest.raises(SceneError, match="unobtainium"):
+        read_table(unknown)
+    neg = tmp_path / "neg.txt"
+    neg.write_text("0 0 0 -1e-3\n")
+    with pytest.raises(PackingError, match="radius"):
+        read_table(neg, material="glass")
+
+
+def test_cli_errors_exit_nonzero_without_output(tmp_path, capsys):
+    p = synthetic.simple_cubic(3, periodic=False)
+    path = tmp_path / "p.h5"
+    p.write(path)
+    out = tmp_path / "r.json"
+    assert main(["etc", str(path), "--law", "bob", "-o", str(out)]) == 0
+    assert json.loads(out.read_text())["k_eff"] > 0
+    assert (tmp_path / "r.h5").exists()
+    bad = tmp_path / "bad.json"
+    code = main(["etc", str(path), "--conductivity", "glass=-3", "-o", str(bad)])
+    assert code == 2 and not bad.exists()
+    err = capsys.readouterr().err
+    assert "conductivity.glass" in err and "-3" in err
+    code = main(["etc", str(path), "--param", "kappa=3", "-o", str(bad)])
+    assert code == 2 and "kappa" in capsys.readouterr().err and not bad.exists()
+    table = tmp_path / "t.txt"
+    table.write_text("0 0 0 1e-3\n")
+    h5 = tmp_path / "t.h5"
+    assert main(["import", "table", str(table), "-o", str(h5)]) == 2
+    assert not h5.exists()
+    # the console script is installed and returns the same codes
+    proc = subprocess.run([sys.executable, "-m", "pyetc.cli", "etc", str(tmp_path / "missing.h5")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 4 and "no such packing file" in proc.stderr

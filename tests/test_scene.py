@@ -1,0 +1,104 @@
+"""Scene validation: every invalid-scene class gives a clear error naming the field."""
+
+import copy
+
+import numpy as np
+import pytest
+import yaml
+
+from pyetc.errors import ConfigError, SceneError
+from pyetc.scene import load_scene, scene_from_dict
+
+BASE = {
+    "name": "t",
+    "engine": "liggghts",
+    "seed": 1,
+    "particles": 3000,
+    "boundary": "periodic",
+    "materials": {"glass": {"preset": "glass-bead"}, "rubber": {"preset": "rubber", "poisson": 0.49}},
+    "components": [
+        {"material": "glass", "volume_fraction": 0.4, "diameter": {"uniform": [2.12e-4, 3.0e-4]}},
+        {"material": "rubber", "volume_fraction": 0.6, "diameter": {"value": 1.0e-3}},
+    ],
+    "compression": {"pressure": 1.0e4, "tolerance": 0.01},
+}
+
+
+def scene(**changes):
+    d = copy.deepcopy(BASE)
+    for k, v in changes.items():
+        d[k] = v
+    return d
+
+
+def test_example_scene_and_derived_quantities(tmp_path):
+    s = scene_from_dict(scene())
+    assert s.size_ratio() == pytest.approx(1.0e-3 / 2.56e-4)
+    assert s.conductive_fraction() == pytest.approx(0.4)
+    n = s.counts()
+    assert n.sum() >= 3000
+    d, m = s.sample_particles()
+    assert d.size == n.sum()
+    v = np.pi / 6 * d ** 3
+    assert v[m == 0].sum() / v.sum() == pytest.approx(0.4, abs=0.03)
+    assert s.compression["unbalanced"] > 0  # default filled
+    assert s.engine_options["timestep_factor"] == 0.17
+    # the time step is set by the small, stiff glass beads
+    assert s.rayleigh_timestep() == pytest.approx(
+        np.pi * 1.06e-4 * np.sqrt(2510 / 2.9e10) / (0.1631 * 0.31 + 0.8766), rel=1e-12)
+    # YAML with 1.0e4 style floats
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(scene()).replace("10000.0", "1.0e4"))
+    assert load_scene(path).compression["pressure"] == 1.0e4
+
+
+def test_same_seed_same_particles():
+    a = scene_from_dict(scene()).sample_particles()
+    b = scene_from_dict(scene()).sample_particles()
+    c = scene_from_dict(scene(seed=2)).sample_particles()
+    np.testing.assert_array_equal(a[0], b[0])
+    assert not np.array_equal(a[0], c[0])
+
+
+@pytest.mark.parametrize("change, field", [
+    ({"colour": "red"}, "(top level)"),
+    ({"boundary": "box"}, "boundary"),
+    ({"components": [{"material": "glass", "volume_fraction": 1.0, "diameter": {"value": -1e-3}}]},
+     "components.0.diameter.value"),
+    ({"components": [{"material": "glass", "volume_fraction": 1.0, "diameter": {"uniform": [3e-4, 2e-4]}}]},
+     "components.0.diameter.uniform"),
+    ({"components": [{"material": "glass", "volume_fraction": 0.5, "diameter": {"value": 3e-4}},
+                     {"material": "rubber", "volume_fraction": 0.3, "diameter": {"value": 3e-4}}]},
+     "volume_fraction"),
+    ({"components": [{"material": "steel", "volume_fraction": 1.0, "diameter": {"value": 3e-4}}]},
+     "components.0.material"),
+    ({"particles": 40}, "particles"),
+    ({"compression": {"pressure": -5}}, "compression.pressure"),
+    ({"materials": {"glass": {"preset": "granite"}}}, "materials.glass.preset"),
+    ({"materials": {"glass": {"density": 2500}}}, "materials.glass"),
+])
+def test_invalid_scenes_name_the_field(change, field):
+    with pytest.raises(SceneError) as err:
+        scene_from_dict(scene(**change), source="bad.yaml")
+    assert field in str(err.value)
+    assert "bad.yaml" in str(err.value)
+    assert isinstance(err.value, ValueError) and isinstance(err.value, ConfigError)
+
+
+def test_poisson_limit_depends_on_the_engine():
+    d = scene(materials={"glass": {"preset": "glass-bead"}, "rubber": {"preset": "rubber"}})
+    assert scene_from_dict(d, engine="liggghts").materials["rubber"]["poisson"] == 0.5
+    with pytest.raises(SceneError, match="materials.rubber.poisson"):
+        scene_from_dict(d, engine="yade")
+    with pytest.raises(SceneError, match="materials.rubber.poisson"):
+        scene_from_dict(scene(materials={"glass": {"preset": "glass-bead"},
+                                         "rubber": {"preset": "rubber", "poisson": 0.6}}))
+
+
+def test_missing_file_and_bad_yaml(tmp_path):
+    with pytest.raises(SceneError, match="no such scene file"):
+        load_scene(tmp_path / "nope.yaml")
+    p = tmp_path / "bad.yaml"
+    p.write_text("name: [unclosed\n")
+    with pytest.raises(SceneError, match="not valid YAML"):
+        load_scene(p)
