@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import functools
 import json
-import math
 import os
 import re
 import subprocess
@@ -53,24 +52,35 @@ CONTACT_COLUMNS = ("id1", "id2", "periodic", "fx", "fy", "fz", "fnx", "fny", "fn
                    "ftx", "fty", "ftz", "contact_area", "delta")
 PARTICLE_COLUMNS = ("id", "type", "x", "y", "z", "radius")
 
-#: Deck settings that are not part of the scene schema.  Strain rates and gains
-#: are given per time step (dimensionless) so they follow the time step when the
-#: density scale changes it; see docs/engines-liggghts.md for how they were chosen.
+#: Deck settings that are not part of the scene schema.  Gains and damping rates
+#: are given per *reference* time step dt0 = the scene's time step without density
+#: scaling, so a run with density scaling follows the same physical protocol (same
+#: servo rates, same damping) with a longer step; see docs/engines-liggghts.md.
 DEFAULT_OPTIONS = {
-    # largest box strain per step while far from the target (loose gas phase)
-    "max_strain_per_step": 2.0e-5,
-    # strain per step per unit relative pressure error, far from / near the target
+    # fix deform (and the pressure it reads) acts every this many steps; LIGGGHTS
+    # re-parses the servo formulas at each evaluation, which cost 3x the pair forces
+    # when done every step
+    "deform_every": 5,
+    # servo gain k (strain per step per unit relative pressure error): start and
+    # upper bound, lower bound, growth factor when the error shrinks too slowly
     "gain_per_step": 2.0e-5,
-    "gain_near_per_step": 2.0e-7,
-    # |P/P_t - 1| below which the near gain applies
-    "near_band": 0.5,
+    "gain_max_per_step": 2.0e-4,
+    "gain_min_per_step": 1.0e-9,
+    "gain_up": 1.5,
+    # "too slowly": the error kept more than this share of itself over one chunk
+    "slow_factor": 0.7,
     # servo stops when every axis is within this share of the scene tolerance
     "servo_tolerance_share": 0.5,
     # steps between servo checks and length of one relaxation round
     "chunk": 1000,
     "relax_steps": 2000,
-    # mass-proportional viscous damping, in units of 1/(time step): gamma_i = c m_i / dt
-    "damping_per_step": 0.0,
+    # relax rounds in a row (while |P/P_t - 1| < 3 tolerances) before the servo resumes
+    "relax_rounds": 10,
+    # the servo hands over to relaxation when the unbalanced ratio is below this
+    # multiple of the scene's threshold
+    "servo_unbalanced_factor": 1.0,
+    # mass-proportional viscous damping: gamma_i = c m_i / dt0
+    "damping_per_step": 1.0e-4,
     # neighbour skin as a share of the smallest diameter
     "skin_share": 0.3,
 }
@@ -156,6 +166,15 @@ def initial_cloud(scene, solid_fraction=None, *, max_trials=20000):
     return pos, d, mat, edge
 
 
+def reference_timestep(scene):
+    """The scene's time step without density scaling (s): the unit of servo and damping rates."""
+    import copy
+
+    ref = copy.copy(scene)
+    ref.engine_options = {**scene.engine_options, "density_scale": 1.0}
+    return ref.timestep()
+
+
 def _options(options):
     opts = dict(DEFAULT_OPTIONS)
     for key, val in (options or {}).items():
@@ -196,6 +215,10 @@ def render(scene, outdir, *, options=None):
         raise SceneError("the LIGGGHTS deck supports only boundary: periodic so far",
                          source=scene.source, field="boundary", value=scene.boundary)
     opts = _options(options)
+    every = int(opts["deform_every"])
+    if every < 1 or int(opts["chunk"]) % every or int(opts["relax_steps"]) % every:
+        raise SceneError("chunk and relax_steps must be multiples of deform_every",
+                         field="options.deform_every", value=every)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     names = scene.material_names
@@ -203,6 +226,7 @@ def render(scene, outdir, *, options=None):
     pos, d, mat, edge = initial_cloud(scene)
     n = d.size
     dt = scene.timestep()
+    dt0 = reference_timestep(scene)
     rho = np.array([m["density"] * scene.density_scale(nm) for nm, m in zip(names, mats)])
 
     lines = ["LIGGGHTS data file written by pyetc (initial cloud)", "",
@@ -220,7 +244,7 @@ def render(scene, outdir, *, options=None):
     mean_mass = np.array([np.mean(rho[t] * np.pi / 6 * d[mat == t] ** 3) if np.any(mat == t)
                           else rho[t] * np.pi / 6 * float(np.mean(d)) ** 3
                           for t in range(len(names))])
-    gamma = float(opts["damping_per_step"]) * mean_mass / dt
+    gamma = float(opts["damping_per_step"]) * mean_mass / dt0
     stiff = max(scene.materials, key=lambda k: scene.materials[k]["shear_modulus"])
     context = {
         "scene_name": scene.name,
@@ -243,14 +267,19 @@ def render(scene, outdir, *, options=None):
         "tolerance": f"{float(scene.compression['tolerance']):.17g}",
         "servo_tolerance": f"{opts['servo_tolerance_share'] * float(scene.compression['tolerance']):.17g}",
         "unbalanced": f"{float(scene.compression['unbalanced']):.17g}",
-        "gain": f"{opts['gain_per_step'] / dt:.17g}",
-        "gain_near": f"{opts['gain_near_per_step'] / dt:.17g}",
-        "near_band": f"{opts['near_band']:.17g}",
-        "max_strain_rate": f"{opts['max_strain_per_step'] / dt:.17g}",
+        "gain": f"{opts['gain_per_step'] / dt0:.17g}",
+        "gain_max": f"{opts['gain_max_per_step'] / dt0:.17g}",
+        "gain_min": f"{opts['gain_min_per_step'] / dt0:.17g}",
+        "relax_rounds": int(opts["relax_rounds"]),
+        "servo_unbalanced_factor": f"{opts['servo_unbalanced_factor']:.6g}",
+        "gain_up": f"{opts['gain_up']:.6g}",
+        "slow_factor": f"{opts['slow_factor']:.6g}",
+        "deform_every": int(opts["deform_every"]),
         "chunk": int(opts["chunk"]),
         "relax_steps": int(opts["relax_steps"]),
         "max_steps": int(scene.engine_options["max_steps"]),
         "damping": float(opts["damping_per_step"]),
+        "damping_rate": f"{opts['damping_per_step'] / dt0:.6g}",
         "viscous_gamma": [f"{gamma[0]:.17g}"] if gamma[0] > 0 else ["0"],
         "viscous_scale": [f"{g / gamma[0]:.17g}" if gamma[0] > 0 else "1" for g in gamma],
     }
@@ -265,6 +294,7 @@ def render(scene, outdir, *, options=None):
         "type_of_material": {nm: k + 1 for k, nm in enumerate(names)},
         "density_used": dict(zip(names, rho.tolist())),
         "timestep": dt,
+        "reference_timestep": dt0,
         "initial_solid_fraction": float(scene.compression["initial_solid_fraction"]),
         "initial_edge": edge,
         "options": opts,
@@ -332,9 +362,8 @@ def run(scene, workdir, *, np=1, timeout, log_path):
         ``wall`` (s), ``steps``, ``pressure`` (mean normal stress, Pa), ``stress``
         (3x3 list), ``unbalanced``, ``relax_rounds``, ``np``, ``markers``.
     """
+    # ``np`` (the contract's name for MPI ranks) shadows numpy in this function
     workdir = Path(workdir)
-    if int(np) > 1 and scene.engine_options.get("threads", 1) not in (1, None):
-        pass  # threads do not apply to LIGGGHTS; ranks come from np
     try:
         info = run_engine(command(np), cwd=workdir, log_path=log_path, timeout=timeout,
                           engine=ENGINE, error_patterns=ERROR_PATTERNS,
@@ -356,7 +385,7 @@ def run(scene, workdir, *, np=1, timeout, log_path):
     st = read_state(workdir / STATE)
     info.update({
         "steps": st["steps"],
-        "pressure": float(np_trace(st["stress"]) / 3.0),
+        "pressure": _trace(st["stress"]) / 3.0,
         "stress": st["stress"].tolist(),
         "unbalanced": st["unbalanced"],
         "relax_rounds": st["relax_rounds"],
@@ -365,7 +394,7 @@ def run(scene, workdir, *, np=1, timeout, log_path):
     return info
 
 
-def np_trace(a):
+def _trace(a):
     return float(np.trace(np.asarray(a)))
 
 
@@ -396,14 +425,15 @@ def _read_dump(path, kind, required):
         raise DumpFormatError(f"truncated: header announces {nrows} rows, found {len(body)}", path=path)
     if nrows == 0:
         return {"bounds": bounds}, cols, np.zeros((0, len(cols)))
+    rows = [ln.split() for ln in body]
+    bad = next((i for i, r in enumerate(rows) if len(r) != len(cols)), None)
+    if bad is not None:
+        raise DumpFormatError(f"truncated: row {bad + 1} has {len(rows[bad])} of {len(cols)} "
+                              f"columns", path=path)
     try:
-        data = np.array([[float(x) for x in ln.split()] for ln in body])
+        data = np.array(rows, dtype=float)
     except ValueError:
         raise DumpFormatError("a row holds a non-number", path=path) from None
-    if data.ndim != 2 or data.shape[1] != len(cols):
-        bad = next(i for i, ln in enumerate(body) if len(ln.split()) != len(cols))
-        raise DumpFormatError(f"truncated: row {bad + 1} has {len(body[bad].split())} of "
-                              f"{len(cols)} columns", path=path)
     return {"bounds": bounds}, cols, data
 
 

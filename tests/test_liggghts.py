@@ -1,0 +1,344 @@
+"""Tests of the LIGGGHTS driver: deck, run, failure modes and the dump reader.
+
+Engine tests (``-m engine``) run the real LIGGGHTS 3.8.0 binary on a small
+glass/rubber scene (400 particles, R_D = 1, F = 0.4; about 15 s each on one
+core).  Reader tests use files recorded from a real run in
+``tests/data/liggghts/`` (see its README for the command that made them).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pyetc.engines import MAX_OVERLAP_FRACTION, overlap_fraction, pack
+from pyetc.engines import liggghts as drv
+from pyetc.errors import (DumpFormatError, EngineError, EngineTimeoutError, NoEquilibriumError,
+                          SceneError)
+from pyetc.neighbors import contacts_from_geometry
+from pyetc.packing import Packing
+from pyetc.scene import scene_from_dict
+
+DATA = Path(__file__).parent / "data" / "liggghts"
+
+#: Overlaps read from the dump against overlaps recomputed from the dumped positions
+#: (17 digits) and box (15 digits): the box digits limit the periodic images to about
+#: 1e-15 L = 3e-18 m; glass overlaps at 10 kPa are about 1e-8 m.
+OVERLAP_ATOL = 1e-13  # m
+OVERLAP_RTOL = 1e-6
+
+
+def have_liggghts():
+    return shutil.which("liggghts") is not None
+
+
+engine = pytest.mark.skipif(not have_liggghts(), reason="LIGGGHTS not installed")
+
+
+def small_scene(seed=3, particles=400, **engine_options):
+    """Glass + rubber, R_D = 1 (rubber 0.25-0.3 mm), F = 0.4: a scaled-down Lee et al. case."""
+    return scene_from_dict({
+        "name": "test-R1-F40",
+        "engine": "liggghts",
+        "seed": seed,
+        "particles": particles,
+        "materials": {"glass": {"preset": "glass-bead"},
+                      "rubber": {"preset": "rubber", "poisson": 0.49}},
+        "components": [
+            {"material": "glass", "volume_fraction": 0.4, "diameter": {"uniform": [2.12e-4, 3.0e-4]}},
+            {"material": "rubber", "volume_fraction": 0.6, "diameter": {"uniform": [2.5e-4, 3.0e-4]}},
+        ],
+        "compression": {"pressure": 1.0e4, "tolerance": 0.01},
+        "engine_options": {"timeout": 300, **engine_options},
+    })
+
+
+def assert_contacts_match_geometry(p):
+    """Engine contact list == touching pairs recomputed from positions and radii."""
+    geo = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)
+    eng = p.contacts
+    # pairs touching by less than the position round-off may fall either side
+    eng_keep = np.abs(eng.overlap) > OVERLAP_ATOL
+    geo_keep = np.abs(geo.overlap) > OVERLAP_ATOL
+    ek = {(int(a), int(b)): ov for a, b, ov in
+          zip(eng.i[eng_keep], eng.j[eng_keep], eng.overlap[eng_keep])}
+    gk = {(int(a), int(b)): ov for a, b, ov in
+          zip(geo.i[geo_keep], geo.j[geo_keep], geo.overlap[geo_keep])}
+    assert set(ek) == set(gk), (len(ek), len(gk))
+    keys = sorted(ek)
+    a = np.array([ek[k] for k in keys])
+    b = np.array([gk[k] for k in keys])
+    np.testing.assert_allclose(a, b, rtol=OVERLAP_RTOL, atol=OVERLAP_ATOL)
+    # branch vectors: minimum image, length = r_i + r_j - overlap
+    d = np.linalg.norm(eng.branch, axis=1)
+    np.testing.assert_allclose(d, p.radii[eng.i] + p.radii[eng.j] - eng.overlap, rtol=1e-12)
+    # the engine's area is the geometric lens area pi a_g^2 (physics.md section 1)
+    ri, rj = p.radii[eng.i], p.radii[eng.j]
+    ag2 = ((ri + rj) ** 2 - d ** 2) * (d ** 2 - (ri - rj) ** 2) / (4 * d ** 2)
+    np.testing.assert_allclose(eng.area, np.pi * ag2, rtol=1e-6)
+    assert np.all(eng.normal_force > 0)
+
+
+# ----------------------------------------------------------------- engine runs
+@pytest.fixture(scope="module")
+def packed(tmp_path_factory):
+    """One real packing shared by the engine tests (runs LIGGGHTS once)."""
+    if not have_liggghts():
+        pytest.skip("LIGGGHTS not installed")
+    out = tmp_path_factory.mktemp("pack") / "p.h5"
+    scene = small_scene()
+    p = pack(scene, out)
+    return scene, out, p
+
+
+@pytest.mark.engine
+@engine
+def test_pack_reaches_target_pressure(packed):
+    scene, out, p = packed
+    assert out.exists() and out.with_suffix(".log").exists()
+    diag = np.diag(p.stress)
+    target = scene.compression["pressure"]
+    assert np.all(np.abs(diag - target) <= scene.compression["tolerance"] * target), diag
+    # isotropic: shear stresses far below the pressure
+    off = p.stress[np.triu_indices(3, 1)]
+    assert np.all(np.abs(off) < 0.1 * target)
+    assert p.n_particles == scene.counts().sum()
+    run = json.loads(Packing.read(out).attrs["run_info"])
+    assert run["unbalanced"] < scene.compression["unbalanced"]
+    assert run["steps"] > 0
+    # a packing, not a gas nor an explosion
+    assert 0.3 < p.porosity() < 0.5
+    assert p.coordination() > 3.5
+
+
+@pytest.mark.engine
+@engine
+def test_pack_overlaps_below_limit(packed):
+    _, _, p = packed
+    assert len(p.contacts) > p.n_particles
+    assert 0 < overlap_fraction(p) < MAX_OVERLAP_FRACTION
+    assert np.all(p.contacts.overlap > 0)
+
+
+@pytest.mark.engine
+@engine
+def test_pack_contacts_match_geometry(packed):
+    assert_contacts_match_geometry(packed[2])
+
+
+@pytest.mark.engine
+@engine
+def test_pack_stress_matches_contact_forces(packed):
+    """Virial stress from the dumped contacts equals the engine's pressure compute.
+
+    The dumped forces are recomputed at output time; normal forces of Hertz contacts
+    are a function of the (exact) overlaps, so the normal-force virial must agree
+    closely; the tangential part is included through the normal-force-only
+    pressure only to 2 %.
+    """
+    _, _, p = packed
+    c = p.contacts
+    f = c.normal_force[:, None] * c.branch / np.linalg.norm(c.branch, axis=1)[:, None]
+    sigma = np.einsum("ci,cj->ij", f, c.branch) / p.volume
+    np.testing.assert_allclose(np.trace(sigma) / 3, np.trace(p.stress) / 3, rtol=0.02)
+
+
+@pytest.mark.engine
+@engine
+def test_same_seed_same_packing(packed, tmp_path):
+    scene, _, p1 = packed
+    p2 = pack(small_scene(), tmp_path / "again.h5")
+    assert p2.n_particles == p1.n_particles
+    np.testing.assert_allclose(p2.box_lengths, p1.box_lengths, rtol=1e-12)
+    np.testing.assert_allclose(p2.positions, p1.positions, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(p2.radii, p1.radii)
+    assert len(p2.contacts) == len(p1.contacts)
+
+
+def test_initial_cloud_is_seeded_and_loose():
+    s = small_scene(seed=5)
+    a = drv.initial_cloud(s)
+    b = drv.initial_cloud(small_scene(seed=5))
+    c = drv.initial_cloud(small_scene(seed=6))
+    np.testing.assert_array_equal(a[0], b[0])
+    assert not np.allclose(a[0], c[0])
+    pos, d, mat, edge = a
+    assert np.all((pos >= 0) & (pos < edge))
+    phi = np.sum(np.pi / 6 * d ** 3) / edge ** 3
+    assert phi == pytest.approx(s.compression["initial_solid_fraction"], rel=1e-9)
+    geo = contacts_from_geometry(pos, d / 2, np.zeros(3), np.full(3, edge), [True] * 3)
+    assert len(geo) == 0  # no initial contacts
+    dd, mm = s.sample_particles()
+    np.testing.assert_array_equal(d, dd)
+    np.testing.assert_array_equal(mat, mm)
+
+
+def test_render_writes_deck_data_and_meta(tmp_path):
+    s = small_scene()
+    deck = drv.render(s, tmp_path)
+    text = deck.read_text()
+    assert "hard_particles  yes" in text
+    assert "pair_style      gran model hertz tangential history" in text
+    assert f"timestep        {s.timestep():.17g}" in text
+    meta = json.loads((tmp_path / drv.META).read_text())
+    assert [m[0] for m in meta["materials"]] == s.material_names
+    assert meta["materials"][0][1]["young"] == s.materials["glass"]["young"]
+    data = (tmp_path / drv.DATA).read_text().splitlines()
+    assert data[2] == f"{s.counts().sum()} atoms"
+    with pytest.raises(SceneError, match="walls|periodic"):
+        drv.render(scene_from_dict({**s.raw, "boundary": "walls"}), tmp_path / "w")
+    with pytest.raises(SceneError, match="unknown LIGGGHTS deck option"):
+        drv.render(s, tmp_path / "x", options={"no_such_option": 1})
+
+
+@pytest.mark.engine
+@engine
+def test_timeout_names_log_and_leaves_no_output(tmp_path):
+    out = tmp_path / "t.h5"
+    with pytest.raises(EngineTimeoutError) as info:
+        pack(small_scene(), out, timeout=1.0)
+    assert str(out.with_suffix(".log")) in str(info.value)
+    assert not out.exists()
+    assert not list(tmp_path.glob("*.h5*"))
+
+
+@pytest.mark.engine
+@engine
+def test_pressure_not_reached_is_no_equilibrium(tmp_path):
+    """max_steps too small: the deck reports PYETC_FAIL, the driver NoEquilibriumError."""
+    out = tmp_path / "m.h5"
+    with pytest.raises(NoEquilibriumError) as info:
+        pack(small_scene(max_steps=1000), out)
+    assert str(out.with_suffix(".log")) in str(info.value)
+    assert "no_equilibrium" in str(info.value)
+    assert not out.exists()
+    # the PYETC_FAIL line is in the kept log
+    assert "PYETC_FAIL no_equilibrium" in out.with_suffix(".log").read_text()
+
+
+@pytest.mark.engine
+@engine
+def test_engine_error_names_log(tmp_path):
+    """LIGGGHTS itself failing (here: no deck in the run directory) is an EngineError."""
+    log = tmp_path / "e.log"
+    with pytest.raises(EngineError) as info:
+        drv.run(small_scene(), tmp_path, timeout=60, log_path=log)
+    assert str(log) in str(info.value)
+    assert "exit code 1" in str(info.value)
+    assert not (tmp_path / drv.PARTICLE_DUMP).exists()
+
+
+@pytest.mark.engine
+@engine
+def test_liggghts_error_line_is_engine_error(tmp_path):
+    """An ERROR line from LIGGGHTS (here a deck asking for a fix style that does not
+    exist, inserted before the run) fails the run even before any dump is written."""
+    s = small_scene()
+    deck = drv.render(s, tmp_path)
+    text = deck.read_text().replace("fix integr all nve/sphere",
+                                    "fix integr all nve/sphere\nfix bad all no_such_style")
+    deck.write_text(text)
+    log = tmp_path / "bad.log"
+    with pytest.raises(EngineError, match="ERROR") as info:
+        drv.run(s, tmp_path, timeout=60, log_path=log)
+    assert str(log) in str(info.value)
+    assert not (tmp_path / drv.PARTICLE_DUMP).exists()
+
+
+# ----------------------------------------------------------- recorded dumps
+@pytest.fixture
+def recorded(tmp_path):
+    d = tmp_path / "rec"
+    shutil.copytree(DATA, d)
+    return d
+
+
+def test_read_recorded_output_without_scene(recorded):
+    p = drv.read_output(recorded)
+    meta = json.loads((recorded / drv.META).read_text())
+    assert p.n_particles == meta["n_particles"]
+    assert p.material_names == [m[0] for m in meta["materials"]]
+    assert p.material_property("young")[0] == meta["materials"][0][1]["young"]
+    assert np.all(p.periodic)
+    assert np.all(np.isfinite(p.stress))
+    assert np.trace(p.stress) / 3 == pytest.approx(1e4, rel=0.01)
+    assert_contacts_match_geometry(p)
+    # ids sorted, contacts are row indices
+    assert np.all(np.diff(p.ids) > 0)
+    assert p.contacts.i.max() < p.n_particles
+
+
+def test_truncated_particle_dump(recorded):
+    f = recorded / drv.PARTICLE_DUMP
+    lines = f.read_text().splitlines()
+    f.write_text("\n".join(lines[:-5]) + "\n")
+    with pytest.raises(DumpFormatError, match="truncated") as info:
+        drv.read_output(recorded)
+    assert str(f) in str(info.value)
+
+
+def test_particle_dump_cut_mid_row(recorded):
+    f = recorded / drv.PARTICLE_DUMP
+    text = f.read_text()
+    f.write_text(text[: len(text) - 30])
+    with pytest.raises(DumpFormatError, match="truncated") as info:
+        drv.read_output(recorded)
+    assert str(f) in str(info.value)
+
+
+def test_truncated_contact_dump(recorded):
+    f = recorded / drv.CONTACT_DUMP
+    lines = f.read_text().splitlines()
+    f.write_text("\n".join(lines[:12]) + "\n")
+    with pytest.raises(DumpFormatError, match="truncated") as info:
+        drv.read_output(recorded)
+    assert str(f) in str(info.value)
+
+
+def test_header_only_dump(recorded):
+    f = recorded / drv.PARTICLE_DUMP
+    f.write_text("\n".join(f.read_text().splitlines()[:3]) + "\n")
+    with pytest.raises(DumpFormatError, match="header") as info:
+        drv.read_output(recorded)
+    assert str(f) in str(info.value)
+
+
+def test_particle_dump_missing_radius_column(recorded):
+    f = recorded / drv.PARTICLE_DUMP
+    out = []
+    for ln in f.read_text().splitlines():
+        if ln.startswith("ITEM: ATOMS"):
+            ln = ln.replace(" radius", "")
+        elif not ln.startswith("ITEM") and len(ln.split()) == 6:
+            ln = " ".join(ln.split()[:5])
+        out.append(ln)
+    f.write_text("\n".join(out) + "\n")
+    with pytest.raises(DumpFormatError, match="radius") as info:
+        drv.read_output(recorded)
+    assert str(f) in str(info.value)
+
+
+def test_contact_dump_missing_delta_column(recorded):
+    f = recorded / drv.CONTACT_DUMP
+    out = []
+    for ln in f.read_text().splitlines():
+        if ln.startswith("ITEM: ENTRIES"):
+            ln = ln.replace(" c_fc[14]", "")
+        elif not ln.startswith("ITEM") and len(ln.split()) == 14:
+            ln = " ".join(ln.split()[:13])
+        out.append(ln)
+    f.write_text("\n".join(out) + "\n")
+    with pytest.raises(DumpFormatError, match=r"c_fc\[14\]") as info:
+        drv.read_output(recorded)
+    assert str(f) in str(info.value)
+
+
+def test_missing_state_file_is_dump_format_error(recorded):
+    (recorded / drv.STATE).write_text("box 0 1 0 1\n")
+    with pytest.raises(DumpFormatError, match="box") as info:
+        drv.read_output(recorded)
+    assert drv.STATE in str(info.value)
