@@ -26,9 +26,11 @@ from .materials import resolve_material
 from .yamlio import load_yaml
 
 #: Highest Poisson ratio each engine accepts for Hertz-Mindlin contacts.
-#: LIGGGHTS 3.8.0 checks 0 <= nu <= 0.5; YADE's MindlinPhys terms (2 - nu), (1 - nu^2)
-#: stay finite at 0.5 but its bulk-modulus-based time step estimate does not.
-ENGINE_POISSON_MAX = {"liggghts": 0.5, "yade": 0.49}
+#: LIGGGHTS 3.8.0 checks 0 <= nu <= 0.5.  YADE 2023.02a's Mindlin law stays finite at
+#: 0.5 (a glass/rubber run with rubber at 0.5 matched Hertz forces to machine precision,
+#: docs/engines-yade.md); pyetc sets the time step itself, so YADE's own estimate, which
+#: would need the bulk modulus, is never used.  The schema refuses nu > 0.5 for both.
+ENGINE_POISSON_MAX = {"liggghts": 0.5, "yade": 0.5}
 
 #: Solid fraction used to estimate the final box edge (random close packing).
 DENSE_SOLID_FRACTION = 0.62

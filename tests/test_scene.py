@@ -85,11 +85,10 @@ def test_invalid_scenes_name_the_field(change, field):
     assert isinstance(err.value, ValueError) and isinstance(err.value, ConfigError)
 
 
-def test_poisson_limit_depends_on_the_engine():
+def test_poisson_limit():
     d = scene(materials={"glass": {"preset": "glass-bead"}, "rubber": {"preset": "rubber"}})
     assert scene_from_dict(d, engine="liggghts").materials["rubber"]["poisson"] == 0.5
-    with pytest.raises(SceneError, match="materials.rubber.poisson"):
-        scene_from_dict(d, engine="yade")
+    assert scene_from_dict(d, engine="yade").materials["rubber"]["poisson"] == 0.5
     with pytest.raises(SceneError, match="materials.rubber.poisson"):
         scene_from_dict(scene(materials={"glass": {"preset": "glass-bead"},
                                          "rubber": {"preset": "rubber", "poisson": 0.6}}))

@@ -122,6 +122,7 @@ def run_engine(cmd, *, cwd, log_path, timeout, engine, error_patterns=(), env=No
         try:
             for line in proc.stdout:
                 logf.write(line)
+                logf.flush()  # so a running engine's log can be watched
                 m = PROGRESS_RE.search(line)
                 if m:
                     markers.append(line.strip())

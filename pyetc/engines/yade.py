@@ -30,6 +30,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import resource
 import subprocess
 from pathlib import Path
 
@@ -60,10 +61,11 @@ CONTACT_COLUMNS = 11
 #: updates, ``rate_gas`` caps the cell strain per step, ``relax_steps`` is the
 #: servo-free relaxation before the final check.
 DEFAULT_SERVO = {
-    "damping": 0.4,
-    "gain": 0.5,
+    "damping": 0.7,
+    "gain": 1.0,
+    "integral_gain": 0.05,
     "check_interval": 100,
-    "rate_gas": 2e-5,
+    "rate_gas": 5e-5,
     "relax_steps": 2000,
 }
 
@@ -252,6 +254,7 @@ def render(scene, outdir, *, servo=None):
         "rate_gas": repr(float(opts["rate_gas"])),
         "strain_hertz": repr(float(hertz_strain(scene))),
         "gain": repr(float(opts["gain"])),
+        "integral_gain": repr(float(opts["integral_gain"])),
         "relax_steps": int(opts["relax_steps"]),
         "particles_file": PARTICLES_IN,
         "output_prefix": OUT_PREFIX,
@@ -299,13 +302,16 @@ def run(scene, workdir, *, np=1, timeout, log_path):
     Returns
     -------
     dict
-        ``wall``, ``steps``, ``returncode``, ``markers``, ``threads``.
+        ``wall`` and ``cpu`` (s), ``steps``, ``returncode``, ``markers``, ``threads``,
+        ``engine_wall`` (s, as the deck measured it).
     """
     workdir = Path(workdir)
     exe = runner.which(EXECUTABLE)
     threads = max(1, int(np or 1))
     cmd = [exe, "-x", "-n", f"-j{threads}", DECK]
     _remove_outputs(workdir)
+    # CPU time of the child: on a shared machine wall time overstates the cost
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     try:
         info = runner.run_engine(cmd, cwd=workdir, log_path=log_path, timeout=timeout,
                                  engine=ENGINE, desc=f"yade {scene.name}",
@@ -326,6 +332,8 @@ def run(scene, workdir, *, np=1, timeout, log_path):
         raise EngineError(f"the run ended without writing {RESULT_OUT}\n--- last lines of the log "
                           f"---\n{runner.tail(log_path)}", log=log_path, engine=ENGINE)
     res = _read_result(result)
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    info["cpu"] = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
     info["steps"] = int(res["steps"])
     info["threads"] = threads
     info["engine_wall"] = float(res.get("wall", float("nan")))

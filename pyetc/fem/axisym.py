@@ -48,12 +48,12 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ModelError, SolverError
-from .richardson import RefinementStudy, richardson
+from .richardson import richardson
 
 #: Level names of the CLI and tests mapped to the refinement factor f.
 LEVELS = {"coarse": 1.0, "medium": 0.5, "fine": 0.25, "finest": 0.125}

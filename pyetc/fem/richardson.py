@@ -31,6 +31,9 @@ class RefinementStudy:
         the estimated discretisation error of the finest value.
     assumed_order : float or None
         Order used when only two levels were given.
+    order_used : float or None
+        Order the extrapolation used: the observed order, clamped to
+        ``order_bounds`` when those were given.
     results : list
         Per-level solver records (solver-specific).
     """
@@ -41,6 +44,7 @@ class RefinementStudy:
     extrapolated: float
     error_estimate: float
     assumed_order: float | None = None
+    order_used: float | None = None
     results: list = field(default_factory=list)
 
     @property
@@ -56,11 +60,11 @@ class RefinementStudy:
                 "order": self.order, "extrapolated": float(self.extrapolated),
                 "error_estimate": float(self.error_estimate),
                 "relative_error_estimate": float(self.relative_error_estimate),
-                "assumed_order": self.assumed_order,
+                "assumed_order": self.assumed_order, "order_used": self.order_used,
                 "results": [r.as_dict() if hasattr(r, "as_dict") else r for r in self.results]}
 
 
-def richardson(h, values, *, assumed_order=None):
+def richardson(h, values, *, assumed_order=None, order_bounds=None):
     """Observed order and Richardson extrapolation.
 
     Parameters
@@ -71,6 +75,11 @@ def richardson(h, values, *, assumed_order=None):
         The quantity on each level.
     assumed_order : float, optional
         Order to use with only two levels (required then).
+    order_bounds : (float, float), optional
+        Clamp the observed order to this range before extrapolating.  Used for
+        first-order schemes whose three-level observed order can come out
+        near 0 from irregular (staircase) convergence, where 1/(q^p - 1)
+        would blow the extrapolation up.
 
     Returns
     -------
@@ -88,7 +97,8 @@ def richardson(h, values, *, assumed_order=None):
             raise ModelError("two levels need an assumed order")
         p = None
         ext = v[-1] + (v[-1] - v[-2]) / (q ** assumed_order - 1.0)
-        return RefinementStudy(h, v, None, ext, abs(ext - v[-1]), assumed_order=assumed_order)
+        return RefinementStudy(h, v, None, ext, abs(ext - v[-1]), assumed_order=assumed_order,
+                               order_used=assumed_order)
     d1, d2 = v[-2] - v[-3], v[-1] - v[-2]
     q1 = h[-3] / h[-2]
     p = None
@@ -98,5 +108,6 @@ def richardson(h, values, *, assumed_order=None):
         p = math.log(abs(d1 / d2)) / math.log(math.sqrt(q * q1))
     if p is None:
         return RefinementStudy(h, v, None, v[-1], abs(d2))
-    ext = v[-1] + d2 / (q ** p - 1.0)
-    return RefinementStudy(h, v, p, ext, abs(ext - v[-1]))
+    pu = p if order_bounds is None else min(max(p, order_bounds[0]), order_bounds[1])
+    ext = v[-1] + d2 / (q ** pu - 1.0)
+    return RefinementStudy(h, v, p, ext, abs(ext - v[-1]), order_used=pu)

@@ -1,13 +1,19 @@
 """Finite-volume conduction on a voxel grid of the solid union of spheres.
 
-The box is cut into ``nx * ny * nz`` cells of size ``dx, dy, dz``.  Each cell
-gets a solid fraction ``phi`` from ``m^3`` sub-samples (``m = subsample``; with
-``m = 1`` it is the 0/1 indicator of the cell centre) and the conductivity
-``k phi``.  Neighbouring cells exchange heat through their common face with
-the harmonic mean of the two cell conductivities (the exact series value of
-two half-cells), so a face next to a pore cell (``phi = 0``) carries nothing:
-pores are insulated *exactly*, not through a small conductivity ratio.  Only
-cells with ``phi > 0`` are unknowns, which also keeps the matrix small.
+The box is cut into ``nx * ny * nz`` cells of size ``dx, dy, dz``; the cell
+temperatures are the unknowns.  Two neighbouring cells exchange heat through
+their common face with the conductance ``k f A_face / dx_normal``, where
+``f`` is the *solid area fraction of that face*, sampled at ``m x m`` points
+of the face plane (``m = subsample``).  A face with ``f = 0`` carries nothing,
+so pores are insulated *exactly* (no small conductivity ratio), and only
+cells touching a solid face are unknowns.  Sampling the face itself (rather
+than harmonic averaging of two cell indicators) matters at a contact neck,
+where the cross-section grows like ``a^2 + 2 h s`` within a cell of the
+contact plane: the face conductances then follow the true cross-section
+layer by layer, and a face lying on a contact plane sees exactly the contact
+disc.  (The cell-indicator / harmonic-mean scheme was tried first: on the
+chain it was 1.7 % high at a/r = 0.3 with 64 cells along z and did not
+converge monotonically at a/r = 0.5; see docs/validation.md.)
 
 Two boundary-value problems:
 
@@ -32,7 +38,8 @@ heat rate through two different planes is compared as a check.
 
 The voxel representation converges at first order in the cell size (the
 staircase surface); :func:`voxel_study` refines by a constant ratio and uses
-:func:`pyetc.fem.richardson.richardson`.
+:func:`pyetc.fem.richardson.richardson` with the order clamped to
+:data:`ORDER_BOUNDS`.
 """
 
 from __future__ import annotations
@@ -132,71 +139,115 @@ def _grid_shape(geom, n_z):
     return n, L / n
 
 
-def solid_fraction_grid(geom, n_z, subsample=2):
-    """Solid fraction of every cell of the grid with ``n_z`` cells along z.
+def face_fraction_grids(geom, n_z, subsample=4):
+    """Solid area fraction of every cell face, one array per axis.
 
-    Parameters
-    ----------
-    geom : SphereGeometry
-    n_z : int
-        Cells along z; x and y get the nearest count giving cubic-ish cells.
-    subsample : int
-        Sub-samples per cell and axis (1 = cell-centre indicator).
+    The fraction of face (axis d, plane p) is sampled at ``m x m`` points of
+    the face plane itself (``m = subsample``), so a face lying on a contact
+    plane sees the contact disc, not the cross-section half a cell away.
 
     Returns
     -------
-    phi : (nx, ny, nz) float32 array in [0, 1]
+    fractions : list of 3 float32 arrays
+        ``fractions[d]`` has the grid shape with ``n_d + 1`` planes on axis d
+        (plane 0 at ``lo``, plane ``n_d`` at ``hi``; for a periodic box they
+        coincide).
     spacing : (3,) array, m
     """
     n, dx = _grid_shape(geom, n_z)
     m = int(subsample)
     if m < 1:
         raise ModelError(f"subsample must be >= 1, got {subsample!r}")
-    fine = n * m
-    hits = np.zeros(tuple(fine), dtype=bool)
-    h = dx / m
     L = geom.lengths
     shifts = [np.zeros(3)]
     if geom.periodic:
         shifts = [np.array([i, j, k], float) * L for i in (-1, 0, 1)
                   for j in (-1, 0, 1) for k in (-1, 0, 1)]
-    for c0, r in zip(geom.centres, geom.radii):
-        for s in shifts:
-            c = c0 + s - geom.lo
-            lo_i = np.maximum(0, np.floor((c - r) / h - 0.5).astype(int))
-            hi_i = np.minimum(fine, np.ceil((c + r) / h + 0.5).astype(int))
-            if np.any(hi_i <= lo_i):
-                continue
-            # sample points at sub-cell centres; squared distances per axis
-            # broadcast so memory is one sub-block, not the whole grid
-            ax = [((np.arange(lo_i[d], hi_i[d]) + 0.5) * h[d] - c[d]) ** 2 for d in range(3)]
-            inside = (ax[0][:, None, None] + ax[1][None, :, None] + ax[2][None, None, :]) < r * r
-            hits[lo_i[0]:hi_i[0], lo_i[1]:hi_i[1], lo_i[2]:hi_i[2]] |= inside
-    if m == 1:
-        return hits.astype(np.float32), dx
-    phi = hits.reshape(n[0], m, n[1], m, n[2], m).sum(axis=(1, 3, 5), dtype=np.int32)
-    return (phi / float(m ** 3)).astype(np.float32), dx
+    out = []
+    for d in range(3):
+        # sample coordinates: sub-cell centres on the tangential axes, the
+        # face planes on axis d
+        coords = [(np.arange(n[e] * m) + 0.5) * dx[e] / m for e in range(3)]
+        coords[d] = np.arange(n[d] + 1) * dx[d]
+        shape = [c.size for c in coords]
+        hits = np.zeros(shape, dtype=bool)
+        for c0, r in zip(geom.centres, geom.radii):
+            for s in shifts:
+                c = c0 + s - geom.lo
+                sl, ax = [], []
+                for e in range(3):
+                    lo_i = int(np.searchsorted(coords[e], c[e] - r))
+                    hi_i = int(np.searchsorted(coords[e], c[e] + r, side="right"))
+                    sl.append(slice(lo_i, hi_i))
+                    ax.append((coords[e][lo_i:hi_i] - c[e]) ** 2)
+                if any(x.size == 0 for x in ax):
+                    continue
+                inside = (ax[0][:, None, None] + ax[1][None, :, None]
+                          + ax[2][None, None, :]) < r * r
+                hits[tuple(sl)] |= inside
+        # average the m x m samples of each face
+        blocks = []
+        for e in range(3):
+            if e == d:
+                blocks.append(shape[e])
+            else:
+                blocks += [n[e], m]
+        h = hits.reshape(blocks)
+        axes = tuple(i for i, e in enumerate(_block_axes(d)) if e == "sub")
+        out.append((h.sum(axis=axes, dtype=np.int32) / float(m * m)).astype(np.float32))
+    return out, dx
 
 
-def _faces(kcell, axis, wrap):
-    """Pairs of neighbouring cell flat-indices along ``axis`` and their harmonic conductivity."""
-    shape = kcell.shape
-    idx = np.arange(kcell.size).reshape(shape)
-    if wrap:
-        a = idx
-        b = np.roll(idx, -1, axis=axis)
-        ka, kb = kcell, np.roll(kcell, -1, axis=axis)
-    else:
+def _block_axes(d):
+    """Labels of the axes of a face-sample array reshaped into (cell, sub) blocks."""
+    labels = []
+    for e in range(3):
+        labels += ["plane"] if e == d else ["cell", "sub"]
+    return labels
+
+
+def _face_lists(frac, spacing, conductivity, periodic):
+    """Interior faces as (cell a, cell b, conductance) per axis, a below b on that axis."""
+    n = np.array(frac[2].shape[:2] + (frac[2].shape[2] - 1,))
+    idx = np.arange(int(np.prod(n))).reshape(tuple(n))
+    faces = []
+    for d in range(3):
+        area = np.prod(spacing) / spacing[d]
+        f = frac[d]
+        sl_int = [slice(None)] * 3
+        sl_int[d] = slice(1, n[d])          # planes between two cells
+        fa = f[tuple(sl_int)]
         sl_a = [slice(None)] * 3
+        sl_a[d] = slice(0, n[d] - 1)
         sl_b = [slice(None)] * 3
-        sl_a[axis] = slice(0, -1)
-        sl_b[axis] = slice(1, None)
-        a, b = idx[tuple(sl_a)], idx[tuple(sl_b)]
-        ka, kb = kcell[tuple(sl_a)], kcell[tuple(sl_b)]
-    a, b, ka, kb = a.ravel(), b.ravel(), ka.ravel(), kb.ravel()
-    keep = (ka > 0) & (kb > 0)
-    a, b, ka, kb = a[keep], b[keep], ka[keep], kb[keep]
-    return a, b, 2.0 * ka * kb / (ka + kb)
+        sl_b[d] = slice(1, n[d])
+        a, b = idx[tuple(sl_a)].ravel(), idx[tuple(sl_b)].ravel()
+        c = conductivity * fa.ravel().astype(float) * area / spacing[d]
+        wrap = np.zeros(a.size, bool)
+        if periodic:
+            # plane 0 is the wrapping face between the last and first layers
+            sl0 = [slice(None)] * 3
+            sl0[d] = 0
+            slL = [slice(None)] * 3
+            slL[d] = n[d] - 1
+            a = np.concatenate([a, idx[tuple(slL)].ravel()])
+            b = np.concatenate([b, idx[tuple(sl0)].ravel()])
+            c = np.concatenate([c, conductivity * f[tuple(sl0)].ravel().astype(float)
+                                * area / spacing[d]])
+            wrap = np.concatenate([wrap, np.ones(a.size - wrap.size, bool)])
+        keep = c > 0
+        faces.append((a[keep], b[keep], c[keep], wrap[keep]))
+    return faces, n, idx
+
+
+def _laplacian(faces, ncell):
+    rows, cols, vals = [], [], []
+    for a, b, c, _ in faces:
+        rows += [a, b, a, b]
+        cols += [b, a, a, b]
+        vals += [-c, -c, c, c]
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(ncell, ncell))
 
 
 def _cg_amg(A, b):
@@ -216,24 +267,7 @@ def _cg_amg(A, b):
     return x, len(residuals) - 1
 
 
-def _assemble(kcell, spacing, wrap):
-    """Conductance Laplacian on all cells (pores have empty rows) and the face lists."""
-    n = kcell.size
-    rows, cols, vals, faces = [], [], [], []
-    for axis in range(3):
-        area = np.prod(spacing) / spacing[axis]
-        a, b, kf = _faces(kcell, axis, wrap[axis])
-        c = kf * area / spacing[axis]
-        faces.append((a, b, c))
-        rows += [a, b, a, b]
-        cols += [b, a, a, b]
-        vals += [-c, -c, c, c]
-    A = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(n, n))
-    return A, faces
-
-
-def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=2):
+def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4):
     """Fixed temperatures on the z faces (0 at lo, 1 at hi), insulated lateral faces.
 
     Parameters
@@ -244,53 +278,47 @@ def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=2):
     conductivity : float
         Solid conductivity k, W/(m K).
     subsample : int
-        See :func:`solid_fraction_grid`.
+        Samples per face and tangential axis (see :func:`face_fraction_grids`).
 
     Returns
     -------
     VoxelResult
     """
     t0 = time.perf_counter()
-    phi, dx = solid_fraction_grid(geom, n_z, subsample)
-    kcell = conductivity * phi.astype(float)
-    A, _ = _assemble(kcell, dx, (False, False, False))
+    frac, dx = face_fraction_grids(geom, n_z, subsample)
+    faces, n, idx = _face_lists(frac, dx, conductivity, periodic=False)
+    ncell = idx.size
+    A = _laplacian(faces, ncell)
     area_z = dx[0] * dx[1]
-    nx, ny, nz = phi.shape
-    idx = np.arange(phi.size).reshape(phi.shape)
     bot = idx[:, :, 0].ravel()
     top = idx[:, :, -1].ravel()
-    cb = 2.0 * kcell.ravel()[bot] * area_z / dx[2]   # half cell to the face
-    ct = 2.0 * kcell.ravel()[top] * area_z / dx[2]
-    diag = np.zeros(phi.size)
-    np.add.at(diag, bot, cb)
-    np.add.at(diag, top, ct)
-    A = A + sp.diags(diag)
-    rhs = np.zeros(phi.size)
-    np.add.at(rhs, top, ct * 1.0)
-    # unknowns: cells in clusters touching at least one Dirichlet face
-    solid = kcell.ravel() > 0
+    # half a cell between the boundary face and the first cell centre
+    cb = 2.0 * conductivity * frac[2][:, :, 0].ravel().astype(float) * area_z / dx[2]
+    ct = 2.0 * conductivity * frac[2][:, :, -1].ravel().astype(float) * area_z / dx[2]
+    A = A + sp.diags(np.bincount(bot, cb, ncell) + np.bincount(top, ct, ncell))
+    rhs = np.bincount(top, ct, ncell)
     ncomp, lab = connected_components(A, directed=False)
     anchored = np.zeros(ncomp, bool)
     anchored[lab[bot[cb > 0]]] = True
     anchored[lab[top[ct > 0]]] = True
-    use = solid & anchored[lab]
+    use = anchored[lab] & (np.asarray(abs(A).sum(axis=1)).ravel() > 0)
+    solid = float(np.mean(frac[2][:, :, :-1]))   # face-averaged solid fraction
     if not np.any(use):
-        return VoxelResult(0.0, 0.0, n_z, tuple(dx), 0, float(phi.mean()), 0.0, 0,
-                           time.perf_counter() - t0)
+        return VoxelResult(0.0, 0.0, n_z, tuple(dx), 0, solid, 0.0, 0, time.perf_counter() - t0)
     sel = np.flatnonzero(use)
     x, it = _cg_amg(A[sel][:, sel].tocsr(), rhs[sel])
-    T = np.zeros(phi.size)
+    T = np.zeros(ncell)
     T[sel] = x
     q_bot = float(np.sum(cb * T[bot]))
     q_top = float(np.sum(ct * (1.0 - T[top])))
     L = geom.lengths
     k_eff = q_bot * L[2] / (L[0] * L[1])
     mism = abs(q_top - q_bot) / max(abs(q_bot), 1e-300)
-    return VoxelResult(k_eff, q_bot, n_z, tuple(dx), int(sel.size), float(phi.mean()),
+    return VoxelResult(k_eff, q_bot, n_z, tuple(dx), int(sel.size), solid,
                        mism, it, time.perf_counter() - t0)
 
 
-def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=2):
+def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=4):
     """Periodic box, mean temperature drop of 1 K over the height along z.
 
     Returns
@@ -299,46 +327,46 @@ def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=2):
         ``k_eff`` is the zz component of the effective conductivity tensor.
     """
     t0 = time.perf_counter()
-    phi, dx = solid_fraction_grid(geom, n_z, subsample)
-    kcell = conductivity * phi.astype(float)
-    A, faces = _assemble(kcell, dx, (True, True, True))
-    nz = phi.shape[2]
-    a, b, c = faces[2]
-    # z index of the lower cell of each z face; the face from the top layer
-    # to the bottom layer wraps, where the image of b sits 1 K colder
-    iz = a % nz
-    wrapf = iz == nz - 1
+    frac, dx = face_fraction_grids(geom, n_z, subsample)
+    faces, n, idx = _face_lists(frac, dx, conductivity, periodic=True)
+    ncell = idx.size
+    A = _laplacian(faces, ncell)
+    a, b, c, wrapf = faces[2]
     dT = 1.0
-    rhs = np.zeros(phi.size)
-    np.add.at(rhs, a[wrapf], -c[wrapf] * dT)
-    np.add.at(rhs, b[wrapf], c[wrapf] * dT)
-    # (row a: c (T_a - T_b + dT), row b: c (T_b - T_a - dT); the constants
-    # moved to the right-hand side; heat flows toward +z)
-    solid = kcell.ravel() > 0
+    # wrapping z face: the image of b above a is dT colder, so row a gets
+    # c (T_a - T_b + dT) = 0 and row b c (T_b - T_a - dT); constants to the rhs
+    rhs = np.bincount(a[wrapf], -c[wrapf] * dT, ncell) + np.bincount(b[wrapf], c[wrapf] * dT, ncell)
+    active = np.asarray(abs(A).sum(axis=1)).ravel() > 0
+    solid = float(np.mean(frac[2][:, :, :-1]))
+    sel = np.flatnonzero(active)
+    if sel.size == 0:
+        return VoxelResult(0.0, 0.0, n_z, tuple(dx), 0, solid, 0.0, 0, time.perf_counter() - t0)
     ncomp, lab = connected_components(A, directed=False)
-    sel = np.flatnonzero(solid)
-    # pin the first cell of every solid cluster (exact: each cluster's rhs sums to 0)
+    # pin the first cell of every cluster (exact: each cluster's rhs sums to 0)
     first = np.full(ncomp, -1)
-    order = sel[::-1]
-    first[lab[order]] = order
+    first[lab[sel[::-1]]] = sel[::-1]
     pins = first[np.unique(lab[sel])]
     A = A + sp.csr_matrix((np.ones(pins.size), (pins, pins)), shape=A.shape)
-    if sel.size == 0:
-        return VoxelResult(0.0, 0.0, n_z, tuple(dx), 0, 0.0, 0.0, 0, time.perf_counter() - t0)
     x, it = _cg_amg(A[sel][:, sel].tocsr(), rhs[sel])
-    T = np.zeros(phi.size)
+    T = np.zeros(ncell)
     T[sel] = x
-    q_faces = c * (T[a] - T[b] + np.where(wrapf, dT, 0.0))
-    q_wrap = float(q_faces[wrapf].sum())
-    q_mid = float(q_faces[iz == nz // 2].sum())
+    q = c * (T[a] - T[b] + np.where(wrapf, dT, 0.0))
+    iz = a % n[2]          # flat C-order index: the last axis is z
+    q_wrap = float(q[wrapf].sum())
+    q_mid = float(q[(~wrapf) & (iz == n[2] // 2)].sum())
     L = geom.lengths
     k_eff = q_wrap * L[2] / (L[0] * L[1] * dT)
     mism = abs(q_wrap - q_mid) / max(abs(q_wrap), 1e-300)
-    return VoxelResult(k_eff, q_wrap, n_z, tuple(dx), int(sel.size), float(phi.mean()),
+    return VoxelResult(k_eff, q_wrap, n_z, tuple(dx), int(sel.size), solid,
                        mism, it, time.perf_counter() - t0)
 
 
-def voxel_study(geom, levels, *, conductivity=1.0, subsample=2):
+#: The face-sampling scheme is first order; its three-level observed order
+#: scatters (0.2 to 1.6 measured), so extrapolation clamps it to this range.
+ORDER_BOUNDS = (1.0, 2.0)
+
+
+def voxel_study(geom, levels, *, conductivity=1.0, subsample=4):
     """Refinement study over ``levels`` (cells along z, increasing by a constant ratio).
 
     Returns
@@ -348,6 +376,7 @@ def voxel_study(geom, levels, *, conductivity=1.0, subsample=2):
     """
     solve = solve_periodic if geom.periodic else solve_dirichlet
     res = [solve(geom, int(n), conductivity=conductivity, subsample=subsample) for n in levels]
-    study = richardson([r.spacing[2] for r in res], [r.k_eff for r in res])
+    study = richardson([r.spacing[2] for r in res], [r.k_eff for r in res],
+                       order_bounds=ORDER_BOUNDS)
     study.results = res
     return study

@@ -1,0 +1,192 @@
+#!/usr/bin/env python
+"""Full continuum-reference validation study; writes the tables of docs/validation.md.
+
+Usage::
+
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/validate_fem.py [--level fine|coarse]
+        [--json OUT.json] [--doc docs/validation.md] [--skip-random]
+
+The tables replace everything between the ``<!-- BEGIN RESULTS -->`` and
+``<!-- END RESULTS -->`` markers of the document (the prose around them is
+kept); the header of the generated block records the date, the machine and
+the command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+from pyetc.fem.compare import CHI_VALUES, chi_from_bulk_fit, fit_bulk_resistance  # noqa: E402
+from pyetc.fem.study import chain_case, lattice_case, random_case  # noqa: E402
+
+CHAIN_RATIOS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5)
+LATTICE_RATIOS = {"sc": (0.2, 0.3, 0.4), "bcc": (0.2, 0.3, 0.4), "fcc": (0.2, 0.3, 0.4)}
+CALIBRATION_RATIOS = (0.2, 0.3, 0.5)
+BEGIN, END = "<!-- BEGIN RESULTS -->", "<!-- END RESULTS -->"
+MODELS = ["bob(a_g)", "bob(a_H)", "liggghts"] + [f"yun-evans chi={c:g}" for c in CHI_VALUES] + [
+    "parallel-column c=2", "parallel-column c=1"]
+
+
+def _pct(x):
+    return f"{100 * x:+.1f}"
+
+
+def _err_table(records, key_cols, extra_models=()):
+    models = MODELS + list(extra_models)
+    head = key_cols[0] + ["reference", "est. disc. error"] + models + ["chi fit", "t_ref (s)"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for rec in records:
+        errs = {row["model"]: row["rel_error"] for row in rec["rows"]}
+        chi = rec.get("chi_fit")
+        cells = key_cols[1](rec) + [f"{rec['reference']:.6g}",
+                                    f"{100 * rec['study']['relative_error_estimate']:.2g} %"]
+        cells += [_pct(errs[m]) if m in errs else "" for m in models]
+        cells += ["-" if chi is None else f"{chi:.3f}", f"{rec['wall_time_reference']:.1f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _study_table(records, label):
+    lines = [f"| {label} | h per level | values | observed order | Richardson | est. error | n unknowns (finest) |",
+             "|---|---|---|---|---|---|---|"]
+    for rec in records:
+        s = rec["study"]
+        fin = s["results"][-1]
+        n = fin.get("n_dofs", fin.get("n_unknowns"))
+        order = "none (non-monotone)" if s["order"] is None else f"{s['order']:.2f}"
+        if s.get("order_used") is not None and s["order"] is not None and s["order_used"] != s["order"]:
+            order += f" (used {s['order_used']:g})"
+        lines.append(f"| {rec['case']} {rec.get('a_over_r', '')} | "
+                     + ", ".join(f"{h:.3g}" for h in s["h"]) + " | "
+                     + ", ".join(f"{v:.6g}" for v in s["values"]) + f" | {order} | "
+                     f"{s['extrapolated']:.6g} | {100 * s['relative_error_estimate']:.2g} % | {n} |")
+    return "\n".join(lines)
+
+
+def render(out, command):
+    now = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
+    mach = f"{platform.node()} ({platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()})"
+    parts = [BEGIN, "",
+             f"Generated {now} on {mach} by `{command}` "
+             f"(level `{out['level']}`, total {out['wall_time']:.0f} s).  Relative errors "
+             "in % of the continuum reference (Richardson value); positive = the model "
+             "over-predicts.", ""]
+    parts += ["### Chain of two overlapping spheres (axisymmetric P2 FEM, link conductance H)", "",
+              "Reference H/(2 k a) is the FEM link conductance over the `bob` value.", "",
+              _err_table(out["chain"], [["a/r", "H/(2ka)"],
+                                        lambda r: [f"{r['a_over_r']:g}", f"{r['reference_over_bob']:.5f}"]]),
+              "", "Refinement studies (h = mesh factor f):", "", _study_table(out["chain"], "case"), ""]
+    xs = [r["a_over_r"] for r in out["chain"]]
+    coeffs, err = fit_bulk_resistance(xs, [r["reference_over_bob"] for r in out["chain"]])
+    chis = chi_from_bulk_fit(xs, coeffs)
+    parts += ["Fit of the in-sphere resistance (chain): k r (1/H - 1/(2ka)) = "
+              f"{coeffs[0]:.5f} ln(r/a) {coeffs[1]:+.5f} {coeffs[2]:+.5f} (a/r) {coeffs[3]:+.5f} (a/r)^2 "
+              f"(1/(2 pi) = {1 / (2 * np.pi):.5f}); it reproduces H within {100 * err:.3f} % over "
+              f"a/r = {min(xs):g}..{max(xs):g}.  Equivalent Yun-Evans chi(a/r): "
+              + ", ".join(f"{x:g}: {c:.3f}" for x, c in zip(xs, chis)) + ".", ""]
+    if out.get("calibration"):
+        parts += ["### Voxel solver against the axisymmetric FEM (same chain, 3D reduced cell)", "",
+                  "| a/r | axisym H | voxel H (Richardson) | voxel finest | rel. diff. Richardson | rel. diff. finest | voxel order |",
+                  "|---|---|---|---|---|---|---|"]
+        for c in out["calibration"]:
+            parts.append(f"| {c['a_over_r']:g} | {c['axisym']:.6g} | {c['voxel']:.6g} | {c['voxel_finest']:.6g} | "
+                         f"{_pct(c['voxel'] / c['axisym'] - 1)} % | {_pct(c['voxel_finest'] / c['axisym'] - 1)} % | "
+                         f"{'none' if c['order'] is None else format(c['order'], '.2f')} |")
+        parts.append("")
+    if out.get("lattice"):
+        parts += ["### Cubic lattices (voxel FV on 1/8 cell, k_eff/k)", "",
+                  "Network values from k = c H / s with c = 1, 2, 4 (SC, BCC, FCC); "
+                  "`H/(2ka)` is the uniform link conductance that reproduces the continuum k_eff.", "",
+                  _err_table(out["lattice"], [["lattice", "a/r", "delta/d", "H/(2ka)"],
+                                              lambda r: [r["case"], f"{r['a_over_r']:g}",
+                                                         f"{r['overlap_over_d']:.4f}",
+                                                         f"{r['reference_over_bob']:.4f}"]]),
+                  "", "Refinement studies (h = cell size, units of r):", "",
+                  _study_table(out["lattice"], "case"), ""]
+    if out.get("random"):
+        rec = out["random"]
+        q = rec["a_over_r_quartiles"]
+        parts += ["### Small periodic random packing (voxel FV, k_zz/k)", "",
+                  f"{rec['n_particles']} spheres, nominal solid fraction {rec['nominal_solid_fraction']:.3f}, "
+                  f"Z = {rec['coordination']:.2f}, {rec['n_contacts']} contacts, a_g/r_min quartiles "
+                  + ", ".join(f"{x:.3f}" for x in q) + f"; generator: {rec['packing_attrs'].get('engine', '')}, "
+                  f"seed {rec['packing_attrs'].get('seed', '')}.  Network wall time for all laws "
+                  f"{rec['wall_time_laws']:.3f} s.", "",
+                  _err_table([rec], [["case"], lambda r: ["random"]], extra_models=["affine bob(a_g)"]),
+                  "", _study_table([rec], "case"), ""]
+    parts.append(END)
+    return "\n".join(parts)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--level", default="fine", choices=["coarse", "fine"])
+    ap.add_argument("--json", help="also write all records to this JSON file")
+    ap.add_argument("--doc", default=os.path.join(os.path.dirname(__file__), "..", "docs", "validation.md"))
+    ap.add_argument("--skip-random", action="store_true")
+    ap.add_argument("--skip-lattice", action="store_true")
+    ap.add_argument("--render-only", metavar="JSON",
+                    help="re-render the tables from a JSON file of an earlier run")
+    args = ap.parse_args(argv)
+    command = "python benchmarks/validate_fem.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    t0 = time.perf_counter()
+    if args.render_only:
+        with open(args.render_only) as f:
+            out = json.load(f)
+        command = out.get("command", command)
+        return _write_doc(out, command, args.doc)
+    out = {"command": command, "level": args.level, "chain": [], "lattice": [], "calibration": [], "random": None}
+    for ar in CHAIN_RATIOS:
+        out["chain"].append(chain_case(ar, level=args.level))
+        print(f"chain a/r={ar}: H/2ka={out['chain'][-1]['reference_over_bob']:.5f}", flush=True)
+    if not args.skip_lattice:
+        for ar in CALIBRATION_RATIOS:
+            v = lattice_case("chain", ar, level=args.level)
+            ax = next((c for c in out["chain"] if c["a_over_r"] == ar), None) or chain_case(ar, level=args.level)
+            out["calibration"].append({"a_over_r": ar, "axisym": ax["reference"],
+                                       "voxel": v["reference_link_H"],
+                                       "voxel_finest": v["reference_link_H"] * v["study"]["values"][-1] / v["study"]["extrapolated"],
+                                       "order": v["study"]["order"], "record": v})
+            print(f"calibration a/r={ar}: voxel/axisym={v['reference_link_H'] / ax['reference']:.5f}", flush=True)
+        for kind, ratios in LATTICE_RATIOS.items():
+            for ar in ratios:
+                out["lattice"].append(lattice_case(kind, ar, level=args.level))
+                print(f"{kind} a/r={ar}: k={out['lattice'][-1]['reference']:.5f}", flush=True)
+    if not args.skip_random:
+        out["random"] = random_case(level=args.level)
+        print(f"random: k={out['random']['reference']:.5f}", flush=True)
+    out["wall_time"] = time.perf_counter() - t0
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(out, f, indent=1, default=float)
+    return _write_doc(out, command, args.doc)
+
+
+def _write_doc(out, command, doc):
+    block = render(out, command)
+    doc = os.path.abspath(doc)
+    text = open(doc).read() if os.path.exists(doc) else f"# Validation\n\n{BEGIN}\n{END}\n"
+    if BEGIN in text and END in text:
+        text = text[:text.index(BEGIN)] + block + text[text.index(END) + len(END):]
+    else:
+        text = text.rstrip() + "\n\n" + block + "\n"
+    tmp = doc + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(text)
+    os.replace(tmp, doc)
+    print(f"wrote {doc}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,89 @@
+"""``pyetc validate``: continuum reference (FEM / voxel FV) vs the network laws.
+
+Examples::
+
+    pyetc validate chain --ratios 0.01 0.05 0.1 0.2 0.5 --level fine -o chain.json
+    pyetc validate lattice fcc --ratios 0.2 0.3 --level coarse
+    pyetc validate random --packing packing.h5 --level fine -o random.json
+
+Each case prints one line per model with its relative error against the
+continuum reference (Richardson-extrapolated; its estimated discretisation
+error is printed with it).  See docs/validation.md.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+from ..errors import ConfigError
+
+NAME = "validate"
+HELP = "compare the network laws with a continuum (FEM / voxel) reference"
+DESCRIPTION = __doc__
+
+
+def add_arguments(parser):
+    sub = parser.add_subparsers(dest="case", required=True, metavar="CASE")
+    common = []
+    p = sub.add_parser("chain", help="periodic chain of two overlapping spheres (axisymmetric FEM)")
+    p.add_argument("--ratios", type=float, nargs="+", default=[0.01, 0.05, 0.1, 0.2, 0.5],
+                   metavar="A_OVER_R", help="contact radius over sphere radius (default: %(default)s)")
+    common.append(p)
+    p = sub.add_parser("lattice", help="SC / BCC / FCC lattice (voxel FV on 1/8 of the cell)")
+    p.add_argument("kind", choices=["sc", "bcc", "fcc", "chain"])
+    p.add_argument("--ratios", type=float, nargs="+", default=[0.3], metavar="A_OVER_R",
+                   help="nearest-neighbour lens radius over sphere radius (default: %(default)s)")
+    common.append(p)
+    p = sub.add_parser("random", help="periodic random packing (voxel FV)")
+    p.add_argument("--packing", help="periodic pyetc packing HDF5 file (single material); "
+                                     "default: a generated 30-sphere soft-sphere packing")
+    p.add_argument("--seed", type=int, default=1, help="seed of the generated packing")
+    common.append(p)
+    for p in common:
+        p.add_argument("--level", choices=["coarse", "fine"], default="coarse",
+                       help="refinement levels of the study (default: %(default)s)")
+        p.add_argument("-o", "--output", help="write the full records (JSON) to this file")
+
+
+def _print(rec):
+    s = rec["study"]
+    order = "n/a" if s["order"] is None else f"{s['order']:.2f}"
+    label = rec["case"] + (f" a/r={rec['a_over_r']:g}" if "a_over_r" in rec else "")
+    print(f"{label}: reference {rec['quantity']} = {rec['reference']:.6g} "
+          f"(est. discretisation error {100 * s['relative_error_estimate']:.2g} %, "
+          f"observed order {order}, {rec['wall_time_reference']:.1f} s)")
+    for row in rec["rows"]:
+        print(f"    {row['model']:<22s} {row['value']:.6g}  {100 * row['rel_error']:+7.2f} %")
+    if rec.get("chi_fit") is not None:
+        print(f"    Yun-Evans chi matching the reference: {rec['chi_fit']:.3f}")
+
+
+def run(args):
+    from ..fem import study
+
+    records = []
+    if args.case == "chain":
+        for ar in args.ratios:
+            records.append(study.chain_case(ar, level=args.level))
+            _print(records[-1])
+    elif args.case == "lattice":
+        for ar in args.ratios:
+            records.append(study.lattice_case(args.kind, ar, level=args.level))
+            _print(records[-1])
+    else:
+        packing = None
+        if args.packing:
+            from ..packing import read_packing
+            packing = read_packing(args.packing)
+        records.append(study.random_case(packing, level=args.level, seed=args.seed))
+        _print(records[-1])
+    if args.output:
+        d = os.path.dirname(os.path.abspath(args.output))
+        if not os.path.isdir(d):
+            raise ConfigError("output directory does not exist", field="--output", value=args.output)
+        tmp = args.output + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(records, f, indent=1, default=float)
+        os.replace(tmp, args.output)
+    return 0

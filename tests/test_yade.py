@@ -1,0 +1,276 @@
+"""Tests of the YADE driver: real engine runs (marked ``engine``) and reader tests.
+
+The reader tests use ``tests/data/yade/``: the output of one real run of
+:func:`small_scene` (YADE 2023.02a, recorded with ``-j1``).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pyetc.engines import MAX_OVERLAP_FRACTION, overlap_fraction, pack
+from pyetc.engines import yade as Y
+from pyetc.errors import (ConfigError, DumpFormatError, EngineTimeoutError, LostParticlesError,
+                          NoEquilibriumError)
+from pyetc.neighbors import contacts_from_geometry
+from pyetc.scene import scene_from_dict
+
+DATA = Path(__file__).parent / "data" / "yade"
+HAVE_YADE = shutil.which("yade") is not None
+needs_yade = pytest.mark.skipif(not HAVE_YADE, reason="yade is not installed")
+
+
+def small_scene(n=300, seed=7, pressure=1.0e4, tolerance=0.01, unbalanced=1e-3,
+                **engine_options):
+    """Glass + rubber, size ratio 1, F = 0.4; glass density x100 keeps it fast."""
+    eo = {"density_scale": 100.0}
+    eo.update(engine_options)
+    return scene_from_dict({
+        "name": f"yade-small-{n}",
+        "engine": "yade",
+        "seed": seed,
+        "particles": n,
+        "materials": {"glass": {"preset": "glass-bead"},
+                      "rubber": {"preset": "rubber", "poisson": 0.49}},
+        "components": [
+            {"material": "glass", "volume_fraction": 0.4, "diameter": {"uniform": [2.12e-4, 3.0e-4]}},
+            {"material": "rubber", "volume_fraction": 0.6, "diameter": {"uniform": [2.12e-4, 3.0e-4]}},
+        ],
+        "compression": {"pressure": pressure, "tolerance": tolerance,
+                        "unbalanced": unbalanced},
+        "engine_options": eo,
+    })
+
+
+# ------------------------------------------------------------ pure-python parts
+def test_random_loose_positions_no_overlap_and_seeded():
+    rng = np.random.default_rng(3)
+    d = np.concatenate([np.full(20, 1e-3), rng.uniform(2e-4, 3e-4, 400)])
+    box = np.full(3, 6e-3)
+    x1 = Y.random_loose_positions(d, box, np.random.default_rng(5))
+    x2 = Y.random_loose_positions(d, box, np.random.default_rng(5))
+    np.testing.assert_array_equal(x1, x2)
+    assert np.all((x1 >= 0) & (x1 < box))
+    c = contacts_from_geometry(x1, d / 2, np.zeros(3), box, np.ones(3, bool))
+    assert len(c) == 0
+
+
+def test_random_loose_positions_too_dense_raises():
+    d = np.full(200, 1e-3)
+    box = np.full(3, (200 * np.pi / 6 * 1e-9 / 0.55) ** (1 / 3))
+    with pytest.raises(ConfigError, match="initial_solid_fraction"):
+        Y.random_loose_positions(d, box, np.random.default_rng(0), max_tries=200)
+
+
+def test_render_writes_deck_particles_and_meta(tmp_path):
+    s = small_scene()
+    deck = Y.render(s, tmp_path)
+    text = deck.read_text()
+    compile(text, str(deck), "exec")          # valid Python for YADE's interpreter
+    assert "{{" not in text and "Law2_ScGeom_MindlinPhys_Mindlin" in text
+    table = np.load(tmp_path / Y.PARTICLES_IN)
+    d, m = s.sample_particles()
+    np.testing.assert_array_equal(table[:, 3], d / 2)
+    np.testing.assert_array_equal(table[:, 4], m)
+    phi = np.sum(4 / 3 * np.pi * table[:, 3] ** 3) / np.prod(Y.initial_state(s)[2])
+    assert phi == pytest.approx(s.compression["initial_solid_fraction"], rel=1e-9)
+    meta = json.loads((tmp_path / Y.META).read_text())
+    assert [n for n, _ in meta["materials"]] == s.material_names
+    # glass density scaled in the deck, rubber untouched
+    assert "251000.0" in text and "1050.0" in text
+
+
+def test_render_rejects_walls(tmp_path):
+    raw = small_scene().as_dict()
+    raw["boundary"] = "walls"
+    s = scene_from_dict(raw)
+    with pytest.raises(ConfigError, match="periodic"):
+        Y.render(s, tmp_path)
+
+
+# ----------------------------------------------------------- recorded output
+def _copy_data(dst):
+    for p in DATA.iterdir():
+        shutil.copy(p, dst / p.name)
+    return dst
+
+
+def test_read_recorded_output(tmp_path):
+    d = _copy_data(tmp_path)
+    p = Y.read_output(d)                      # no scene: materials from the sidecar
+    s = small_scene()
+    assert p.n_particles == int(s.counts().sum())
+    assert p.material_names == ["glass", "rubber"]
+    assert np.all(p.periodic)
+    np.testing.assert_allclose(np.diag(p.stress), 1e4, rtol=0.01)
+    assert np.all(np.isnan(p.contacts.area))
+    assert np.all(p.contacts.normal_force > 0)
+    assert 0 < overlap_fraction(p) < MAX_OVERLAP_FRACTION
+    # branch vectors are minimum-image and consistent with the overlaps
+    dist = np.linalg.norm(p.contacts.branch, axis=1)
+    np.testing.assert_allclose(p.radii[p.contacts.i] + p.radii[p.contacts.j] - dist,
+                               p.contacts.overlap, rtol=1e-6, atol=1e-12)
+    assert np.all(np.abs(p.contacts.branch) <= p.box_lengths / 2)
+
+
+def test_recorded_contacts_match_geometry(tmp_path):
+    p = Y.read_output(_copy_data(tmp_path))
+    g = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)
+    a = set(zip(p.contacts.i.tolist(), p.contacts.j.tolist()))
+    b = set(zip(g.i.tolist(), g.j.tolist()))
+    assert a == b
+    order_p = np.lexsort((p.contacts.j, p.contacts.i))
+    np.testing.assert_allclose(p.contacts.overlap[order_p], g.overlap, rtol=1e-6, atol=1e-13)
+    np.testing.assert_allclose(p.contacts.branch[order_p], g.branch, rtol=0, atol=1e-15)
+
+
+def test_recorded_forces_are_hertz(tmp_path):
+    """Normal forces follow F = 4/3 E* sqrt(R*) delta^1.5 with the mixed E* (physics.md 1)."""
+    p = Y.read_output(_copy_data(tmp_path))
+    c = p.contacts
+    nu, e = p.material_property("poisson"), p.material_property("young")
+    mi, mj = p.material[c.i], p.material[c.j]
+    estar = 1 / ((1 - nu[mi] ** 2) / e[mi] + (1 - nu[mj] ** 2) / e[mj])
+    rs = p.radii[c.i] * p.radii[c.j] / (p.radii[c.i] + p.radii[c.j])
+    f = 4 / 3 * estar * np.sqrt(rs) * c.overlap ** 1.5
+    np.testing.assert_allclose(c.normal_force, f, rtol=1e-6)
+
+
+@pytest.mark.parametrize("name", [Y.PARTICLES_OUT, Y.CONTACTS_OUT])
+def test_truncated_table_raises(tmp_path, name):
+    d = _copy_data(tmp_path)
+    raw = (d / name).read_bytes()
+    (d / name).write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(DumpFormatError, match=name):
+        Y.read_output(d)
+
+
+@pytest.mark.parametrize("name", [Y.PARTICLES_OUT, Y.CONTACTS_OUT])
+def test_missing_column_raises(tmp_path, name):
+    d = _copy_data(tmp_path)
+    arr = np.load(d / name)
+    np.save(d / name, arr[:, :-1])
+    with pytest.raises(DumpFormatError, match="columns"):
+        Y.read_output(d)
+
+
+def test_missing_rows_raise(tmp_path):
+    d = _copy_data(tmp_path)
+    arr = np.load(d / Y.CONTACTS_OUT)
+    np.save(d / Y.CONTACTS_OUT, arr[:-3])
+    with pytest.raises(DumpFormatError, match=Y.CONTACTS_OUT):
+        Y.read_output(d)
+
+
+def test_lost_particles_raise(tmp_path):
+    d = _copy_data(tmp_path)
+    arr = np.load(d / Y.PARTICLES_OUT)
+    np.save(d / Y.PARTICLES_OUT, arr[:-1])
+    res = json.loads((d / Y.RESULT_OUT).read_text())
+    res["n_particles"] -= 1
+    (d / Y.RESULT_OUT).write_text(json.dumps(res))
+    with pytest.raises(LostParticlesError):
+        Y.read_output(d)
+
+
+@pytest.mark.parametrize("change", ["truncate", "nokey", "badstress"])
+def test_malformed_result_raises(tmp_path, change):
+    d = _copy_data(tmp_path)
+    path = d / Y.RESULT_OUT
+    text = path.read_text()
+    if change == "truncate":
+        path.write_text(text[: len(text) // 2])
+    else:
+        res = json.loads(text)
+        if change == "nokey":
+            del res["cell_size"]
+        else:
+            res["stress"] = [1.0, 2.0]
+        path.write_text(json.dumps(res))
+    with pytest.raises(DumpFormatError, match=Y.RESULT_OUT):
+        Y.read_output(d)
+
+
+def test_missing_meta_without_scene_raises(tmp_path):
+    d = _copy_data(tmp_path)
+    (d / Y.META).unlink()
+    with pytest.raises(DumpFormatError, match=Y.META):
+        Y.read_output(d)
+    assert Y.read_output(d, scene=small_scene()).n_particles > 0
+
+
+# ----------------------------------------------------------------- real runs
+@pytest.fixture(scope="module")
+def packed(tmp_path_factory):
+    out = tmp_path_factory.mktemp("yade") / "small.h5"
+    s = small_scene()
+    return s, out, pack(s, out)
+
+
+@pytest.mark.engine
+@needs_yade
+def test_pack_reaches_target(packed):
+    s, out, p = packed
+    assert out.exists() and out.with_suffix(".log").exists()
+    np.testing.assert_allclose(np.diag(p.stress), s.compression["pressure"],
+                               rtol=s.compression["tolerance"])
+    assert overlap_fraction(p) < MAX_OVERLAP_FRACTION
+    assert p.attrs["yade_unbalanced"] < s.compression["unbalanced"]
+    assert 0.35 < p.porosity() < 0.48
+    assert p.coordination() > 4.0
+    assert p.attrs["engine_version"] == Y.version()
+
+
+@pytest.mark.engine
+@needs_yade
+def test_pack_contacts_match_geometry(packed):
+    _, _, p = packed
+    g = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)
+    assert len(g) == len(p.contacts) > 0
+    o = np.lexsort((p.contacts.j, p.contacts.i))
+    np.testing.assert_array_equal(p.contacts.i[o], g.i)
+    np.testing.assert_array_equal(p.contacts.j[o], g.j)
+    np.testing.assert_allclose(p.contacts.overlap[o], g.overlap, rtol=1e-6, atol=1e-13)
+
+
+@pytest.mark.engine
+@needs_yade
+def test_same_seed_same_packing(tmp_path):
+    # serial runs (-j1) are bitwise reproducible: same seed, same packing.  A looser
+    # equilibrium criterion keeps the two runs short; the path is the same either way.
+    s = small_scene(n=120, tolerance=0.05, unbalanced=1e-2)
+    p = pack(s, tmp_path / "a.h5")
+    q = pack(s, tmp_path / "b.h5")
+    np.testing.assert_array_equal(p.positions, q.positions)
+    np.testing.assert_array_equal(p.stress, q.stress)
+
+
+@pytest.mark.engine
+@needs_yade
+def test_impossible_target_fails_cleanly(tmp_path):
+    # 1 GPa cannot be reached within 1000 steps
+    s = small_scene(n=100, pressure=1e9, max_steps=1000)
+    out = tmp_path / "bad.h5"
+    with pytest.raises(NoEquilibriumError) as exc:
+        pack(s, out)
+    assert str(out.with_suffix(".log")) in str(exc.value)
+    assert "max_steps" in str(exc.value)
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["bad.log"]
+
+
+@pytest.mark.engine
+@needs_yade
+def test_timeout_fails_cleanly(tmp_path):
+    s = small_scene(n=100)
+    out = tmp_path / "slow.h5"
+    with pytest.raises(EngineTimeoutError) as exc:
+        pack(s, out, timeout=2.0)
+    assert str(out.with_suffix(".log")) in str(exc.value)
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["slow.log"]
