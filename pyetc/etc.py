@@ -162,7 +162,7 @@ def boundary_sets(positions, radii, lo, hi, ax, band=2.0):
 
 
 def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
-                n_planes=N_PLANES, method="auto", rtol=1e-10):
+                n_planes=N_PLANES, method="auto", rtol=1e-10, ktol=None):
     """Fixed-temperature walls along ``axis``: k_eff by flux and by planes.
 
     Parameters
@@ -178,6 +178,10 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
         Cross-sectional planes for the profile (Lee et al.: 50).
     method, rtol
         Passed to :func:`pyetc.solvers.solve`.
+    ktol : float, optional
+        Also stop an iterative solver when the inlet and outlet heat flows agree
+        to ``ktol`` (relative) in two successive iterations; the error of k_eff
+        is then below ``ktol`` (docs/benchmarks.md measures it).
 
     Returns
     -------
@@ -236,7 +240,11 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
         rank[order] = np.arange(n)
         fixed_T = np.where(fixed, temps, 0.0)
         A, rhs, index = reduced_system(n, rank[i], rank[j], H, free[order], fixed_T[order])
-        info = solve(A, rhs, method=method, rtol=rtol)
+        monitor = None
+        if ktol:
+            monitor = _flux_monitor(n, rank[i], rank[j], H, free[order], top[order],
+                                    bottom[order], t_hot, t_cold, ktol)
+        info = solve(A, rhs, method=method, rtol=rtol, monitor=monitor)
         temps[order[free[order]]] = info.x
         res.residual, res.solver, res.iterations = info.residual, info.method, info.iterations
         res.times["setup"] = info.setup_time
@@ -284,6 +292,36 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     res.k_planes = float(good.sum() / np.sum(1.0 / prof[good])) if good.any() else 0.0
     res.times["total"] = time.perf_counter() - t0
     return res
+
+
+def _flux_monitor(n, i, j, H, free, top, bottom, t_hot, t_cold, ktol):
+    """Stopping test: heat entering at the top and leaving at the bottom agree to ``ktol``.
+
+    Both heat flows are affine in the free temperatures, Q = c . x + q0, so the
+    test costs two dot products per iteration.
+    """
+    index = np.full(n, -1, np.int64)
+    index[free] = np.arange(int(free.sum()))
+    nf = int(free.sum())
+    c_top, c_bot = np.zeros(nf), np.zeros(nf)
+    q_top = q_bot = 0.0
+    for a, b in ((i, j), (j, i)):
+        m = top[a] & free[b]
+        np.add.at(c_top, index[b[m]], -H[m])
+        q_top += t_hot * H[m].sum()
+        m = bottom[a] & free[b]
+        np.add.at(c_bot, index[b[m]], H[m])
+        q_bot -= t_cold * H[m].sum()
+    # heat through edges joining the two boundary sets directly is the same in both
+    direct = (top[i] & bottom[j]) | (top[j] & bottom[i])
+    q_direct = float(np.sum(H[direct])) * (t_hot - t_cold)
+
+    def converged(x, _col=0):
+        qi = c_top @ x + q_top + q_direct
+        qo = c_bot @ x + q_bot + q_direct
+        return abs(qi - qo) <= ktol * max(abs(qi), abs(qo), 1e-300)
+
+    return converged
 
 
 def unwrap_offsets(n, i, j, l, labels):
@@ -411,10 +449,11 @@ def solve_periodic(packing, net, *, method="auto", rtol=1e-10):
     return res
 
 
-def measure(packing, net, *, boundary="walls", axis="z", method="auto", rtol=1e-10, **kw):
+def measure(packing, net, *, boundary="walls", axis="z", method="auto", rtol=1e-10, ktol=None, **kw):
     """Dispatch to :func:`solve_walls` or :func:`solve_periodic`."""
     if boundary == "walls":
-        return solve_walls(packing, net, axis=axis, method=method, rtol=rtol, **kw)
+        return solve_walls(packing, net, axis=axis, method=method, rtol=rtol, ktol=ktol, **kw)
     if boundary == "periodic":
+        # the flux-balance monitor needs walls; periodic solves stop on the residual
         return solve_periodic(packing, net, method=method, rtol=rtol)
     raise ConfigError("boundary must be 'walls' or 'periodic'", field="boundary", value=boundary)

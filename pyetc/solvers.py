@@ -8,13 +8,19 @@ with a named, swappable method:
 ``amg``
     conjugate gradients preconditioned by classical (Ruge-Stueben) algebraic
     multigrid from pyamg; robust to conductivity contrasts of 1e6 and more;
+``amg-sa``
+    conjugate gradients preconditioned by smoothed-aggregation AMG (pyamg) with one
+    forward and one backward Gauss-Seidel sweep: lower operator complexity than
+    ``amg``, fewer iterations on these networks (docs/benchmarks.md);
 ``jacobi``
-    conjugate gradients with a diagonal preconditioner (cheap, contrast-sensitive);
+    conjugate gradients with a diagonal preconditioner: the cheapest iteration,
+    and with a flux-balance monitor (``monitor``) the fastest route to k_eff;
 ``gauss-seidel``
     the classic network-model relaxation: sweeps until the largest temperature
     change falls below ``rtol`` times the temperature range (kept for comparison);
 ``auto``
-    ``direct`` up to :data:`DIRECT_LIMIT` unknowns, ``amg`` above.
+    ``direct`` up to :data:`DIRECT_LIMIT` unknowns; above, ``jacobi`` when a
+    monitor is given (falling back to ``amg`` if it fails to converge), else ``amg``.
 
 Every method returns the relative residual ||b - A x|| / ||b||; an iterative
 method that misses its tolerance raises :class:`~pyetc.errors.SolverError`.
@@ -33,7 +39,7 @@ import scipy.sparse.linalg as spla
 
 from .errors import ConfigError, SolverError
 
-METHODS = ("auto", "direct", "amg", "jacobi", "gauss-seidel")
+METHODS = ("auto", "direct", "amg", "amg-sa", "jacobi", "gauss-seidel")
 #: ``auto`` uses the direct solver up to this many unknowns.
 DIRECT_LIMIT = 3000
 #: Residual above which even a direct solve is reported as failed.
@@ -71,7 +77,48 @@ def _relres(A, x, b):
     return float(np.max(np.linalg.norm(r, axis=0) / nb))
 
 
-def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None):
+def pcg(A, b, *, M=None, rtol=1e-10, maxiter=2000, x0=None, monitor=None):
+    """Preconditioned conjugate gradients with an optional convergence monitor.
+
+    Stops when ||b - A x|| <= rtol ||b||, or when ``monitor(x)`` returns True
+    for two iterations in a row (a problem-specific accuracy test, such as the
+    inlet/outlet flux balance of a network, which bounds the error of k_eff
+    long before the residual of every temperature is small).
+
+    Returns
+    -------
+    x : array, iterations : int, converged : bool
+    """
+    x = np.zeros_like(b) if x0 is None else np.array(x0, float)
+    r = b - A @ x
+    nb = np.linalg.norm(b)
+    if nb == 0:
+        return np.zeros_like(b), 0, True
+    target = rtol * nb
+    z = r if M is None else M @ r
+    p = z.copy()
+    rz = float(r @ z)
+    hits = 0
+    for it in range(1, maxiter + 1):
+        Ap = A @ p
+        alpha = rz / float(p @ Ap)
+        x += alpha * p
+        r -= alpha * Ap
+        if np.linalg.norm(r) <= target:
+            return x, it, True
+        if monitor is not None:
+            hits = hits + 1 if monitor(x) else 0
+            if hits >= 2:
+                return x, it, True
+        z = r if M is None else M @ r
+        rz_new = float(r @ z)
+        p *= rz_new / rz
+        p += z
+        rz = rz_new
+    return x, maxiter, False
+
+
+def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=None):
     """Solve the SPD system A x = b.
 
     Parameters
@@ -85,6 +132,9 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None):
         Relative residual target of iterative methods.
     maxiter : int, optional
         Iteration limit (default: 2000 for CG methods, 200000 sweeps for Gauss-Seidel).
+    monitor : callable, optional
+        ``monitor(x, column) -> bool`` for the CG methods: an extra stopping test on
+        the unscaled iterate (see :func:`pcg`).
 
     Returns
     -------
@@ -100,7 +150,16 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None):
     if n == 0:
         return SolveInfo(np.zeros_like(b), method, 0.0, 0, 0.0, 0.0)
     if method == "auto":
-        method = "direct" if n <= DIRECT_LIMIT else "amg"
+        if n <= DIRECT_LIMIT:
+            method = "direct"
+        elif monitor is not None:
+            try:
+                return solve(A, b, method="jacobi", rtol=rtol, maxiter=maxiter or 5000, x0=x0,
+                             monitor=monitor)
+            except SolverError:
+                method = "amg"
+        else:
+            method = "amg"
     d = A.diagonal()
     if np.any(~(d > 0)) or not np.all(np.isfinite(d)):
         raise SolverError("system has a zero or non-finite diagonal entry: a node without "
@@ -153,31 +212,39 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None):
 
             ml = pyamg.ruge_stuben_solver(As, max_coarse=500)
             M = ml.aspreconditioner(cycle="V")
+        elif method == "amg-sa":
+            import pyamg
+
+            # forward then backward sweeps keep the V-cycle symmetric, as CG needs
+            ml = pyamg.smoothed_aggregation_solver(
+                As, max_coarse=500, presmoother=("gauss_seidel", {"sweep": "forward"}),
+                postsmoother=("gauss_seidel", {"sweep": "backward"}))
+            M = ml.aspreconditioner(cycle="V")
         else:
             M = None  # the symmetric scaling already is the Jacobi preconditioner
         t1 = time.perf_counter()
         Y = np.zeros_like(Bs)
         with _threadlimit():
             for col in range(Bs.shape[1]):
-                count = [0]
-
-                def cb(_xk, count=count):
-                    count[0] += 1
-
                 guess = None if x0 is None else np.asarray(x0, float).reshape(Bs.shape)[:, col] / s
-                y, info = spla.cg(As, Bs[:, col], x0=guess, rtol=rtol, atol=0.0, maxiter=maxit,
-                                  M=M, callback=cb)
-                if info != 0:
+                mon = None
+                if monitor is not None:
+                    def mon(y, col=col):
+                        return monitor(y * s, col)
+                y, it, ok = pcg(As, Bs[:, col], M=M, rtol=rtol, maxiter=maxit, x0=guess, monitor=mon)
+                if not ok:
                     rr = _relres(As, y, Bs[:, col])
                     raise SolverError(f"CG ({method}) did not converge in {maxit} iterations "
                                       f"(relative residual {rr:.3g}, target {rtol:g})")
-                iters = max(iters, count[0])
+                iters = max(iters, it)
                 Y[:, col] = y
     t2 = time.perf_counter()
     X = Y * s[:, None]
     # residual of the diagonally scaled system: independent of the conductivity scale
     res = _relres(As, Y, Bs)
     limit = max(DIRECT_RESIDUAL_LIMIT, 100 * rtol) if method == "direct" else max(1e3 * rtol, 1e-6)
+    if monitor is not None and method in ("amg", "amg-sa", "jacobi"):
+        limit = 1e-2  # the monitor, not the residual, decided convergence
     if not np.all(np.isfinite(X)) or res > limit:
         raise SolverError(f"{method} solve failed: relative residual {res:.3g}")
     return SolveInfo(X[:, 0] if single else X, method, res, iters, t1 - t0, t2 - t1)

@@ -239,3 +239,23 @@ def test_solver_nonconvergence_is_an_error():
     # an unpruned isolated node is refused, not turned into NaN
     with pytest.raises(SolverError, match="diagonal"):
         solve(sp.csr_matrix((3, 3)), np.ones(3), method="direct")
+
+
+@pytest.mark.parametrize("method", ["jacobi", "amg", "amg-sa", "auto"])
+@pytest.mark.parametrize("contrast", [4.5, 1e6])
+def test_flux_monitor_bounds_the_k_error(method, contrast):
+    # two materials at random, above the direct limit so 'auto' iterates
+    p = synthetic.jittered_packing(17, seed=8, periodic=False)
+    rng = np.random.default_rng(1)
+    mats = p.materials + [("rubber", dict(p.materials[0][1], conductivity=1.0 / contrast))]
+    q = Packing(p.positions, p.radii, (rng.random(p.n_particles) < 0.3).astype(int), mats,
+                p.box_lo, p.box_hi, p.periodic)
+    net = build_network(q, "yun-evans")
+    ref = solve_walls(q, net, method="direct")
+    full = solve_walls(q, net, method=method, rtol=1e-12)
+    fast = solve_walls(q, net, method=method, rtol=1e-12, ktol=1e-7)
+    assert abs(fast.k_eff - ref.k_eff) <= 1e-6 * ref.k_eff
+    assert abs(full.k_eff - ref.k_eff) <= 1e-9 * ref.k_eff
+    assert fast.iterations <= full.iterations
+    if method == "auto":
+        assert fast.solver in ("jacobi", "amg")

@@ -28,29 +28,39 @@ def add_arguments(p):
     etc_arguments(p)
     p.add_argument("--solvers", default="direct,amg,jacobi,gauss-seidel",
                    help="comma-separated solver names")
-    p.add_argument("--rtols", default="1e-4,1e-6,1e-8,1e-10", help="comma-separated tolerances")
+    p.add_argument("--rtols", default="1e-4,1e-6,1e-8,1e-10", help="comma-separated residual tolerances")
+    p.add_argument("--ktols", default="1e-4,1e-6,1e-8",
+                   help="comma-separated flux-balance tolerances tried with each CG solver (walls)")
 
 
-def study(packing, net, *, solvers, rtols, boundary="walls", axis="z"):
-    """Rows of (solver, rtol, time, k_eff, relative error) for one network."""
+def study(packing, net, *, solvers, rtols, ktols=(), boundary="walls", axis="z"):
+    """Rows of (solver, rtol, ktol, time, k_eff, relative error) for one network."""
     ref_method = "direct" if net.n <= 4 * DIRECT_LIMIT else "amg"
     ref = measure(packing, net, boundary=boundary, axis=axis, method=ref_method, rtol=1e-13)
     rows = []
+    settings = []
     for solver in solvers:
-        for rtol in (rtols if solver != "direct" else [0.0]):
-            t0 = time.perf_counter()
-            try:
-                r = measure(packing, net, boundary=boundary, axis=axis, method=solver,
-                            rtol=rtol or 1e-10)
-                err = abs(r.k_eff - ref.k_eff) / abs(ref.k_eff) if ref.k_eff else abs(r.k_eff)
-                row = {"solver": solver, "rtol": rtol, "time": time.perf_counter() - t0,
-                       "k_eff": r.k_eff, "rel_error": err, "iterations": r.iterations,
-                       "residual": r.residual, "flux_balance": r.flux_balance, "failed": ""}
-            except SolverError as exc:
-                row = {"solver": solver, "rtol": rtol, "time": time.perf_counter() - t0,
-                       "k_eff": float("nan"), "rel_error": float("nan"), "iterations": -1,
-                       "residual": float("nan"), "flux_balance": float("nan"), "failed": str(exc)}
-            rows.append(row)
+        if solver == "direct":
+            settings.append((solver, 0.0, 0.0))
+            continue
+        settings += [(solver, rtol, 0.0) for rtol in rtols]
+        if boundary == "walls" and solver != "gauss-seidel":
+            settings += [(solver, 1e-12, ktol) for ktol in ktols]
+    for solver, rtol, ktol in settings:
+        t0 = time.perf_counter()
+        try:
+            r = measure(packing, net, boundary=boundary, axis=axis, method=solver,
+                        rtol=rtol or 1e-10, ktol=ktol or None)
+            err = abs(r.k_eff - ref.k_eff) / abs(ref.k_eff) if ref.k_eff else abs(r.k_eff)
+            row = {"solver": solver, "rtol": rtol, "ktol": ktol, "time": time.perf_counter() - t0,
+                   "k_eff": r.k_eff, "rel_error": err, "iterations": r.iterations,
+                   "residual": r.residual, "flux_balance": r.flux_balance, "failed": ""}
+        except SolverError as exc:
+            row = {"solver": solver, "rtol": rtol, "ktol": ktol,
+                   "time": time.perf_counter() - t0, "k_eff": float("nan"),
+                   "rel_error": float("nan"), "iterations": -1, "residual": float("nan"),
+                   "flux_balance": float("nan"), "failed": str(exc)}
+        rows.append(row)
     return {"reference": {"solver": ref_method, "rtol": 1e-13, "k_eff": ref.k_eff},
             "n_particles": packing.n_particles, "n_edges": net.n_edges, "rows": rows}
 
@@ -66,13 +76,14 @@ def run(args):
                         conductivity=parse_assignments(args.conductivity, "conductivity"))
     t_net = time.perf_counter() - t0
     out = study(packing, net, solvers=[s for s in args.solvers.split(",") if s],
-                rtols=[float(r) for r in args.rtols.split(",") if r], boundary=args.boundary,
+                rtols=[float(r) for r in args.rtols.split(",") if r],
+                ktols=[float(r) for r in args.ktols.split(",") if r], boundary=args.boundary,
                 axis=args.axis)
     out["network_time"] = t_net
     out["packing_file"] = os.path.abspath(args.packing)
     out["network"] = net.params
     for row in out["rows"]:
-        print(f"{row['solver']:>13} rtol {row['rtol']:<8g} {row['time']:8.4f} s  "
+        print(f"{row['solver']:>13} rtol {row['rtol']:<8g} ktol {row['ktol']:<8g} {row['time']:8.4f} s  "
               f"k_eff {row['k_eff']:.10g}  error {row['rel_error']:.2e} {row['failed']}")
     if args.output:
         tmp = atomic_output(args.output)

@@ -40,13 +40,16 @@ def add_arguments(p):
     p.add_argument("--boundary", choices=("walls", "periodic"), default="walls")
     p.add_argument("--axis", choices=("x", "y", "z"), default="z")
     p.add_argument("--solver", choices=METHODS, default="auto")
-    p.add_argument("--rtol", type=float, default=1e-10, help="iterative solver tolerance")
+    p.add_argument("--rtol", type=float, default=1e-10, help="iterative solver residual tolerance")
+    p.add_argument("--ktol", type=float, default=1e-8,
+                   help="walls: stop an iterative solver once inlet and outlet heat flows agree "
+                        "to this relative tolerance (bounds the k_eff error; 0 to disable)")
     p.add_argument("-o", "--output", help="result JSON (arrays go to the companion .h5)")
     p.add_argument("--vtk", help="write particle temperatures as a VTK point file")
 
 
 def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conductivity=AIR_CONDUCTIVITY,
-            conductivity=None, boundary="walls", axis="z", solver="auto", rtol=1e-10):
+            conductivity=None, boundary="walls", axis="z", solver="auto", rtol=1e-10, ktol=1e-8):
     """Network + solve + metrics for one packing; returns (result, network, summary dict)."""
     params = dict(params or {})
     epsilon = params.pop("epsilon", LEE_EPSILON)
@@ -63,10 +66,12 @@ def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conduct
     net = build_network(packing, law, radius=radius, epsilon=epsilon, chi=chi or None,
                         fluid_conductivity=fluid_conductivity, conductivity=conductivity)
     t_net = time.perf_counter() - t0
-    res = measure(packing, net, boundary=boundary, axis=axis, method=solver, rtol=rtol)
+    res = measure(packing, net, boundary=boundary, axis=axis, method=solver, rtol=rtol,
+                  ktol=ktol or None)
     res.times["network"] = t_net
     summary = res.summary()
     summary["network"] = net.params
+    summary["solver_settings"] = {"solver": solver, "rtol": rtol, "ktol": ktol or 0.0}
     summary["metrics"] = packing_metrics(packing, epsilon=epsilon)
     summary["provenance"] = {k: packing.attrs.get(k) for k in PROVENANCE_KEYS if k in packing.attrs}
     summary["provenance"]["etc_pyetc_version"] = __version__
@@ -121,7 +126,7 @@ def run(args):
     res, net, summary = compute(packing, law=args.law, params=params, radius=args.radius,
                                 fluid_conductivity=args.fluid_conductivity, conductivity=cond,
                                 boundary=args.boundary, axis=args.axis, solver=args.solver,
-                                rtol=args.rtol)
+                                rtol=args.rtol, ktol=args.ktol)
     summary["packing_file"] = os.path.abspath(args.packing)
     if args.output:
         write_result(args.output, summary, res)
