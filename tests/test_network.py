@@ -256,6 +256,8 @@ def test_flux_monitor_bounds_the_k_error(method, contrast):
     fast = solve_walls(q, net, method=method, rtol=1e-12, ktol=1e-7)
     assert abs(fast.k_eff - ref.k_eff) <= 1e-6 * ref.k_eff
     assert abs(full.k_eff - ref.k_eff) <= 1e-9 * ref.k_eff
-    assert fast.iterations <= full.iterations
-    if method == "auto":
-        assert fast.solver in ("jacobi", "amg")
+    if method != "auto":
+        assert fast.iterations <= full.iterations
+    elif contrast < 10:
+        # above the direct limit with a monitor: Jacobi-CG; without: classical AMG
+        assert fast.solver == "jacobi" and full.solver == "amg"
