@@ -27,7 +27,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from .errors import ConfigError, PackingError
-from .solvers import solve
+from .solvers import Balance, solve
 
 AXES = {"x": 0, "y": 1, "z": 2}
 #: Number of cross-sectional planes (Lee et al. 2015).
@@ -126,12 +126,15 @@ def reduced_system(n, i, j, H, free, fixed_values):
     vals = np.concatenate([-w, -w, deg[free]])
     A = sp.csr_matrix((vals, (rows, cols)), shape=(nf, nf))
     fv = np.asarray(fixed_values, float)
-    b = np.zeros((nf,) + fv.shape[1:])
+    cols2 = fv.reshape(n, -1)
+    b = np.zeros((nf, cols2.shape[1]))
     a_side = fi & ~fj  # free i, fixed j
     b_side = fj & ~fi
-    np.add.at(b, index[i[a_side]], (H[a_side] * fv[j[a_side]].T).T)
-    np.add.at(b, index[j[b_side]], (H[b_side] * fv[i[b_side]].T).T)
-    return A, b, index
+    ia, jb = index[i[a_side]], index[j[b_side]]
+    for c in range(cols2.shape[1]):
+        b[:, c] = (np.bincount(ia, weights=H[a_side] * cols2[j[a_side], c], minlength=nf)
+                   + np.bincount(jb, weights=H[b_side] * cols2[i[b_side], c], minlength=nf))
+    return A, b.reshape((nf,) + fv.shape[1:]), index
 
 
 def _components(n, i, j):
@@ -270,22 +273,25 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     lo_z, hi_z = np.minimum(zi, zj), np.maximum(zi, zj)
     # heat flowing downwards (towards the cold bottom) along each edge
     q_down = np.where(zj > zi, -q, q)
-    order = np.argsort(lo_z)
+    # flux through plane z: edges with lo_z < z <= hi_z, from sorted cumulative sums
+    # (sum over lo_z < z minus sum over hi_z < z), no pass over the edges per plane
+    o_lo, o_hi = np.argsort(lo_z), np.argsort(hi_z)
+    c_lo = np.concatenate([[0.0], np.cumsum(q_down[o_lo])])
+    c_hi = np.concatenate([[0.0], np.cumsum(q_down[o_hi])])
+    q_planes = (c_lo[np.searchsorted(lo_z[o_lo], zs, side="left")]
+                - c_hi[np.searchsorted(hi_z[o_hi], zs, side="left")])
     prof = np.full(n_planes, np.nan)
     halfw = max(float(np.mean(2 * packing.radii[keep])), (zt - zb) / n_planes)
     zk, tk = x[keep, ax], temps[keep]
     sort_k = np.argsort(zk)
     zk, tk = zk[sort_k], tk[sort_k]
     for m, zm in enumerate(zs):  # 50 planes: a loop over planes, not over edges
-        cross = (lo_z < zm) & (hi_z >= zm)
-        qm = float(np.sum(q_down[cross]))
         a_, b_ = np.searchsorted(zk, [zm - halfw, zm + halfw])
         if b_ - a_ < 3:
             continue
         slope = np.polyfit(zk[a_:b_], tk[a_:b_], 1)[0]
         if slope > 0:
-            prof[m] = qm / (area * slope)
-    del order
+            prof[m] = q_planes[m] / (area * slope)
     good = np.isfinite(prof) & (prof > 0)
     res.plane_positions = zs
     res.plane_conductivity = prof
@@ -297,31 +303,27 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
 def _flux_monitor(n, i, j, H, free, top, bottom, t_hot, t_cold, ktol):
     """Stopping test: heat entering at the top and leaving at the bottom agree to ``ktol``.
 
-    Both heat flows are affine in the free temperatures, Q = c . x + q0, so the
-    test costs two dot products per iteration.
+    Both heat flows are affine in the free temperatures, Q = c . x + q0, with c
+    non-zero only next to the walls (:class:`pyetc.solvers.Balance`).
     """
     index = np.full(n, -1, np.int64)
-    index[free] = np.arange(int(free.sum()))
     nf = int(free.sum())
+    index[free] = np.arange(nf)
     c_top, c_bot = np.zeros(nf), np.zeros(nf)
     q_top = q_bot = 0.0
     for a, b in ((i, j), (j, i)):
         m = top[a] & free[b]
-        np.add.at(c_top, index[b[m]], -H[m])
+        c_top -= np.bincount(index[b[m]], weights=H[m], minlength=nf)
         q_top += t_hot * H[m].sum()
         m = bottom[a] & free[b]
-        np.add.at(c_bot, index[b[m]], H[m])
+        c_bot += np.bincount(index[b[m]], weights=H[m], minlength=nf)
         q_bot -= t_cold * H[m].sum()
     # heat through edges joining the two boundary sets directly is the same in both
     direct = (top[i] & bottom[j]) | (top[j] & bottom[i])
     q_direct = float(np.sum(H[direct])) * (t_hot - t_cold)
-
-    def converged(x, _col=0):
-        qi = c_top @ x + q_top + q_direct
-        qo = c_bot @ x + q_bot + q_direct
-        return abs(qi - qo) <= ktol * max(abs(qi), abs(qo), 1e-300)
-
-    return converged
+    C = sp.csr_matrix(np.vstack([c_top, c_bot])) if nf < 2000 else sp.vstack(
+        [sp.csr_matrix(c_top), sp.csr_matrix(c_bot)]).tocsr()
+    return Balance(C, np.array([q_top + q_direct, q_bot + q_direct]), ktol)
 
 
 def unwrap_offsets(n, i, j, l, labels):

@@ -109,8 +109,10 @@ def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_g
     rij = 2 * r[i] * r[j] / (r[i] + r[j])
     keep = (-overlap) < np.maximum(rel_gap * rij, abs_gap)
     keep |= overlap > 0
-    order = np.lexsort((j[keep], i[keep]))
-    return (i[keep][order], j[keep][order], branch[keep][order], overlap[keep][order])
+    i, j, branch, overlap = i[keep], j[keep], branch[keep], overlap[keep]
+    # canonical order (by i, then j), so contact lists from any source compare row by row
+    order = np.argsort(i * np.int64(n) + j, kind="stable")
+    return i[order], j[order], branch[order], overlap[order]
 
 
 def contacts_from_geometry(positions, radii, box_lo, box_hi, periodic):

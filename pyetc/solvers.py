@@ -47,6 +47,29 @@ DIRECT_RESIDUAL_LIMIT = 1e-8
 
 
 @dataclass
+class Balance:
+    """Two affine functionals of the solution, Q = C x + q0, equal at the exact solution.
+
+    For a network between two walls they are the heat entering at one wall and
+    leaving at the other; their relative mismatch bounds the error of k_eff
+    (docs/network.md, "Solvers").  ``C`` is a sparse (2, n) matrix whose rows are
+    non-zero only next to the boundaries, so a test costs almost nothing.
+    """
+
+    C: object
+    q0: np.ndarray
+    tol: float
+
+    def scaled(self, s):
+        """The same test on the diagonally scaled unknowns y = x / s."""
+        return Balance(sp.csr_matrix(self.C @ sp.diags(s)), self.q0, self.tol)
+
+    def __call__(self, x):
+        q = self.C @ x + self.q0
+        return abs(q[0] - q[1]) <= self.tol * max(abs(q[0]), abs(q[1]), 1e-300)
+
+
+@dataclass
 class SolveInfo:
     """Solution and diagnostics of one solve."""
 
@@ -132,9 +155,9 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
         Relative residual target of iterative methods.
     maxiter : int, optional
         Iteration limit (default: 2000 for CG methods, 200000 sweeps for Gauss-Seidel).
-    monitor : callable, optional
-        ``monitor(x, column) -> bool`` for the CG methods: an extra stopping test on
-        the unscaled iterate (see :func:`pcg`).
+    monitor : Balance, optional
+        For the CG methods (single right-hand side): an extra stopping test on the
+        iterate (see :func:`pcg` and :class:`Balance`).
 
     Returns
     -------
@@ -227,10 +250,7 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
         with _threadlimit():
             for col in range(Bs.shape[1]):
                 guess = None if x0 is None else np.asarray(x0, float).reshape(Bs.shape)[:, col] / s
-                mon = None
-                if monitor is not None:
-                    def mon(y, col=col):
-                        return monitor(y * s, col)
+                mon = None if monitor is None else monitor.scaled(s)
                 y, it, ok = pcg(As, Bs[:, col], M=M, rtol=rtol, maxiter=maxit, x0=guess, monitor=mon)
                 if not ok:
                     rr = _relres(As, y, Bs[:, col])
