@@ -34,9 +34,11 @@ ENGINE_POISSON_MAX = {"liggghts": 0.5, "yade": 0.5}
 
 #: Solid fraction used to estimate the final box edge (random close packing).
 DENSE_SOLID_FRACTION = 0.62
-#: The final periodic box must be at least this many largest diameters wide,
-#: so the minimum-image convention holds for contacts and near-contacts.
-MIN_BOX_DIAMETERS = 2.5
+#: The final periodic box must be at least this many largest diameters wide, so the
+#: minimum-image convention holds for contacts (it needs more than 2); a network
+#: with near-contacts needs (2 + epsilon) d_max, which the sweep check and the
+#: network builder verify for the law in use.
+MIN_BOX_DIAMETERS = 2.2
 
 
 def _schema():

@@ -140,6 +140,23 @@ def scene_dict(config, sample):
 
 
 def check_scenes(config, source="config"):
-    """Validate every sample's scene before any job runs; raise ConfigError naming the sample."""
+    """Validate every sample's scene before any job runs; raise ConfigError naming the sample.
+
+    Besides the scene rules, the box must hold the network's largest pair cutoff
+    twice over (minimum image): (2 + epsilon) d_max for a law with near-contacts.
+    """
+    net = config.get("network", {})
+    eps = 0.0
+    laws = [net.get("law", "yun-evans")] + [v.get("law", net.get("law", "yun-evans"))
+                                           for v in (net.get("variants") or {}).values()]
+    if "yun-evans" in laws:
+        eps = float((net.get("params") or {}).get("epsilon", 0.5))
     for s in samples(config):
-        scene_from_dict(scene_dict(config, s), source=f"{source}: sample {s.id}")
+        where = f"{source}: sample {s.id}"
+        scene = scene_from_dict(scene_dict(config, s), source=where)
+        need = (2.0 + eps) * scene.d_max() * 1.02
+        if scene.box_estimate() < need:
+            raise ConfigError(
+                f"the packed box (about {scene.box_estimate():.3g} m) is too small for the "
+                f"network cutoff with epsilon {eps:g} (needs {need:.3g} m); raise the particle count",
+                source=where, field="particles", value=s.particles)

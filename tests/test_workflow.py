@@ -1,0 +1,141 @@
+"""The Snakemake pipeline: lint, dry runs, config refusal, a tiny end-to-end sweep on both engines."""
+
+import copy
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
+CONFIGS = sorted((ROOT / "workflows" / "config").glob("*.yaml"))
+
+pytestmark = pytest.mark.workflow
+
+
+def snakemake(*args, cwd=ROOT, timeout=1500):
+    env = {**os.environ, "CI": "true"}
+    return subprocess.run([SNAKEMAKE, *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+def job_counts(text):
+    """Jobs per rule from Snakemake's 'Job stats' table."""
+    counts, inside = {}, False
+    for line in text.splitlines():
+        if line.startswith("Job stats"):
+            inside, counts = True, {}
+            continue
+        if inside:
+            parts = line.split()
+            if len(parts) == 2 and parts[1].isdigit():
+                counts[parts[0]] = int(parts[1])
+            elif counts and not parts:
+                inside = False
+    return counts
+
+
+def test_lint_is_clean():
+    r = snakemake("--lint", "--configfile", str(ROOT / "workflows/config/demo.yaml"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "Congratulations" in r.stdout + r.stderr
+
+
+@pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])
+def test_dry_run_of_every_shipped_config(config, tmp_path):
+    r = snakemake("-n", "--configfile", str(config), "--config", f"out={tmp_path}")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert job_counts(r.stdout + r.stderr).get("dem", 0) > 0
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"fractions": [0.5, 1.5]}, "fractions"),
+    ({"colour": "blue"}, "colour"),
+    ({"network": {"law": "magic"}}, "law"),
+    ({"particles": 20}, "particles"),
+])
+def test_invalid_configs_are_refused_before_any_job(change, key, tmp_path):
+    cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
+    cfg.update(change)
+    cfg["out"] = str(tmp_path / "out")
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    r = snakemake("--cores", "1", "--configfile", str(path))
+    assert r.returncode != 0
+    assert key in r.stdout + r.stderr
+    assert not (tmp_path / "out").exists()  # nothing ran
+
+
+def _tiny(tmp_path, trap):
+    cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
+    cfg["out"] = str(tmp_path / "out")
+    # one extra case that fails when trapped: far too few steps to reach 10 kPa
+    cfg["cases"]["Rtrap"] = copy.deepcopy(cfg["cases"]["R1"])
+    if trap:
+        cfg["cases"]["Rtrap"]["engine_options"] = {"max_steps": 1000}
+    rows = [{"case": c, "fraction": f, "engine": e} for e in cfg["engines"]
+            for c in ("R1", "R0.5") for f in cfg["fractions"]]
+    rows.append({"case": "Rtrap", "fraction": 0.5, "engine": "liggghts"})
+    cfg["rows"] = rows
+    path = tmp_path / ("trap.yaml" if trap else "fixed.yaml")
+    path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    return path, cfg
+
+
+@pytest.mark.engine
+def test_tiny_sweep_end_to_end(tmp_path):
+    out = tmp_path / "out"
+    # 1. a failing DEM job fails its rule with the engine's message; the others finish
+    trap, cfg = _tiny(tmp_path, trap=True)
+    r = snakemake("--cores", "2", "--keep-going", "--configfile", str(trap))
+    assert r.returncode != 0
+    bad = "liggghts_Rtrap_F0.50_N300_s1"
+    log = (out / "logs" / "dem" / f"{bad}.log").read_text()
+    assert "no_equilibrium" in log or "equilibrium" in log.lower()
+    good = [f"{e}_{c}_F{f:.2f}_N300_s1" for e in cfg["engines"] for c in ("R1", "R0.5")
+            for f in cfg["fractions"]]
+    for s in good:
+        assert (out / "runs" / s / "packing.h5").exists(), s
+        assert (out / "runs" / s / "etc.json").exists(), s
+    assert not (out / "runs" / bad / "packing.h5").exists()
+    assert not (out / "table.csv").exists()
+    # 2. the corrected config completes, re-running only what the fix touched
+    fixed, _ = _tiny(tmp_path, trap=False)
+    r = snakemake("--cores", "2", "--configfile", str(fixed))
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    # finished packings were not made again: only the fixed sample's DEM job ran
+    assert job_counts(r.stdout + r.stderr).get("dem") == 1
+    # 3. the aggregated table: one row per packing, the documented columns, sane values
+    with open(out / "table.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == len(good) + 1
+    need = ["sample", "engine", "case", "F_nominal", "seed", "porosity", "V", "z", "k_eff",
+            "k_planes", "k_eff_adiabatic", "pc_contact_list", "pc_closed_form", "residual",
+            "flux_balance", "t_dem", "t_network", "z_glass_glass", "size_ratio"]
+    for col in need:
+        assert col in rows[0], col
+    for row in rows:
+        assert 0.25 < float(row["porosity"]) < 0.6
+        assert 0.0 < float(row["k_eff"]) < 1.124
+        assert float(row["residual"]) < 1e-6
+        assert float(row["k_eff_adiabatic"]) <= float(row["k_eff"])
+        if float(row["F_nominal"]) == 1.0:
+            assert float(row["k_eff_adiabatic"]) == pytest.approx(float(row["k_eff"]), rel=1e-6)
+    assert {row["engine"] for row in rows} == {"liggghts", "yade"}
+    # 4. the report names every figure
+    r = snakemake("--cores", "1", "--configfile", str(fixed), "--report", str(out / "report.html"))
+    assert r.returncode == 0, r.stderr[-3000:]
+    html = (out / "report.html").read_text(errors="replace")
+    for fig in ("k_vs_F.png", "k_vs_V.png", "adiabatic_coordination.png", "percolation.png",
+                "fit.png", "models.png", "speed_error.png", "characteristic_fraction.csv",
+                f"temperature_{good[0]}.png", f"rose_{good[0]}.png"):
+        assert fig in html, fig
+        assert (out / "figures" / fig).exists(), fig
+    # 5. a re-run does nothing
+    r = snakemake("-n", "--configfile", str(fixed))
+    assert r.returncode == 0
+    assert "Nothing to be done" in r.stdout + r.stderr
