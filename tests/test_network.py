@@ -261,3 +261,23 @@ def test_flux_monitor_bounds_the_k_error(method, contrast):
     elif contrast < 10:
         # above the direct limit with a monitor: Jacobi-CG; without: classical AMG
         assert fast.solver == "jacobi" and full.solver == "amg"
+
+
+@pytest.mark.parametrize("engine", ["liggghts", "yade"])
+def test_real_dem_packing_network_below_affine(engine):
+    from pathlib import Path
+
+    from pyetc.analytic.parallel_column import contact_list_etc
+    from pyetc.engines import driver
+
+    p = driver(engine).read_output(Path(__file__).parent / "data" / engine)
+    net = build_network(p, "bob", radius="hertz")
+    K = solve_periodic(p, net).tensor
+    affine = contact_list_etc(p, radius="hertz")["tensor"]
+    # the affine (parallel-column contact-list) estimate bounds the network from above
+    assert np.all(np.diag(K) <= np.diag(affine) * (1 + 1e-9))
+    assert np.all(np.diag(K) > 0.5 * np.diag(affine))
+    # walls and periodic agree to within the wall effect of a small packing
+    w = solve_walls(p, net, axis="z")
+    assert w.flux_balance < 1e-8
+    assert w.k_eff == pytest.approx(K[2, 2], rel=0.35)
