@@ -42,6 +42,8 @@ from benchmarks._common import machine, replace_section  # noqa: E402
 
 SCENE = ROOT / "benchmarks" / "scenes" / "bench-R4-F60.yaml"
 SECTION = "Network: assembly and solve"
+#: flux-balance tolerance of the timed solves; the k_eff error is measured, not assumed
+KTOL = 1e-7
 
 
 def base_packing(path):
@@ -89,7 +91,8 @@ def one(path, contrast, compare):
     out["t_network"] = time.perf_counter() - t1
     out["edges"] = net.n_edges
     t2 = time.perf_counter()
-    r = solve_walls(p, net, method="amg", rtol=1e-8)
+    # the default route: Jacobi-CG stopped by the flux balance (falls back to AMG)
+    r = solve_walls(p, net, method="auto", rtol=1e-12, ktol=KTOL)
     out["t_solve"] = time.perf_counter() - t2
     out["t_total"] = time.perf_counter() - t0
     out["k_eff"] = r.k_eff
@@ -102,16 +105,17 @@ def one(path, contrast, compare):
     out["rel_error"] = abs(r.k_eff - ref.k_eff) / ref.k_eff
     if compare:
         rows = []
-        for method, rtol in (("direct", 0.0), ("jacobi", 1e-8), ("gauss-seidel", 1e-6),
-                             ("gauss-seidel", 1e-8), ("gauss-seidel", 1e-10)):
+        for method, rtol, ktol in (("direct", 0.0, None), ("amg", 1e-8, None),
+                                   ("amg", 1e-12, KTOL), ("amg-sa", 1e-12, KTOL),
+                                   ("jacobi", 1e-8, None), ("jacobi", 1e-12, KTOL),
+                                   ("gauss-seidel", 1e-6, None), ("gauss-seidel", 1e-8, None),
+                                   ("gauss-seidel", 1e-10, None)):
             ts = time.perf_counter()
             with threadpool_limits(1):
-                rr = solve_walls(p, net, method=method, rtol=rtol or 1e-10)
-            rows.append({"method": method, "rtol": rtol, "time": time.perf_counter() - ts,
-                         "iterations": rr.iterations,
+                rr = solve_walls(p, net, method=method, rtol=rtol or 1e-10, ktol=ktol)
+            rows.append({"method": method, "rtol": rtol, "ktol": ktol or 0.0,
+                         "time": time.perf_counter() - ts, "iterations": rr.iterations,
                          "rel_error": abs(rr.k_eff - ref.k_eff) / ref.k_eff})
-        rows.append({"method": "amg", "rtol": 1e-8, "time": out["t_solve"],
-                     "iterations": r.iterations, "rel_error": out["rel_error"]})
         out["compare"] = rows
     print("RESULT " + json.dumps(out), flush=True)
 
@@ -163,7 +167,9 @@ def main():
              f"Command: `.venv/bin/python benchmarks/bench_network.py --sizes {args.sizes}`.",
              f"Base packing: {base.n_particles} particles from LIGGGHTS "
              f"(`{SCENE.relative_to(ROOT)}`), tiled periodically; Yun-Evans law (epsilon 0.5, air), "
-             "walls along z, CG + classical AMG at rtol 1e-8; error against rtol 1e-13.",
+             f"walls along z, default solver (`auto`: Jacobi-CG stopped when inlet and outlet heat flows agree to {KTOL:g}); "
+             "k_eff error against classical-AMG CG at rtol 1e-13 on the same network; "
+             "peak memory of the whole process (read, network, solve).",
              "",
              "| N | contrast | edges | read (s) | network (s) | prune+solve (s) | total (s) | AMG iterations | k_eff error | flux balance | peak memory (GB) |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -177,17 +183,21 @@ def main():
             lines += ["", f"Same network, N = {r['n']}, contrast {r['contrast']:g}: solvers compared "
                       "in one run (speed-up relative to Gauss-Seidel at the first tolerance whose "
                       "k_eff error is at most 1e-6).", "",
-                      "| solver | tolerance | time (s) | iterations/sweeps | k_eff error |",
-                      "|---|---|---|---|---|"]
+                      "| solver | residual tolerance | flux-balance tolerance | prune+solve (s) | iterations/sweeps | k_eff error |",
+                      "|---|---|---|---|---|---|"]
             gs = [c for c in r["compare"] if c["method"] == "gauss-seidel" and c["rel_error"] <= 1e-6]
             for c in r["compare"]:
-                lines.append(f"| {c['method']} | {c['rtol']:g} | {c['time']:.3f} | {c['iterations']} | "
-                             f"{c['rel_error']:.1e} |")
-            amg = [c for c in r["compare"] if c["method"] == "amg"][0]
+                lines.append(f"| {c['method']} | {c['rtol']:g} | {c['ktol']:g} | {c['time']:.3f} | "
+                             f"{c['iterations']} | {c['rel_error']:.1e} |")
+            fast = min((c for c in r["compare"] if c["method"] != "gauss-seidel"
+                        and c["rel_error"] <= 1e-6), key=lambda c: c["time"])
             if gs:
                 lines.append("")
-                lines.append(f"AMG-CG is {gs[0]['time'] / amg['time']:.0f} times faster than "
-                             f"Gauss-Seidel at equal (<= 1e-6) accuracy of k_eff.")
+                lines.append(f"The fastest solver at a k_eff error <= 1e-6 ({fast['method']}, "
+                             f"flux-balance tolerance {fast['ktol']:g}) is "
+                             f"{gs[0]['time'] / fast['time']:.0f} times faster than Gauss-Seidel "
+                             f"at equal accuracy, and {[c for c in r['compare'] if c['method'] == 'direct'][0]['time'] / fast['time']:.0f} "
+                             "times faster than the direct solve.")
             else:
                 lines.append("")
                 lines.append("Gauss-Seidel did not reach a k_eff error of 1e-6 at any tolerance tried.")

@@ -32,6 +32,11 @@ from pyetc.fem.study import chain_case, lattice_case, random_case  # noqa: E402
 CHAIN_RATIOS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5)
 LATTICE_RATIOS = {"sc": (0.2, 0.3, 0.4), "bcc": (0.2, 0.3, 0.4), "fcc": (0.2, 0.3, 0.4)}
 CALIBRATION_RATIOS = (0.2, 0.3, 0.5)
+#: The DEM packing of the random case and its refinement levels (cells along
+#: z): its contacts (median a_g/r = 0.13) need cells of about r/40.
+DEM_PACKING = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "data",
+                           "fem", "rubber40.h5")
+RANDOM_DEM_LEVELS = (60, 120, 240)
 BEGIN, END = "<!-- BEGIN RESULTS -->", "<!-- END RESULTS -->"
 MODELS = ["bob(a_g)", "bob(a_H)", "liggghts"] + [f"yun-evans chi={c:g}" for c in CHI_VALUES] + [
     "parallel-column c=2", "parallel-column c=1"]
@@ -71,6 +76,54 @@ def _study_table(records, label):
                      + ", ".join(f"{v:.6g}" for v in s["values"]) + f" | {order} | "
                      f"{s['extrapolated']:.6g} | {100 * s['relative_error_estimate']:.2g} % | {n} |")
     return "\n".join(lines)
+
+
+def _random_section(rec):
+    """Per-law table (value, relative error, wall time) of the random / DEM packing."""
+    q, qh = rec["a_over_r_quartiles"], rec.get("hertz_a_over_r_quartiles")
+    at = rec["packing_attrs"]
+    s = rec["study"]
+    title = ("DEM packing" if at.get("engine") in ("liggghts", "yade")
+             else "Generated soft-sphere packing")
+    src = at.get("engine", "")
+    if at.get("engine_version"):
+        src += f" {at['engine_version']}"
+    if at.get("scene_digest"):
+        src += f", scene `{at.get('scene_name', '')}` digest {str(at['scene_digest'])[:12]}"
+    lines = [f"### {title} (periodic, voxel FV reference, k_zz)", "",
+             f"{rec['n_particles']} spheres, k = {rec['conductivity']:g} W/(m K), nominal solid "
+             f"fraction {rec['nominal_solid_fraction']:.3f}, Z = {rec['coordination']:.2f}, "
+             f"{rec['n_contacts']} contacts, a_g/r_min quartiles "
+             + ", ".join(f"{x:.3f}" for x in q)
+             + ("" if qh is None else "; a_H/r_min " + ", ".join(f"{x:.3f}" for x in qh))
+             + f"; largest overlap {rec.get('max_overlap_over_r', float('nan')):.3f} r_min; "
+             f"source: {src}, seed {at.get('seed', '')}.", "",
+             f"Reference k_zz = {rec['reference']:.6g} W/(m K): Richardson value of "
+             f"{', '.join(str(r['n_z']) for r in s['results'])} cells along z with the order "
+             f"clamped to 1 (as for the lattices; estimated discretisation error "
+             f"{100 * s['relative_error_estimate']:.2g} %); voxel wall time "
+             f"{rec['wall_time_reference']:.0f} s." + (
+                 "" if rec.get("reference_free_order") is None else
+                 f"  With the observed order {rec['observed_order']:.2f} instead: "
+                 f"{rec['reference_free_order']:.6g} W/(m K)."), ""]
+    free = {row["model"]: row["rel_error"] for row in rec.get("rows_free_order", [])}
+    lines += ["| model | k_zz (W/(m K)) | rel. error (order 1) | rel. error (observed order) "
+              "| wall time (ms) | edges |", "|---|---|---|---|---|---|"]
+    times, edges = rec.get("law_times", {}), rec.get("n_edges", {})
+    for row in rec["rows"]:
+        t = times.get(row["model"])
+        fe = free.get(row["model"])
+        lines.append(f"| {row['model']} | {row['value']:.5g} | {_pct(row['rel_error'])} % | "
+                     f"{'' if fe is None else _pct(fe) + ' %'} | "
+                     f"{'' if t is None else format(1e3 * t, '.1f')} | {edges.get(row['model'], '')} |")
+    chi, chi_free = rec.get("chi_fit"), rec.get("chi_fit_free_order")
+    lines += ["", "Yun-Evans chi (lens radius, k_f = 0) whose network reproduces the reference: "
+              + ("none below 50" if chi is None else f"{chi:.3f}")
+              + ("" if rec.get("reference_free_order") is None else
+                 "; the observed-order value: " + ("none" if chi_free is None else f"{chi_free:.3f}"))
+              + "."]
+    lines += ["", _study_table([rec], "case"), ""]
+    return lines
 
 
 def render(out, command):
@@ -114,16 +167,7 @@ def render(out, command):
                   "", "Refinement studies (h = cell size, units of r):", "",
                   _study_table(out["lattice"], "case"), ""]
     if out.get("random"):
-        rec = out["random"]
-        q = rec["a_over_r_quartiles"]
-        parts += ["### Small periodic random packing (voxel FV, k_zz/k)", "",
-                  f"{rec['n_particles']} spheres, nominal solid fraction {rec['nominal_solid_fraction']:.3f}, "
-                  f"Z = {rec['coordination']:.2f}, {rec['n_contacts']} contacts, a_g/r_min quartiles "
-                  + ", ".join(f"{x:.3f}" for x in q) + f"; generator: {rec['packing_attrs'].get('engine', '')}, "
-                  f"seed {rec['packing_attrs'].get('seed', '')}.  Network wall time for all laws "
-                  f"{rec['wall_time_laws']:.3f} s.", "",
-                  _err_table([rec], [["case"], lambda r: ["random"]], extra_models=["affine bob(a_g)"]),
-                  "", _study_table([rec], "case"), ""]
+        parts += _random_section(out["random"])
     parts.append(END)
     return "\n".join(parts)
 
@@ -134,6 +178,12 @@ def main(argv=None):
     ap.add_argument("--json", help="also write all records to this JSON file")
     ap.add_argument("--doc", default=os.path.join(os.path.dirname(__file__), "..", "docs", "validation.md"))
     ap.add_argument("--skip-random", action="store_true")
+    ap.add_argument("--skip-chain", action="store_true")
+    ap.add_argument("--packing", default=None,
+                    help="periodic one-material packing for the random case (default: the DEM "
+                         "packing tests/data/fem/rubber40.h5)")
+    ap.add_argument("--random-levels", type=int, nargs="+", default=None,
+                    help="cells along z of the random-case levels (default: RANDOM_DEM_LEVELS)")
     ap.add_argument("--skip-lattice", action="store_true")
     ap.add_argument("--render-only", metavar="JSON",
                     help="re-render the tables from a JSON file of an earlier run")
@@ -146,7 +196,7 @@ def main(argv=None):
         command = out.get("command", command)
         return _write_doc(out, command, args.doc)
     out = {"command": command, "level": args.level, "chain": [], "lattice": [], "calibration": [], "random": None}
-    for ar in CHAIN_RATIOS:
+    for ar in (() if args.skip_chain else CHAIN_RATIOS):
         out["chain"].append(chain_case(ar, level=args.level))
         print(f"chain a/r={ar}: H/2ka={out['chain'][-1]['reference_over_bob']:.5f}", flush=True)
     if not args.skip_lattice:
@@ -163,7 +213,10 @@ def main(argv=None):
                 out["lattice"].append(lattice_case(kind, ar, level=args.level))
                 print(f"{kind} a/r={ar}: k={out['lattice'][-1]['reference']:.5f}", flush=True)
     if not args.skip_random:
-        out["random"] = random_case(level=args.level)
+        from pyetc.packing import read_packing
+
+        packing = read_packing(args.packing or DEM_PACKING)
+        out["random"] = random_case(packing, levels=args.random_levels or RANDOM_DEM_LEVELS)
         print(f"random: k={out['random']['reference']:.5f}", flush=True)
     out["wall_time"] = time.perf_counter() - t0
     if args.json:

@@ -5,16 +5,25 @@ fine`` (docs/validation.md): the chain link conductance at a/r = 0.1 from P2
 meshes at f = 0.5, 0.25, 0.125 (observed order about 4, Richardson value
 H/(2ka) = 0.934171, estimated error below 1e-5 relative).  The f = 0.5 mesh
 differs from it by 3.5e-4 relative in that study, so the test allows 1e-3.
+
+The DEM-packing tests use ``tests/data/fem/rubber40.h5`` (LIGGGHTS, 40 rubber
+spheres at 40 kPa; see the README there) and the voxel refinement study
+recorded below (DEM_VOXEL, DEM_REFERENCE).
 """
 
 import math
+import os
 
 import numpy as np
 import pytest
 
 import importlib.util
 
+from pyetc import laws
+from pyetc.analytic.parallel_column import contact_list_etc
 from pyetc.fem import compare  # noqa: E402
+from pyetc.network import build_network
+from pyetc.packing import Packing
 from pyetc.fem.axisym import chain_conductance, chain_study  # noqa: E402
 from pyetc.fem.lattice import BASES, lattice_geometry  # noqa: E402
 from pyetc.fem.richardson import richardson  # noqa: E402
@@ -100,45 +109,59 @@ def test_voxel_chain_agrees_with_axisymmetric_fem():
     assert abs(H_vox / H_fem - 1) > 1e-5   # and it is a different method, not a copy
 
 
-def _lattice_contacts(kind, s, reps=3):
-    # reps >= 3: with two cells a pair would touch through both +s and -s
-    from scipy.spatial import cKDTree
-
-    basis = np.array(BASES[kind], float)
-    cells = np.array([(i, j, k) for i in range(reps) for j in range(reps) for k in range(reps)], float)
-    x = (cells[:, None, :] + basis[None, :, :]).reshape(-1, 3) * s
-    L = reps * s
-    tree = cKDTree(x, boxsize=L)
-    d_nn = {"sc": 1.0, "bcc": math.sqrt(3) / 2, "fcc": 1 / math.sqrt(2)}[kind] * s
-    pairs = tree.query_pairs(d_nn * 1.01, output_type="ndarray")
-    br = x[pairs[:, 1]] - x[pairs[:, 0]]
-    br -= L * np.round(br / L)
-    return len(x), pairs[:, 0], pairs[:, 1], br, L ** 3
-
-
 @pytest.mark.parametrize("kind,factor", [("sc", 1.0), ("bcc", 2.0), ("fcc", 4.0)])
 def test_lattice_network_factor_matches_network_solve(kind, factor):
+    # the closed-form lattice factors of pyetc.fem.lattice against pyetc's own
+    # periodic network solver on a 3x3x3-cell lattice (spheres just touching)
     s, H = 2.0e-3, 0.37
-    n, i, j, br, V = _lattice_contacts(kind, s)
-    k = compare.periodic_network_keff(n, i, j, br, np.full(len(i), H), V)
+    d_nn = {"sc": 1.0, "bcc": math.sqrt(3) / 2, "fcc": 1 / math.sqrt(2)}[kind] * s
+    p = compare.lattice_packing(kind, s, 0.5 * d_nn * 1.001)
+    net = compare.uniform_network(p, H)
+    assert net.n_edges == p.n_particles * {"sc": 6, "bcc": 8, "fcc": 12}[kind] // 2
+    k, res = compare.network_keff(p, net)
     assert k == pytest.approx(factor * H / s, rel=1e-10)
+    # the cubic lattice is isotropic: the whole tensor is k I
+    np.testing.assert_allclose(res.tensor, k * np.eye(3), atol=1e-10 * k)
     case = lattice_geometry(kind, 0.3, radius=1.0)
     assert case.network_keff(H) == pytest.approx(factor * H / case.s)
 
 
 def test_sc_bob_network_is_k_a_over_r():
-    # physics.md section 7: simple-cubic lattice with bob and a given a: k a / r
+    # physics.md section 7: simple-cubic lattice with bob and a given a: k a / r,
+    # through pyetc.laws.bob and pyetc.etc.solve_periodic
     r, a, kk = 1e-3, 2e-4, 1.3
-    n, i, j, br, V = _lattice_contacts("sc", 2 * r)
-    H = compare.bob_conductance(a, kk, kk)
-    assert compare.periodic_network_keff(n, i, j, br, np.full(len(i), H), V) == pytest.approx(kk * a / r)
+    p = compare.lattice_packing("sc", 2 * r, r * 1.0005)
+    net = compare.uniform_network(p, float(laws.bob(a, kk, kk)))
+    assert compare.network_keff(p, net)[0] == pytest.approx(kk * a / r, rel=1e-10)
+
+
+def test_link_laws_are_pyetc_laws():
+    # the chain/lattice tables must use the user-facing laws, not copies:
+    # compare.link_laws reproduces build_network's edge conductance on a
+    # periodic chain (4 spheres: the box must exceed twice the pair cutoff)
+    r, kk, ar = 1e-3, 0.7, 0.3
+    d = 2 * r * math.sqrt(1 - ar ** 2)
+    p = Packing(positions=[[0, 0, m * d] for m in range(4)], radii=[r] * 4, material=[0] * 4,
+                materials=[("m", {"conductivity": kk})], box_lo=[-3 * r, -3 * r, -0.5 * d],
+                box_hi=[3 * r, 3 * r, 3.5 * d], periodic=True)
+    links = compare.link_laws(r, kk, ar * r, 2 * r - d)
+    for lab, kw in compare.network_variants().items():
+        if lab not in links:
+            continue
+        net = build_network(p, **kw)
+        # four contacts (one wraps); yun-evans near-contacts carry nothing at k_f = 0
+        assert net.n_edges == 4
+        np.testing.assert_allclose(net.H, links[lab], rtol=1e-12, err_msg=lab)
+    assert links["bob(a_g)"] == pytest.approx(2 * kk * ar * r, rel=1e-12)
 
 
 def test_fit_chi_inverts_yun_evans():
     r, k, a = 1e-3, 1.1, 2e-4
     H = 0.8 * 2 * k * a
     chi = compare.fit_chi(H, r, k, a)
-    assert compare.yun_evans_solid_conductance(r, r, k, k, a, chi) == pytest.approx(H, rel=1e-12)
+    # the solid-only Yun-Evans law is pyetc.laws.yun_evans with k_f = 0
+    H_law = laws.yun_evans(r, r, k, k, a, -1e-6, chi=chi, kf=0.0)
+    assert H_law == pytest.approx(H, rel=1e-12)
     assert compare.fit_chi(2.1 * k * a, r, k, a) is None
 
 
@@ -158,10 +181,8 @@ def test_random_packing_is_jammed_and_network_below_affine():
     np.testing.assert_array_equal(p.positions, q.positions)
     c = p.contacts
     assert len(c) > 60 and np.all(c.overlap > 0) and p.coordination() > 6
-    ri, rj = p.radii[c.i], p.radii[c.j]
-    H = compare.bob_conductance(compare.lens_radius(ri, rj, np.linalg.norm(c.branch, axis=1)), 1.0, 1.0)
-    k_net = compare.periodic_network_keff(p.n_particles, c.i, c.j, c.branch, H, p.volume)
-    k_aff = compare.affine_keff(c.branch, H, p.volume)
+    k_net, _ = compare.network_keff(p, build_network(p, "bob", radius="lens"))
+    k_aff = contact_list_etc(p, radius="lens")["tensor"][2, 2]
     assert 0 < k_net <= k_aff
 
 
@@ -187,3 +208,110 @@ def test_richardson_order_bounds_tame_near_zero_order():
     assert tamed.order_used == 1.0
     assert tamed.extrapolated == pytest.approx(0.186176 + 0.00139, abs=1e-6)
     assert free.extrapolated > tamed.extrapolated + 0.009   # the blow-up the bounds prevent
+
+
+# --------------------------------------------------------------- DEM packing
+#: LIGGGHTS packing of 40 rubber spheres at 40 kPa (tests/data/fem/README.md)
+DEM_PACKING = os.path.join(os.path.dirname(__file__), "data", "fem", "rubber40.h5")
+#: voxel k_zz/k of DEM_PACKING by n_z (cells along z), measured by
+#: solve_periodic(..., subsample=4) on 2026-12-12 (docs/validation.md, section 4)
+DEM_VOXEL = {20: 0.4230528, 40: 0.3217973, 80: 0.2476992, 160: 0.2028158}
+#: Richardson value of n_z = 60, 120, 240 (k_zz/k = 0.271733, 0.218252, 0.184673;
+#: observed order 0.67, clamped to 1) and its estimated error |ext - finest|, from
+#: ``pyetc validate random --packing tests/data/fem/rubber40.h5 --levels 60 120 240``
+#: (2026-12-12, 546 s; docs/validation.md).  The unclamped order gives 0.128015:
+#: the reference is uncertain by about 20 %, so the tests below only assert
+#: differences larger than that, or regress the network side exactly.
+DEM_REFERENCE = 0.1510942
+DEM_REFERENCE_ERROR = 0.0335790
+
+
+@pytest.fixture(scope="module")
+def dem_packing():
+    from pyetc.packing import read_packing
+
+    return read_packing(DEM_PACKING)
+
+
+def test_dem_packing_is_the_committed_scene(dem_packing):
+    from pyetc.scene import load_scene
+
+    p = dem_packing
+    scene = load_scene(DEM_PACKING.replace(".h5", ".yaml"))
+    # provenance: the engine ran this scene, and reached its target state
+    assert p.attrs["engine"] == "liggghts" and p.attrs["seed"] == 7
+    assert p.attrs["scene_digest"] == scene.digest()
+    np.testing.assert_allclose(np.diag(p.stress), 4.0e4, rtol=0.02)
+    assert np.all(p.periodic) and p.n_particles == 40 and np.unique(p.material).size == 1
+    # contacts large enough for a voxel grid, small enough for the engine check
+    c = p.contacts
+    rmin = np.minimum(p.radii[c.i], p.radii[c.j])
+    a_g = laws.lens_radius(p.radii[c.i], p.radii[c.j], np.linalg.norm(c.branch, axis=1))
+    assert 0.1 < np.median(a_g / rmin) < 0.2
+    assert np.max(c.overlap / rmin) < 0.05
+
+
+def test_dem_network_side_is_pyetc_network(dem_packing):
+    # every network of the comparison comes from pyetc.network.build_network,
+    # whose own pair search finds exactly the engine's contacts here
+    p = dem_packing
+    values, _, edges = compare.packing_predictions(p, chis=(0.85,))
+    n_engine = int(np.sum(p.contacts.overlap > 0))
+    for lab, kw in compare.network_variants(chis=(0.85,)).items():
+        net = build_network(p, **kw)
+        assert edges[lab] == net.n_edges == n_engine, lab
+        assert values[lab] == pytest.approx(compare.network_keff(p, net)[0], rel=1e-12)
+    # and the k_zz it reports is the zz entry of solve_periodic's tensor
+    from pyetc.etc import solve_periodic as network_periodic
+
+    net = build_network(p, "bob", radius="lens")
+    assert values["bob(a_g)"] == pytest.approx(network_periodic(p, net).tensor[2, 2], rel=1e-9)
+
+
+def test_dem_coarse_voxel_reproduces_study_and_lies_above_reference(dem_packing):
+    p = dem_packing
+    geom = SphereGeometry(p.positions, p.radii, p.box_lo, p.box_hi, periodic=True)
+    coarse = {n: solve_periodic(geom, n, conductivity=1.0) for n in (20, 40)}
+    # same geometry and solver as the recorded study: a deterministic pipeline
+    for n, res in coarse.items():
+        assert res.k_eff == pytest.approx(DEM_VOXEL[n], rel=1e-6)
+        assert res.flux_mismatch < 1e-8
+    # the study converges from above at every level (under-resolved necks
+    # conduct too much), so a coarse grid over-predicts the reference by more
+    # than the reference's own uncertainty
+    assert coarse[20].k_eff > coarse[40].k_eff > DEM_REFERENCE + DEM_REFERENCE_ERROR
+
+
+def test_dem_laws_against_recorded_reference(dem_packing):
+    # the validation finding, guarded against changes of the laws: measured
+    # relative errors of the network k_zz against the recorded continuum value
+    p = dem_packing
+    k = p.materials[0][1]["conductivity"]
+    values, _, _ = compare.packing_predictions(p, chis=(1.0,))
+    tol = DEM_REFERENCE_ERROR / DEM_REFERENCE   # the reference's own uncertainty
+    expect = {"bob(a_g)": +0.0011, "bob(a_H)": -0.2903, "liggghts": +0.7745,
+              "yun-evans chi=1": -0.1475, "pc affine a_g": +0.0292,
+              "pc series-parallel a_g": -0.1086}
+    for lab, err in expect.items():
+        assert values[lab] / (k * DEM_REFERENCE) - 1 == pytest.approx(err, abs=1e-3), lab
+    # bob(a_H) under-predicts beyond the reference's uncertainty, liggghts over-predicts
+    assert values["bob(a_H)"] < k * DEM_REFERENCE * (1 - tol)
+    assert values["liggghts"] > k * DEM_REFERENCE * (1 + tol)
+
+
+def test_cli_validate_random_dem(tmp_path, capsys):
+    import json
+
+    from pyetc.cli import main
+
+    out = tmp_path / "dem.json"
+    assert main(["validate", "random", "--packing", DEM_PACKING, "--levels", "10", "20", "40",
+                 "-o", str(out)]) == 0
+    rec = json.loads(out.read_text())[0]
+    # the CLI runs the same voxel levels (k = 0.25 W/(m K) of the rubber preset)
+    assert rec["study"]["values"][1:] == pytest.approx([0.25 * DEM_VOXEL[20], 0.25 * DEM_VOXEL[40]],
+                                                       rel=1e-6)
+    assert rec["n_edges"]["bob(a_g)"] == rec["n_contacts"] == 123
+    assert rec["packing_attrs"]["engine"] == "liggghts"
+    text = capsys.readouterr().out
+    assert "yun-evans chi=0.85" in text and "pc affine a_g" in text

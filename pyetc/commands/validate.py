@@ -5,6 +5,7 @@ Examples::
     pyetc validate chain --ratios 0.01 0.05 0.1 0.2 0.5 --level fine -o chain.json
     pyetc validate lattice fcc --ratios 0.2 0.3 --level coarse
     pyetc validate random --packing packing.h5 --level fine -o random.json
+    pyetc validate random --packing tests/data/fem/rubber40.h5 --levels 40 80 160 -o dem.json
 
 Each case prints one line per model with its relative error against the
 continuum reference (Richardson-extrapolated; its estimated discretisation
@@ -39,6 +40,11 @@ def add_arguments(parser):
     p.add_argument("--packing", help="periodic pyetc packing HDF5 file (single material); "
                                      "default: a generated 30-sphere soft-sphere packing")
     p.add_argument("--seed", type=int, default=1, help="seed of the generated packing")
+    p.add_argument("--levels", type=int, nargs="+", metavar="N",
+                   help="cells along z of each refinement level, constant ratio (overrides "
+                        "--level; small DEM contacts need finer grids than the presets)")
+    p.add_argument("--no-chi-fit", action="store_true",
+                   help="skip the fit of the Yun-Evans chi to the reference")
     common.append(p)
     for p in common:
         p.add_argument("--level", choices=["coarse", "fine"], default="coarse",
@@ -53,10 +59,20 @@ def _print(rec):
     print(f"{label}: reference {rec['quantity']} = {rec['reference']:.6g} "
           f"(est. discretisation error {100 * s['relative_error_estimate']:.2g} %, "
           f"observed order {order}, {rec['wall_time_reference']:.1f} s)")
+    times = rec.get("law_times", {})
+    free = {row["model"]: row["rel_error"] for row in rec.get("rows_free_order", [])}
+    if free:
+        print(f"    (second column: against {rec['reference_free_order']:.6g}, the Richardson value "
+              f"with the observed order {rec['observed_order']:.2f} unclamped)")
     for row in rec["rows"]:
-        print(f"    {row['model']:<22s} {row['value']:.6g}  {100 * row['rel_error']:+7.2f} %")
+        t = times.get(row["model"])
+        ts = "" if t is None else f"  {1e3 * t:8.1f} ms"
+        fs = f"  {100 * free[row['model']]:+7.2f} %" if row["model"] in free else ""
+        print(f"    {row['model']:<26s} {row['value']:.6g}  {100 * row['rel_error']:+7.2f} %{fs}{ts}")
     if rec.get("chi_fit") is not None:
         print(f"    Yun-Evans chi matching the reference: {rec['chi_fit']:.3f}")
+    if rec.get("chi_fit_free_order") is not None:
+        print(f"    Yun-Evans chi matching the observed-order value: {rec['chi_fit_free_order']:.3f}")
 
 
 def run(args):
@@ -76,7 +92,12 @@ def run(args):
         if args.packing:
             from ..packing import read_packing
             packing = read_packing(args.packing)
-        records.append(study.random_case(packing, level=args.level, seed=args.seed))
+        if args.levels is not None and (len(args.levels) < 2 or any(
+                b <= a for a, b in zip(args.levels, args.levels[1:]))):
+            raise ConfigError("--levels needs at least two increasing cell counts",
+                              field="--levels", value=args.levels)
+        records.append(study.random_case(packing, level=args.level, levels=args.levels,
+                                         seed=args.seed, fit_chi=not args.no_chi_fit))
         _print(records[-1])
     if args.output:
         d = os.path.dirname(os.path.abspath(args.output))

@@ -9,8 +9,12 @@
 :mod:`pyetc.fem.richardson`
     observed order and Richardson extrapolation of refinement studies;
 :mod:`pyetc.fem.compare`
-    network and parallel-column values for the same geometries, the pair laws
-    used for the comparison, and the chi fit of the Yun-Evans law.
+    network and parallel-column values for the same geometries, computed by
+    the user-facing code (:mod:`pyetc.laws`, :func:`pyetc.network.build_network`,
+    :mod:`pyetc.etc`, :mod:`pyetc.analytic.parallel_column`), and the chi fits
+    of the Yun-Evans law;
+:mod:`pyetc.fem.study`
+    the validation cases (chain, lattices, a periodic DEM or generated packing).
 
 Pores are insulated exactly (solid-only conduction): the voxel solver keeps
 only solid voxels as unknowns.  Details and measured accuracy are in

@@ -1,77 +1,110 @@
 """Network and parallel-column values for the continuum-reference geometries.
 
-The pair laws are re-implemented here as small local functions (solid-only,
-insulated pores) so that the validation does not depend on the network code
-while it is being written; they follow docs/physics.md section 2 and should be
-unified with :mod:`pyetc.laws` (same formulas, different names).
+The validation must measure the code users run, so every pair law, contact
+radius, network solve and parallel-column expression here is a call into
+:mod:`pyetc.laws`, :mod:`pyetc.network`, :mod:`pyetc.etc` and
+:mod:`pyetc.analytic.parallel_column`.  What stays local has no counterpart
+there: the chi fits of the Yun-Evans law to a continuum value, the fit of the
+in-sphere resistance of the chain, and the table helpers.
 
-Laws compared (``a`` is a contact radius, k_h = 2 k_i k_j/(k_i + k_j)):
+Laws compared (docs/network.md, physics.md section 2; a is a contact radius,
+k_h = 2 k_i k_j/(k_i + k_j); the continuum has insulated pores, so every law
+is used in its solid-only form):
 
-``bob``
-    H = 2 k_h a (Batchelor & O'Brien small-contact limit), with a the exact
-    lens radius a_g (``bob(a_g)``) or the Hertz radius a_H = sqrt(R* delta)
-    at the same overlap (``bob(a_H)``).
-``yun-evans``, solid-only (vacuum) limit
-    H = (1/C_i + 1/C_c + 1/C_j)^-1 with C_n = pi k_n (chi R_ij)^2 / r_n and the
-    overlapping-contact core C_c in its k_f -> 0 limit, C_c = 2 k_h a_g (the
-    b >= 100 branch of the Batchelor-O'Brien core tends to this).
+``bob(a_g)``, ``bob(a_H)``
+    :func:`pyetc.laws.bob`, H = 2 k_h a, with the exact lens radius a_g or the
+    Hertz radius a_H = sqrt(R* delta) at the same overlap (``radius='lens'`` /
+    ``'hertz'`` of :func:`pyetc.network.build_network`).
+``yun-evans chi=X``
+    :func:`pyetc.laws.yun_evans` with ``kf=0`` (vacuum) and the lens radius:
+    H = (1/C_i + 1/C_c + 1/C_j)^-1 with C_n = pi k_n (chi R_ij)^2 / r_n and
+    the k_f -> 0 core C_c = 2 k_h a_g; near-contacts conduct nothing then.
 ``liggghts``
-    H = 4 k_i k_j/(k_i + k_j) sqrt(pi a_g^2) = sqrt(pi) * bob(a_g).
-parallel column (docs/physics.md section 4, item 6, monodisperse, isotropic)
-    lambda = sqrt(c) phi Z k sqrt(eps)/pi, eps = delta/(2 r), with the nominal
-    solid fraction phi = N (4/3) pi r^3 / V, c = 2 (lens radius) or 1 (Hertz).
+    :func:`pyetc.laws.liggghts`, H = 2 k_h sqrt(pi a_g^2) = sqrt(pi) bob(a_g).
+parallel column
+    :func:`pyetc.analytic.parallel_column.etc_monodisperse` for the regular
+    geometries, :func:`pyetc.analytic.parallel_column.contact_list_etc` (affine
+    sum and series-parallel estimate over the contact list) for packings.
 """
 
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
-from scipy.sparse.linalg import spsolve
 
-from ..errors import ModelError
+from .. import laws
+from ..analytic import parallel_column as pc
+from ..etc import solve_periodic, solve_walls
+from ..network import Network, build_network
+from ..packing import Packing
 
 #: chi values of the Yun-Evans law shown in the tables (Lee et al. 2015
 #: calibrated 0.85, 0.75 and 0.50 for their material pairs).
 CHI_VALUES = (0.5, 0.75, 0.85, 1.0)
 
+def network_variants(chis=CHI_VALUES):
+    """Label -> :func:`pyetc.network.build_network` keywords of every compared law.
 
-# ------------------------------------------------------------------ geometry
-def hertz_radius(ri, rj, overlap):
-    """a_H = sqrt(R* delta), m."""
-    return np.sqrt(ri * rj / (ri + rj) * np.maximum(overlap, 0.0))
+    Parameters
+    ----------
+    chis : sequence of float
+        Yun-Evans curvature parameters (lens radius, k_f = 0).
 
-
-def lens_radius(ri, rj, d):
-    """Exact radius of the intersection circle of two spheres at centre distance d, m."""
-    num = ((ri + rj) ** 2 - d ** 2) * (d ** 2 - (ri - rj) ** 2)
-    return np.sqrt(np.maximum(num, 0.0) / (4.0 * d ** 2))
-
-
-# ----------------------------------------------------------------------- laws
-def bob_conductance(a, ki, kj):
-    """Batchelor & O'Brien limit H = 4 k_i k_j a/(k_i + k_j), W/K."""
-    return 4.0 * ki * kj * a / (ki + kj)
-
-
-def liggghts_conductance(a_lens, ki, kj):
-    """LIGGGHTS fix heat/gran/conduction: H = 4 k_i k_j/(k_i + k_j) sqrt(pi a_lens^2), W/K."""
-    return 4.0 * ki * kj / (ki + kj) * np.sqrt(math.pi * a_lens ** 2)
-
-
-def yun_evans_solid_conductance(ri, rj, ki, kj, a, chi):
-    """Yun & Evans series law in the solid-only (k_f -> 0) limit, W/K.
-
-    H = (1/C_i + 1/C_c + 1/C_j)^-1, C_n = pi k_n (chi R_ij)^2 / r_n,
-    C_c = 2 k_h a, R_ij = 2 r_i r_j/(r_i + r_j).
+    Returns
+    -------
+    dict
     """
-    rij = 2.0 * ri * rj / (ri + rj)
-    ci = math.pi * ki * (chi * rij) ** 2 / ri
-    cj = math.pi * kj * (chi * rij) ** 2 / rj
-    cc = bob_conductance(a, ki, kj)
-    return 1.0 / (1.0 / ci + 1.0 / cc + 1.0 / cj)
+    # fluid_conductivity = 0 is the vacuum limit matching insulated pores; only
+    # yun-evans has a fluid term
+    out = {"bob(a_g)": {"law": "bob", "radius": "lens"},
+           "bob(a_H)": {"law": "bob", "radius": "hertz"},
+           "liggghts": {"law": "liggghts"}}
+    # near-contacts conduct nothing at k_f = 0, so epsilon = 0 changes no
+    # edge; it keeps the pair cutoff at touching, which small periodic cells
+    # (under 2.5 (2 + epsilon) radii wide) need for the minimum image
+    for chi in chis:
+        out[f"yun-evans chi={chi:g}"] = {"law": "yun-evans", "radius": "lens",
+                                         "chi": {"*": float(chi)}, "fluid_conductivity": 0.0,
+                                         "epsilon": 0.0}
+    # what a user gets from ``--law yun-evans`` with k_f = 0 and the Lee et al.
+    # rubber chi: the Hertz radius is that law's default
+    out["yun-evans(a_H) chi=0.75"] = {"law": "yun-evans", "radius": "hertz",
+                                      "chi": {"*": 0.75}, "fluid_conductivity": 0.0,
+                                      "epsilon": 0.0}
+    return out
+
+
+# ----------------------------------------------------------- single links
+def link_laws(r, k, a_lens, overlap, chis=CHI_VALUES):
+    """Link conductance of every compared law for two identical spheres, W/K.
+
+    Parameters
+    ----------
+    r : float
+        Sphere radius, m.
+    k : float
+        Conductivity, W/(m K).
+    a_lens : float
+        Lens (contact-disc) radius a_g, m.
+    overlap : float
+        delta = 2 r - d, m (> 0).
+    chis : sequence of float
+
+    Returns
+    -------
+    dict
+        law label -> H.
+    """
+    aH = laws.hertz_radius(r, r, overlap)
+    out = {"bob(a_g)": float(laws.bob(a_lens, k, k)),
+           "bob(a_H)": float(laws.bob(aH, k, k)),
+           "liggghts": float(laws.liggghts(a_lens, k, k))}
+    for chi in chis:
+        out[f"yun-evans chi={chi:g}"] = float(
+            laws.yun_evans(r, r, k, k, a_lens, -overlap, chi=chi, kf=0.0))
+    return out
 
 
 def fit_chi(H_ref, r, k, a):
@@ -125,101 +158,143 @@ def chi_from_bulk_fit(a_over_r, coeffs):
 
 
 def parallel_column(phi, Z, k, eps, c=2.0):
-    """Monodisperse isotropic parallel-column ETC sqrt(c) phi Z k sqrt(eps)/pi, W/(m K)."""
-    if eps < 0:
-        raise ModelError(f"compressive strain must be >= 0, got {eps!r}")
-    return math.sqrt(c) * phi * Z * k * math.sqrt(eps) / math.pi
+    """Monodisperse isotropic parallel-column ETC sqrt(c) phi Z k sqrt(eps)/pi, W/(m K).
 
-
-def link_laws(r, k, a_lens, overlap, chis=CHI_VALUES):
-    """Link conductance of every compared law for two identical spheres, W/K.
-
-    Returns
-    -------
-    dict
-        law label -> H.
+    :func:`pyetc.analytic.parallel_column.etc_monodisperse` with contact factor c.
     """
-    aH = float(hertz_radius(r, r, overlap))
-    out = {"bob(a_g)": bob_conductance(a_lens, k, k),
-           "bob(a_H)": bob_conductance(aH, k, k),
-           "liggghts": float(liggghts_conductance(a_lens, k, k))}
-    for chi in chis:
-        out[f"yun-evans chi={chi:g}"] = yun_evans_solid_conductance(r, r, k, k, a_lens, chi)
-    return out
+    return float(pc.etc_monodisperse(eps, phi, Z, k, contact=float(c)))
 
 
 def compare_rows(reference, predictions):
-    """Rows (label, value, relative error vs reference) sorted as given."""
+    """Rows (label, value, relative error vs reference) in the order given."""
     return [{"model": lab, "value": float(v), "rel_error": float(v / reference - 1.0)}
             for lab, v in predictions.items()]
 
 
-# ------------------------------------------------------------ periodic network
-def periodic_network_keff(n, i, j, branch, H, volume, axis=2):
-    """ETC of a periodic conductance network along one axis, W/(m K).
-
-    T_n = -g x_n,axis + t_n with t periodic; node balance
-    sum_j H_ij (t_i - t_j + g l_ij) = 0, and
-    k = (1/(g V)) sum_c Q_c l_c  with Q_c = H_c (t_i - t_j + g l_c)
-    (docs/physics.md section 3).  Floating clusters are pinned (their
-    right-hand side sums to zero, so the pin is exact) and carry no heat.
+# --------------------------------------------------------------- packings
+def lattice_packing(kind, s, radius, reps=3, conductivity=1.0):
+    """Periodic packing of ``reps^3`` conventional cells of a cubic lattice.
 
     Parameters
     ----------
-    n : int
-        Number of nodes.
-    i, j : (C,) int arrays
-        Edge end nodes.
-    branch : (C, 3) array
-        Minimum-image vector from i to j, m.
-    H : (C,) array
-        Edge conductances, W/K.
-    volume : float
-        Cell volume, m^3.
-    axis : int
-        Axis of the applied gradient.
+    kind : {'sc', 'bcc', 'fcc'}
+    s : float
+        Cell edge, m.
+    radius : float
+        Sphere radius, m.
+    reps : int
+        Cells per axis; at least 3, or a pair would touch through both +s and -s
+        images and the minimum-image convention would count one contact.
+    conductivity : float
+        W/(m K) of the single material.
+
+    Returns
+    -------
+    Packing
     """
-    i = np.asarray(i)
-    j = np.asarray(j)
-    H = np.asarray(H, float)
-    lz = np.asarray(branch, float)[:, axis]
-    if i.size == 0:
-        return 0.0
-    g = 1.0
-    L = sp.coo_matrix((np.concatenate([-H, -H, H, H]),
-                       (np.concatenate([i, j, i, j]), np.concatenate([j, i, i, j]))),
-                      shape=(n, n)).tocsr()
-    b = -g * (np.bincount(i, H * lz, n) - np.bincount(j, H * lz, n))
-    ncomp, lab = connected_components(L, directed=False)
-    first = np.full(ncomp, -1)
-    first[lab[::-1]] = np.arange(n)[::-1]
-    L = L + sp.csr_matrix((np.ones(ncomp), (first, first)), shape=(n, n))
-    t = spsolve(L.tocsc(), b)
-    Q = H * (t[i] - t[j] + g * lz)
-    return float(np.sum(Q * lz) / (g * volume))
+    from .lattice import BASES
+
+    basis = np.array(BASES[kind], float)
+    cells = np.array([(i, j, k) for i in range(reps) for j in range(reps) for k in range(reps)], float)
+    x = (cells[:, None, :] + basis[None, :, :]).reshape(-1, 3) * s
+    return Packing(positions=x, radii=np.full(len(x), float(radius)),
+                   material=np.zeros(len(x), np.int32),
+                   materials=[("solid", {"conductivity": float(conductivity)})],
+                   box_lo=np.zeros(3), box_hi=np.full(3, reps * s), periodic=True)
 
 
-def fit_chi_network(n, i, j, branch, ri, rj, k, a, volume, k_ref, axis=2, bracket=(0.05, 50.0)):
-    """chi of the solid-only Yun-Evans law that makes a periodic network reproduce k_ref.
+def network_keff(packing, net, axis=2):
+    """ETC of ``net`` along ``axis`` with pyetc's own solver, W/(m K).
+
+    A periodic packing uses :func:`pyetc.etc.solve_periodic` (the ``axis``
+    diagonal of the tensor, the quantity the periodic voxel solve measures);
+    a walled one :func:`pyetc.etc.solve_walls` (boundary-flux value).
+
+    Returns
+    -------
+    k : float
+    result : pyetc.etc.EtcResult
+    """
+    if np.all(packing.periodic):
+        res = solve_periodic(packing, net, method="direct")
+        return float(res.tensor[axis, axis]), res
+    res = solve_walls(packing, net, axis="xyz"[axis], method="direct")
+    return float(res.k_eff), res
+
+
+def uniform_network(packing, H, *, rel_gap=0.0):
+    """Network over the geometric contacts of ``packing`` with one conductance H, W/K.
+
+    Uses the same pair search as :func:`pyetc.network.build_network`; for
+    checks of the network solver against closed forms (lattices).
+    """
+    from ..neighbors import find_pairs
+
+    i, j, br, ov = find_pairs(packing.positions, packing.radii, packing.box_lo, packing.box_hi,
+                              packing.periodic, rel_gap=rel_gap)
+    return Network(packing.n_particles, i, j, np.full(i.size, float(H)), br, ov,
+                   np.zeros(i.size), {"law": "uniform"})
+
+
+def packing_predictions(packing, chis=CHI_VALUES, axis=2):
+    """ETC along ``axis`` of every compared law on ``packing``, with wall times.
+
+    Each network is built by :func:`pyetc.network.build_network` and solved by
+    :func:`pyetc.etc.solve_periodic` (or ``solve_walls``); the parallel-column
+    rows use :func:`pyetc.analytic.parallel_column.contact_list_etc` on the
+    engine contact list.
+
+    Returns
+    -------
+    values : dict
+        label -> k (W/(m K)).
+    times : dict
+        label -> wall time of build + solve, s.
+    edges : dict
+        label -> number of network edges.
+    """
+    values, times, edges = {}, {}, {}
+    for lab, kw in network_variants(chis).items():
+        t0 = time.perf_counter()
+        net = build_network(packing, **kw)
+        values[lab], _ = network_keff(packing, net, axis)
+        times[lab] = time.perf_counter() - t0
+        edges[lab] = net.n_edges
+    for radius, tag in (("lens", "a_g"), ("hertz", "a_H")):
+        t0 = time.perf_counter()
+        res = pc.contact_list_etc(packing, radius=radius)
+        values[f"pc affine {tag}"] = float(res["tensor"][axis, axis])
+        values[f"pc series-parallel {tag}"] = float(res["lower"][axis])
+        times[f"pc affine {tag}"] = times[f"pc series-parallel {tag}"] = time.perf_counter() - t0
+        edges[f"pc affine {tag}"] = edges[f"pc series-parallel {tag}"] = res["n_contacts"]
+    return values, times, edges
+
+
+def yun_evans_keff(packing, chi, axis=2):
+    """Solid-only (k_f = 0, lens radius) Yun-Evans network ETC along ``axis`` at one chi."""
+    net = build_network(packing, "yun-evans", radius="lens", chi={"*": float(chi)},
+                        fluid_conductivity=0.0, epsilon=0.0)
+    return network_keff(packing, net, axis)[0]
+
+
+def fit_chi_network(packing, k_ref, axis=2, bracket=(0.05, 50.0)):
+    """chi of the solid-only Yun-Evans law whose network reproduces k_ref.
 
     The network ETC increases monotonically with chi (every edge does), so a
-    bracketing root search is safe.  Returns None when k_ref lies outside the
-    range the bracket reaches (e.g. above the chi -> infinity, i.e. ``bob``,
-    value).
+    bracketing root search is safe.
+
+    Returns
+    -------
+    float or None
+        None when k_ref lies outside the range the bracket reaches (e.g. above
+        the chi -> infinity, i.e. ``bob(a_g)``, value).
     """
     from scipy.optimize import brentq
 
     def resid(chi):
-        H = yun_evans_solid_conductance(ri, rj, k, k, a, chi)
-        return periodic_network_keff(n, i, j, branch, H, volume, axis) - k_ref
+        return yun_evans_keff(packing, chi, axis) - k_ref
 
     lo, hi = resid(bracket[0]), resid(bracket[1])
     if lo > 0 or hi < 0:
         return None
     return float(brentq(resid, *bracket, xtol=1e-6))
-
-
-def affine_keff(branch, H, volume, axis=2):
-    """Affine (parallel-column, item 3) estimate (1/V) sum_c H_c l_c,axis^2, W/(m K)."""
-    lz = np.asarray(branch, float)[:, axis]
-    return float(np.sum(np.asarray(H, float) * lz ** 2) / volume)

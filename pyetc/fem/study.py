@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from .. import laws
 from ..errors import ModelError
 from . import compare
 from .axisym import chain_study
@@ -62,7 +63,7 @@ def chain_case(a_over_r, *, level="fine", radius=1.0, conductivity=1.0, chis=com
     eps = delta / (2.0 * r)
     for c, lab in ((2.0, "parallel-column c=2"), (1.0, "parallel-column c=1")):
         a_pc = r * math.sqrt(c * eps)
-        preds[lab] = compare.bob_conductance(a_pc, k, k) * (2.0 * r) / d
+        preds[lab] = float(laws.bob(a_pc, k, k)) * (2.0 * r) / d
     return {
         "case": "chain", "a_over_r": a_over_r, "radius": r, "conductivity": k,
         "overlap_over_d": delta / (2 * r), "reference": H_ref, "quantity": "H (W/K)",
@@ -106,13 +107,71 @@ def lattice_case(kind, a_over_r, *, level="fine", radius=1.0, conductivity=1.0,
     }
 
 
-def random_case(packing=None, *, level="fine", chis=compare.CHI_VALUES, n=30, phi_nominal=0.72,
-                polydispersity=0.2, seed=1):
+#: Smallest observed order for which the unclamped extrapolation is reported:
+#: below it 1/(2^p - 1) > 2.4 amplifies the last difference into noise (coarse
+#: levels of the DEM packing give p = 0.28 and an extrapolation at a third of the limit).
+FREE_ORDER_MIN = 0.5
+
+
+def free_order_fields(packing, h, values, preds, *, fit_chi=True):
+    """Second estimate of the reference: Richardson with the observed order, not clamped.
+
+    The voxel study clamps the order to [1, 2] (:data:`pyetc.fem.voxel.ORDER_BOUNDS`)
+    because the face scheme is first order.  On a DEM packing with small
+    contacts the observed order stays below 1 at affordable grids (0.45, 0.72,
+    0.67 measured on ``tests/data/fem/rubber40.h5``): the necks are still being
+    resolved, so the clamped value may be high.  The unclamped value is the
+    other end of the plausible range: if the order rises towards 1 on finer
+    grids, the remaining change is smaller than it predicts.
+
+    Returns
+    -------
+    dict
+        ``reference_free_order`` (None without an observed order),
+        ``rows_free_order`` (relative errors against it) and, with ``fit_chi``,
+        ``chi_fit_free_order``.  Not given for an observed order below
+        :data:`FREE_ORDER_MIN`.
+    """
+    from .richardson import richardson
+
+    free = richardson(h, values)
+    out = {"reference_free_order": None, "observed_order": free.order,
+           "rows_free_order": [], "chi_fit_free_order": None}
+    if free.order is None or free.order < FREE_ORDER_MIN:
+        return out
+    out["reference_free_order"] = free.extrapolated
+    out["rows_free_order"] = compare.compare_rows(free.extrapolated, preds)
+    if fit_chi:
+        out["chi_fit_free_order"] = compare.fit_chi_network(packing, free.extrapolated)
+    return out
+
+
+def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VALUES, n=30,
+                phi_nominal=0.72, polydispersity=0.2, seed=1, fit_chi=True):
     """Small periodic random packing: voxel FV k_zz vs the periodic network with each law.
 
-    ``packing`` is a periodic :class:`pyetc.packing.Packing` with a single
-    material (its ``conductivity`` is used, default 1); without one, the
-    soft-sphere packing of :mod:`pyetc.fem.random_packing` is generated.
+    Parameters
+    ----------
+    packing : pyetc.packing.Packing, optional
+        Periodic packing of one material (its ``conductivity`` is used,
+        default 1 W/(m K)), e.g. the DEM packing ``tests/data/fem/rubber40.h5``.
+        Without one, the soft-sphere packing of :mod:`pyetc.fem.random_packing`
+        is generated from ``n``, ``phi_nominal``, ``polydispersity``, ``seed``.
+    level : {'coarse', 'fine'}
+        Refinement levels of :data:`RANDOM_LEVELS`; ``levels`` overrides them.
+    levels : sequence of int, optional
+        Cells along z per level (constant ratio).
+    chis : sequence of float
+        Yun-Evans chi values tabulated.
+    fit_chi : bool
+        Also fit the chi whose network reproduces the reference (about 30
+        network solves).
+
+    Returns
+    -------
+    dict
+        JSON-ready record; ``rows`` are the relative errors of every law,
+        ``law_times`` the wall time of each network build + solve.
     """
     from .random_packing import relaxed_packing
 
@@ -128,46 +187,33 @@ def random_case(packing=None, *, level="fine", chis=compare.CHI_VALUES, n=30, ph
     k = float(packing.materials[int(used[0])][1].get("conductivity", 1.0))
     geom = SphereGeometry(packing.positions, packing.radii, packing.box_lo, packing.box_hi,
                           periodic=True)
-    study, t_ref = _timed(voxel_study, geom, _levels(RANDOM_LEVELS, level), conductivity=k)
+    lv = tuple(int(x) for x in levels) if levels is not None else _levels(RANDOM_LEVELS, level)
+    study, t_ref = _timed(voxel_study, geom, lv, conductivity=k)
     k_ref = study.extrapolated
+    preds, times, edges = compare.packing_predictions(packing, chis)
     c = packing.contacts
     c = c.subset(c.overlap > 0)
     ri, rj = packing.radii[c.i], packing.radii[c.j]
-    dist = np.linalg.norm(c.branch, axis=1)
-    a_g = compare.lens_radius(ri, rj, dist)
-    a_H = compare.hertz_radius(ri, rj, c.overlap)
-    V = packing.volume
-    N = packing.n_particles
-    laws = {"bob(a_g)": compare.bob_conductance(a_g, k, k),
-            "bob(a_H)": compare.bob_conductance(a_H, k, k),
-            "liggghts": compare.liggghts_conductance(a_g, k, k)}
-    for chi in chis:
-        laws[f"yun-evans chi={chi:g}"] = np.array(
-            [compare.yun_evans_solid_conductance(x, y, k, k, z, chi) for x, y, z in zip(ri, rj, a_g)])
-    preds, times = {}, {}
-    for lab, H in laws.items():
-        val, t = _timed(compare.periodic_network_keff, N, c.i, c.j, c.branch, H, V)
-        preds[lab], times[lab] = val, t
-    preds["affine bob(a_g)"] = compare.affine_keff(c.branch, laws["bob(a_g)"], V)
-    # parallel column, items 4-5 of physics.md section 4 with the contact-list average
-    M3 = float(np.mean(packing.radii ** 3))
+    rmin = np.minimum(ri, rj)
+    a_g = laws.lens_radius(ri, rj, np.linalg.norm(c.branch, axis=1))
+    a_H = laws.hertz_radius(ri, rj, c.overlap)
+    V, N = packing.volume, packing.n_particles
     phi = float(np.sum(4.0 / 3.0 * math.pi * packing.radii ** 3) / V)
-    Z = 2.0 * len(c) / N
-    eps_c = c.overlap / (ri + rj)
-    mean = float(np.mean(k * np.sqrt(ri * rj) * (ri + rj) ** 2 * np.sqrt(eps_c)))
-    for cc in (2.0, 1.0):
-        preds[f"parallel-column c={cc:g}"] = 3 * math.sqrt(cc) * phi * Z / (4 * math.pi * M3) * mean / 3
-    a_rel = a_g / np.minimum(ri, rj)
-    chi = compare.fit_chi_network(N, c.i, c.j, c.branch, ri, rj, k, a_g, V, k_ref)
+    extra = free_order_fields(packing, study.h, study.values, preds, fit_chi=fit_chi)
+    chi = compare.fit_chi_network(packing, k_ref) if fit_chi else None
     return {
-        "chi_fit": chi,
+        "chi_fit": chi, **extra,
         "case": "random", "n_particles": N, "box": packing.box_lengths.tolist(),
-        "nominal_solid_fraction": phi, "coordination": Z, "n_contacts": len(c),
-        "a_over_r_quartiles": np.percentile(a_rel, [0, 25, 50, 75, 100]).tolist(),
+        "nominal_solid_fraction": phi, "coordination": 2.0 * len(c) / N, "n_contacts": len(c),
+        "n_edges": edges,
+        "a_over_r_quartiles": np.percentile(a_g / rmin, [0, 25, 50, 75, 100]).tolist(),
+        "hertz_a_over_r_quartiles": np.percentile(a_H / rmin, [0, 25, 50, 75, 100]).tolist(),
+        "max_overlap_over_r": float(np.max(c.overlap / rmin)) if len(c) else 0.0,
         "packing_attrs": {kk: (v if isinstance(v, (int, float, str)) else str(v))
-                          for kk, v in packing.attrs.items()},
+                          for kk, v in packing.attrs.items()
+                          if kk not in ("deck", "scene", "run_info")},
         "conductivity": k, "reference": k_ref, "quantity": "k_zz (W/(m K))",
         "study": study.as_dict(), "wall_time_reference": t_ref,
-        "wall_time_laws": float(sum(times.values())),
+        "wall_time_laws": float(sum(times.values())), "law_times": times,
         "rows": compare.compare_rows(k_ref, preds),
     }
