@@ -17,7 +17,8 @@ import os
 
 import numpy as np
 
-from .packing import atomic_output, read_packing
+from .atomic import atomic_write
+from .packing import read_packing
 
 
 def _load(path):
@@ -123,18 +124,15 @@ def write_table(rows, csv_path, h5_path=None):
         for k in r:
             if k not in cols:
                 cols.append(k)
-    tmp = atomic_output(csv_path)
-    with open(tmp, "w", newline="") as fh:
+    with atomic_write(csv_path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols, restval="")
         w.writeheader()
         for r in rows:
             w.writerow(r)
-    os.replace(tmp, csv_path)
     if h5_path:
         import h5py
 
-        tmp = atomic_output(h5_path)
-        with h5py.File(tmp, "w") as f:
+        with atomic_write(h5_path) as tmp, h5py.File(tmp, "w") as f:
             g = f.create_group("table")
             g.attrs["columns"] = json.dumps(cols)
             for c in cols:
@@ -147,7 +145,6 @@ def write_table(rows, csv_path, h5_path=None):
                             ("t_dem_engine", "s")):
                 if c in g:
                     g[c].attrs["units"] = unit
-        os.replace(tmp, h5_path)
 
 
 def read_table(csv_path):

@@ -26,12 +26,12 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import __version__
+from .atomic import atomic_write, temporary_path
 from .errors import PackingError, PyetcFileError
 
 FORMAT_NAME = "pyetc-packing"
@@ -273,18 +273,8 @@ def _attr_value(v):
 
 
 def atomic_output(path, suffix=None):
-    """Return a temporary path beside ``path``; rename it to ``path`` when done.
-
-    Used as ``tmp = atomic_output(p); write(tmp); os.replace(tmp, p)`` so that a
-    failure never leaves a partial file under the final name.
-    """
-    path = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
-    base = os.path.basename(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{base}.", suffix=suffix or ".tmp", dir=d)
-    os.close(fd)
-    return tmp
+    """A temporary path beside ``path`` (see :mod:`pyetc.atomic`)."""
+    return temporary_path(path, suffix)
 
 
 def write_packing(p: Packing, path):
@@ -292,50 +282,43 @@ def write_packing(p: Packing, path):
     import h5py
 
     p.validate()
-    tmp = atomic_output(path)
-    try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = FORMAT_NAME
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["pyetc_version"] = __version__
-            f.attrs["box_lo"] = p.box_lo
-            f.attrs["box_hi"] = p.box_hi
-            f.attrs["box_units"] = "m"
-            f.attrs["periodic"] = p.periodic.astype(np.int8)
-            f.attrs["n_particles"] = p.n_particles
-            f.attrs["n_contacts"] = len(p.contacts)
-            f.attrs["porosity"] = p.porosity()
-            f.attrs["coordination"] = p.coordination()
-            for k, v in p.attrs.items():
-                f.attrs[k] = _attr_value(v)
-            g = f.create_group("particles")
-            _ds(g, "id", p.ids, "1")
-            _ds(g, "position", p.positions, "m")
-            _ds(g, "radius", p.radii, "m")
-            _ds(g, "material", p.material, "1")
-            c = p.contacts
-            g = f.create_group("contacts")
-            _ds(g, "i", c.i, "1")
-            _ds(g, "j", c.j, "1")
-            _ds(g, "overlap", c.overlap, "m")
-            _ds(g, "normal_force", c.normal_force, "N")
-            _ds(g, "area", c.area, "m^2")
-            _ds(g, "branch", c.branch, "m")
-            g = f.create_group("materials")
-            g.attrs["order"] = json.dumps(p.material_names)
-            for idx, (name, props) in enumerate(p.materials):
-                mg = g.create_group(name)
-                mg.attrs["index"] = idx
-                for k, v in props.items():
-                    mg.attrs[k] = _attr_value(v)
-            g = f.create_group("state")
-            _ds(g, "stress", p.stress, "Pa")
-            g["stress"].attrs["sign"] = "compression positive"
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
+        f.attrs["format"] = FORMAT_NAME
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["pyetc_version"] = __version__
+        f.attrs["box_lo"] = p.box_lo
+        f.attrs["box_hi"] = p.box_hi
+        f.attrs["box_units"] = "m"
+        f.attrs["periodic"] = p.periodic.astype(np.int8)
+        f.attrs["n_particles"] = p.n_particles
+        f.attrs["n_contacts"] = len(p.contacts)
+        f.attrs["porosity"] = p.porosity()
+        f.attrs["coordination"] = p.coordination()
+        for k, v in p.attrs.items():
+            f.attrs[k] = _attr_value(v)
+        g = f.create_group("particles")
+        _ds(g, "id", p.ids, "1")
+        _ds(g, "position", p.positions, "m")
+        _ds(g, "radius", p.radii, "m")
+        _ds(g, "material", p.material, "1")
+        c = p.contacts
+        g = f.create_group("contacts")
+        _ds(g, "i", c.i, "1")
+        _ds(g, "j", c.j, "1")
+        _ds(g, "overlap", c.overlap, "m")
+        _ds(g, "normal_force", c.normal_force, "N")
+        _ds(g, "area", c.area, "m^2")
+        _ds(g, "branch", c.branch, "m")
+        g = f.create_group("materials")
+        g.attrs["order"] = json.dumps(p.material_names)
+        for idx, (name, props) in enumerate(p.materials):
+            mg = g.create_group(name)
+            mg.attrs["index"] = idx
+            for k, v in props.items():
+                mg.attrs[k] = _attr_value(v)
+        g = f.create_group("state")
+        _ds(g, "stress", p.stress, "Pa")
+        g["stress"].attrs["sign"] = "compression positive"
 
 
 def _decode(v):

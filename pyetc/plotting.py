@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 
 import matplotlib
 
@@ -18,14 +17,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .aggregate import characteristic_fraction  # noqa: E402
-from .packing import atomic_output  # noqa: E402
+from .atomic import atomic_write  # noqa: E402
 
 
 def _save(fig, path):
-    tmp = atomic_output(path, suffix=".png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
+    with atomic_write(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def _groups(rows, key="case"):

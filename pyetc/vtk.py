@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
-from .packing import atomic_output
+from .atomic import atomic_write
 
 
 def write_points(path, positions, fields):
@@ -21,21 +19,14 @@ def write_points(path, positions, fields):
     """
     pos = np.asarray(positions, float)
     n = pos.shape[0]
-    tmp = atomic_output(path)
-    try:
-        with open(tmp, "w") as fh:
-            fh.write("# vtk DataFile Version 3.0\npyetc particles\nASCII\nDATASET POLYDATA\n")
-            fh.write(f"POINTS {n} double\n")
-            np.savetxt(fh, pos, fmt="%.10e")
-            fh.write(f"VERTICES {n} {2 * n}\n")
-            np.savetxt(fh, np.column_stack([np.ones(n, int), np.arange(n)]), fmt="%d")
-            fh.write(f"POINT_DATA {n}\n")
-            for name, val in fields.items():
-                v = np.asarray(val, float).reshape(n)
-                fh.write(f"SCALARS {name} double 1\nLOOKUP_TABLE default\n")
-                np.savetxt(fh, v, fmt="%.10e")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_write(path) as tmp, open(tmp, "w") as fh:
+        fh.write("# vtk DataFile Version 3.0\npyetc particles\nASCII\nDATASET POLYDATA\n")
+        fh.write(f"POINTS {n} double\n")
+        np.savetxt(fh, pos, fmt="%.10e")
+        fh.write(f"VERTICES {n} {2 * n}\n")
+        np.savetxt(fh, np.column_stack([np.ones(n, int), np.arange(n)]), fmt="%d")
+        fh.write(f"POINT_DATA {n}\n")
+        for name, val in fields.items():
+            v = np.asarray(val, float).reshape(n)
+            fh.write(f"SCALARS {name} double 1\nLOOKUP_TABLE default\n")
+            np.savetxt(fh, v, fmt="%.10e")

@@ -8,14 +8,14 @@ refinement, or AMG at rtol 1e-13 above the direct limit).  This is the
 
 from __future__ import annotations
 
-import json
 import os
 import time
 
 from ..errors import SolverError
 from ..etc import measure
 from ..network import build_network
-from ..packing import atomic_output, read_packing
+from ..atomic import write_json
+from ..packing import read_packing
 from ..solvers import DIRECT_LIMIT
 from ._options import parse_assignments
 from .etc import add_arguments as etc_arguments
@@ -86,8 +86,5 @@ def run(args):
         print(f"{row['solver']:>13} rtol {row['rtol']:<8g} ktol {row['ktol']:<8g} {row['time']:8.4f} s  "
               f"k_eff {row['k_eff']:.10g}  error {row['rel_error']:.2e} {row['failed']}")
     if args.output:
-        tmp = atomic_output(args.output)
-        with open(tmp, "w") as fh:
-            json.dump(out, fh, indent=2)
-        os.replace(tmp, args.output)
+        write_json(args.output, out)
     return 0

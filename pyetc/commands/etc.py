@@ -14,7 +14,8 @@ from ..etc import measure
 from ..laws import AIR_CONDUCTIVITY, LAWS, LEE_EPSILON, RADIUS_CHOICES
 from ..metrics import packing_metrics
 from ..network import build_network
-from ..packing import atomic_output, read_packing
+from ..atomic import _jsonable, atomic_write, write_json
+from ..packing import read_packing
 from ..solvers import METHODS
 from ._options import parse_assignments
 
@@ -60,7 +61,7 @@ def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conduct
         elif k.startswith("chi."):
             chi[k[4:]] = params.pop(k)
     if params:
-        raise ConfigError(f"unknown law parameter; known: epsilon, chi, chi.A-B",
+        raise ConfigError("unknown law parameter; known: epsilon, chi, chi.A-B",
                           field="param", value=sorted(params)[0])
     t0 = time.perf_counter()
     net = build_network(packing, law, radius=radius, epsilon=epsilon, chi=chi or None,
@@ -86,37 +87,20 @@ def write_result(path, summary, res):
     h5path = base + ".h5"
     summary = dict(summary)
     summary["arrays"] = os.path.basename(h5path)
-    tmp = atomic_output(h5path)
-    try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["k_eff"] = res.k_eff
-            f.attrs["k_planes"] = res.k_planes
-            f.attrs["units"] = "W/(m K)"
-            f.attrs["summary"] = json.dumps(summary, default=_jsonable)
-            for name, arr, unit in (("temperature", res.temperatures, "degC (walls) / K (periodic, per unit gradient)"),
-                                    ("plane_position", res.plane_positions, "m"),
-                                    ("plane_conductivity", res.plane_conductivity, "W/(m K)"),
-                                    ("tensor", res.tensor, "W/(m K)")):
-                if arr is not None:
-                    ds = f.create_dataset(name, data=np.asarray(arr, float))
-                    ds.attrs["units"] = unit
-        os.replace(tmp, h5path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    tmp = atomic_output(path)
-    with open(tmp, "w") as fh:
-        json.dump(summary, fh, indent=2, default=_jsonable)
-    os.replace(tmp, path)
-
-
-def _jsonable(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    return str(o)
+    with atomic_write(h5path) as tmp, h5py.File(tmp, "w") as f:
+        f.attrs["k_eff"] = res.k_eff
+        f.attrs["k_planes"] = res.k_planes
+        f.attrs["units"] = "W/(m K)"
+        f.attrs["summary"] = json.dumps(summary, default=_jsonable)
+        for name, arr, unit in (("temperature", res.temperatures,
+                                 "degC (walls) / K (periodic, per unit gradient)"),
+                                ("plane_position", res.plane_positions, "m"),
+                                ("plane_conductivity", res.plane_conductivity, "W/(m K)"),
+                                ("tensor", res.tensor, "W/(m K)")):
+            if arr is not None:
+                ds = f.create_dataset(name, data=np.asarray(arr, float))
+                ds.attrs["units"] = unit
+    write_json(path, summary)
 
 
 def run(args):

@@ -10,7 +10,6 @@ strain), ``contact-list`` (affine estimate on the actual contacts, eq. 5),
 
 from __future__ import annotations
 
-import json
 import math
 import os
 
@@ -21,7 +20,8 @@ from ..analytic import inputs as inp
 from ..analytic import mixture_models as mm
 from ..analytic import parallel_column as pc
 from ..errors import ConfigError, ModelError
-from ..packing import atomic_output, read_packing
+from .. import atomic
+from ..packing import read_packing
 from ._options import parse_assignments
 
 NAME = "predict"
@@ -184,17 +184,8 @@ def _print(result, source):
 
 
 def write_json(path, obj):
-    """Write ``obj`` as JSON atomically (temporary file, then os.replace)."""
-    tmp = atomic_output(path)
-    try:
-        with open(tmp, "w") as fh:
-            json.dump(obj, fh, indent=2, sort_keys=True, default=float)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write ``obj`` as JSON atomically (keys sorted)."""
+    atomic.write_json(path, obj, sort_keys=True)
 
 
 def run(args):

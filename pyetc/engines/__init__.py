@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..errors import ConfigError, NoEquilibriumError, PackingError
+from ..errors import ConfigError, NoEquilibriumError
 from ..render import template_hash
 
 log = logging.getLogger("pyetc.engines")

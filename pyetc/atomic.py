@@ -1,0 +1,61 @@
+"""Atomic output: write to a temporary name beside the target, rename when complete.
+
+A failure (an exception, a killed process) never leaves a partial file under
+the final name, which is what lets Snakemake and users trust that an existing
+output is a finished one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+
+
+def temporary_path(path, suffix=None):
+    """A new empty temporary file beside ``path`` (same directory, so rename is atomic)."""
+    path = os.fspath(path)
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=suffix or ".tmp", dir=d)
+    os.close(fd)
+    return tmp
+
+
+@contextlib.contextmanager
+def atomic_write(path, suffix=None):
+    """Yield a temporary path; rename it to ``path`` on success, delete it on failure.
+
+    Examples
+    --------
+    >>> with atomic_write("result.json") as tmp:            # doctest: +SKIP
+    ...     open(tmp, "w").write("{}")
+    """
+    tmp = temporary_path(path, suffix)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _jsonable(o):
+    """JSON fallback for numpy arrays and scalars."""
+    import numpy as np
+
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    return str(o)
+
+
+def write_json(path, obj, *, sort_keys=False):
+    """Write ``obj`` as indented JSON, atomically; numpy values are converted."""
+    import json
+
+    with atomic_write(path) as tmp, open(tmp, "w") as fh:
+        json.dump(obj, fh, indent=2, sort_keys=sort_keys, default=_jsonable)
+        fh.write("\n")
