@@ -14,21 +14,38 @@ Usage (from the repository root)::
 
 Levers (configurations):
 
+default
+    the deck defaults (servo gain capped at cap_share = 2 Hertz contact strains per
+    update once loaded, oscillation detector, damping gamma/m = 1e-4 / dt0);
+cap0.5
+    as default with cap_share 0.5 (the first robust setting);
+cap8
+    as default with cap_share 8;
 plain
-    no viscous damping, no density scaling;
-damped
-    mass-proportional viscous damping gamma/m = 1e-4 / dt0 (the deck default);
-damped+ds100
-    as damped, plus glass density x100 (scene engine_options.density_scale).
+    as default without viscous damping;
+damp0.3, damp3
+    as default with damping 3e-5 / dt0, 3e-4 / dt0;
+ds10, ds100
+    as default with glass density x10 / x100 (scene engine_options.density_scale);
+tf0.5
+    as default with the time step 0.5 x Rayleigh instead of 0.17 (scene
+    engine_options.timestep_factor);
+tf0.5+damp0.3
+    both.
+
+Mixtures are named R<rubber>-F<percent glass by volume>, rubber R1 (0.25-0.3 mm),
+R4 (0.85-1.13 mm), R025 (0.112 mm), R013 (0.13 mm); F100 is glass only, F0 rubber only.
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import os
 import platform
 import re
+import resource
 import shutil
 import statistics
 import sys
@@ -43,18 +60,27 @@ from pyetc.engines import liggghts as drv  # noqa: E402
 from pyetc.errors import EngineError  # noqa: E402
 from pyetc.scene import scene_from_dict  # noqa: E402
 
-RUBBER = {"R1": [2.5e-4, 3.0e-4], "R4": [8.5e-4, 1.13e-3], "R025": [1.12e-4, 1.12e-4]}
+RUBBER = {"R1": [2.5e-4, 3.0e-4], "R4": [8.5e-4, 1.13e-3], "R025": [1.12e-4, 1.12e-4],
+          "R013": [1.3e-4, 1.3e-4]}
+#: name: (deck options, scene engine_options)
 CONFIGS = {
-    "plain": ({"damping_per_step": 0.0}, 1.0),
-    "damped": ({}, 1.0),
-    "damped+ds100": ({}, 100.0),
+    "default": ({}, {}),
+    "cap0.5": ({"cap_share": 0.5}, {}),
+    "cap8": ({"cap_share": 8.0}, {}),
+    "plain": ({"damping_per_step": 0.0}, {}),
+    "damp0.3": ({"damping_per_step": 3e-5}, {}),
+    "damp3": ({"damping_per_step": 3e-4}, {}),
+    "ds10": ({}, {"density_scale": 10.0}),
+    "ds100": ({}, {"density_scale": 100.0}),
+    "tf0.5": ({}, {"timestep_factor": 0.5}),
+    "tf0.5+damp0.3": ({"damping_per_step": 3e-5}, {"timestep_factor": 0.5}),
 }
 SECTION = "## Packing: LIGGGHTS"
 
 
-def mixture_scene(mix, n, seed, density_scale):
+def mixture_scene(mix, n, seed, engine_options=None, tolerance=0.01, boundary="periodic"):
     """Lee et al. mixture 'R<rd>-F<percent glass>' with N particles."""
-    m = re.fullmatch(r"(R1|R4|R025)-F(\d+)", mix)
+    m = re.fullmatch(r"(R1|R4|R025|R013)-F(\d+)", mix)
     if not m:
         raise SystemExit(f"unknown mixture {mix!r}; use e.g. R1-F40, R4-F0, R025-F100")
     rd, f = m.group(1), int(m.group(2)) / 100.0
@@ -63,31 +89,39 @@ def mixture_scene(mix, n, seed, density_scale):
         comps.append({"material": "glass", "volume_fraction": f,
                       "diameter": {"uniform": [2.12e-4, 3.0e-4]}})
     if f < 1:
+        lo, hi = RUBBER[rd]
         comps.append({"material": "rubber", "volume_fraction": round(1 - f, 10),
-                      "diameter": {"uniform": RUBBER[rd]}})
+                      "diameter": {"value": lo} if lo == hi else {"uniform": [lo, hi]}})
     return scene_from_dict({
         "name": f"bench-{mix}-N{n}-s{seed}", "engine": "liggghts", "seed": seed, "particles": n,
+        "boundary": boundary,
         "materials": {"glass": {"preset": "glass-bead"},
                       "rubber": {"preset": "rubber", "poisson": 0.49}},
         "components": comps,
-        "compression": {"pressure": 1.0e4, "tolerance": 0.01},
-        "engine_options": {"density_scale": density_scale},
+        "compression": {"pressure": 1.0e4, "tolerance": tolerance},
+        "engine_options": dict(engine_options or {}),
     })
 
 
-def run_one(mix, n, config, seed, timeout):
-    opts, ds = CONFIGS[config]
-    scene = mixture_scene(mix, n, seed, ds)
+def run_one(mix, n, config, seed, timeout, tolerance=0.01, boundary="periodic"):
+    opts, eng = CONFIGS[config]
+    scene = mixture_scene(mix, n, seed, eng, tolerance, boundary)
     work = Path(tempfile.mkdtemp(prefix="bench-liggghts-"))
     try:
         drv.render(scene, work, options=opts)
         t0 = time.monotonic()
+        # CPU time of the engine process: less inflated than wall time when colleagues'
+        # jobs share the cores
+        ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         try:
             info = drv.run(scene, work, timeout=timeout, log_path=work / "log.txt")
         except EngineError as exc:
             return {"error": type(exc).__name__, "wall": time.monotonic() - t0}
+        ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (ru1.ru_utime + ru1.ru_stime) - (ru0.ru_utime + ru0.ru_stime)
         p = drv.read_output(work, scene=scene)
-        return {"wall": info["wall"], "steps": info["steps"], "porosity": p.porosity(),
+        return {"wall": info["wall"], "cpu": cpu, "steps": info["steps"], "porosity": p.porosity(),
+                "us": 1e6 * info["wall"] / info["steps"] / p.n_particles,
                 "Z": p.coordination(), "P": info["pressure"], "unb": info["unbalanced"]}
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -115,14 +149,17 @@ def fmt(vals, digits):
 
 
 def table(rows):
-    out = ["| mixture | N | config | seeds | wall (s) | steps | porosity | Z | P (Pa) | failed |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+    out = ["| mixture | N | config | seeds | wall (s) | CPU (s) | steps | µs/(particle step) "
+           "| porosity | Z | P (Pa) | failed |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for (mix, n, cfg), res in rows.items():
         ok = [r for r in res if "error" not in r]
         bad = [r["error"] for r in res if "error" in r]
         out.append("| " + " | ".join([
             mix, str(n), cfg, str(len(res)),
-            fmt([r["wall"] for r in ok], 1), fmt([r["steps"] for r in ok], 0),
+            fmt([r["wall"] for r in ok], 1), fmt([r["cpu"] for r in ok], 1),
+            fmt([r["steps"] for r in ok], 0),
+            fmt([r["us"] for r in ok], 2),
             fmt([r["porosity"] for r in ok], 4), fmt([r["Z"] for r in ok], 2),
             fmt([r["P"] for r in ok], 0), ", ".join(bad) or "-"]) + " |")
     return "\n".join(out)
@@ -144,11 +181,17 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 3000])
     ap.add_argument("--mixtures", nargs="+", default=["R1-F40"])
+    ap.add_argument("--tolerance", type=float, default=0.01, help="pressure tolerance (share)")
+    ap.add_argument("--boundary", default="periodic", choices=["periodic", "walls"])
     ap.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--timeout", type=float, default=600.0, help="per run, s")
     ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"))
     ap.add_argument("--note", default="", help="free text added under the table")
+    ap.add_argument("--json", default=None,
+                    help="append one JSON line per run to this file (raw results)")
+    ap.add_argument("--no-write", action="store_true",
+                    help="print the table only; leave docs/benchmarks.md alone")
     args = ap.parse_args(argv)
     rows = {}
     for mix in args.mixtures:
@@ -156,8 +199,15 @@ def main(argv=None):
             for cfg in args.configs:
                 res = []
                 for seed in args.seeds:
-                    r = run_one(mix, n, cfg, seed, args.timeout)
+                    r = run_one(mix, n, cfg, seed, args.timeout, args.tolerance, args.boundary)
                     print(mix, n, cfg, seed, r, flush=True)
+                    if args.json:
+                        with open(args.json, "a") as fh:
+                            fh.write(json.dumps({"mixture": mix, "N": n, "config": cfg,
+                                                 "seed": seed, "tolerance": args.tolerance,
+                                                 "boundary": args.boundary,
+                                                 "date": datetime.datetime.now().isoformat(
+                                                     timespec="seconds"), **r}) + "\n")
                     res.append(r)
                 rows[(mix, n, cfg)] = res
     cmd = "python benchmarks/bench_packing_liggghts.py " + " ".join(argv if argv is not None
@@ -168,11 +218,13 @@ def main(argv=None):
         f"- machine: {machine()}",
         f"- LIGGGHTS {drv.version()}, one MPI rank per run; runs one after another",
         f"- command: `{cmd.strip()}`",
-        "- 10 kPa target, tolerance 1 %, unbalanced force ratio < 1e-3 after relaxation;",
+        f"- 10 kPa target, tolerance {args.tolerance:.0%}, boundary {args.boundary}, unbalanced "
+        "force ratio < 1e-3 after relaxation;",
         "  mean ± standard deviation over seeds; porosity and Z from the dumped geometry.",
         "", table(rows), "", args.note,
     ])
-    write_section(args.out, text)
+    if not args.no_write:
+        write_section(args.out, text)
     print(text)
 
 

@@ -1,9 +1,12 @@
 """Tests of the LIGGGHTS driver: deck, run, failure modes and the dump reader.
 
-Engine tests (``-m engine``) run the real LIGGGHTS 3.8.0 binary on a small
-glass/rubber scene (400 particles, R_D = 1, F = 0.4; about 15 s each on one
-core).  Reader tests use files recorded from a real run in
-``tests/data/liggghts/`` (see its README for the command that made them).
+Engine tests (``-m engine``) run the real LIGGGHTS 3.8.0 binary: a small glass/rubber
+scene (400 particles, R_D = 1, F = 0.4), the hard corners of the study at small N
+(glass only, rubber only, R_D 4 F 0.6 at N = 1000, R_D 0.25 F 0.4), six frictionless
+walls, two MPI ranks and lost atoms. The whole file takes about 2-3 min on one loaded
+core, most of it the R_D 4 corner (about 170 000 steps).  Reader tests use files
+recorded from a real run in ``tests/data/liggghts/`` (see its README for the command
+that made them).
 """
 
 from __future__ import annotations
@@ -17,8 +20,8 @@ import pytest
 
 from pyetc.engines import MAX_OVERLAP_FRACTION, overlap_fraction, pack
 from pyetc.engines import liggghts as drv
-from pyetc.errors import (DumpFormatError, EngineError, EngineTimeoutError, NoEquilibriumError,
-                          SceneError)
+from pyetc.errors import (DumpFormatError, EngineError, EngineTimeoutError, LostParticlesError,
+                          NoEquilibriumError, SceneError)
 from pyetc.neighbors import contacts_from_geometry
 from pyetc.packing import Packing
 from pyetc.scene import scene_from_dict
@@ -53,6 +56,35 @@ def small_scene(seed=3, particles=400, **engine_options):
             {"material": "rubber", "volume_fraction": 0.6, "diameter": {"uniform": [2.5e-4, 3.0e-4]}},
         ],
         "compression": {"pressure": 1.0e4, "tolerance": 0.01},
+        "engine_options": {"timeout": 300, **engine_options},
+    })
+
+
+#: Rubber diameters of the study (Lee et al.): R_D = 1, 4, 0.25 and the 0.13 mm variant.
+RUBBER = {"R1": {"uniform": [2.5e-4, 3.0e-4]}, "R4": {"uniform": [8.5e-4, 1.13e-3]},
+          "R025": {"value": 1.12e-4}, "R013": {"value": 1.3e-4}}
+
+
+def study_scene(rubber, f, particles, seed=1, tolerance=0.02, **engine_options):
+    """A scene of the study: glass 0.212-0.3 mm at volume share ``f``, rubber ``rubber``.
+
+    Both materials are declared in every scene, as the pipeline does (F = 1 leaves
+    rubber unused, F = 0 leaves glass unused).
+    """
+    comps = []
+    if f > 0:
+        comps.append({"material": "glass", "volume_fraction": f,
+                      "diameter": {"uniform": [2.12e-4, 3.0e-4]}})
+    if f < 1:
+        comps.append({"material": "rubber", "volume_fraction": round(1 - f, 10),
+                      "diameter": RUBBER[rubber]})
+    return scene_from_dict({
+        "name": f"t-{rubber}-F{round(100 * f)}", "engine": "liggghts", "seed": seed,
+        "particles": particles, "boundary": "periodic",
+        "materials": {"glass": {"preset": "glass-bead"},
+                      "rubber": {"preset": "rubber", "poisson": 0.49}},
+        "components": comps,
+        "compression": {"pressure": 1.0e4, "tolerance": tolerance},
         "engine_options": {"timeout": 300, **engine_options},
     })
 
@@ -189,8 +221,6 @@ def test_render_writes_deck_data_and_meta(tmp_path):
     assert meta["materials"][0][1]["young"] == s.materials["glass"]["young"]
     data = (tmp_path / drv.DATA).read_text().splitlines()
     assert data[2] == f"{s.counts().sum()} atoms"
-    with pytest.raises(SceneError, match="walls|periodic"):
-        drv.render(scene_from_dict({**s.raw, "boundary": "walls"}), tmp_path / "w")
     with pytest.raises(SceneError, match="unknown LIGGGHTS deck option"):
         drv.render(s, tmp_path / "x", options={"no_such_option": 1})
 
@@ -246,6 +276,179 @@ def test_liggghts_error_line_is_engine_error(tmp_path):
     with pytest.raises(EngineError, match="ERROR") as info:
         drv.run(s, tmp_path, timeout=60, log_path=log)
     assert str(log) in str(info.value)
+    assert not (tmp_path / drv.PARTICLE_DUMP).exists()
+
+
+# ------------------------------------------------------------ hard corners
+#: The corners of the study that failed or were slowest with the first deck: glass only
+#: (the servo fell into a 10 Pa <-> 2e5 Pa limit cycle and never converged), rubber only
+#: with glass declared first (LIGGGHTS refused the deck: no atom of type 1), R_D 4 at
+#: F 0.6 (few large rubber spheres among many glass beads) and R_D 0.25 at F 0.4.
+CORNERS = [("R1", 1.0, 300), ("R1", 0.0, 300), ("R4", 0.6, 1000), ("R025", 0.4, 300)]
+
+
+@pytest.mark.engine
+@engine
+@pytest.mark.parametrize("rubber,f,n", CORNERS,
+                         ids=[f"{r}-F{round(100 * f)}-N{n}" for r, f, n in CORNERS])
+def test_hard_corners_converge(tmp_path, rubber, f, n):
+    s = study_scene(rubber, f, n)
+    p = pack(s, tmp_path / "c.h5")
+    diag = np.diag(p.stress)
+    target = s.compression["pressure"]
+    assert np.all(np.abs(diag - target) <= s.compression["tolerance"] * target), diag
+    run = json.loads(p.attrs["run_info"])
+    assert run["unbalanced"] < s.compression["unbalanced"]
+    assert p.n_particles == s.counts().sum()
+    # the materials in use, whatever the deck's type numbering
+    used = {c.material for c in s.components}
+    assert {p.material_names[k] for k in np.unique(p.material)} == used
+    np.testing.assert_array_equal(np.sort(p.radii), np.sort(0.5 * s.sample_particles()[0]))
+    assert 0.3 < p.porosity() < 0.5
+    assert p.coordination() > 3.5
+    assert 0 < overlap_fraction(p) < MAX_OVERLAP_FRACTION
+
+
+def test_rubber_only_deck_numbers_used_material_first(tmp_path):
+    """Deck type 1 must be a material in use; the reader maps types back by name."""
+    s = study_scene("R1", 0.0, 300)
+    drv.render(s, tmp_path)
+    meta = json.loads((tmp_path / drv.META).read_text())
+    assert meta["type_of_material"] == {"rubber": 1, "glass": 2}
+    assert [m[0] for m in meta["materials"]] == ["glass", "rubber"]  # scene order kept
+    rows = (tmp_path / drv.DATA).read_text().split("Atoms\n\n", 1)[1].splitlines()
+    assert {int(r.split()[1]) for r in rows if r.strip()} == {1}
+
+
+def test_servo_gain_is_capped_by_the_hertz_strain(tmp_path):
+    """Once loaded, one servo update may not strain the box by more than cap_share x the
+    Hertz contact strain of the stiffest material in use (the glass limit cycle came
+    from updates of 1e-3 strain against glass contact strains of 4e-5)."""
+    s = study_scene("R1", 1.0, 300)
+    eps = drv.hertz_strain(s)
+    assert 2e-5 < eps < 8e-5  # glass at 10 kPa
+    assert 1e-3 < drv.hertz_strain(study_scene("R1", 0.0, 300)) < 1e-2  # rubber
+    deck = drv.render(s, tmp_path).read_text()
+    kjam = float(next(ln.split()[3] for ln in deck.splitlines()
+                      if ln.startswith("variable kjam ")))
+    o = drv.DEFAULT_OPTIONS
+    assert kjam * s.timestep() * o["deform_every"] == pytest.approx(o["cap_share"] * eps, rel=1e-9)
+
+
+# ------------------------------------------------------------------ walls
+def test_render_walls_writes_six_meshes_inside_the_box(tmp_path):
+    s = study_scene("R1", 0.4, 300, tolerance=0.01)
+    s = scene_from_dict({**s.raw, "boundary": "walls"})
+    text = drv.render(s, tmp_path).read_text()
+    assert "boundary        f f f" in text
+    assert text.count("mesh/surface/stress file") == 6
+    data = (tmp_path / drv.DATA).read_text().splitlines()
+    assert data[3] == "3 atom types"  # glass, rubber, wall
+    lo, hi = (float(x) for x in data[5].split()[:2])
+    # friction matrix: the wall type (3) has friction 0 against every type
+    fric = next(ln for ln in text.splitlines() if "coefficientFriction" in ln).split()[7:]
+    m = np.array(fric, float).reshape(3, 3)
+    assert np.all(m[2] == 0) and np.all(m[:, 2] == 0) and m[0, 0] > 0
+    pos, d, _, edge = drv.initial_cloud(s)
+    for k, wid in enumerate(drv.WALL_IDS):
+        rows = [ln.split() for ln in (tmp_path / f"{wid}.stl").read_text().splitlines()
+                if ln.strip().startswith("vertex")]
+        v = np.array([r[1:] for r in rows], float)
+        assert v.shape == (6, 3)
+        assert np.all((v > lo) & (v < hi))  # LIGGGHTS refuses mesh nodes outside the box
+        ax = k // 2
+        w = v[0, ax]
+        assert np.all(v[:, ax] == w)
+        # walls start just clear of every particle
+        if k % 2 == 0:
+            assert np.all(pos[:, ax] - d / 2 > w)
+        else:
+            assert np.all(pos[:, ax] + d / 2 < w)
+
+
+@pytest.fixture(scope="module")
+def packed_walls(tmp_path_factory):
+    if not have_liggghts():
+        pytest.skip("LIGGGHTS not installed")
+    s = study_scene("R1", 0.4, 300, tolerance=0.01)
+    s = scene_from_dict({**s.raw, "boundary": "walls"})
+    work = tmp_path_factory.mktemp("walls")
+    p = pack(s, work / "w.h5", workdir=work / "run", keep_workdir=True)
+    return s, work, p
+
+
+@pytest.mark.engine
+@engine
+def test_walls_pack_reaches_target_wall_stress(packed_walls):
+    s, work, p = packed_walls
+    assert not np.any(p.periodic)
+    diag = np.diag(p.stress)
+    assert np.all(np.abs(diag - 1e4) <= 0.01 * 1e4), diag
+    # frictionless walls: no shear traction
+    assert np.all(p.stress[np.triu_indices(3, 1)] == 0)
+    # every particle between the walls (up to its overlap with the wall)
+    lo = p.positions - p.radii[:, None] - p.box_lo
+    hi = p.box_hi - (p.positions + p.radii[:, None])
+    assert min(lo.min(), hi.min()) > -0.05 * p.radii.min()
+    assert 0.3 < p.porosity() < 0.55
+    assert p.coordination() > 3.5
+    assert_contacts_match_geometry(p)
+
+
+@pytest.mark.engine
+@engine
+def test_walls_stress_agrees_with_contact_virial(packed_walls):
+    """Static balance of every particle (sum_i x_i (x) F_i = 0) ties the particle-particle
+    virial to the wall forces: per axis, virial stress = wall stress x (L - 2 r_w) / L,
+    r_w the radius of the wall-touching particles (mean radius here, polydispersity
+    makes the 3 % tolerance)."""
+    s, work, p = packed_walls
+    st = drv.read_state(work / "run" / drv.STATE)
+    assert st["boundary"] == "walls"
+    L = p.box_lengths
+    pred = np.diag(p.stress) * (1 - 2 * p.radii.mean() / L)
+    np.testing.assert_allclose(np.diag(st["virial"]), pred, rtol=0.03)
+    # the virial from the dumped contacts (normal forces) matches the deck's virial
+    c = p.contacts
+    f = c.normal_force[:, None] * c.branch / np.linalg.norm(c.branch, axis=1)[:, None]
+    sigma = np.einsum("ci,cj->ij", f, c.branch) / p.volume
+    np.testing.assert_allclose(np.trace(sigma) / 3, np.trace(st["virial"]) / 3, rtol=0.02)
+
+
+# --------------------------------------------------------- MPI and lost atoms
+@pytest.mark.engine
+@engine
+@pytest.mark.skipif(shutil.which("mpirun") is None, reason="mpirun not installed")
+def test_pack_with_two_mpi_ranks(tmp_path):
+    """The cloud comes from a data file, so two ranks see every particle and converge."""
+    s = study_scene("R1", 0.4, 300, tolerance=0.01)
+    p = pack(s, tmp_path / "mpi.h5", np_=2)
+    assert p.attrs["mpi_ranks"] == 2
+    assert p.n_particles == s.counts().sum()
+    diag = np.diag(p.stress)
+    assert np.all(np.abs(diag - 1e4) <= 100), diag
+    assert p.coordination() > 3.5
+    assert "-np 2" in Path(tmp_path / "mpi.log").read_text().splitlines()[0]
+    assert_contacts_match_geometry(p)
+
+
+@pytest.mark.engine
+@engine
+def test_lost_atoms_is_lost_particles_error(tmp_path):
+    """Atoms leaving a non-periodic box make LIGGGHTS stop with 'Lost atoms': here the x
+    boundaries of the rendered deck are made fixed (f) and every atom is given 10 m/s
+    along x, so they leave within the first thermo interval."""
+    s = small_scene()
+    deck = drv.render(s, tmp_path)
+    text = deck.read_text().replace("boundary        p p p", "boundary        f p p")
+    text = text.replace("fix integr all nve/sphere",
+                        "fix integr all nve/sphere\nvelocity all set 10.0 0 0")
+    deck.write_text(text)
+    log = tmp_path / "lost.log"
+    with pytest.raises(LostParticlesError) as info:
+        drv.run(s, tmp_path, timeout=60, log_path=log)
+    assert str(log) in str(info.value)
+    assert "Lost atoms" in log.read_text()
     assert not (tmp_path / drv.PARTICLE_DUMP).exists()
 
 

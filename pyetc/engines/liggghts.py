@@ -4,10 +4,10 @@ The deck (``templates/liggghts/in.packing.j2``, described in
 ``docs/engines-liggghts.md``) starts from a loose, non-overlapping cloud that
 pyetc writes itself (:func:`initial_cloud`, seeded with ``scene.seed``), so the
 same seed gives the same packing and any engine can start from the same
-cloud.  It then drives a per-axis strain-rate servo on the periodic box to the
-target pressure, relaxes with the box frozen, re-checks pressure and the
-unbalanced force ratio, and dumps particles, contacts and the final state at
-full precision.
+cloud.  It then drives a per-axis strain-rate servo on the periodic box (or on
+six frictionless walls, ``boundary: walls``) to the target pressure, relaxes with
+the box frozen, re-checks pressure and the unbalanced force ratio, and dumps
+particles, contacts and the final state at full precision.
 
 Files in a run directory::
 
@@ -16,7 +16,8 @@ Files in a run directory::
     pyetc-meta.json   materials and run settings, so read_output works without a scene
     particles.dump    id type x y z radius          (written at the end)
     contacts.dump     compute pair/gran/local rows  (written at the end)
-    state.txt         box, stress tensor, steps, unbalanced ratio
+    state.txt         box, stress tensor, contact virial, steps, unbalanced ratio
+    w??.stl           the six wall meshes (boundary: walls only)
 """
 
 from __future__ import annotations
@@ -83,7 +84,46 @@ DEFAULT_OPTIONS = {
     "damping_per_step": 1.0e-4,
     # neighbour skin as a share of the smallest diameter
     "skin_share": 0.3,
+    # gain cut x osc_cut when the sampled mean pressure oscillates within a chunk with a
+    # standard deviation above osc_share x target (servo limit cycle)
+    "osc_share": 0.3,
+    "osc_cut": 0.25,
+    # once the packing carries load (mean contacts per particle >= gas_coordination) the
+    # strain per servo update at full error is at most cap_share x the Hertz contact
+    # strain of the stiffest material at the target pressure (hertz_strain)
+    "gas_coordination": 1.0,
+    "cap_share": 2.0,
 }
+
+#: phi * Z of a packing near jamming (0.62 x 6), for the Hertz contact strain estimate
+PHI_Z = 3.7
+
+
+def hertz_strain(scene):
+    """Contact strain delta/d of the stiffest material in use at the target pressure.
+
+    Effective-medium estimate for equal Hertz spheres: P = phi Z E* (delta/R)^(3/2)
+    / (3 sqrt(2) pi) with E* = E / (2 (1 - nu^2)) and phi Z ~ 3.7 (from the pressure
+    as the contact virial of N Z / 2 equal Hertz contacts).
+    Glass (preset glass-bead) at 10 kPa: 4.5e-5; rubber (Poisson 0.49): 3.7e-3.
+
+    Parameters
+    ----------
+    scene : Scene
+        Its materials with a positive volume fraction and ``compression.pressure``.
+
+    Returns
+    -------
+    float
+        delta / d (dimensionless).
+    """
+    used = {c.material for c in scene.components if c.volume_fraction > 0}
+    stiff = max(used, key=lambda k: scene.materials[k]["shear_modulus"])
+    m = scene.materials[stiff]
+    e_star = m["young"] / (2.0 * (1.0 - m["poisson"] ** 2))
+    p = float(scene.compression["pressure"])
+    d_over_r = (3.0 * np.sqrt(2.0) * np.pi * p / (PHI_Z * e_star)) ** (2.0 / 3.0)
+    return 0.5 * float(d_over_r)
 
 ERROR_PATTERNS = (r"^ERROR", r"ERROR on proc", r"Segmentation fault", r"Lost atoms")
 
@@ -195,6 +235,45 @@ def _pair_matrix(values, rule):
     return [f"{x:.17g}" for x in m.ravel()]
 
 
+#: Walls: free space between the initial walls and the fixed simulation box, as a share
+#: of the initial wall distance (room for an outward overshoot of the wall servo).
+WALL_BOX_MARGIN = 0.25
+WALL_IDS = ("wxlo", "wxhi", "wylo", "wyhi", "wzlo", "wzhi")
+
+
+def _write_wall_meshes(outdir, w_lo, w_hi, b_lo, b_hi):
+    """Write one two-triangle ASCII STL per wall; return the deck's wall records.
+
+    Each wall is a square spanning the simulation box cross-section (shrunk by 1e-6 of
+    the box so LIGGGHTS keeps every node inside the domain) at the initial wall position.
+    """
+    eps = 1e-6 * (b_hi - b_lo)
+    lo, hi = b_lo + eps, b_hi - eps
+    out = []
+    for k, wid in enumerate(WALL_IDS):
+        ax = k // 2
+        pos = w_lo if k % 2 == 0 else w_hi
+        u, v = [a for a in range(3) if a != ax]
+        corners = []
+        for cu, cv in ((lo, lo), (hi, lo), (hi, hi), (lo, hi)):
+            c = [0.0, 0.0, 0.0]
+            c[ax], c[u], c[v] = pos, cu, cv
+            corners.append(c)
+        normal = [0.0, 0.0, 0.0]
+        normal[ax] = 1.0
+        rows = [f"solid {wid}"]
+        for tri in ((0, 1, 2), (0, 2, 3)):
+            rows += [f"  facet normal {normal[0]:g} {normal[1]:g} {normal[2]:g}", "    outer loop"]
+            rows += [f"      vertex {corners[i][0]:.17g} {corners[i][1]:.17g} {corners[i][2]:.17g}"
+                     for i in tri]
+            rows += ["    endloop", "  endfacet"]
+        rows.append(f"endsolid {wid}")
+        name = f"{wid}.stl"
+        (Path(outdir) / name).write_text("\n".join(rows) + "\n")
+        out.append({"id": wid, "stl": name, "pos": f"{pos:.17g}"})
+    return out
+
+
 # --------------------------------------------------------------------------- render
 def render(scene, outdir, *, options=None):
     """Write the deck, the initial cloud and the metadata sidecar into ``outdir``.
@@ -211,27 +290,50 @@ def render(scene, outdir, *, options=None):
     pathlib.Path
         The deck ``outdir/in.packing``.
     """
-    if scene.boundary != "periodic":
-        raise SceneError("the LIGGGHTS deck supports only boundary: periodic so far",
-                         source=scene.source, field="boundary", value=scene.boundary)
+    walls = scene.boundary == "walls"
     opts = _options(options)
     every = int(opts["deform_every"])
-    if every < 1 or int(opts["chunk"]) % every or int(opts["relax_steps"]) % every:
-        raise SceneError("chunk and relax_steps must be multiples of deform_every",
+    if (every < 1 or int(opts["chunk"]) % every or int(opts["relax_steps"]) % every
+            or int(opts["relax_steps"]) % int(opts["chunk"])):
+        # the chunk statistics (fix ave/time with period chunk) need every run to start
+        # on a multiple of the chunk
+        raise SceneError("chunk must be a multiple of deform_every and relax_steps a "
+                         "multiple of chunk",
                          field="options.deform_every", value=every)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    names = scene.material_names
-    mats = [scene.materials[m] for m in names]
+    scene_names = scene.material_names
     pos, d, mat, edge = initial_cloud(scene)
     n = d.size
+    # LIGGGHTS refuses a granular run whose atoms do not use type 1 ("Atom types must
+    # start from 1"), e.g. a rubber-only scene that declares glass first: deck types
+    # list the materials in use first (scene order), then the unused ones. The map is
+    # kept in pyetc-meta.json (type_of_material) for the reader.
+    in_use = sorted(set(mat.tolist()))
+    type_order = in_use + [k for k in range(len(scene_names)) if k not in in_use]
+    names = [scene_names[k] for k in type_order]
+    mats = [scene.materials[m] for m in names]
+    type_of = np.empty(len(scene_names), dtype=int)
+    type_of[type_order] = np.arange(len(scene_names))
+    mat = type_of[mat]  # from here on: deck type - 1
     dt = scene.timestep()
     dt0 = reference_timestep(scene)
+    eps_h = hertz_strain(scene)
     rho = np.array([m["density"] * scene.density_scale(nm) for nm, m in zip(names, mats)])
 
+    ntypes_all = len(names) + (1 if walls else 0)
+    if walls:
+        # walls just clear of the cloud (centres in [0, L)); the fixed simulation box
+        # leaves room for walls moving outward after an overshoot
+        w_lo, w_hi = -1.01 * 0.5 * float(d.max()), edge + 1.01 * 0.5 * float(d.max())
+        margin = WALL_BOX_MARGIN * (w_hi - w_lo)
+        b_lo, b_hi = w_lo - margin, w_hi + margin
+    else:
+        b_lo, b_hi = 0.0, edge
     lines = ["LIGGGHTS data file written by pyetc (initial cloud)", "",
-             f"{n} atoms", f"{len(names)} atom types", "",
-             f"0 {edge:.17g} xlo xhi", f"0 {edge:.17g} ylo yhi", f"0 {edge:.17g} zlo zhi", "",
+             f"{n} atoms", f"{ntypes_all} atom types", "",
+             f"{b_lo:.17g} {b_hi:.17g} xlo xhi", f"{b_lo:.17g} {b_hi:.17g} ylo yhi",
+             f"{b_lo:.17g} {b_hi:.17g} zlo zhi", "",
              "Atoms", ""]
     # atom_style granular: atom-ID atom-type diameter density x y z
     for k in range(n):
@@ -246,6 +348,21 @@ def render(scene, outdir, *, options=None):
                           for t in range(len(names))])
     gamma = float(opts["damping_per_step"]) * mean_mass / dt0
     stiff = max(scene.materials, key=lambda k: scene.materials[k]["shear_modulus"])
+    young = [m["young"] for m in mats]
+    poisson = [m["poisson"] for m in mats]
+    restitution = [m["restitution"] for m in mats]
+    friction = [m["friction"] for m in mats]
+    wall_list = []
+    if walls:
+        # wall type: elastic constants and restitution of the stiffest material,
+        # friction 0 against every type (pair matrices below)
+        sm = scene.materials[stiff]
+        young.append(sm["young"])
+        poisson.append(sm["poisson"])
+        restitution.append(sm["restitution"])
+        wall_list = _write_wall_meshes(outdir, w_lo, w_hi, b_lo, b_hi)
+    fric = np.minimum.outer(np.asarray(friction + [0.0] * walls, float),
+                            np.asarray(friction + [0.0] * walls, float))
     context = {
         "scene_name": scene.name,
         "scene_digest": scene.digest(),
@@ -253,11 +370,16 @@ def render(scene, outdir, *, options=None):
         "n_particles": n,
         "material_names": names,
         "ntypes": len(names),
-        "young": [f"{m['young']:.17g}" for m in mats],
-        "poisson": [f"{m['poisson']:.17g}" for m in mats],
-        # mixing rules: mean restitution, smaller friction (as YADE's FrictMat does)
-        "restitution": _pair_matrix([m["restitution"] for m in mats], "mean"),
-        "friction": _pair_matrix([m["friction"] for m in mats], "min"),
+        "ntypes_all": ntypes_all,
+        "walls": walls,
+        "wall_type": len(names) + 1,
+        "wall_list": wall_list,
+        "young": [f"{x:.17g}" for x in young],
+        "poisson": [f"{x:.17g}" for x in poisson],
+        # mixing rules: mean restitution, smaller friction (as YADE's FrictMat does);
+        # the wall type has friction 0, so every wall contact is frictionless
+        "restitution": _pair_matrix(restitution, "mean"),
+        "friction": [f"{x:.17g}" for x in fric.ravel()],
         "timestep": f"{dt:.17g}",
         "timestep_factor": scene.engine_options["timestep_factor"],
         "density_scale": scene.engine_options.get("density_scale", 1.0),
@@ -270,6 +392,13 @@ def render(scene, outdir, *, options=None):
         "gain": f"{opts['gain_per_step'] / dt0:.17g}",
         "gain_max": f"{opts['gain_max_per_step'] / dt0:.17g}",
         "gain_min": f"{opts['gain_min_per_step'] / dt0:.17g}",
+        # strain per update = k dt every; k <= cap_share * hertz_strain / (every dt)
+        "gain_jam": f"{opts['cap_share'] * eps_h / (every * dt):.17g}",
+        "hertz_strain": f"{eps_h:.3g}",
+        "cap_share": f"{opts['cap_share']:.6g}",
+        "gas_coordination": f"{opts['gas_coordination']:.6g}",
+        "osc_share": f"{opts['osc_share']:.6g}",
+        "osc_cut": f"{opts['osc_cut']:.6g}",
         "relax_rounds": int(opts["relax_rounds"]),
         "servo_unbalanced_factor": f"{opts['servo_unbalanced_factor']:.6g}",
         "gain_up": f"{opts['gain_up']:.6g}",
@@ -290,14 +419,16 @@ def render(scene, outdir, *, options=None):
         "scene_name": scene.name,
         "seed": scene.seed,
         "n_particles": n,
-        "materials": [[nm, m] for nm, m in zip(names, mats)],
+        "materials": [[nm, scene.materials[nm]] for nm in scene_names],
         "type_of_material": {nm: k + 1 for k, nm in enumerate(names)},
         "density_used": dict(zip(names, rho.tolist())),
         "timestep": dt,
         "reference_timestep": dt0,
         "initial_solid_fraction": float(scene.compression["initial_solid_fraction"]),
         "initial_edge": edge,
+        "boundary": scene.boundary,
         "options": opts,
+        "hertz_strain": eps_h,
         "contact_columns": list(CONTACT_COLUMNS),
     }
     (outdir / META).write_text(json.dumps(meta, indent=1, default=float))
@@ -326,6 +457,9 @@ def read_state(path):
         if not line.strip() or line.startswith("#"):
             continue
         key, *rest = line.split()
+        if key == "boundary":
+            vals[key] = rest
+            continue
         try:
             vals[key] = [float(x) for x in rest]
         except ValueError:
@@ -334,12 +468,18 @@ def read_state(path):
     for key, k in need.items():
         if len(vals.get(key, ())) != k:
             raise DumpFormatError(f"line '{key}' with {k} values is missing or truncated", path=path)
-    s = vals["stress"]
-    stress = np.array([[s[0], s[3], s[4]], [s[3], s[1], s[5]], [s[4], s[5], s[2]]])
+    stress = _sym(vals["stress"])
     return {"box": np.array(vals["box"]), "stress": stress, "steps": int(vals["steps"][0]),
             "unbalanced": vals["unbalanced"][0],
             "relax_rounds": int(vals.get("relax_rounds", [0])[0]),
+            "boundary": (vals.get("boundary") or ["periodic"])[0],
+            "virial": (_sym(vals["virial"]) if len(vals.get("virial", ())) == 6 else None),
             "atoms": int(vals.get("atoms", [-1])[0])}
+
+
+def _sym(s):
+    """3x3 tensor from the six components xx yy zz xy xz yz."""
+    return np.array([[s[0], s[3], s[4]], [s[3], s[1], s[5]], [s[4], s[5], s[2]]])
 
 
 def run(scene, workdir, *, np=1, timeout, log_path):
@@ -479,6 +619,20 @@ def read_output(workdir, *, scene=None):
     radii = pdata[:, col["radius"]]
     if np.any((types < 1) | (types > len(materials))):
         raise DumpFormatError(f"atom type outside 1..{len(materials)}", path=workdir / PARTICLE_DUMP)
+    # deck type -> material index (types list the materials in use first; older run
+    # directories without the map used type k+1 = material k)
+    tom = meta.get("type_of_material")
+    mat_names = [nm for nm, _ in materials]
+    if tom:
+        if set(tom) != set(mat_names):
+            raise DumpFormatError(f"type_of_material names {sorted(tom)}, the materials are "
+                                  f"{sorted(mat_names)}", path=meta_path)
+        lut = np.empty(len(mat_names), dtype=np.int64)
+        for nm, ty in tom.items():
+            lut[int(ty) - 1] = mat_names.index(nm)
+        material_index = lut[types - 1]
+    else:
+        material_index = types - 1
 
     state_path = workdir / STATE
     if state_path.exists():
@@ -486,18 +640,22 @@ def read_output(workdir, *, scene=None):
         box = st["box"].reshape(3, 2)
         stress = st["stress"]
         extra = {"steps": st["steps"], "unbalanced_engine": st["unbalanced"]}
+        boundary = st["boundary"]
+        if st["virial"] is not None:
+            extra["contact_virial_pressure"] = float(np.trace(st["virial"]) / 3.0)
     else:
         box = hdr["bounds"]
         stress = None
         extra = {}
+        boundary = meta.get("boundary", "periodic")
     lo, hi = box[:, 0], box[:, 1]
 
     contact_cols = [f"c_fc[{k}]" for k in range(1, len(CONTACT_COLUMNS) + 1)]
     _, ccols, cdata = _read_dump(workdir / CONTACT_DUMP, "local", contact_cols)
     cc = {c: i for i, c in enumerate(ccols)}
     cd = {name: cdata[:, cc[c]] for name, c in zip(CONTACT_COLUMNS, contact_cols)}
-    pk = Packing(positions=pos, radii=radii, material=types - 1, materials=materials,
-                 box_lo=lo, box_hi=hi, periodic=np.array([True, True, True]), ids=ids,
+    pk = Packing(positions=pos, radii=radii, material=material_index, materials=materials,
+                 box_lo=lo, box_hi=hi, periodic=np.full(3, boundary != "walls"), ids=ids,
                  stress=stress)
     if len(cdata):
         id1 = cd["id1"].astype(np.int64)
