@@ -34,6 +34,10 @@ def atomic_write(path, suffix=None):
     tmp = temporary_path(path, suffix)
     try:
         yield tmp
+        # mkstemp makes the file private (0600); give it the usual permissions
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

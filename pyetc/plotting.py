@@ -280,14 +280,14 @@ MODEL_COLUMNS = {
 }
 
 
-def models_panel(rows, path):
-    """Network k_eff (solid-only law) against the analytic models, per case."""
+def models_panel(rows, path, ykey="k_eff"):
+    """Network k_eff (column ``ykey``, ideally a solid-only law) against the analytic models."""
     groups = sorted(_groups(rows).items())
     fig, axs = plt.subplots(1, max(len(groups), 1), figsize=(4.2 * max(len(groups), 1), 4),
                             squeeze=False)
     for ax, ((case, engine), rs) in zip(axs[0], groups):
-        x, m, s = _mean_spread(rs, "F_nominal", "k_eff")
-        ax.errorbar(x, m, yerr=s, marker="o", color="k", capsize=3, label="network (k_eff)")
+        x, m, s = _mean_spread(rs, "F_nominal", ykey)
+        ax.errorbar(x, m, yerr=s, marker="o", color="k", capsize=3, label=f"network ({ykey})")
         for col, lab in MODEL_COLUMNS.items():
             if any(_finite(r.get(col)) for r in rs):
                 x2, m2, _ = _mean_spread(rs, "F_nominal", col)

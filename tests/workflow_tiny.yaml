@@ -20,7 +20,9 @@ network:
   law: yun-evans
   variants:
     adiabatic: {conductivity: {rubber: 0.0}}
-fit: {model: parallel-column, free: [c]}
+    # solid-phase conduction only (what the parallel-column expression models)
+    solid: {law: bob, fluid_conductivity: 0.0}
+fit: {model: parallel-column, free: [c], target: k_eff_solid}
 convergence:
   case: R1
   fraction: 0.5

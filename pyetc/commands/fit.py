@@ -34,6 +34,9 @@ def add_arguments(p):
                         "(default: first k_<m> column)")
     p.add_argument("--threshold", type=float, default=3.0,
                    help="flag points with |residual|/sigma above this (default 3)")
+    p.add_argument("--target", default="k_eff",
+                   help="column holding the network ETC to fit (default k_eff; e.g. k_eff_solid "
+                        "for a solid-only network variant)")
     p.add_argument("--columns", action="store_true", help="list the CSV columns and exit")
     p.add_argument("-o", "--output", help="write the fit as JSON (atomically)")
 
@@ -47,6 +50,13 @@ def run(args):
         from ..errors import ConfigError
         raise ConfigError("give the results CSV", field="results")
     rows = read_results_csv(args.results)
+    if args.target != "k_eff":
+        if args.target not in rows[0]:
+            from ..errors import ConfigError
+            raise ConfigError("no such column in the results table", source=args.results,
+                              field="target", value=args.target)
+        # the models fit column k_eff: point it at the chosen network result
+        rows = [{**r, "k_eff": r[args.target]} for r in rows]
     free = [f for f in args.free.split(",") if f.strip()]
     res = fit_table(rows, args.model, free, fixed=parse_assignments(args.set, "set"),
                     initial=parse_assignments(args.initial, "initial"), contact=args.contact,

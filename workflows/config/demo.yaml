@@ -27,8 +27,10 @@ network:
   axis: z
   variants:
     adiabatic: {conductivity: {rubber: 0.0}}
+    # solid-phase conduction only (what the parallel-column expression models)
+    solid: {law: bob, fluid_conductivity: 0.0}
 analytic: {radius: hertz}
-fit: {model: parallel-column, free: [c]}
+fit: {model: parallel-column, free: [c], target: k_eff_solid}
 convergence:
   case: R1
   fraction: 0.6

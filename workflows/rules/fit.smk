@@ -12,7 +12,9 @@ rule fit:
         pyetc=PYETC,
         model=config["fit"]["model"],
         free=",".join(config["fit"]["free"]),
+        target=config["fit"]["target"],
     conda:
         "../envs/pyetc.yaml"
     shell:
-        "{params.pyetc} fit {input} --model {params.model} --free {params.free} -o {output} > {log} 2>&1"
+        "{params.pyetc} fit {input} --model {params.model} --free {params.free} "
+        "--target {params.target} -o {output} > {log} 2>&1"

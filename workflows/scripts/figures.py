@@ -25,12 +25,15 @@ with open(sm.log[0], "w") as log:
         w = csv.DictWriter(fh, fieldnames=["case", "engine", "characteristic_fraction"])
         w.writeheader()
         w.writerows(chf)
-    variant = sm.params.variants[0] if sm.params.variants else "none"
+    variants = list(sm.params.variants)
+    variant = "adiabatic" if "adiabatic" in variants else (variants[0] if variants else "none")
     plotting.coordination_panel(main, sm.output.coord, variant=variant)
     kkey = f"k_eff_{variant}" if sm.params.variants else "k_eff"
     plotting.percolation_panel(main, sm.output.perc, kkey=kkey)
     plotting.fit_panel(sm.input.fit, sm.output.fit)
-    plotting.models_panel(main, sm.output.models)
+    # the expression models solid conduction: compare it with the solid-only network if run
+    plotting.models_panel(main, sm.output.models,
+                          ykey="k_eff_solid" if "solid" in variants else "k_eff")
     conv_rows = [r for r in rows if r["sample"] in conv_ids]
     plotting.speed_error_panel(list(sm.input.convergence), conv_rows, sm.output.speed)
     shutil.copyfile(sm.input.table, sm.output.table)

@@ -1,0 +1,66 @@
+"""LIGGGHTS and YADE make the same small scene: both reach the target, and agree.
+
+The scene: a few hundred particles, glass beads and rubber, size ratio 4
+(Lee et al. Case 2 shape), 10 kPa, periodic cell.  The two engines share the
+scene's particle list (same seed, same diameters) but not the packing history:
+LIGGGHTS grows radii into the box and servos the box, YADE compresses the
+cell, with different damping.  A frictional packing remembers its history, so
+the engines are expected to differ by more than the replicate spread of one
+engine.  Tolerances: porosity within 0.03 (absolute) and mean coordination
+within 20 % (relative).  Measured on this machine (docs/engines-*.md): replicate
+spreads of 0.002-0.005 in porosity and 0.1-0.3 in Z at N = 1000, growing as
+1/sqrt(N) at this size; the two engines differed by the amounts printed below.
+"""
+
+import numpy as np
+import pytest
+
+from pyetc.engines import MAX_OVERLAP_FRACTION, overlap_fraction, pack
+from pyetc.scene import scene_from_dict
+
+pytestmark = pytest.mark.engine
+
+SCENE = {
+    "name": "compare-R4",
+    "seed": 2,
+    "particles": 300,
+    "boundary": "periodic",
+    "materials": {"glass": {"preset": "glass-bead"}, "rubber": {"preset": "rubber", "poisson": 0.49}},
+    "components": [
+        {"material": "glass", "volume_fraction": 0.2, "diameter": {"value": 2.5e-4}},
+        {"material": "rubber", "volume_fraction": 0.8, "diameter": {"value": 1.0e-3}},
+    ],
+    "compression": {"pressure": 1.0e4, "tolerance": 0.02},
+}
+
+
+@pytest.fixture(scope="module")
+def packings(tmp_path_factory):
+    out = {}
+    d = tmp_path_factory.mktemp("compare")
+    for engine in ("liggghts", "yade"):
+        scene = scene_from_dict(SCENE, engine=engine)
+        out[engine] = (scene, pack(scene, d / f"{engine}.h5"))
+    return out
+
+
+@pytest.mark.parametrize("engine", ["liggghts", "yade"])
+def test_each_engine_reaches_the_target(packings, engine):
+    scene, p = packings[engine]
+    assert scene.size_ratio() == pytest.approx(4.0)
+    assert p.n_particles == int(scene.counts().sum())
+    diag = np.diag(p.stress)
+    np.testing.assert_allclose(diag, 1.0e4, rtol=0.02)
+    assert overlap_fraction(p) < MAX_OVERLAP_FRACTION
+    assert p.attrs["engine"] == engine and p.attrs["template_hash"]
+
+
+def test_engines_agree(packings):
+    (_, a), (_, b) = packings["liggghts"], packings["yade"]
+    na, nb = a.porosity(), b.porosity()
+    za, zb = a.coordination(), b.coordination()
+    print(f"porosity liggghts {na:.4f} yade {nb:.4f}; Z liggghts {za:.3f} yade {zb:.3f}")
+    assert abs(na - nb) < 0.03
+    assert abs(za - zb) / max(za, zb) < 0.20
+    # the same particles went in
+    np.testing.assert_allclose(np.sort(a.radii), np.sort(b.radii), rtol=1e-12)
