@@ -19,6 +19,9 @@ from dataclasses import dataclass
 from .errors import ConfigError
 from .scene import scene_from_dict
 
+#: Densest solid fraction expected of a packing (size ratio 4 mixtures reach 0.69).
+DENSEST_SOLID_FRACTION = 0.70
+
 SAMPLE_RE = re.compile(r"^(?P<engine>[a-z]+)_(?P<case>[A-Za-z0-9.+-]+)_F(?P<fraction>[0-9.]+)"
                        r"_N(?P<particles>[0-9]+)_s(?P<seed>[0-9]+)$")
 
@@ -155,8 +158,10 @@ def check_scenes(config, source="config"):
         where = f"{source}: sample {s.id}"
         scene = scene_from_dict(scene_dict(config, s), source=where)
         need = (2.0 + eps) * scene.d_max() * 1.02
-        if scene.box_estimate() < need:
+        # bidisperse packings compress to solid fractions near 0.69: estimate the box there
+        box = scene.box_estimate(DENSEST_SOLID_FRACTION)
+        if box < need:
             raise ConfigError(
-                f"the packed box (about {scene.box_estimate():.3g} m) is too small for the "
+                f"the packed box (about {box:.3g} m) is too small for the "
                 f"network cutoff with epsilon {eps:g} (needs {need:.3g} m); raise the particle count",
                 source=where, field="particles", value=s.particles)

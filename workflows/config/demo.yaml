@@ -2,7 +2,7 @@
 title: demo (glass beads and rubber, Lee et al. 2015 cases at small N)
 out: results/demo
 engines: [liggghts]
-particles: 1000
+particles: 1200
 seeds: [1]
 boundary: periodic
 mpi_ranks: 1
@@ -34,6 +34,6 @@ fit: {model: parallel-column, free: [c], target: k_eff_solid}
 convergence:
   case: R1
   fraction: 0.6
-  particles: [500, 1000]
+  particles: [600, 1200]
   solvers: [direct, amg, jacobi, gauss-seidel]
   rtols: [1.0e-4, 1.0e-6, 1.0e-8, 1.0e-10]
