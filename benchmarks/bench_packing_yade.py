@@ -1,14 +1,19 @@
 """Benchmark: YADE packings of Lee et al. glass/rubber scenes, with and without speed levers.
 
 Each case renders, runs, imports and checks one packing as
-:func:`pyetc.engines.pack` does (one OpenMP thread) and records wall and CPU time, steps, porosity, coordination number,
-stress and largest overlap.  Levers (see docs/engines-yade.md):
+:func:`pyetc.engines.pack` does and records wall and CPU time, steps, time
+step, porosity, coordination number, stress and largest overlap.  The cases
+(:data:`CASES`) switch one lever at a time against the driver's defaults
+(docs/engines-yade.md):
 
-``density``   glass density scaled (engine_options.density_scale); no gravity,
-              so the static state does not depend on mass;
-``damping``   Cundall local damping of NewtonIntegrator;
-``dense``     initial random placement at a higher solid fraction;
-``gain``      servo proportional gain.
+density     glass density factor (none, x100, x1000, or the driver's automatic
+            choice); no gravity, so the static state does not depend on mass;
+damping     Cundall local damping of NewtonIntegrator;
+release     unbalanced force (x the scene threshold) at which the servo lets go;
+dense       initial random placement at a higher solid fraction;
+verlet      collider sweep distance;
+check       steps between servo updates (Python callbacks);
+j2          two OpenMP threads.
 
 The results go to ``docs/benchmarks.md`` under ``## Packing: YADE`` (only
 that section is replaced; the file is re-read right before writing) and to
@@ -22,7 +27,7 @@ Full matrix (hours on one core)::
 
 Quick check of the default settings::
 
-    .venv/bin/python benchmarks/bench_packing_yade.py --n 1000 --rd 1 --cases fast
+    .venv/bin/python benchmarks/bench_packing_yade.py --n 1000 --rd 1 --cases default
 """
 
 from __future__ import annotations
@@ -49,19 +54,37 @@ ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "benchmarks.md"
 SECTION = "## Packing: YADE"
 
-#: Lever settings.  "plain" is the unscaled, lightly damped reference; "fast"
-#: the driver's defaults with the glass density x100.
+#: Lever settings: ``density`` is the glass density factor (None: the driver's
+#: automatic choice, :func:`pyetc.engines.yade.density_scales`), ``servo`` are
+#: overrides of :data:`pyetc.engines.yade.DEFAULT_SERVO`, ``phi0`` the initial
+#: solid fraction, ``threads`` the OpenMP threads.  "default" is the driver as
+#: shipped; "old" the settings of the first version (glass x100, servo let go at
+#: unbalanced < 0.5 x threshold, fixed 2000-step relaxation before the check).
 CASES = {
-    "plain": {"density_scale": 1.0, "servo": {"damping": 0.2}, "phi0": 0.15},
-    "damping": {"density_scale": 1.0, "servo": {}, "phi0": 0.15},
-    "density": {"density_scale": 100.0, "servo": {"damping": 0.2}, "phi0": 0.15},
-    "dense": {"density_scale": 1.0, "servo": {"damping": 0.2}, "phi0": 0.3},
-    "fast": {"density_scale": 100.0, "servo": {}, "phi0": 0.15},
-    "fast-dense": {"density_scale": 100.0, "servo": {}, "phi0": 0.3},
+    "default": {"density": None, "servo": {}, "phi0": 0.15},
+    "old": {"density": 100.0, "servo": {"release_unbalanced": 0.5, "damping": 0.7},
+            "phi0": 0.15},
+    # levers against the damping-0.7 settings used before damping 0.2 became the default
+    "damping0.7": {"density": None, "servo": {"damping": 0.7}, "phi0": 0.15},
+    "d0.7-release50": {"density": None, "servo": {"damping": 0.7, "release_unbalanced": 50.0},
+                       "phi0": 0.15},
+    "d0.7-noscale": {"density": 1.0, "servo": {"damping": 0.7}, "phi0": 0.15},
+    "d0.7-x100": {"density": 100.0, "servo": {"damping": 0.7}, "phi0": 0.15},
+    "d0.7-x1000": {"density": 1000.0, "servo": {"damping": 0.7}, "phi0": 0.15},
+    "damping0.9": {"density": None, "servo": {"damping": 0.9}, "phi0": 0.15},
+    "damping0.4": {"density": None, "servo": {"damping": 0.4}, "phi0": 0.15},
+    "damping0.2": {"density": None, "servo": {"damping": 0.2}, "phi0": 0.15},
+    "noscale": {"density": 1.0, "servo": {}, "phi0": 0.15},
+    "x100": {"density": 100.0, "servo": {}, "phi0": 0.15},
+    "dense0.3": {"density": None, "servo": {}, "phi0": 0.3},
+    "verlet0.5": {"density": None, "servo": {"verlet_dist": -0.5}, "phi0": 0.15},
+    "check300": {"density": None, "servo": {"check_interval": 300}, "phi0": 0.15},
+    "j2": {"density": None, "servo": {}, "phi0": 0.15, "threads": 2},
 }
 
 
-def lee_scene(n, rd, f_glass, seed, *, density_scale, phi0, pressure=1.0e4):
+def lee_scene(n, rd, f_glass, seed, *, phi0, density_scale=1.0, pressure=1.0e4,
+              tolerance=0.01):
     """Lee et al. (2015) mixture: glass 0.212-0.3 mm, rubber scaled by R_D, F = glass volume share."""
     g = [2.12e-4, 3.0e-4]
     comps = []
@@ -76,22 +99,25 @@ def lee_scene(n, rd, f_glass, seed, *, density_scale, phi0, pressure=1.0e4):
         "materials": {"glass": {"preset": "glass-bead"},
                       "rubber": {"preset": "rubber", "poisson": 0.49}},
         "components": comps,
-        "compression": {"pressure": pressure, "initial_solid_fraction": phi0},
+        "compression": {"pressure": pressure, "initial_solid_fraction": phi0,
+                        "tolerance": tolerance},
         "engine_options": {"density_scale": density_scale, "timeout": 3000},
     })
 
 
-def run_case(n, rd, f_glass, seed, case, timeout):
+def run_case(n, rd, f_glass, seed, case, timeout, tolerance=0.01):
+    """Make one packing with the settings of ``case``; return a result row."""
     cfg = CASES[case]
-    scene = lee_scene(n, rd, f_glass, seed, density_scale=cfg["density_scale"], phi0=cfg["phi0"])
-    row = {"N": n, "R_D": rd, "F": f_glass, "seed": seed, "case": case}
-    servo = dict(cfg["servo"])
-    # render/run/read/check as pack() does, with the lever's servo settings
+    scene = lee_scene(n, rd, f_glass, seed, phi0=cfg["phi0"], tolerance=tolerance)
+    row = {"N": n, "R_D": rd, "F": f_glass, "seed": seed, "case": case, "tolerance": tolerance}
+    # render/run/read/check as pack() does, with the lever's settings
     with tempfile.TemporaryDirectory(prefix="bench-yade-") as tmp:
         t0 = time.monotonic()
         try:
-            Y.render(scene, tmp, servo=servo)
-            info = Y.run(scene, tmp, timeout=timeout, log_path=Path(tmp) / "yade.log")
+            Y.render(scene, tmp, servo=dict(cfg["servo"]), density_scale=cfg["density"])
+            meta = json.loads((Path(tmp) / Y.META).read_text())
+            info = Y.run(scene, tmp, np=cfg.get("threads", 1), timeout=timeout,
+                         log_path=Path(tmp) / "yade.log")
             p = Y.read_output(tmp, scene=scene)
             check_packing(p, scene)
         except EngineError as exc:
@@ -99,7 +125,8 @@ def run_case(n, rd, f_glass, seed, case, timeout):
                        wall=time.monotonic() - t0, cpu=float("nan"))
             return row
         row.update(status="ok", wall=time.monotonic() - t0, cpu=info["cpu"],
-                   steps=int(info["steps"]), timestep=scene.timestep(),
+                   steps=int(info["steps"]), timestep=info["timestep"],
+                   density_scale=max(meta["density_scale"].values()),
                    porosity=p.porosity(), Z=p.coordination(),
                    stress=np.diag(p.stress).tolist(), overlap=overlap_fraction(p),
                    unbalanced=float(p.attrs["yade_unbalanced"]))
@@ -107,16 +134,18 @@ def run_case(n, rd, f_glass, seed, case, timeout):
 
 
 def table(rows):
-    head = ("| N | R_D | F | seed | case | status | wall s | CPU s | steps | porosity | Z | "
-            "s_xx s_yy s_zz kPa | max overlap / r |\n|" + "---|" * 13 + "\n")
+    """Markdown table of result rows."""
+    head = ("| N | R_D | F | seed | case | glass density x | dt s | status | wall s | CPU s | "
+            "steps | porosity | Z | s_xx s_yy s_zz kPa | max overlap / r |\n|" + "---|" * 15 + "\n")
     lines = []
     for r in rows:
+        lead = f"| {r['N']} | {r['R_D']:g} | {r['F']:g} | {r['seed']} | {r['case']} | "
         if r["status"] != "ok":
-            lines.append(f"| {r['N']} | {r['R_D']:g} | {r['F']:g} | {r['seed']} | {r['case']} | "
-                         f"{r['status']} | {r['wall']:.0f} | {r['cpu']:.0f} | | | | | |")
+            lines.append(lead + f" | | {r['status']} | {r['wall']:.0f} | {r['cpu']:.0f} | | | | | |")
             continue
         s = " ".join(f"{v / 1e3:.3f}" for v in r["stress"])
-        lines.append(f"| {r['N']} | {r['R_D']:g} | {r['F']:g} | {r['seed']} | {r['case']} | ok | "
+        lines.append(lead + f"{r.get('density_scale', float('nan')):.3g} | "
+                     f"{r.get('timestep', float('nan')):.3g} | ok | "
                      f"{r['wall']:.0f} | {r['cpu']:.0f} | {r['steps']} | {r['porosity']:.4f} | "
                      f"{r['Z']:.2f} | {s} | {r['overlap']:.2e} |")
     return head + "\n".join(lines) + "\n"
@@ -149,19 +178,21 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, nargs="+", default=[1])
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     ap.add_argument("--timeout", type=float, default=1800.0)
+    ap.add_argument("--tolerance", type=float, default=0.01)
     ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results-packing-yade.json")
     ap.add_argument("--no-doc", action="store_true", help="do not touch docs/benchmarks.md")
     args = ap.parse_args(argv)
     rows = []
     if args.json.exists():
         rows = json.loads(args.json.read_text())
-    key = lambda r: (r["N"], r["R_D"], r["F"], r["seed"], r["case"])  # noqa: E731
+    key = lambda r: (r["N"], r["R_D"], r["F"], r["seed"], r["case"],  # noqa: E731
+                     r.get("tolerance", 0.01))
     for n in args.n:
         for rd in args.rd:
             for f in args.f:
                 for seed in args.seeds:
                     for case in args.cases:
-                        r = run_case(n, rd, f, seed, case, args.timeout)
+                        r = run_case(n, rd, f, seed, case, args.timeout, args.tolerance)
                         print(json.dumps(r), flush=True)
                         rows = [x for x in rows if key(x) != key(r)] + [r]
                         args.json.write_text(json.dumps(rows, indent=1))

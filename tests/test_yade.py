@@ -1,7 +1,10 @@
 """Tests of the YADE driver: real engine runs (marked ``engine``) and reader tests.
 
 The reader tests use ``tests/data/yade/``: the output of one real run of
-:func:`small_scene` (YADE 2023.02a, recorded with ``-j1``).
+:func:`small_scene` (YADE 2023.02a, recorded with ``-j1`` by the first deck: glass
+x100, damping 0.7; the reader does not depend on those settings).  The real runs share
+module-scoped packings: the whole file makes five packings and two runs that fail on
+purpose.
 """
 
 from __future__ import annotations
@@ -47,7 +50,62 @@ def small_scene(n=300, seed=7, pressure=1.0e4, tolerance=0.01, unbalanced=1e-3,
     })
 
 
+def single_scene(material, n=100, seed=3, tolerance=0.02):
+    """Glass only (rubber declared, volume share 0) or rubber only (glass declared, unused)."""
+    comps = [{"material": "glass", "volume_fraction": 1.0 if material == "glass" else 0.0,
+              "diameter": {"uniform": [2.12e-4, 3.0e-4]}},
+             {"material": "rubber", "volume_fraction": 1.0 if material == "rubber" else 0.0,
+              "diameter": {"uniform": [2.5e-4, 3.0e-4]}}]
+    if material == "rubber":
+        comps = comps[1:]
+    return scene_from_dict({
+        "name": f"yade-{material}-{n}",
+        "engine": "yade",
+        "seed": seed,
+        "particles": n,
+        "materials": {"glass": {"preset": "glass-bead"},
+                      "rubber": {"preset": "rubber", "poisson": 0.5}},
+        "components": comps,
+        "compression": {"pressure": 1.0e4, "tolerance": tolerance},
+    })
+
+
 # ------------------------------------------------------------ pure-python parts
+def _rayleigh(scene, material, r):
+    m = scene.materials[material]
+    return np.pi * r * np.sqrt(m["density"] / m["shear_modulus"]) / (0.1631 * m["poisson"] + 0.8766)
+
+
+def test_auto_density_scale_equalises_rayleigh_times():
+    s = small_scene(density_scale=1.0)           # 1.0: the driver chooses
+    scales, mode = Y.density_scales(s)
+    assert mode == "auto" and scales["rubber"] == 1.0
+    tg, tr = _rayleigh(s, "glass", 1.06e-4), _rayleigh(s, "rubber", 1.06e-4)
+    assert scales["glass"] == pytest.approx((tr / tg) ** 2, rel=1e-12)
+    assert 100 < scales["glass"] < Y.AUTO_DENSITY_SCALE_MAX
+    # both species now have the same Rayleigh time, 2.7 x...23 x the unscaled glass step
+    assert Y.timestep(s) == pytest.approx(0.17 * tr, rel=1e-12)
+    assert Y.timestep(s) == pytest.approx(s.timestep() * np.sqrt(scales["glass"]), rel=1e-12)
+
+
+def test_density_scale_from_scene_and_single_material():
+    s = small_scene()                            # density_scale 100 given by the scene
+    assert Y.density_scales(s) == ({"glass": 100.0, "rubber": 1.0}, "scene")
+    assert Y.timestep(s) == pytest.approx(s.timestep(), rel=1e-12)
+    for mat in ("glass", "rubber"):
+        # one material in use: a uniform mass scale saves no steps, so none is applied
+        g = single_scene(mat)
+        assert Y.density_scales(g)[0] == {"glass": 1.0, "rubber": 1.0}
+        assert Y.timestep(g) == pytest.approx(g.timestep(), rel=1e-12)
+
+
+def test_auto_density_scale_is_capped():
+    raw = small_scene(n=3000, density_scale=1.0).as_dict()
+    raw["components"][1]["diameter"] = {"uniform": [8.5e-4, 1.13e-3]}     # R_D 4
+    s = scene_from_dict(raw)
+    assert Y.density_scales(s)[0]["glass"] == Y.AUTO_DENSITY_SCALE_MAX
+
+
 def test_random_loose_positions_no_overlap_and_seeded():
     rng = np.random.default_rng(3)
     d = np.concatenate([np.full(20, 1e-3), rng.uniform(2e-4, 3e-4, 400)])
@@ -85,12 +143,21 @@ def test_render_writes_deck_particles_and_meta(tmp_path):
     assert "251000.0" in text and "1050.0" in text
 
 
-def test_render_rejects_walls(tmp_path):
-    raw = small_scene().as_dict()
+def walls_scene():
+    raw = single_scene("rubber").as_dict()
     raw["boundary"] = "walls"
-    s = scene_from_dict(raw)
-    with pytest.raises(ConfigError, match="periodic"):
-        Y.render(s, tmp_path)
+    return scene_from_dict(raw)
+
+
+def test_render_walls(tmp_path):
+    s = walls_scene()
+    text = Y.render(s, tmp_path).read_text()
+    compile(text, "packing.py", "exec")
+    assert 'BOUNDARY = "walls"' in text and "Ig2_Wall_Sphere_ScGeom" in text
+    # walls take the stiffest material's elastic constants (glass, even when unused)
+    line = next(ln for ln in text.splitlines() if ln.startswith("WALL_MATERIAL = "))
+    young, poisson, _ = json.loads(line.split("=", 1)[1].split("#")[0])
+    assert (young, poisson) == (s.materials["glass"]["young"], s.materials["glass"]["poisson"])
 
 
 # ----------------------------------------------------------- recorded output
@@ -205,11 +272,31 @@ def test_missing_meta_without_scene_raises(tmp_path):
 
 
 # ----------------------------------------------------------------- real runs
+# Every real run costs 5-40 s: the packings are made once per module and shared.
 @pytest.fixture(scope="module")
 def packed(tmp_path_factory):
+    if not HAVE_YADE:
+        pytest.skip("yade is not installed")
     out = tmp_path_factory.mktemp("yade") / "small.h5"
-    s = small_scene()
+    # the pipeline's tolerance; density_scale 1.0: the driver's automatic scale
+    s = small_scene(density_scale=1.0, tolerance=0.02)
     return s, out, pack(s, out)
+
+
+@pytest.fixture(scope="module", params=["glass", "rubber"])
+def packed_single(request, tmp_path_factory):
+    if not HAVE_YADE:
+        pytest.skip("yade is not installed")
+    s = single_scene(request.param)
+    out = tmp_path_factory.mktemp("yade") / f"{request.param}.h5"
+    return s, out, pack(s, out)
+
+
+def _check_target(s, p):
+    np.testing.assert_allclose(np.diag(p.stress), s.compression["pressure"],
+                               rtol=s.compression["tolerance"])
+    assert overlap_fraction(p) < MAX_OVERLAP_FRACTION
+    assert p.attrs["yade_unbalanced"] <= s.compression["unbalanced"]
 
 
 @pytest.mark.engine
@@ -217,13 +304,15 @@ def packed(tmp_path_factory):
 def test_pack_reaches_target(packed):
     s, out, p = packed
     assert out.exists() and out.with_suffix(".log").exists()
-    np.testing.assert_allclose(np.diag(p.stress), s.compression["pressure"],
-                               rtol=s.compression["tolerance"])
-    assert overlap_fraction(p) < MAX_OVERLAP_FRACTION
-    assert p.attrs["yade_unbalanced"] < s.compression["unbalanced"]
+    _check_target(s, p)
     assert 0.35 < p.porosity() < 0.48
     assert p.coordination() > 4.0
     assert p.attrs["engine_version"] == Y.version()
+    # the deck ran with the automatic density scale, and says so
+    scales, mode = Y.density_scales(s)
+    assert p.attrs["yade_density_scale_mode"] == "auto"
+    assert json.loads(p.attrs["yade_density_scale"]) == pytest.approx(scales)
+    assert p.attrs["yade_timestep"] == pytest.approx(Y.timestep(s), rel=1e-12)
 
 
 @pytest.mark.engine
@@ -240,14 +329,47 @@ def test_pack_contacts_match_geometry(packed):
 
 @pytest.mark.engine
 @needs_yade
-def test_same_seed_same_packing(tmp_path):
-    # serial runs (-j1) are bitwise reproducible: same seed, same packing.  A looser
-    # equilibrium criterion keeps the two runs short; the path is the same either way.
-    s = small_scene(n=120, tolerance=0.05, unbalanced=1e-2)
-    p = pack(s, tmp_path / "a.h5")
+def test_single_material_reaches_target(packed_single):
+    s, _, p = packed_single
+    _check_target(s, p)
+    used = {c.material for c in s.components if c.volume_fraction > 0}
+    assert {p.material_names[k] for k in np.unique(p.material)} == used
+    assert p.n_particles == int(s.counts().sum())
+    assert 0.33 < p.porosity() < 0.5
+    # rattlers and the small N keep Z below the isostatic 6 of frictionless spheres
+    assert 3.5 < p.coordination() < 7.0
+
+
+@pytest.mark.engine
+@needs_yade
+def test_same_seed_same_packing(packed_single, tmp_path):
+    # serial runs (-j1) are bitwise reproducible: same seed, same packing
+    s, _, p = packed_single
+    if [c.material for c in s.components if c.volume_fraction > 0] != ["rubber"]:
+        pytest.skip("one repeat suffices; rubber only is the cheapest")
     q = pack(s, tmp_path / "b.h5")
     np.testing.assert_array_equal(p.positions, q.positions)
     np.testing.assert_array_equal(p.stress, q.stress)
+
+
+@pytest.mark.engine
+@needs_yade
+def test_walls_reach_target(tmp_path):
+    s = walls_scene()
+    p = pack(s, tmp_path / "walls.h5")
+    # walls: check_packing tests the mean of the wall stresses; each axis is servoed too
+    np.testing.assert_allclose(np.diag(p.stress), 1e4, rtol=s.compression["tolerance"])
+    assert not np.any(p.periodic)
+    assert p.attrs["yade_unbalanced"] <= s.compression["unbalanced"]
+    # every sphere inside the walls, up to its Hertz overlap with the wall
+    slack = overlap_fraction(p) * p.radii.max() + 1e-12
+    assert np.all(p.positions - p.radii[:, None] >= p.box_lo - slack)
+    assert np.all(p.positions + p.radii[:, None] <= p.box_hi + slack)
+    g = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)
+    o = np.lexsort((p.contacts.j, p.contacts.i))
+    np.testing.assert_array_equal(p.contacts.i[o], g.i)
+    np.testing.assert_array_equal(p.contacts.j[o], g.j)
+    np.testing.assert_allclose(p.contacts.overlap[o], g.overlap, rtol=1e-6, atol=1e-13)
 
 
 @pytest.mark.engine

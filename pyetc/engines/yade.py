@@ -9,8 +9,9 @@ and writes them to ``particles-in.npy``.  The same seed therefore gives the
 same initial state and, run serially, the same packing.
 
 The script compresses the periodic cell with a per-axis servo on
-``O.cell.velGrad`` to the target pressure, relaxes it without the servo,
-checks pressure and equilibrium again and writes
+``O.cell.velGrad`` (``boundary: walls``: on the positions of six frictionless
+walls) to the target pressure, relaxes it without the servo until pressure and
+equilibrium hold and writes
 
 ``yade-particles.npy``
     (N, 6): id, material index, x, y, z (wrapped into the cell), radius;
@@ -18,8 +19,8 @@ checks pressure and equilibrium again and writes
     (C, 11): id1, id2, overlap (penetrationDepth), normal force magnitude,
     Hertz contact radius sqrt(R* overlap), branch vector (3), cell shift (3);
 ``yade-result.json``
-    stress tensor (Pa, compression positive), cell size, YADE version, steps,
-    unbalanced force, wall time.
+    stress tensor (Pa, compression positive), cell size and lower corner, YADE
+    version, steps, time step, unbalanced force, wall time.
 
 ``pyetc-meta.json`` (written by :func:`render`) holds the material names and
 records so :func:`read_output` can rebuild the packing without the scene.
@@ -56,18 +57,28 @@ CONTACT_COLUMNS = 11
 
 #: Servo and integration settings of the deck (see docs/engines-yade.md).
 #: ``damping`` is Cundall's local (non-viscous) damping of NewtonIntegrator; it
-#: does not change the static state.  ``gain`` scales the Hertz-Newton strain
+#: changes the path to a static state, not the equilibrium conditions.
+#: ``gain`` scales the Hertz-Newton strain
 #: step of each servo update, ``check_interval`` is the number of steps between
 #: updates, ``rate_gas`` caps the cell strain per step, ``relax_steps`` is the
-#: servo-free relaxation before the final check.
+#: servo-free relaxation before the first equilibrium check, ``release_unbalanced``
+#: the unbalanced force (in units of the scene threshold) below which the servo
+#: lets go, ``verlet_dist`` the collider's sweep distance (< 0: x smallest radius).
 DEFAULT_SERVO = {
-    "damping": 0.7,
+    # 0.2: fewest steps measured (0.7 took 1.2-1.6 x the steps for mixtures and 4-5 x for
+    # glass only, 0.9 3 x; docs/benchmarks.md)
+    "damping": 0.2,
     "gain": 1.0,
     "integral_gain": 0.05,
     "check_interval": 100,
     "rate_gas": 5e-5,
     "relax_steps": 2000,
+    "release_unbalanced": 5.0,
+    "verlet_dist": -0.2,
 }
+
+#: Largest density scale the driver applies by itself (see :func:`density_scales`).
+AUTO_DENSITY_SCALE_MAX = 1000.0
 
 _VERSION = None
 
@@ -204,8 +215,83 @@ def hertz_strain(scene):
     return 1.0 / inv
 
 
+# ------------------------------------------------------- mass and time step
+def _rayleigh_times(scene):
+    """Unscaled Rayleigh time (s) of each material in use, with its smallest radius.
+
+    Same formula as :meth:`pyetc.scene.Scene.rayleigh_timestep`:
+    t_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766).
+    """
+    out = {}
+    for comp in scene.components:
+        if comp.volume_fraction <= 0:
+            continue
+        m = scene.materials[comp.material]
+        d = comp.diameter
+        rmin = 0.5 * (d.params[0] if d.kind != "lognormal"
+                      else d.params[0] * math.exp(-d.params[2] * d.params[1]))
+        t = (math.pi * rmin * math.sqrt(m["density"] / m["shear_modulus"])
+             / (0.1631 * m["poisson"] + 0.8766))
+        out[comp.material] = min(t, out.get(comp.material, math.inf))
+    return out
+
+
+def density_scales(scene):
+    """Density multiplier of each material in the YADE deck, and how it was chosen.
+
+    A scene value of ``engine_options.density_scale`` other than 1.0 is used as
+    :meth:`~pyetc.scene.Scene.density_scale` defines it (stiffest material only).
+    At 1.0 (the schema default) the driver scales the stiffest material so that
+    its Rayleigh time equals the shortest Rayleigh time of the other materials in
+    use, at most :data:`AUTO_DENSITY_SCALE_MAX`: the time step is then no longer
+    set by glass alone, and without gravity the static state does not depend on
+    mass (docs/engines-yade.md).  A single-material scene is not scaled: a
+    uniform mass scale only stretches time and saves no steps.
+
+    Returns
+    -------
+    scales : dict
+        material name -> factor (1.0 for all but at most one material).
+    mode : str
+        ``"scene"`` or ``"auto"``.
+    """
+    names = scene.material_names
+    s_scene = float(scene.engine_options.get("density_scale", 1.0))
+    if s_scene != 1.0:
+        return {n: scene.density_scale(n) for n in names}, "scene"
+    scales = {n: 1.0 for n in names}
+    times = _rayleigh_times(scene)
+    if len(times) > 1:
+        stiff = max(times, key=lambda k: scene.materials[k]["shear_modulus"])
+        others = min(t for k, t in times.items() if k != stiff)
+        scales[stiff] = float(min(AUTO_DENSITY_SCALE_MAX, max(1.0, (others / times[stiff]) ** 2)))
+    return scales, "auto"
+
+
+def timestep(scene, scales=None):
+    """Time step of the deck (s): timestep_factor x the shortest scaled Rayleigh time."""
+    if scales is None:
+        scales = density_scales(scene)[0]
+    times = _rayleigh_times(scene)
+    return float(scene.engine_options["timestep_factor"]
+                 * min(t * math.sqrt(scales[k]) for k, t in times.items()))
+
+
+def _wall_material(scene, scales):
+    """[young, poisson, density] of the walls: the stiffest particle material's.
+
+    The walls are fixed kinematic bodies (their mass never enters), frictionless,
+    and as stiff as the stiffest particles: a Hertz sphere-wall contact is then
+    about 1.4 x stiffer than a same-size sphere-sphere one, inside the margin of
+    the time step factor.
+    """
+    stiff = max(scene.materials, key=lambda k: scene.materials[k]["shear_modulus"])
+    rec = scene.materials[stiff]
+    return [float(rec["young"]), float(rec["poisson"]), float(rec["density"]) * scales[stiff]]
+
+
 # ------------------------------------------------------------------- render
-def render(scene, outdir, *, servo=None):
+def render(scene, outdir, *, servo=None, density_scale=None):
     """Write the YADE deck, its particle file and the metadata sidecar into ``outdir``.
 
     Parameters
@@ -214,15 +300,16 @@ def render(scene, outdir, *, servo=None):
     outdir : path
     servo : dict, optional
         Overrides of :data:`DEFAULT_SERVO` (used by the benchmarks).
+    density_scale : float, optional
+        Density factor of the stiffest material, overriding both the scene and
+        the driver's automatic choice (:func:`density_scales`); 1.0 means no
+        scaling.  Used by the benchmarks.
 
     Returns
     -------
     pathlib.Path
         The deck.
     """
-    if scene.boundary != "periodic":
-        raise ConfigError("the YADE driver makes periodic packings only; use engine liggghts "
-                          "for walls", source=scene.source, field="boundary", value=scene.boundary)
     opts = dict(DEFAULT_SERVO)
     unknown = set(servo or {}) - set(opts)
     if unknown:
@@ -234,11 +321,17 @@ def render(scene, outdir, *, servo=None):
     table = np.column_stack([x, 0.5 * d, m.astype(float)])
     np.save(outdir / PARTICLES_IN, table)
     names = scene.material_names
+    scales, scale_mode = density_scales(scene)
+    if density_scale is not None:
+        stiff = max(scene.materials, key=lambda k: scene.materials[k]["shear_modulus"])
+        scales = {n: float(density_scale) if n == stiff else 1.0 for n in scales}
+        scale_mode = "render"
+    dt = timestep(scene, scales)
     mats = []
     for name in names:
         rec = scene.materials[name]
         mats.append([name, float(rec["young"]), float(rec["poisson"]),
-                     float(rec["density"]) * scene.density_scale(name),
+                     float(rec["density"]) * scales[name],
                      math.atan(float(rec["friction"]))])
     ctx = {
         "scene_name": scene.name,
@@ -247,7 +340,7 @@ def render(scene, outdir, *, servo=None):
         "pressure": repr(float(scene.compression["pressure"])),
         "tolerance": repr(float(scene.compression["tolerance"])),
         "unbalanced": repr(float(scene.compression["unbalanced"])),
-        "timestep": repr(float(scene.timestep())),
+        "timestep": repr(dt),
         "max_steps": int(scene.engine_options["max_steps"]),
         "damping": repr(float(opts["damping"])),
         "check_interval": int(opts["check_interval"]),
@@ -256,11 +349,14 @@ def render(scene, outdir, *, servo=None):
         "gain": repr(float(opts["gain"])),
         "integral_gain": repr(float(opts["integral_gain"])),
         "relax_steps": int(opts["relax_steps"]),
+        "release_unbalanced": repr(float(opts["release_unbalanced"])),
+        "verlet_dist": repr(float(opts["verlet_dist"])),
         "particles_file": PARTICLES_IN,
         "output_prefix": OUT_PREFIX,
         "materials_json": json.dumps(mats),
         "boundary": scene.boundary,
         "box": repr([float(v) for v in box]),
+        "wall_material_json": json.dumps(_wall_material(scene, scales)),
     }
     deck = outdir / DECK
     deck.write_text(render_template(ENGINE, "packing.py.j2", ctx))
@@ -270,7 +366,9 @@ def render(scene, outdir, *, servo=None):
         "seed": scene.seed,
         "n_particles": int(d.size),
         "materials": [[name, scene.materials[name]] for name in names],
-        "density_scale": {name: scene.density_scale(name) for name in names},
+        "density_scale": scales,
+        "density_scale_mode": scale_mode,
+        "timestep": dt,
         "servo": opts,
         "strain_hertz": hertz_strain(scene),
     }
@@ -337,6 +435,7 @@ def run(scene, workdir, *, np=1, timeout, log_path):
     info["steps"] = int(res["steps"])
     info["threads"] = threads
     info["engine_wall"] = float(res.get("wall", float("nan")))
+    info["timestep"] = float(res.get("timestep", float("nan")))
     return info
 
 
@@ -399,6 +498,12 @@ def read_output(workdir, *, scene=None):
     workdir = Path(workdir)
     res = _read_result(workdir / RESULT_OUT)
     meta_path = workdir / META
+    meta = {}
+    if meta_path.exists():
+        try:
+            meta = json.loads(meta_path.read_text())
+        except ValueError:
+            meta = {}
     if scene is not None:
         names = scene.material_names
         materials = [(n, scene.materials[n]) for n in names]
@@ -432,8 +537,9 @@ def read_output(workdir, *, scene=None):
     if np.any((mat < 0) | (mat >= len(materials))):
         raise DumpFormatError(f"material index outside 0..{len(materials) - 1}", path=ppath)
     size = np.asarray(res["cell_size"], float)
-    box_lo = np.zeros(3)
-    box_hi = size
+    walls = res.get("boundary", "periodic") == "walls"
+    box_lo = np.asarray(res.get("box_lo", [0.0, 0.0, 0.0]), float)
+    box_hi = box_lo + size
     pos = P[:, 2:5]
     rad = P[:, 5]
     row = {int(b): k for k, b in enumerate(ids)}
@@ -446,7 +552,8 @@ def read_output(workdir, *, scene=None):
     branch = C[:, 5:8]
     # YADE's branch (pos2 + hSize cellDist - pos1) is already the shortest image for
     # touching spheres in a cell wider than two diameters; enforce it anyway
-    branch = branch - size * np.round(branch / size)
+    if not walls:
+        branch = branch - size * np.round(branch / size)
     # keep only touching pairs: YADE keeps interactions alive until the bounds separate
     keep = C[:, 2] > 0
     swap = ci > cj
@@ -456,10 +563,16 @@ def read_output(workdir, *, scene=None):
     contacts = Contacts(ci2[keep], cj2[keep], C[keep, 2], branch[keep], C[keep, 3],
                         np.full(int(keep.sum()), np.nan))
     packing = Packing(positions=pos, radii=rad, material=mat, materials=materials,
-                      box_lo=box_lo, box_hi=box_hi, periodic=np.ones(3, bool),
+                      box_lo=box_lo, box_hi=box_hi, periodic=np.full(3, not walls),
                       contacts=contacts, ids=ids, stress=np.asarray(res["stress"], float),
                       attrs={"yade_version": str(res["yade_version"]),
                              "yade_steps": int(res["steps"]),
                              "yade_unbalanced": float(res.get("unbalanced", float("nan"))),
+                             # the deck's own time step and masses: the driver may scale
+                             # densities beyond the scene's density_scale (density_scales)
+                             "yade_timestep": float(res.get("timestep", float("nan"))),
+                             "yade_density_scale": json.dumps(meta.get("density_scale", {})),
+                             "yade_density_scale_mode": str(meta.get("density_scale_mode",
+                                                                     "unknown")),
                              "contact_radius_definition": "sqrt(R* overlap) (Hertz), not stored"})
     return packing.validate(source=str(ppath))
