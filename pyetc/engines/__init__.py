@@ -131,7 +131,8 @@ def finalize(scene, workdir, output, *, log_path=None, t_start=None):
         "scene_digest": scene.digest(),
         "pyetc_version": __version__,
         "mpi_ranks": int(info.get("mpi_ranks", 1)),
-        "timestep": scene.timestep(),
+        # the step the engine really used (a driver may scale masses further)
+        "timestep": float(info.get("timestep", scene.timestep())),
         "engine_wall_time": float(info.get("wall", np.nan)),
         "steps": int(info.get("steps", -1) or -1),
         "max_overlap_fraction": overlap_fraction(packing),
