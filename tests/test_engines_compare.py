@@ -6,10 +6,14 @@ scene's particle list (same seed, same diameters) but not the packing history:
 LIGGGHTS grows radii into the box and servos the box, YADE compresses the
 cell, with different damping.  A frictional packing remembers its history, so
 the engines are expected to differ by more than the replicate spread of one
-engine.  Tolerances: porosity within 0.03 (absolute) and mean coordination
-within 20 % (relative).  Measured on this machine (docs/engines-*.md): replicate
-spreads of 0.002-0.005 in porosity and 0.1-0.3 in Z at N = 1000, growing as
-1/sqrt(N) at this size; the two engines differed by the amounts printed below.
+engine.  Tolerances: porosity within 0.03 (absolute) and the mechanical
+coordination number within 20 % (relative).  Replicate spreads measured on
+this machine (docs/benchmarks.md) are 0.002-0.006 in porosity and 0.1-0.3 in Z
+at N = 1000-3000, about twice that at N = 300; on 2026-12-12 the engines gave
+porosity 0.336 (LIGGGHTS) and 0.319 (YADE), and mechanical Z 4.44 and 4.63:
+differences of 0.017 and 4 %, so the tolerances leave room for seed-to-seed
+noise while failing on a broken deck (a packing off target by 10 % in density or
+a third of its contacts).
 """
 
 import numpy as np
@@ -55,11 +59,27 @@ def test_each_engine_reaches_the_target(packings, engine):
     assert p.attrs["engine"] == engine and p.attrs["template_hash"]
 
 
+def mechanical_coordination(p):
+    """Mean coordination of the particles that carry load (two or more contacts).
+
+    Here 94 % of the particles are small glass beads, most of them rattling in the
+    pores of the rubber skeleton; the plain mean 2C/N counts how many rattlers each
+    engine left, so the comparison uses the load-bearing particles (the usual
+    mechanical coordination number of granular physics).
+    """
+    c = p.contacts
+    deg = np.bincount(np.concatenate([c.i, c.j]), minlength=p.n_particles)
+    loaded = deg >= 2
+    return float(deg[loaded].mean()), float(loaded.mean())
+
+
 def test_engines_agree(packings):
     (_, a), (_, b) = packings["liggghts"], packings["yade"]
     na, nb = a.porosity(), b.porosity()
-    za, zb = a.coordination(), b.coordination()
-    print(f"porosity liggghts {na:.4f} yade {nb:.4f}; Z liggghts {za:.3f} yade {zb:.3f}")
+    (za, fa), (zb, fb) = mechanical_coordination(a), mechanical_coordination(b)
+    print(f"porosity liggghts {na:.4f} yade {nb:.4f}; Z (load-bearing) liggghts {za:.3f} "
+          f"yade {zb:.3f}; load-bearing share {fa:.2f} / {fb:.2f}; plain 2C/N "
+          f"{a.coordination():.3f} / {b.coordination():.3f}")
     assert abs(na - nb) < 0.03
     assert abs(za - zb) / max(za, zb) < 0.20
     # the same particles went in
