@@ -38,10 +38,13 @@ def _benchmark_seconds(path):
         return float("nan")
 
 
-def _diag_zz(pred, key, axis=2):
+def _pred_mean(pred, key):
+    """Mean of the diagonal of a prediction (its scalar value for isotropic models)."""
     p = pred.get(key) or {}
+    if "mean" in p:
+        return float(p["mean"])
     if "diagonal" in p:
-        return float(p["diagonal"][axis])
+        return float(np.mean(p["diagonal"]))
     if "value" in p:
         return float(p["value"])
     return float("nan")
@@ -105,10 +108,10 @@ def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=
         pr = _load(predict)
         pred, inputs = pr["predictions"], pr["inputs"]
         row["strain"] = float(inputs.get("strain", float("nan")))
-        row["pc_closed_form"] = _diag_zz(pred, "parallel_column")
-        row["pc_contact_list"] = _diag_zz(pred, "contact_list")
-        row["pc_series_parallel"] = _diag_zz(pred, "series_parallel_contact_list")
-        row["pc_stress_hertz"] = _diag_zz(pred, "stress_hertz")
+        row["pc_closed_form"] = _pred_mean(pred, "parallel_column")
+        row["pc_contact_list"] = _pred_mean(pred, "contact_list")
+        row["pc_series_parallel"] = _pred_mean(pred, "series_parallel_contact_list")
+        row["pc_stress_hertz"] = _pred_mean(pred, "stress_hertz")
         for key, val in (pred.get("classic") or {}).items():
             if isinstance(val, (int, float)):
                 row[f"classic_{key}"] = float(val)

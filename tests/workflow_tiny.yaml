@@ -21,7 +21,8 @@ network:
   variants:
     adiabatic: {conductivity: {rubber: 0.0}}
     # solid-phase conduction only (what the parallel-column expression models)
-    solid: {law: bob, fluid_conductivity: 0.0}
+    # on the periodic cell, as the expression assumes (no wall effects); k = tr(k)/3
+    solid: {law: bob, fluid_conductivity: 0.0, boundary: periodic}
 fit: {model: parallel-column, free: [c], target: k_eff_solid}
 convergence:
   case: R1

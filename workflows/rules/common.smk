@@ -44,7 +44,8 @@ def network_args(variant=None):
     if law != "yun-evans":
         params.pop("epsilon", None)
         params = {k: v for k, v in params.items() if not k.startswith("chi")}
-    args = [f"--law {law}", f"--radius {net['radius']}", f"--boundary {net['boundary']}",
+    args = [f"--law {law}", f"--radius {net['radius']}",
+            f"--boundary {var.get('boundary', net['boundary'])}",
             f"--axis {net['axis']}", f"--solver {net['solver']}", f"--rtol {net['rtol']}",
             f"--fluid-conductivity {var.get('fluid_conductivity', net['fluid_conductivity'])}"]
     args += [f"--param {k}={v}" for k, v in params.items()]

@@ -104,6 +104,7 @@ properties:
           additionalProperties: false
           properties:
             law: {enum: [bob, yun-evans, liggghts, electrical]}
+            boundary: {enum: [walls, periodic]}
             conductivity: {type: object, additionalProperties: {type: number, minimum: 0}}
             params: {type: object, additionalProperties: {type: number}}
             fluid_conductivity: {type: number, minimum: 0}
