@@ -342,11 +342,11 @@ def test_single_material_reaches_target(packed_single):
 
 @pytest.mark.engine
 @needs_yade
-def test_same_seed_same_packing(packed_single, tmp_path):
-    # serial runs (-j1) are bitwise reproducible: same seed, same packing
-    s, _, p = packed_single
-    if [c.material for c in s.components if c.volume_fraction > 0] != ["rubber"]:
-        pytest.skip("one repeat suffices; rubber only is the cheapest")
+def test_same_seed_same_packing(tmp_path):
+    # serial runs (-j1) are bitwise reproducible: same seed, same packing; rubber only
+    # is the cheapest scene to run twice
+    s = single_scene("rubber")
+    p = pack(s, tmp_path / "a.h5")
     q = pack(s, tmp_path / "b.h5")
     np.testing.assert_array_equal(p.positions, q.positions)
     np.testing.assert_array_equal(p.stress, q.stress)
