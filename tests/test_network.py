@@ -281,3 +281,19 @@ def test_real_dem_packing_network_below_affine(engine):
     w = solve_walls(p, net, axis="z")
     assert w.flux_balance < 1e-8
     assert w.k_eff == pytest.approx(K[2, 2], rel=0.35)
+
+
+def test_dense_monodisperse_dem_packing_close_to_affine():
+    from pathlib import Path
+
+    from pyetc.analytic.parallel_column import contact_list_etc
+    from pyetc.packing import read_packing
+
+    p = read_packing(Path(__file__).parent / "data" / "packings" / "mono-glass-liggghts.h5")
+    K = solve_periodic(p, build_network(p, "bob", radius="hertz")).tensor
+    ratio = np.diag(K) / np.diag(contact_list_etc(p, radius="hertz")["tensor"])
+    # physics spec: network <= affine, about 0.97-0.99 of it for a dense packing; this
+    # frictional packing (Z = 3.8 with rattlers, 10 kPa) is less affine: 0.947 on all axes
+    assert np.all(ratio <= 1.0)
+    assert np.all(ratio > 0.92)
+    assert np.ptp(ratio) < 0.01  # isotropic
