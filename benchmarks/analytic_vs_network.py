@@ -37,6 +37,25 @@ from benchmarks._common import machine, replace_section  # noqa: E402
 
 SECTION = "Parallel-column expression against the network"
 
+#: what the table of 2026-12-12 showed (kept with the table when it is rewritten)
+SUMMARY = """What it shows (both engines agree to a few percent on every row):
+
+- The contact-list (affine) form, evaluated on the packing's own contacts, is the most
+  accurate prediction: +5.6 % for monodisperse glass, +10-12 % for the mixtures at
+  R_D <= 1, +36 % at R_D 4, always above the network (it is an upper bound).  The
+  monodisperse network is 0.947 of it on every axis (the physics spec expected 0.97-0.99
+  for dense packings; these frictional packings at 10 kPa have Z about 4 with rattlers).
+- The closed form from measured phi, Z_ab and the strain estimated from the mean overlap
+  is +11-12 % for monodisperse glass but +74-110 % for glass/rubber at R_D <= 1: the
+  affine assumption (one strain shared by glass and rubber contacts) fails for a
+  soft/stiff mixture, as docs/parallel-column.md section 11 predicts; the soft rubber
+  overlaps set the strain and the stiff glass contacts are credited with it.
+- The stress-controlled Hertz variant (uniform mean force) stays within +14-43 %.
+- The series-parallel estimate is 7-32 % below the network; it is no rigorous bound.
+- Cost: the closed form takes 0.1-0.5 ms with analytic size distributions (1-2 ms with
+  the packing's measured radii), the contact-list form about 0.5 ms, the network 8-16 ms
+  for 800-1500 particles, and the DEM packing 20-300 s."""
+
 GLASS = {"uniform": [2.12e-4, 3.0e-4]}
 CASES = {
     # name: (rubber diameter or None for glass only, F, particles)
@@ -165,7 +184,7 @@ def main():
              "evaluation (the expression and the contact-list form over the packing; the "
              "network includes assembly and solve).", "",
              "| case | engine | N | phi | Z | strain | network (W/m K) | closed form | contact list (affine) | stress-Hertz | series-parallel | closed form, uniform sizes | t network (ms) | t closed form (us) | t closed form, uniform (us) | t contact list (ms) | t DEM (s) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "failed" in r:
             lines.append(f"| {r['case']} | {r['engine']} | packing failed: {r['failed'][:80]} |" + " |" * 15)
@@ -177,6 +196,7 @@ def main():
             f"{err(r['series_parallel'], r['network'])} | {err(r['closed_uniform'], r['network'])} | "
             f"{1e3 * r['t_network']:.1f} | {1e6 * r['t_closed']:.0f} | {1e6 * r['t_closed_uniform']:.0f} | "
             f"{1e3 * r['t_contact_list']:.1f} | {r['t_dem']:.0f} |")
+    lines += ["", SUMMARY]
     text = "\n".join(lines)
     print(text)
     if not args.no_write:
