@@ -137,6 +137,14 @@ def reduced_system(n, i, j, H, free, fixed_values):
     return A, b.reshape((nf,) + fv.shape[1:]), index
 
 
+def _nothing_conducts(res, temps, note):
+    """The result of a network with no conducting path: k_eff = 0 with a note, never NaN."""
+    res.note = note
+    res.k_eff = res.k_planes = 0.0
+    res.temperatures = temps
+    return res
+
+
 def _components(n, i, j):
     adj = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n)).tocsr()
     return connected_components(adj, directed=False)
@@ -223,10 +231,8 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     temps = np.full(n, np.nan)
     res.times["prune"] = time.perf_counter() - t0
     if not keep.any():
-        res.note = "no spanning cluster: no conducting path joins the two boundaries; k_eff = 0"
-        res.k_planes = 0.0
-        res.temperatures = temps
-        return res
+        return _nothing_conducts(res, temps, "no spanning cluster: no conducting path joins "
+                                 "the two boundaries; k_eff = 0")
     ek = keep[i] & keep[j]
     i, j, H, l = i[ek], j[ek], H[ek], l[ek]
     res.n_edges = int(i.size)
@@ -399,10 +405,7 @@ def solve_periodic(packing, net, *, method="auto", rtol=1e-10):
     res.times["prune"] = time.perf_counter() - t0
     temps = np.full((n, 3), np.nan)
     if not keep.any():
-        res.note = "no cluster wraps around the periodic cell; k_eff = 0"
-        res.k_planes = 0.0
-        res.temperatures = temps
-        return res
+        return _nothing_conducts(res, temps, "no cluster wraps around the periodic cell; k_eff = 0")
     ek = keep[i] & keep[j]
     i, j, H, l = i[ek], j[ek], H[ek], l[ek]
     res.n_edges = int(i.size)

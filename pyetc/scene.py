@@ -261,13 +261,13 @@ class Scene:
     def d_max(self):
         return max(c.diameter.d_max for c in self.components if c.volume_fraction > 0)
 
-    def rayleigh_timestep(self):
-        """Smallest Rayleigh time step over the materials in use (s), physics.md section 6.
+    def rayleigh_times(self, scales=None):
+        """Rayleigh time (s) of each material in use at its smallest radius, physics.md section 6.
 
-        t_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766), with the smallest radius
-        of each material; density scaling is applied to the stiffest material.
+        t_R = pi r sqrt(rho s / G) / (0.1631 nu + 0.8766), ``s`` the density scale of
+        the material (``scales`` maps names to factors; default: none).
         """
-        out = []
+        out = {}
         for comp in self.components:
             if comp.volume_fraction <= 0:
                 continue
@@ -275,10 +275,16 @@ class Scene:
             d = comp.diameter
             rmin = 0.5 * (d.params[0] if d.kind != "lognormal"
                           else d.params[0] * math.exp(-d.params[2] * d.params[1]))
-            rho = m["density"] * self.density_scale(comp.material)
-            out.append(math.pi * rmin * math.sqrt(rho / m["shear_modulus"])
-                       / (0.1631 * m["poisson"] + 0.8766))
-        return min(out)
+            rho = m["density"] * (scales or {}).get(comp.material, 1.0)
+            t = (math.pi * rmin * math.sqrt(rho / m["shear_modulus"])
+                 / (0.1631 * m["poisson"] + 0.8766))
+            out[comp.material] = min(t, out.get(comp.material, math.inf))
+        return out
+
+    def rayleigh_timestep(self):
+        """Smallest Rayleigh time over the materials in use (s), with the scene's density scaling."""
+        scales = {n: self.density_scale(n) for n in self.materials}
+        return min(self.rayleigh_times(scales).values())
 
     def density_scale(self, material):
         """Density multiplier for ``material`` (the stiffest material only)."""

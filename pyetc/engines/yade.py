@@ -217,23 +217,8 @@ def hertz_strain(scene):
 
 # ------------------------------------------------------- mass and time step
 def _rayleigh_times(scene):
-    """Unscaled Rayleigh time (s) of each material in use, with its smallest radius.
-
-    Same formula as :meth:`pyetc.scene.Scene.rayleigh_timestep`:
-    t_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766).
-    """
-    out = {}
-    for comp in scene.components:
-        if comp.volume_fraction <= 0:
-            continue
-        m = scene.materials[comp.material]
-        d = comp.diameter
-        rmin = 0.5 * (d.params[0] if d.kind != "lognormal"
-                      else d.params[0] * math.exp(-d.params[2] * d.params[1]))
-        t = (math.pi * rmin * math.sqrt(m["density"] / m["shear_modulus"])
-             / (0.1631 * m["poisson"] + 0.8766))
-        out[comp.material] = min(t, out.get(comp.material, math.inf))
-    return out
+    """Unscaled Rayleigh time (s) of each material in use (:meth:`Scene.rayleigh_times`)."""
+    return scene.rayleigh_times()
 
 
 def density_scales(scene):
