@@ -139,3 +139,14 @@ def test_tiny_sweep_end_to_end(tmp_path):
     r = snakemake("-n", "--configfile", str(fixed))
     assert r.returncode == 0
     assert "Nothing to be done" in r.stdout + r.stderr
+
+
+@pytest.mark.parametrize("profile", ["local", "slurm"])
+def test_profiles_parse_and_plan(profile, tmp_path):
+    # the SLURM executor plugin is installed by `make setup`; a dry run plans the jobs
+    # with the profile's resources without a cluster
+    r = snakemake("-n", "--profile", str(ROOT / "workflows/profiles" / profile),
+                  "--configfile", str(ROOT / "workflows/config/demo.yaml"),
+                  "--config", f"out={tmp_path}")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert job_counts(r.stdout + r.stderr).get("dem", 0) > 0
