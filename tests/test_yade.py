@@ -315,16 +315,22 @@ def test_pack_reaches_target(packed):
     assert p.attrs["yade_timestep"] == pytest.approx(Y.timestep(s), rel=1e-12)
 
 
-@pytest.mark.engine
-@needs_yade
-def test_pack_contacts_match_geometry(packed):
-    _, _, p = packed
+def _assert_contacts_match_geometry(p):
+    """The engine's contact list equals the one recomputed from positions and radii."""
     g = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)
-    assert len(g) == len(p.contacts) > 0
+    assert len(g) == len(p.contacts)
     o = np.lexsort((p.contacts.j, p.contacts.i))
     np.testing.assert_array_equal(p.contacts.i[o], g.i)
     np.testing.assert_array_equal(p.contacts.j[o], g.j)
     np.testing.assert_allclose(p.contacts.overlap[o], g.overlap, rtol=1e-6, atol=1e-13)
+
+
+@pytest.mark.engine
+@needs_yade
+def test_pack_contacts_match_geometry(packed):
+    _, _, p = packed
+    assert len(p.contacts) > 0
+    _assert_contacts_match_geometry(p)
 
 
 @pytest.mark.engine
@@ -365,11 +371,7 @@ def test_walls_reach_target(tmp_path):
     slack = overlap_fraction(p) * p.radii.max() + 1e-12
     assert np.all(p.positions - p.radii[:, None] >= p.box_lo - slack)
     assert np.all(p.positions + p.radii[:, None] <= p.box_hi + slack)
-    g = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)
-    o = np.lexsort((p.contacts.j, p.contacts.i))
-    np.testing.assert_array_equal(p.contacts.i[o], g.i)
-    np.testing.assert_array_equal(p.contacts.j[o], g.j)
-    np.testing.assert_allclose(p.contacts.overlap[o], g.overlap, rtol=1e-6, atol=1e-13)
+    _assert_contacts_match_geometry(p)
 
 
 @pytest.mark.engine
