@@ -40,6 +40,16 @@ DENSE_SOLID_FRACTION = 0.62
 #: network builder verify for the law in use.
 MIN_BOX_DIAMETERS = 2.2
 
+#: Safety factor of the engines' *protocol clock* (Lee et al.'s factor on the Rayleigh
+#: time).  Servo rates, damping and check intervals of both decks are fixed per
+#: protocol step; ``engine_options.timestep_factor`` only sets the integration step,
+#: so changing it keeps the physical compression protocol (docs/scene.md).
+PROTOCOL_TIMESTEP_FACTOR = 0.17
+
+#: phi Z of a packing near jamming (0.62 x 6): the mean contact force on a sphere of
+#: radius r at pressure p is 4 pi r^2 p / (phi Z) (physics.md section 4.7).
+PHI_Z = 3.7
+
 
 def _schema():
     with resources.files("pyetc").joinpath("schemas/scene.schema.json").open() as fh:
@@ -292,8 +302,67 @@ class Scene:
         stiff = max(self.materials, key=lambda k: self.materials[k]["shear_modulus"])
         return s if material == stiff else 1.0
 
+    def contact_periods(self, scales=None):
+        """Hertz contact period (s) of each pair of materials in use at the target pressure.
+
+        For the smallest sphere of each material (radius r_a, r_b) the contact
+        carries the mean force f = 4 pi min(r_a, r_b)^2 p / (phi Z) (a sphere at the
+        mean stress shares p r^2 among its contacts; a large sphere has
+        (r_large / r_small)^2 times more small neighbours, so each of them again
+        carries about p r_small^2); its overlap is
+        delta = (3 f / (4 E* sqrt(R*)))^(2/3), its tangent stiffness
+        k = 2 E* sqrt(R* delta), and its period T = 2 pi sqrt(m* / k) with the
+        reduced mass m* of the two spheres (densities x ``scales``).  This is the
+        time scale the integrator has to resolve at the end state, the stiffest and
+        lightest contact of the scene (docs/scene.md, "Time step").
+
+        Returns
+        -------
+        dict
+            (material_a, material_b) -> period (s), a <= b in scene order.
+        """
+        p = float(self.compression["pressure"])
+        smallest = {}
+        for comp in self.components:
+            if comp.volume_fraction <= 0:
+                continue
+            d = comp.diameter
+            rmin = 0.5 * (d.params[0] if d.kind != "lognormal"
+                          else d.params[0] * math.exp(-d.params[2] * d.params[1]))
+            smallest[comp.material] = min(rmin, smallest.get(comp.material, math.inf))
+        names = [n for n in self.material_names if n in smallest]
+        out = {}
+        for ia, a in enumerate(names):
+            for b in names[ia:]:
+                ma, mb = self.materials[a], self.materials[b]
+                ra, rb = smallest[a], smallest[b]
+                estar = 1.0 / ((1.0 - ma["poisson"] ** 2) / ma["young"]
+                               + (1.0 - mb["poisson"] ** 2) / mb["young"])
+                rstar = ra * rb / (ra + rb)
+                f = 4.0 * math.pi * min(ra, rb) ** 2 * p / PHI_Z
+                delta = (3.0 * f / (4.0 * estar * math.sqrt(rstar))) ** (2.0 / 3.0)
+                k = 2.0 * estar * math.sqrt(rstar * delta)
+                mass = [m["density"] * (scales or {}).get(n, 1.0) * 4.0 / 3.0 * math.pi * r ** 3
+                        for m, n, r in ((ma, a, ra), (mb, b, rb))]
+                mstar = mass[0] * mass[1] / (mass[0] + mass[1])
+                out[(a, b)] = 2.0 * math.pi * math.sqrt(mstar / k)
+        return out
+
+    def contact_timestep(self, scales=None):
+        """Shortest contact period over ``engine_options.steps_per_contact`` (s)."""
+        return (min(self.contact_periods(scales).values())
+                / float(self.engine_options["steps_per_contact"]))
+
     def timestep(self):
-        return self.engine_options["timestep_factor"] * self.rayleigh_timestep()
+        """Integration step (s), docs/scene.md "Time step".
+
+        The smaller of ``timestep_factor`` x the Rayleigh time and the shortest Hertz
+        contact period at the target pressure over ``steps_per_contact``, both with
+        the scene's density scaling.
+        """
+        scales = {n: self.density_scale(n) for n in self.materials}
+        return min(self.engine_options["timestep_factor"] * self.rayleigh_timestep(),
+                   self.contact_timestep(scales))
 
     def summary(self):
         """Scalars stored with every packing made from this scene."""

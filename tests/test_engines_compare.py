@@ -9,11 +9,13 @@ the engines are expected to differ by more than the replicate spread of one
 engine.  Tolerances: porosity within 0.03 (absolute) and the mechanical
 coordination number within 20 % (relative).  Replicate spreads measured on
 this machine (docs/benchmarks.md) are 0.002-0.006 in porosity and 0.1-0.3 in Z
-at N = 1000-3000, about twice that at N = 300; on 2026-12-12 the engines gave
-porosity 0.336 (LIGGGHTS) and 0.319 (YADE), and mechanical Z 4.44 and 4.63:
-differences of 0.017 and 4 %, so the tolerances leave room for seed-to-seed
-noise while failing on a broken deck (a packing off target by 10 % in density or
-a third of its contacts).
+at N = 1000-3000, about twice that at N = 300.  On 2026-12-12 the engines gave
+porosity 0.336 (LIGGGHTS) and 0.319 (YADE), and mechanical Z 4.44 and 4.63, with
+the time step of 0.17 t_R; with the current step (0.425 t_R of glass for LIGGGHTS,
+and for YADE whose R_D 4 glass scale is capped) 0.314 and 0.342, Z 4.37 and 4.63:
+differences of 0.017-0.027 and 4-6 %.  The tolerances fail a broken deck (a
+packing off target by 10 % in density or a third of its contacts); at 300
+particles the engine-to-engine difference is close to the porosity tolerance.
 """
 
 import numpy as np

@@ -15,6 +15,7 @@ import math
 import os
 
 import numpy as np
+import yaml
 import pytest
 
 import importlib.util
@@ -240,7 +241,17 @@ def test_dem_packing_is_the_committed_scene(dem_packing):
     scene = load_scene(DEM_PACKING.replace(".h5", ".yaml"))
     # provenance: the engine ran this scene, and reached its target state
     assert p.attrs["engine"] == "liggghts" and p.attrs["seed"] == 7
-    assert p.attrs["scene_digest"] == scene.digest()
+    # the scene stored in the packing is the committed one; keys the schema gained
+    # since (engine_options.steps_per_contact) are pinned in the YAML to the values
+    # that give the run's time step
+    stored = yaml.safe_load(p.attrs["scene"])
+    now = scene.as_dict()
+    for key, value in stored.items():
+        if key == "engine_options":
+            assert {k: now[key][k] for k in value} == value
+        else:
+            assert now[key] == value, key
+    assert scene.timestep() == pytest.approx(float(p.attrs["timestep"]), rel=1e-12)
     np.testing.assert_allclose(np.diag(p.stress), 4.0e4, rtol=0.02)
     assert np.all(p.periodic) and p.n_particles == 40 and np.unique(p.material).size == 1
     # contacts large enough for a voxel grid, small enough for the engine check

@@ -332,7 +332,67 @@ def test_servo_gain_is_capped_by_the_hertz_strain(tmp_path):
     kjam = float(next(ln.split()[3] for ln in deck.splitlines()
                       if ln.startswith("variable kjam ")))
     o = drv.DEFAULT_OPTIONS
-    assert kjam * s.timestep() * o["deform_every"] == pytest.approx(o["cap_share"] * eps, rel=1e-9)
+    every = json.loads((tmp_path / drv.META).read_text())["deform_every_steps"]
+    assert kjam * s.timestep() * every == pytest.approx(o["cap_share"] * eps, rel=1e-9)
+
+
+def test_default_step_is_a_whole_multiple_of_the_protocol_step(tmp_path):
+    """The default 0.425 t_R is 2.5 protocol steps: the servo acts every 2 integration
+    steps, exactly the 5 protocol steps of the reference deck, and chunks are 400
+    steps, so the physical protocol is the same to the last step."""
+    s = study_scene("R4", 0.6, 1000)
+    drv.render(s, tmp_path)
+    meta = json.loads((tmp_path / drv.META).read_text())
+    assert meta["timestep"] == pytest.approx(2.5 * meta["reference_timestep"], rel=1e-12)
+    assert (meta["deform_every_steps"], meta["chunk_steps"], meta["relax_steps"]) == (2, 400, 800)
+
+
+def _deck_variables(deck):
+    out = {}
+    for ln in deck.splitlines():
+        parts = ln.split()
+        if len(parts) == 4 and parts[0] == "variable" and parts[2] == "equal":
+            try:
+                out[parts[1]] = float(parts[3])
+            except ValueError:
+                pass
+    return out
+
+
+@pytest.mark.parametrize("factor", [0.17, 0.35, 0.5, 0.7])
+def test_time_step_factor_keeps_the_physical_protocol(tmp_path, factor):
+    """timestep_factor changes the integration step only: servo gains and the damping
+    coefficients are the same rates in 1/s; the servo period, chunks and relaxation
+    rounds cover the same physical time to within one integration step (servo) or one
+    servo period (chunks), and one servo update strains the box by at most cap_share
+    Hertz strains."""
+    # steps_per_contact 10: the Rayleigh factor alone sets the step here
+    ref = study_scene("R4", 0.6, 1000, timestep_factor=0.17, steps_per_contact=10)
+    s = study_scene("R4", 0.6, 1000, timestep_factor=factor, steps_per_contact=10)
+    dref = drv.render(ref, tmp_path / "ref").read_text()
+    d = drv.render(s, tmp_path / "s").read_text()
+    assert drv.reference_timestep(s) == pytest.approx(drv.reference_timestep(ref), rel=1e-12)
+    assert s.timestep() == pytest.approx(ref.timestep() * factor / 0.17, rel=1e-12)
+    vref, v = _deck_variables(dref), _deck_variables(d)
+    for name in ("k", "kmax", "kmin"):
+        assert v[name] == pytest.approx(vref[name], rel=1e-12), name
+    damp = [ln for ln in d.splitlines() if ln.startswith("fix damp all viscous")]
+    assert damp == [ln for ln in dref.splitlines() if ln.startswith("fix damp all viscous")]
+    meta = json.loads((tmp_path / "s" / drv.META).read_text())
+    every = meta["deform_every_steps"]
+    dt0 = drv.reference_timestep(s)
+    assert abs(every * s.timestep() - drv.DEFAULT_OPTIONS["deform_every"] * dt0) \
+        <= 0.5 * s.timestep() * (1 + 1e-12)
+    eps = drv.hertz_strain(s)
+    assert v["kjam"] * every * s.timestep() == pytest.approx(
+        drv.DEFAULT_OPTIONS["cap_share"] * eps, rel=1e-12)
+    chunk_time = meta["chunk_steps"] * s.timestep()
+    ref_time = drv.DEFAULT_OPTIONS["chunk"] * ref.timestep()
+    assert abs(chunk_time - ref_time) <= 0.5 * every * s.timestep() * (1 + 1e-12)
+    assert meta["chunk_steps"] % every == 0
+    assert meta["relax_steps"] == meta["chunk_steps"] * (
+        drv.DEFAULT_OPTIONS["relax_steps"] // drv.DEFAULT_OPTIONS["chunk"])
+    assert f"run {meta['chunk_steps']} post no" in d
 
 
 # ------------------------------------------------------------------ walls
@@ -545,3 +605,25 @@ def test_missing_state_file_is_dump_format_error(recorded):
     with pytest.raises(DumpFormatError, match="box") as info:
         drv.read_output(recorded)
     assert drv.STATE in str(info.value)
+
+
+def test_overlap_limit_accepts_soft_indentation_and_refuses_crushing(recorded):
+    """check_packing: 5.6 % of the bead radius (a glass bead in R_D 4 rubber, measured)
+    passes, an overlap above MAX_OVERLAP_FRACTION is a failed packing."""
+    from pyetc.engines import check_packing
+
+    p = drv.read_output(recorded)
+    scene = small_scene()
+    raw = scene.as_dict()
+    raw["compression"]["pressure"] = float(np.mean(np.diag(p.stress)))
+    raw["compression"]["tolerance"] = 0.05
+    scene = scene_from_dict(raw)
+    check_packing(p, scene)
+    c = p.contacts
+    k = int(np.argmax(c.overlap))
+    rmin = min(p.radii[c.i[k]], p.radii[c.j[k]])
+    c.overlap[k] = 0.056 * rmin
+    check_packing(p, scene)
+    c.overlap[k] = 1.2 * MAX_OVERLAP_FRACTION * rmin
+    with pytest.raises(NoEquilibriumError, match="largest overlap"):
+        check_packing(p, scene)

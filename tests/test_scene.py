@@ -42,7 +42,8 @@ def test_example_scene_and_derived_quantities(tmp_path):
     v = np.pi / 6 * d ** 3
     assert v[m == 0].sum() / v.sum() == pytest.approx(0.4, abs=0.03)
     assert s.compression["unbalanced"] > 0  # default filled
-    assert s.engine_options["timestep_factor"] == 0.17
+    assert s.engine_options["timestep_factor"] == 0.425
+    assert s.engine_options["steps_per_contact"] == 32
     # the time step is set by the small, stiff glass beads
     assert s.rayleigh_timestep() == pytest.approx(
         np.pi * 1.06e-4 * np.sqrt(2510 / 2.9e10) / (0.1631 * 0.31 + 0.8766), rel=1e-12)
@@ -50,6 +51,45 @@ def test_example_scene_and_derived_quantities(tmp_path):
     path = tmp_path / "s.yaml"
     path.write_text(yaml.safe_dump(scene()).replace("10000.0", "1.0e4"))
     assert load_scene(path).compression["pressure"] == 1.0e4
+
+
+def _hertz_period(young, poisson, rho, r, p):
+    """Two equal spheres, mean contact force 4 pi r^2 p / 3.7 (written out by hand)."""
+    estar = young / (2 * (1 - poisson ** 2))
+    rstar = r / 2
+    f = 4 * np.pi * r ** 2 * p / 3.7
+    delta = (3 * f / (4 * estar * np.sqrt(rstar))) ** (2 / 3)
+    k = 2 * estar * np.sqrt(rstar * delta)
+    mstar = rho * 4 / 3 * np.pi * r ** 3 / 2
+    return 2 * np.pi * np.sqrt(mstar / k)
+
+
+def test_contact_period_and_time_step():
+    """The step is min(timestep_factor t_R, shortest contact period / steps_per_contact)."""
+    s = scene_from_dict(scene())
+    g = s.materials["glass"]
+    per = s.contact_periods()
+    assert set(per) == {("glass", "glass"), ("glass", "rubber"), ("rubber", "rubber")}
+    t_gg = _hertz_period(g["young"], g["poisson"], g["density"], 1.06e-4, 1.0e4)
+    assert per[("glass", "glass")] == pytest.approx(t_gg, rel=1e-12)
+    # glass at 10 kPa: about 19 Rayleigh times, so 0.425 t_R gives 45 steps per period
+    assert 15 < t_gg / s.rayleigh_timestep() < 25
+    assert s.timestep() == pytest.approx(0.425 * s.rayleigh_timestep(), rel=1e-12)
+    # Hertz: k ~ f^(1/3) ~ p^(1/3), so T ~ p^(-1/6); and T ~ sqrt(mass)
+    hi = scene_from_dict(scene(compression={"pressure": 6.4e5}))
+    assert hi.contact_periods()[("glass", "glass")] == pytest.approx(t_gg / 2, rel=1e-12)
+    heavy = s.contact_periods({"glass": 4.0})
+    assert heavy[("glass", "glass")] == pytest.approx(2 * t_gg, rel=1e-12)
+    # rubber alone: its contacts are strained 80x more than glass's, about 6 t_R, and
+    # the contact bound sets the step
+    raw = scene()
+    raw["components"] = [{"material": "rubber", "volume_fraction": 1.0,
+                          "diameter": {"value": 1.0e-3}}]
+    rub = scene_from_dict(raw)
+    t_rr = rub.contact_periods()[("rubber", "rubber")]
+    assert 4 < t_rr / rub.rayleigh_timestep() < 8
+    assert rub.timestep() == pytest.approx(t_rr / 32, rel=1e-12)
+    assert rub.timestep() < 0.425 * rub.rayleigh_timestep()
 
 
 def test_same_seed_same_particles():

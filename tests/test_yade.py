@@ -83,9 +83,13 @@ def test_auto_density_scale_equalises_rayleigh_times():
     tg, tr = _rayleigh(s, "glass", 1.06e-4), _rayleigh(s, "rubber", 1.06e-4)
     assert scales["glass"] == pytest.approx((tr / tg) ** 2, rel=1e-12)
     assert 100 < scales["glass"] < Y.AUTO_DENSITY_SCALE_MAX
-    # both species now have the same Rayleigh time, 2.7 x...23 x the unscaled glass step
-    assert Y.timestep(s) == pytest.approx(0.17 * tr, rel=1e-12)
-    assert Y.timestep(s) == pytest.approx(s.timestep() * np.sqrt(scales["glass"]), rel=1e-12)
+    # both species now have the same Rayleigh time, 23 x the unscaled glass one; the
+    # soft rubber contacts then set the step (about 5.7 t_R per period, 32 steps)
+    assert Y.protocol_timestep(s) == pytest.approx(0.17 * tr, rel=1e-12)
+    t_rr = s.contact_periods(scales)[("rubber", "rubber")]
+    assert min(s.contact_periods(scales).values()) == t_rr
+    assert Y.timestep(s) == pytest.approx(t_rr / 32, rel=1e-12)
+    assert Y.timestep(s) < 0.425 * tr
 
 
 def test_density_scale_from_scene_and_single_material():
@@ -141,6 +145,35 @@ def test_render_writes_deck_particles_and_meta(tmp_path):
     assert [n for n, _ in meta["materials"]] == s.material_names
     # glass density scaled in the deck, rubber untouched
     assert "251000.0" in text and "1050.0" in text
+
+
+def _deck_constant(text, name):
+    line = next(ln for ln in text.splitlines() if ln.startswith(name + " = "))
+    return float(line.split("=", 1)[1].split("#")[0])
+
+
+@pytest.mark.parametrize("factor", [0.17, 0.5, 0.7])
+def test_time_step_factor_keeps_the_physical_protocol(tmp_path, factor):
+    """timestep_factor changes the integration step only: the servo interval, the
+    gas-phase strain rate and the relaxation cover the same physical time."""
+    # steps_per_contact 10: the Rayleigh factor alone sets the step here
+    ref = small_scene(timestep_factor=0.17, steps_per_contact=10)
+    s = small_scene(timestep_factor=factor, steps_per_contact=10)
+    tref = Y.render(ref, tmp_path / "ref").read_text()
+    t = Y.render(s, tmp_path / "s").read_text()
+    dt_ref, dt = _deck_constant(tref, "DT"), _deck_constant(t, "DT")
+    assert dt == pytest.approx(dt_ref * factor / 0.17, rel=1e-12)
+    o = Y.DEFAULT_SERVO
+    assert _deck_constant(tref, "CHECK") == o["check_interval"]
+    assert _deck_constant(tref, "RELAX_STEPS") == o["relax_steps"]
+    for name in ("CHECK", "RELAX_STEPS"):
+        # same physical interval to within half a step
+        assert abs(_deck_constant(t, name) * dt - _deck_constant(tref, name) * dt_ref) \
+            <= 0.5 * dt * (1 + 1e-12), name
+    # strain rate per second is the same
+    assert _deck_constant(t, "RATE_GAS") / dt == pytest.approx(o["rate_gas"] / dt_ref, rel=1e-12)
+    for name in ("GAIN", "KI", "DAMPING", "STRAIN_HERTZ"):
+        assert _deck_constant(t, name) == _deck_constant(tref, name), name
 
 
 def walls_scene():

@@ -41,9 +41,12 @@ log = logging.getLogger("pyetc.engines")
 ENGINES = ("liggghts", "yade")
 
 #: Largest overlap accepted in a finished packing, as a fraction of the smaller radius.
-#: At 10 kPa Hertz overlaps of glass are ~1e-4 r and of rubber ~1e-2 r; 5 % means the
-#: packing is badly over-compressed or exploded.
-MAX_OVERLAP_FRACTION = 0.05
+#: At 10 kPa Hertz overlaps of glass are ~1e-4 r and of rubber ~1e-2 r, but a small
+#: glass bead pressed into large soft rubber spheres indents them by more: 5.6 % of the
+#: bead radius at the most loaded contact of R_D 4, F 0.2, N 3000 (mean force ~3 %,
+#: docs/engines-liggghts.md).  10 % means the packing is badly over-compressed or
+#: exploded.
+MAX_OVERLAP_FRACTION = 0.10
 
 
 def driver(name):

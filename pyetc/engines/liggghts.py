@@ -35,6 +35,7 @@ from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostPart
                       NoEquilibriumError, PyetcFileError, SceneError)
 from ..packing import Contacts, Packing
 from ..render import render_template
+from ..scene import PROTOCOL_TIMESTEP_FACTOR
 from .runner import run_engine, which
 
 ENGINE = "liggghts"
@@ -54,13 +55,15 @@ CONTACT_COLUMNS = ("id1", "id2", "periodic", "fx", "fy", "fz", "fnx", "fny", "fn
 PARTICLE_COLUMNS = ("id", "type", "x", "y", "z", "radius")
 
 #: Deck settings that are not part of the scene schema.  Gains and damping rates
-#: are given per *reference* time step dt0 = the scene's time step without density
-#: scaling, so a run with density scaling follows the same physical protocol (same
-#: servo rates, same damping) with a longer step; see docs/engines-liggghts.md.
+#: are given per protocol step dt0 (:func:`reference_timestep`; the scene's
+#: PROTOCOL_TIMESTEP_FACTOR x the unscaled Rayleigh time), so a longer integration
+#: step (``timestep_factor``) or density scaling runs the same physical protocol in
+#: fewer steps; ``chunk`` and ``relax_steps`` count protocol steps and are converted
+#: to integration steps (docs/engines-liggghts.md, "Time step and protocol clock").
 DEFAULT_OPTIONS = {
-    # fix deform (and the pressure it reads) acts every this many steps; LIGGGHTS
-    # re-parses the servo formulas at each evaluation, which cost 3x the pair forces
-    # when done every step
+    # fix deform (and the pressure it reads) acts every this many protocol steps
+    # (at least every integration step); LIGGGHTS re-parses the servo formulas at each
+    # evaluation, which cost 3x the pair forces when done every step
     "deform_every": 5,
     # servo gain k (strain per step per unit relative pressure error): start and
     # upper bound, lower bound, growth factor when the error shrinks too slowly
@@ -72,7 +75,8 @@ DEFAULT_OPTIONS = {
     "slow_factor": 0.7,
     # servo stops when every axis is within this share of the scene tolerance
     "servo_tolerance_share": 0.5,
-    # steps between servo checks and length of one relaxation round
+    # protocol steps between servo checks and of one relaxation round (converted to
+    # integration steps, multiples of deform_every)
     "chunk": 1000,
     "relax_steps": 2000,
     # relax rounds in a row (while |P/P_t - 1| < 3 tolerances) before the servo resumes
@@ -138,7 +142,7 @@ def version():
     """LIGGGHTS version string, e.g. ``'LIGGGHTS-PUBLIC 3.8.0'``."""
     exe = which(EXECUTABLE)
     try:
-        out = subprocess.run([exe, "-h"], capture_output=True, text=True, timeout=30,
+        out = subprocess.run([exe, "-log", "none", "-h"], capture_output=True, text=True, timeout=30,
                              stdin=subprocess.DEVNULL).stdout
     except (OSError, subprocess.TimeoutExpired) as exc:
         raise EngineError(f"cannot run '{exe} -h' ({exc})", engine=ENGINE) from None
@@ -207,12 +211,25 @@ def initial_cloud(scene, solid_fraction=None, *, max_trials=20000):
 
 
 def reference_timestep(scene):
-    """The scene's time step without density scaling (s): the unit of servo and damping rates."""
+    """The protocol clock dt0 (s): the unit of servo gains, damping rates and chunks.
+
+    PROTOCOL_TIMESTEP_FACTOR x the shortest Rayleigh time of the unscaled materials,
+    whatever the scene's time step settings and ``density_scale``: they change the
+    integration step only, not the physical compression protocol.
+    """
     import copy
 
     ref = copy.copy(scene)
     ref.engine_options = {**scene.engine_options, "density_scale": 1.0}
-    return ref.timestep()
+    return PROTOCOL_TIMESTEP_FACTOR * ref.rayleigh_timestep()
+
+
+def integration_steps(protocol_steps, dt0, dt, multiple):
+    """Integration steps of length ``dt`` closest to ``protocol_steps`` of length ``dt0``.
+
+    Rounded to a positive multiple of ``multiple`` (the servo period).
+    """
+    return int(multiple) * max(1, int(round(protocol_steps * dt0 / (dt * multiple))))
 
 
 def _options(options):
@@ -318,6 +335,15 @@ def render(scene, outdir, *, options=None):
     mat = type_of[mat]  # from here on: deck type - 1
     dt = scene.timestep()
     dt0 = reference_timestep(scene)
+    # chunk and relaxation lengths in integration steps; the relaxation round stays a
+    # whole number of chunks (the chunk statistics need every run to start on one).
+    # The servo period follows the protocol clock too: a servo acting every 5
+    # integration steps of 0.5 t_R waits 3x longer in physical time, and a stiff glass
+    # network then falls into a limit cycle (R_D 0.25, F 0.6, N 3000: +-10 % after
+    # 234 000 steps); the default 0.425 t_R makes it exactly 2 steps
+    every = max(1, int(round(every * dt0 / dt)))
+    chunk = integration_steps(int(opts["chunk"]), dt0, dt, every)
+    relax_steps = chunk * (int(opts["relax_steps"]) // int(opts["chunk"]))
     eps_h = hertz_strain(scene)
     rho = np.array([m["density"] * scene.density_scale(nm) for nm, m in zip(names, mats)])
 
@@ -392,7 +418,7 @@ def render(scene, outdir, *, options=None):
         "gain": f"{opts['gain_per_step'] / dt0:.17g}",
         "gain_max": f"{opts['gain_max_per_step'] / dt0:.17g}",
         "gain_min": f"{opts['gain_min_per_step'] / dt0:.17g}",
-        # strain per update = k dt every; k <= cap_share * hertz_strain / (every dt)
+        # strain per servo update = k dt every; k <= cap_share * hertz_strain / (every dt)
         "gain_jam": f"{opts['cap_share'] * eps_h / (every * dt):.17g}",
         "hertz_strain": f"{eps_h:.3g}",
         "cap_share": f"{opts['cap_share']:.6g}",
@@ -403,9 +429,9 @@ def render(scene, outdir, *, options=None):
         "servo_unbalanced_factor": f"{opts['servo_unbalanced_factor']:.6g}",
         "gain_up": f"{opts['gain_up']:.6g}",
         "slow_factor": f"{opts['slow_factor']:.6g}",
-        "deform_every": int(opts["deform_every"]),
-        "chunk": int(opts["chunk"]),
-        "relax_steps": int(opts["relax_steps"]),
+        "deform_every": every,
+        "chunk": chunk,
+        "relax_steps": relax_steps,
         "max_steps": int(scene.engine_options["max_steps"]),
         "damping": float(opts["damping_per_step"]),
         "damping_rate": f"{opts['damping_per_step'] / dt0:.6g}",
@@ -424,6 +450,10 @@ def render(scene, outdir, *, options=None):
         "density_used": dict(zip(names, rho.tolist())),
         "timestep": dt,
         "reference_timestep": dt0,
+        "protocol_timestep_factor": PROTOCOL_TIMESTEP_FACTOR,
+        "chunk_steps": chunk,
+        "deform_every_steps": every,
+        "relax_steps": relax_steps,
         "initial_solid_fraction": float(scene.compression["initial_solid_fraction"]),
         "initial_edge": edge,
         "boundary": scene.boundary,

@@ -41,6 +41,7 @@ from ..errors import (ConfigError, DumpFormatError, EngineError, LostParticlesEr
                       NoEquilibriumError)
 from ..packing import Contacts, Packing
 from ..render import render_template
+from ..scene import PROTOCOL_TIMESTEP_FACTOR
 from . import runner
 
 ENGINE = "yade"
@@ -59,9 +60,11 @@ CONTACT_COLUMNS = 11
 #: ``damping`` is Cundall's local (non-viscous) damping of NewtonIntegrator; it
 #: changes the path to a static state, not the equilibrium conditions.
 #: ``gain`` scales the Hertz-Newton strain
-#: step of each servo update, ``check_interval`` is the number of steps between
-#: updates, ``rate_gas`` caps the cell strain per step, ``relax_steps`` is the
-#: servo-free relaxation before the first equilibrium check, ``release_unbalanced``
+#: step of each servo update, ``check_interval`` is the number of protocol steps
+#: between updates, ``rate_gas`` caps the cell strain per protocol step,
+#: ``relax_steps`` is the servo-free relaxation (protocol steps) before the first
+#: equilibrium check (:func:`protocol_steps` converts the three to integration
+#: steps), ``release_unbalanced``
 #: the unbalanced force (in units of the scene threshold) below which the servo
 #: lets go, ``verlet_dist`` the collider's sweep distance (< 0: x smallest radius).
 DEFAULT_SERVO = {
@@ -253,13 +256,55 @@ def density_scales(scene):
     return scales, "auto"
 
 
+def _shortest_rayleigh(scene, scales):
+    times = _rayleigh_times(scene)
+    return min(t * math.sqrt(scales[k]) for k, t in times.items())
+
+
 def timestep(scene, scales=None):
-    """Time step of the deck (s): timestep_factor x the shortest scaled Rayleigh time."""
+    """Time step of the deck (s), with the deck's density scales (docs/scene.md, "Time step").
+
+    The smaller of ``timestep_factor`` x the shortest scaled Rayleigh time and the
+    shortest scaled Hertz contact period at the target pressure over
+    ``steps_per_contact`` (:meth:`pyetc.scene.Scene.contact_timestep`).
+    """
     if scales is None:
         scales = density_scales(scene)[0]
-    times = _rayleigh_times(scene)
-    return float(scene.engine_options["timestep_factor"]
-                 * min(t * math.sqrt(scales[k]) for k, t in times.items()))
+    return float(min(scene.engine_options["timestep_factor"] * _shortest_rayleigh(scene, scales),
+                     scene.contact_timestep(scales)))
+
+
+def protocol_timestep(scene, scales=None):
+    """The protocol clock dt0 (s): PROTOCOL_TIMESTEP_FACTOR x the shortest scaled Rayleigh time.
+
+    Servo intervals, the gas-phase rate and the relaxation are set per dt0
+    (:func:`protocol_steps`), whatever the integration step.
+    """
+    if scales is None:
+        scales = density_scales(scene)[0]
+    return float(PROTOCOL_TIMESTEP_FACTOR * _shortest_rayleigh(scene, scales))
+
+
+def protocol_steps(opts, dt, dt0):
+    """Servo interval, gas-phase strain cap and relaxation length per integration step.
+
+    :data:`DEFAULT_SERVO` gives them per protocol step dt0 (PROTOCOL_TIMESTEP_FACTOR
+    x the scaled Rayleigh time); a longer step ``dt`` covers the same physical
+    protocol in proportionally fewer steps.
+
+    Returns
+    -------
+    check : int
+        Steps between servo updates (at least 1).
+    rate_gas : float
+        Cell strain per integration step while the packing is loose.
+    relax : int
+        Servo-free steps before the first equilibrium check.
+    """
+    ratio = dt0 / dt
+    check = max(1, int(round(int(opts["check_interval"]) * ratio)))
+    relax = max(check, int(round(int(opts["relax_steps"]) * ratio)))
+    return check, float(opts["rate_gas"]) / ratio, relax
 
 
 def _wall_material(scene, scales):
@@ -312,6 +357,8 @@ def render(scene, outdir, *, servo=None, density_scale=None):
         scales = {n: float(density_scale) if n == stiff else 1.0 for n in scales}
         scale_mode = "render"
     dt = timestep(scene, scales)
+    dt0 = protocol_timestep(scene, scales)
+    check, rate_gas, relax_steps = protocol_steps(opts, dt, dt0)
     mats = []
     for name in names:
         rec = scene.materials[name]
@@ -328,12 +375,12 @@ def render(scene, outdir, *, servo=None, density_scale=None):
         "timestep": repr(dt),
         "max_steps": int(scene.engine_options["max_steps"]),
         "damping": repr(float(opts["damping"])),
-        "check_interval": int(opts["check_interval"]),
-        "rate_gas": repr(float(opts["rate_gas"])),
+        "check_interval": check,
+        "rate_gas": repr(rate_gas),
         "strain_hertz": repr(float(hertz_strain(scene))),
         "gain": repr(float(opts["gain"])),
         "integral_gain": repr(float(opts["integral_gain"])),
-        "relax_steps": int(opts["relax_steps"]),
+        "relax_steps": relax_steps,
         "release_unbalanced": repr(float(opts["release_unbalanced"])),
         "verlet_dist": repr(float(opts["verlet_dist"])),
         "particles_file": PARTICLES_IN,
@@ -354,6 +401,11 @@ def render(scene, outdir, *, servo=None, density_scale=None):
         "density_scale": scales,
         "density_scale_mode": scale_mode,
         "timestep": dt,
+        "protocol_timestep": dt0,
+        "protocol_timestep_factor": PROTOCOL_TIMESTEP_FACTOR,
+        "check_steps": check,
+        "relax_steps": relax_steps,
+        "rate_gas_per_step": rate_gas,
         "servo": opts,
         "strain_hertz": hertz_strain(scene),
     }

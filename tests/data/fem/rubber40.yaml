@@ -14,4 +14,6 @@ materials:
 components:
   - {material: rubber, volume_fraction: 1.0, diameter: {uniform: [1.8e-3, 2.2e-3]}}
 compression: {pressure: 4.0e4, tolerance: 0.02}
-engine_options: {timeout: 900}
+# Made with the time step of the day: 0.17 x Rayleigh (steps_per_contact 10 keeps the
+# contact bound out of the way), so this scene still gives the recorded run's step.
+engine_options: {timeout: 900, timestep_factor: 0.17, steps_per_contact: 10}
