@@ -9,29 +9,36 @@ the section '## Packing: LIGGGHTS' of docs/benchmarks.md (created if missing).
 Usage (from the repository root)::
 
     .venv/bin/python benchmarks/bench_packing_liggghts.py                # default set
-    .venv/bin/python benchmarks/bench_packing_liggghts.py --sizes 1000 3000 10000 \\
-        --mixtures R1-F40 R4-F40 R025-F40 --configs plain damped damped+ds100 --seeds 1 2 3
+    .venv/bin/python benchmarks/bench_packing_liggghts.py --sizes 1000 3000 \\
+        --mixtures R1-F40 R4-F40 R025-F40 --configs ref default --seeds 1 2 3 --jobs 2
 
-Levers (configurations):
+Levers (configurations).  Servo gains, damping and chunk lengths are fixed per
+protocol step (0.17 x the unscaled Rayleigh time), so a time-step lever changes only
+how finely the same physical compression is integrated:
 
+ref
+    the deck with Lee et al.'s time step, 0.17 x Rayleigh (the default before
+    2026-12-12 11:00);
 default
-    the deck defaults (servo gain capped at cap_share = 2 Hertz contact strains per
-    update once loaded, oscillation detector, damping gamma/m = 1e-4 / dt0);
-cap0.5
-    as default with cap_share 0.5 (the first robust setting);
-cap8
-    as default with cap_share 8;
-plain
-    as default without viscous damping;
-damp0.3, damp3
-    as default with damping 3e-5 / dt0, 3e-4 / dt0;
+    the deck and scene defaults: time step min(0.425 x Rayleigh, shortest Hertz contact
+    period at the target pressure / 32);
+spc24
+    time step min(1.0 x Rayleigh, contact period / 24) (glass 0.8 x Rayleigh);
+tf0.17 ... tf1.0
+    timestep_factor as named, steps_per_contact at its default;
+cap0.5, cap8
+    servo jam cap of 0.5 / 8 Hertz contact strains per update (default 2);
+plain, damp0.3, damp3
+    no viscous damping, 3e-5 / dt0, 3e-4 / dt0 (default 1e-4 / dt0);
 ds10, ds100
-    as default with glass density x10 / x100 (scene engine_options.density_scale);
-tf0.5
-    as default with the time step 0.5 x Rayleigh instead of 0.17 (scene
-    engine_options.timestep_factor);
-tf0.5+damp0.3
-    both.
+    glass density x10 / x100 (scene engine_options.density_scale);
+ub3e-3, ub1e-2
+    equilibrium criterion: unbalanced force ratio below 3e-3 / 1e-2 (default 1e-3).
+
+Every run also reports the network k_eff of the packing (periodic cell; ``bob`` in
+vacuum and ``yun-evans`` in air), so a lever can be judged by what pyetc computes.
+``benchmarks/summarize_packing.py`` turns the ``--json`` rows into tables with the
+shift of every lever against a reference in units of the seed spread.
 
 Mixtures are named R<rubber>-F<percent glass by volume>, rubber R1 (0.25-0.3 mm),
 R4 (0.85-1.13 mm), R025 (0.112 mm), R013 (0.13 mm); F100 is glass only, F0 rubber only.
@@ -40,6 +47,7 @@ R4 (0.85-1.13 mm), R025 (0.112 mm), R013 (0.13 mm); F100 is glass only, F0 rubbe
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import datetime
 import json
 import os
@@ -57,28 +65,38 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from pyetc.engines import liggghts as drv  # noqa: E402
+from pyetc.etc import solve_periodic  # noqa: E402
+from pyetc.network import build_network  # noqa: E402
 from pyetc.errors import EngineError  # noqa: E402
 from pyetc.scene import scene_from_dict  # noqa: E402
 
 RUBBER = {"R1": [2.5e-4, 3.0e-4], "R4": [8.5e-4, 1.13e-3], "R025": [1.12e-4, 1.12e-4],
           "R013": [1.3e-4, 1.3e-4]}
-#: name: (deck options, scene engine_options)
+#: name: (deck options, scene engine_options, scene compression overrides)
 CONFIGS = {
-    "default": ({}, {}),
-    "cap0.5": ({"cap_share": 0.5}, {}),
-    "cap8": ({"cap_share": 8.0}, {}),
-    "plain": ({"damping_per_step": 0.0}, {}),
-    "damp0.3": ({"damping_per_step": 3e-5}, {}),
-    "damp3": ({"damping_per_step": 3e-4}, {}),
-    "ds10": ({}, {"density_scale": 10.0}),
-    "ds100": ({}, {"density_scale": 100.0}),
-    "tf0.5": ({}, {"timestep_factor": 0.5}),
-    "tf0.5+damp0.3": ({"damping_per_step": 3e-5}, {"timestep_factor": 0.5}),
+    "ref": ({}, {"timestep_factor": 0.17}, {}),
+    "default": ({}, {}, {}),
+    "cap0.5": ({"cap_share": 0.5}, {}, {}),
+    "cap8": ({"cap_share": 8.0}, {}, {}),
+    "plain": ({"damping_per_step": 0.0}, {}, {}),
+    "damp0.3": ({"damping_per_step": 3e-5}, {}, {}),
+    "damp3": ({"damping_per_step": 3e-4}, {}, {}),
+    "ds10": ({}, {"density_scale": 10.0}, {}),
+    "ds100": ({}, {"density_scale": 100.0}, {}),
+    "tf0.17": ({}, {"timestep_factor": 0.17}, {}),
+    "tf0.35": ({}, {"timestep_factor": 0.35}, {}),
+    "tf0.5": ({}, {"timestep_factor": 0.5}, {}),
+    "tf0.7": ({}, {"timestep_factor": 0.7}, {}),
+    "tf1.0": ({}, {"timestep_factor": 1.0}, {}),
+    "spc24": ({}, {"timestep_factor": 1.0, "steps_per_contact": 24}, {}),
+    "ub3e-3": ({}, {}, {"unbalanced": 3e-3}),
+    "ub1e-2": ({}, {}, {"unbalanced": 1e-2}),
 }
 SECTION = "## Packing: LIGGGHTS"
 
 
-def mixture_scene(mix, n, seed, engine_options=None, tolerance=0.01, boundary="periodic"):
+def mixture_scene(mix, n, seed, engine_options=None, tolerance=0.01, boundary="periodic",
+                  compression=None):
     """Lee et al. mixture 'R<rd>-F<percent glass>' with N particles."""
     m = re.fullmatch(r"(R1|R4|R025|R013)-F(\d+)", mix)
     if not m:
@@ -98,14 +116,14 @@ def mixture_scene(mix, n, seed, engine_options=None, tolerance=0.01, boundary="p
         "materials": {"glass": {"preset": "glass-bead"},
                       "rubber": {"preset": "rubber", "poisson": 0.49}},
         "components": comps,
-        "compression": {"pressure": 1.0e4, "tolerance": tolerance},
+        "compression": {"pressure": 1.0e4, "tolerance": tolerance, **(compression or {})},
         "engine_options": dict(engine_options or {}),
     })
 
 
 def run_one(mix, n, config, seed, timeout, tolerance=0.01, boundary="periodic"):
-    opts, eng = CONFIGS[config]
-    scene = mixture_scene(mix, n, seed, eng, tolerance, boundary)
+    opts, eng, comp = CONFIGS[config]
+    scene = mixture_scene(mix, n, seed, eng, tolerance, boundary, comp)
     work = Path(tempfile.mkdtemp(prefix="bench-liggghts-"))
     try:
         drv.render(scene, work, options=opts)
@@ -120,11 +138,29 @@ def run_one(mix, n, config, seed, timeout, tolerance=0.01, boundary="periodic"):
         ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = (ru1.ru_utime + ru1.ru_stime) - (ru0.ru_utime + ru0.ru_stime)
         p = drv.read_output(work, scene=scene)
+        k_solid, k_air = conductivities(p)
         return {"wall": info["wall"], "cpu": cpu, "steps": info["steps"], "porosity": p.porosity(),
-                "us": 1e6 * info["wall"] / info["steps"] / p.n_particles,
-                "Z": p.coordination(), "P": info["pressure"], "unb": info["unbalanced"]}
+                "us": 1e6 * cpu / info["steps"] / p.n_particles,
+                "Z": p.coordination(), "P": info["pressure"], "unb": info["unbalanced"],
+                "k_solid": k_solid, "k_air": k_air}
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+def conductivities(packing):
+    """Network k_eff (W/(m K)), periodic cell: 'bob' in vacuum and 'yun-evans' in air.
+
+    The first is the pipeline's fitted quantity (variant ``solid``), the second its
+    default ETC; both show whether a lever changes what pyetc is used for.
+    """
+    k = []
+    for law in ("bob", "yun-evans"):
+        k.append(solve_periodic(packing, build_network(packing, law)).k_eff)
+    return k
+
+
+def _run_star(args):
+    return run_one(*args)
 
 
 def machine():
@@ -149,9 +185,9 @@ def fmt(vals, digits):
 
 
 def table(rows):
-    out = ["| mixture | N | config | seeds | wall (s) | CPU (s) | steps | µs/(particle step) "
-           "| porosity | Z | P (Pa) | failed |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = ["| mixture | N | config | seeds | wall (s) | CPU (s) | steps | µs CPU/(particle step) "
+           "| porosity | Z | P (Pa) | k solid (W/m/K) | k air (W/m/K) | failed |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for (mix, n, cfg), res in rows.items():
         ok = [r for r in res if "error" not in r]
         bad = [r["error"] for r in res if "error" in r]
@@ -161,7 +197,8 @@ def table(rows):
             fmt([r["steps"] for r in ok], 0),
             fmt([r["us"] for r in ok], 2),
             fmt([r["porosity"] for r in ok], 4), fmt([r["Z"] for r in ok], 2),
-            fmt([r["P"] for r in ok], 0), ", ".join(bad) or "-"]) + " |")
+            fmt([r["P"] for r in ok], 0), fmt([r.get("k_solid") for r in ok], 4),
+            fmt([r.get("k_air") for r in ok], 4), ", ".join(bad) or "-"]) + " |")
     return "\n".join(out)
 
 
@@ -186,6 +223,8 @@ def main(argv=None):
     ap.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--timeout", type=float, default=600.0, help="per run, s")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="runs at once, one engine process each (at most the idle cores)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"))
     ap.add_argument("--note", default="", help="free text added under the table")
     ap.add_argument("--json", default=None,
@@ -193,30 +232,34 @@ def main(argv=None):
     ap.add_argument("--no-write", action="store_true",
                     help="print the table only; leave docs/benchmarks.md alone")
     args = ap.parse_args(argv)
+    keys = [(mix, n, cfg, seed) for mix in args.mixtures for n in args.sizes
+            for cfg in args.configs for seed in args.seeds]
+    jobs = [(mix, n, cfg, seed, args.timeout, args.tolerance, args.boundary)
+            for mix, n, cfg, seed in keys]
+    results = {}
+    with concurrent.futures.ProcessPoolExecutor(max(1, args.jobs)) as pool:
+        futures = {pool.submit(_run_star, job): key for key, job in zip(keys, jobs)}
+        for fut in concurrent.futures.as_completed(futures):
+            (mix, n, cfg, seed), r = futures[fut], fut.result()
+            results[(mix, n, cfg, seed)] = r
+            print(mix, n, cfg, seed, r, flush=True)
+            if args.json:
+                with open(args.json, "a") as fh:
+                    fh.write(json.dumps({"mixture": mix, "N": n, "config": cfg, "seed": seed,
+                                         "tolerance": args.tolerance, "boundary": args.boundary,
+                                         "jobs": args.jobs,
+                                         "date": datetime.datetime.now().isoformat(
+                                             timespec="seconds"), **r}) + "\n")
     rows = {}
-    for mix in args.mixtures:
-        for n in args.sizes:
-            for cfg in args.configs:
-                res = []
-                for seed in args.seeds:
-                    r = run_one(mix, n, cfg, seed, args.timeout, args.tolerance, args.boundary)
-                    print(mix, n, cfg, seed, r, flush=True)
-                    if args.json:
-                        with open(args.json, "a") as fh:
-                            fh.write(json.dumps({"mixture": mix, "N": n, "config": cfg,
-                                                 "seed": seed, "tolerance": args.tolerance,
-                                                 "boundary": args.boundary,
-                                                 "date": datetime.datetime.now().isoformat(
-                                                     timespec="seconds"), **r}) + "\n")
-                    res.append(r)
-                rows[(mix, n, cfg)] = res
+    for key in keys:
+        rows.setdefault(key[:3], []).append(results[key])
     cmd = "python benchmarks/bench_packing_liggghts.py " + " ".join(argv if argv is not None
                                                                      else sys.argv[1:])
     text = "\n".join([
         SECTION, "",
         f"- date: {datetime.date.today().isoformat()}",
         f"- machine: {machine()}",
-        f"- LIGGGHTS {drv.version()}, one MPI rank per run; runs one after another",
+        f"- LIGGGHTS {drv.version()}, one MPI rank per run; {args.jobs} run(s) at once",
         f"- command: `{cmd.strip()}`",
         f"- 10 kPa target, tolerance {args.tolerance:.0%}, boundary {args.boundary}, unbalanced "
         "force ratio < 1e-3 after relaxation;",

@@ -13,7 +13,16 @@ release     unbalanced force (x the scene threshold) at which the servo lets go;
 dense       initial random placement at a higher solid fraction;
 verlet      collider sweep distance;
 check       steps between servo updates (Python callbacks);
-j2          two OpenMP threads.
+j2          two OpenMP threads;
+tf          integration step: timestep_factor (Rayleigh bound) with the protocol
+            clock fixed (servo interval, gas-phase rate and relaxation per
+            0.17 x Rayleigh); "tf0.17" is the step before 2026-12-12 11:00,
+            "default" min(0.425 x Rayleigh, contact period / 32).
+
+Every row also carries the network k_eff of the packing (periodic cell, ``bob``
+in vacuum and ``yun-evans`` in air); ``benchmarks/summarize_packing.py`` turns the
+JSON into tables with the shift of each case against a reference in units of the
+seed spread.  ``--jobs 2`` runs two packings at once (one per core).
 
 The results go to ``docs/benchmarks.md`` under ``## Packing: YADE`` (only
 that section is replaced; the file is re-read right before writing) and to
@@ -33,6 +42,7 @@ Quick check of the default settings::
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import datetime
 import json
 import os
@@ -48,6 +58,8 @@ import numpy as np
 from pyetc.engines import check_packing, overlap_fraction
 from pyetc.engines import yade as Y
 from pyetc.errors import EngineError
+from pyetc.etc import solve_periodic
+from pyetc.network import build_network
 from pyetc.scene import scene_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -80,11 +92,24 @@ CASES = {
     "verlet0.5": {"density": None, "servo": {"verlet_dist": -0.5}, "phi0": 0.15},
     "check300": {"density": None, "servo": {"check_interval": 300}, "phi0": 0.15},
     "j2": {"density": None, "servo": {}, "phi0": 0.15, "threads": 2},
+    # integration step (scene engine_options.timestep_factor) with the protocol clock
+    # fixed: servo interval, gas-phase rate and relaxation follow physical time
+    "tf0.17": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.17},
+    "tf0.35": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.35},
+    "tf0.5": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.5},
+    "tf0.7": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.7},
+    "tf0.5-dense0.3": {"density": None, "servo": {}, "phi0": 0.3, "tf": 0.5},
+    # servo gains: Newton-step share and integral gain (defaults 1.0 and 0.05)
+    "gain0.5": {"density": None, "servo": {"gain": 0.5}, "phi0": 0.15},
+    "ki0.02": {"density": None, "servo": {"integral_gain": 0.02}, "phi0": 0.15},
+    "ki0": {"density": None, "servo": {"integral_gain": 0.0}, "phi0": 0.15},
+    "gain0.5-ki0.02": {"density": None, "servo": {"gain": 0.5, "integral_gain": 0.02},
+                       "phi0": 0.15},
 }
 
 
 def lee_scene(n, rd, f_glass, seed, *, phi0, density_scale=1.0, pressure=1.0e4,
-              tolerance=0.01):
+              tolerance=0.01, timestep_factor=None):
     """Lee et al. (2015) mixture: glass 0.212-0.3 mm, rubber scaled by R_D, F = glass volume share."""
     g = [2.12e-4, 3.0e-4]
     comps = []
@@ -101,14 +126,17 @@ def lee_scene(n, rd, f_glass, seed, *, phi0, density_scale=1.0, pressure=1.0e4,
         "components": comps,
         "compression": {"pressure": pressure, "initial_solid_fraction": phi0,
                         "tolerance": tolerance},
-        "engine_options": {"density_scale": density_scale, "timeout": 3000},
+        "engine_options": {"density_scale": density_scale, "timeout": 3000,
+                           **({} if timestep_factor is None
+                              else {"timestep_factor": timestep_factor})},
     })
 
 
 def run_case(n, rd, f_glass, seed, case, timeout, tolerance=0.01):
     """Make one packing with the settings of ``case``; return a result row."""
     cfg = CASES[case]
-    scene = lee_scene(n, rd, f_glass, seed, phi0=cfg["phi0"], tolerance=tolerance)
+    scene = lee_scene(n, rd, f_glass, seed, phi0=cfg["phi0"], tolerance=tolerance,
+                      timestep_factor=cfg.get("tf"))
     row = {"N": n, "R_D": rd, "F": f_glass, "seed": seed, "case": case, "tolerance": tolerance}
     # render/run/read/check as pack() does, with the lever's settings
     with tempfile.TemporaryDirectory(prefix="bench-yade-") as tmp:
@@ -129,25 +157,37 @@ def run_case(n, rd, f_glass, seed, case, timeout, tolerance=0.01):
                    density_scale=max(meta["density_scale"].values()),
                    porosity=p.porosity(), Z=p.coordination(),
                    stress=np.diag(p.stress).tolist(), overlap=overlap_fraction(p),
-                   unbalanced=float(p.attrs["yade_unbalanced"]))
+                   unbalanced=float(p.attrs["yade_unbalanced"]),
+                   k_solid=solve_periodic(p, build_network(p, "bob")).k_eff,
+                   k_air=solve_periodic(p, build_network(p, "yun-evans")).k_eff)
     return row
+
+
+def _run_star(args):
+    return run_case(*args)
+
+
+def _k(row, key):
+    return f"{row[key]:.4f}" if key in row else "-"
 
 
 def table(rows):
     """Markdown table of result rows."""
     head = ("| N | R_D | F | seed | case | glass density x | dt s | status | wall s | CPU s | "
-            "steps | porosity | Z | s_xx s_yy s_zz kPa | max overlap / r |\n|" + "---|" * 15 + "\n")
+            "steps | porosity | Z | s_xx s_yy s_zz kPa | max overlap / r | k solid | k air |\n|"
+            + "---|" * 17 + "\n")
     lines = []
     for r in rows:
         lead = f"| {r['N']} | {r['R_D']:g} | {r['F']:g} | {r['seed']} | {r['case']} | "
         if r["status"] != "ok":
-            lines.append(lead + f" | | {r['status']} | {r['wall']:.0f} | {r['cpu']:.0f} | | | | | |")
+            lines.append(lead + f" | | {r['status']} | {r['wall']:.0f} | {r['cpu']:.0f} | | | | | | | |")
             continue
         s = " ".join(f"{v / 1e3:.3f}" for v in r["stress"])
         lines.append(lead + f"{r.get('density_scale', float('nan')):.3g} | "
                      f"{r.get('timestep', float('nan')):.3g} | ok | "
                      f"{r['wall']:.0f} | {r['cpu']:.0f} | {r['steps']} | {r['porosity']:.4f} | "
-                     f"{r['Z']:.2f} | {s} | {r['overlap']:.2e} |")
+                     f"{r['Z']:.2f} | {s} | {r['overlap']:.2e} | {_k(r, 'k_solid')} | "
+                     f"{_k(r, 'k_air')} |")
     return head + "\n".join(lines) + "\n"
 
 
@@ -181,21 +221,24 @@ def main(argv=None):
     ap.add_argument("--tolerance", type=float, default=0.01)
     ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results-packing-yade.json")
     ap.add_argument("--no-doc", action="store_true", help="do not touch docs/benchmarks.md")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="runs at once, one YADE process each (at most the idle cores)")
     args = ap.parse_args(argv)
     rows = []
     if args.json.exists():
         rows = json.loads(args.json.read_text())
     key = lambda r: (r["N"], r["R_D"], r["F"], r["seed"], r["case"],  # noqa: E731
                      r.get("tolerance", 0.01))
-    for n in args.n:
-        for rd in args.rd:
-            for f in args.f:
-                for seed in args.seeds:
-                    for case in args.cases:
-                        r = run_case(n, rd, f, seed, case, args.timeout, args.tolerance)
-                        print(json.dumps(r), flush=True)
-                        rows = [x for x in rows if key(x) != key(r)] + [r]
-                        args.json.write_text(json.dumps(rows, indent=1))
+    jobs = [(n, rd, f, seed, case, args.timeout, args.tolerance) for n in args.n
+            for rd in args.rd for f in args.f for seed in args.seeds for case in args.cases]
+    with concurrent.futures.ProcessPoolExecutor(max(1, args.jobs)) as pool:
+        futures = [pool.submit(_run_star, job) for job in jobs]
+        for fut in concurrent.futures.as_completed(futures):
+            r = fut.result()
+            r["jobs"] = args.jobs
+            print(json.dumps(r), flush=True)
+            rows = [x for x in rows if key(x) != key(r)] + [r]
+            args.json.write_text(json.dumps(rows, indent=1))
     rows.sort(key=key)
     if not args.no_doc:
         write_section(rows, "python benchmarks/bench_packing_yade.py " + " ".join(sys.argv[1:]))

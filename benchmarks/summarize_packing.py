@@ -1,0 +1,125 @@
+"""Tables of packing benchmarks: each lever against a reference, in units of the seed spread.
+
+Reads the raw rows that ``bench_packing_liggghts.py --json`` (JSON lines) and
+``bench_packing_yade.py --json`` (a JSON list) write, groups them by scene class,
+N and configuration, and prints markdown: mean ± standard deviation over seeds of
+steps, CPU time, porosity, coordination number Z, mean stress P and the network
+k_eff (``bob`` in vacuum and ``yun-evans`` in air, periodic cell), then for every
+configuration other than the reference the shift of the mean of porosity, Z, P and
+k_eff divided by the pooled seed standard deviation of the two, sqrt((s_ref^2 +
+s^2) / 2), and the relative shift of the two k_eff.  A lever leaves the packing
+unchanged when these shifts stay within about 2 (with 3 seeds each, a shift of 2
+pooled deviations is about the 95 % level of a two-sample t test).
+
+Usage (from the repository root)::
+
+    .venv/bin/python benchmarks/summarize_packing.py benchmarks/data/lig_A.jsonl --ref ref
+    .venv/bin/python benchmarks/summarize_packing.py benchmarks/results-packing-yade.json \\
+        --ref tf0.17
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from pathlib import Path
+
+#: quantities whose shift is judged against the seed spread
+STATE = ("porosity", "Z", "P", "k_solid", "k_air")
+
+
+def load(path):
+    """Rows as dicts with keys class, N, config, seed and the measured values."""
+    text = Path(path).read_text().strip()
+    raw = json.loads(text) if text.startswith("[") else [json.loads(ln) for ln in
+                                                          text.splitlines() if ln.strip()]
+    rows = []
+    for r in raw:
+        if "mixture" in r:  # LIGGGHTS script
+            row = {"class": r["mixture"], "N": r["N"], "config": r["config"], "seed": r["seed"]}
+            if "error" in r:
+                row["error"] = r["error"]
+            else:
+                row.update(steps=r["steps"], cpu=r["cpu"], porosity=r["porosity"], Z=r["Z"],
+                           P=r["P"], k_solid=r.get("k_solid"), k_air=r.get("k_air"))
+        else:  # YADE script
+            row = {"class": f"R{r['R_D']:g}-F{round(100 * r['F'])}", "N": r["N"],
+                   "config": r["case"], "seed": r["seed"]}
+            if r.get("status") != "ok":
+                row["error"] = r.get("status", "failed")
+            else:
+                row.update(steps=r["steps"], cpu=r["cpu"], porosity=r["porosity"], Z=r["Z"],
+                           P=sum(r["stress"]) / 3.0, k_solid=r.get("k_solid"),
+                           k_air=r.get("k_air"))
+        rows.append(row)
+    return rows
+
+
+def _vals(group, key):
+    return [r[key] for r in group if "error" not in r and r.get(key) is not None]
+
+
+def _ms(vals, digits):
+    if not vals:
+        return "-"
+    if len(vals) == 1:
+        return f"{vals[0]:.{digits}f}"
+    return f"{statistics.mean(vals):.{digits}f} ± {statistics.stdev(vals):.{digits}f}"
+
+
+def summarize(rows, ref):
+    """Markdown: one table of values, one of shifts against ``ref``."""
+    groups = {}
+    for r in rows:
+        groups.setdefault((r["class"], r["N"], r["config"]), []).append(r)
+    digits = {"steps": 0, "cpu": 1, "porosity": 4, "Z": 2, "P": 0, "k_solid": 5, "k_air": 4}
+    out = ["| class | N | config | seeds | steps | CPU (s) | porosity | Z | P (Pa) "
+           "| k solid (W/m/K) | k air (W/m/K) | failed |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for (cls, n, cfg), g in sorted(groups.items()):
+        bad = [r["error"] for r in g if "error" in r]
+        out.append("| " + " | ".join(
+            [cls, str(n), cfg, ",".join(str(r["seed"]) for r in g)]
+            + [_ms(_vals(g, k), digits[k]) for k in digits] + [", ".join(bad) or "-"]) + " |")
+    out += ["", f"Shift of the mean against `{ref}` in pooled seed standard deviations, and "
+            "of k_eff in %; speed-up = reference steps (CPU) / steps (CPU):", "",
+            "| class | N | config | speed-up (steps) | speed-up (CPU) | "
+            + " | ".join(STATE) + " | k solid % | k air % |",
+            "|---|---|---|---|---|" + "---|" * (len(STATE) + 2)]
+    for (cls, n, cfg), g in sorted(groups.items()):
+        base = groups.get((cls, n, ref))
+        if cfg == ref or not base:
+            continue
+        cells = []
+        for key in ("steps", "cpu"):
+            a, b = _vals(base, key), _vals(g, key)
+            cells.append(f"{statistics.mean(a) / statistics.mean(b):.2f}" if a and b else "-")
+        for key in STATE:
+            a, b = _vals(base, key), _vals(g, key)
+            if len(a) < 2:
+                cells.append("-")
+                continue
+            var_b = statistics.variance(b) if len(b) > 1 else statistics.variance(a)
+            pooled = ((statistics.variance(a) + var_b) / 2.0) ** 0.5
+            cells.append(f"{(statistics.mean(b) - statistics.mean(a)) / pooled:+.1f}"
+                         if pooled > 0 else "-")
+        for key in ("k_solid", "k_air"):
+            a, b = _vals(base, key), _vals(g, key)
+            cells.append(f"{100 * (statistics.mean(b) / statistics.mean(a) - 1):+.1f}"
+                         if a and b else "-")
+        out.append(f"| {cls} | {n} | {cfg} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("files", nargs="+", type=Path)
+    ap.add_argument("--ref", default="ref", help="reference configuration (case) name")
+    args = ap.parse_args(argv)
+    rows = [r for f in args.files for r in load(f)]
+    print(summarize(rows, args.ref))
+
+
+if __name__ == "__main__":
+    main()
