@@ -278,17 +278,26 @@ class Scene:
         the material (``scales`` maps names to factors; default: none).
         """
         out = {}
+        for name, rmin in self.smallest_radii().items():
+            m = self.materials[name]
+            rho = m["density"] * (scales or {}).get(name, 1.0)
+            out[name] = (math.pi * rmin * math.sqrt(rho / m["shear_modulus"])
+                         / (0.1631 * m["poisson"] + 0.8766))
+        return out
+
+    def smallest_radii(self):
+        """Smallest radius (m) of each material in use, in scene order of the components.
+
+        A lognormal distribution's smallest is its truncation point.
+        """
+        out = {}
         for comp in self.components:
             if comp.volume_fraction <= 0:
                 continue
-            m = self.materials[comp.material]
             d = comp.diameter
             rmin = 0.5 * (d.params[0] if d.kind != "lognormal"
                           else d.params[0] * math.exp(-d.params[2] * d.params[1]))
-            rho = m["density"] * (scales or {}).get(comp.material, 1.0)
-            t = (math.pi * rmin * math.sqrt(rho / m["shear_modulus"])
-                 / (0.1631 * m["poisson"] + 0.8766))
-            out[comp.material] = min(t, out.get(comp.material, math.inf))
+            out[comp.material] = min(rmin, out.get(comp.material, math.inf))
         return out
 
     def rayleigh_timestep(self):
@@ -322,14 +331,7 @@ class Scene:
             (material_a, material_b) -> period (s), a <= b in scene order.
         """
         p = float(self.compression["pressure"])
-        smallest = {}
-        for comp in self.components:
-            if comp.volume_fraction <= 0:
-                continue
-            d = comp.diameter
-            rmin = 0.5 * (d.params[0] if d.kind != "lognormal"
-                          else d.params[0] * math.exp(-d.params[2] * d.params[1]))
-            smallest[comp.material] = min(rmin, smallest.get(comp.material, math.inf))
+        smallest = self.smallest_radii()
         names = [n for n in self.material_names if n in smallest]
         out = {}
         for ia, a in enumerate(names):

@@ -28,26 +28,27 @@ HAVE_YADE = shutil.which("yade") is not None
 needs_yade = pytest.mark.skipif(not HAVE_YADE, reason="yade is not installed")
 
 
+def _glass_rubber_scene(name, n, seed, rubber_poisson, components, compression,
+                        engine_options=None):
+    """A YADE scene of the glass-bead and rubber presets with these components."""
+    raw = {"name": name, "engine": "yade", "seed": seed, "particles": n,
+           "materials": {"glass": {"preset": "glass-bead"},
+                         "rubber": {"preset": "rubber", "poisson": rubber_poisson}},
+           "components": components, "compression": compression}
+    if engine_options:
+        raw["engine_options"] = engine_options
+    return scene_from_dict(raw)
+
+
 def small_scene(n=300, seed=7, pressure=1.0e4, tolerance=0.01, unbalanced=1e-3,
                 **engine_options):
     """Glass + rubber, size ratio 1, F = 0.4; glass density x100 keeps it fast."""
-    eo = {"density_scale": 100.0}
-    eo.update(engine_options)
-    return scene_from_dict({
-        "name": f"yade-small-{n}",
-        "engine": "yade",
-        "seed": seed,
-        "particles": n,
-        "materials": {"glass": {"preset": "glass-bead"},
-                      "rubber": {"preset": "rubber", "poisson": 0.49}},
-        "components": [
-            {"material": "glass", "volume_fraction": 0.4, "diameter": {"uniform": [2.12e-4, 3.0e-4]}},
-            {"material": "rubber", "volume_fraction": 0.6, "diameter": {"uniform": [2.12e-4, 3.0e-4]}},
-        ],
-        "compression": {"pressure": pressure, "tolerance": tolerance,
-                        "unbalanced": unbalanced},
-        "engine_options": eo,
-    })
+    return _glass_rubber_scene(
+        f"yade-small-{n}", n, seed, 0.49,
+        [{"material": "glass", "volume_fraction": 0.4, "diameter": {"uniform": [2.12e-4, 3.0e-4]}},
+         {"material": "rubber", "volume_fraction": 0.6, "diameter": {"uniform": [2.12e-4, 3.0e-4]}}],
+        {"pressure": pressure, "tolerance": tolerance, "unbalanced": unbalanced},
+        {"density_scale": 100.0, **engine_options})
 
 
 def single_scene(material, n=100, seed=3, tolerance=0.02):
@@ -58,16 +59,8 @@ def single_scene(material, n=100, seed=3, tolerance=0.02):
               "diameter": {"uniform": [2.5e-4, 3.0e-4]}}]
     if material == "rubber":
         comps = comps[1:]
-    return scene_from_dict({
-        "name": f"yade-{material}-{n}",
-        "engine": "yade",
-        "seed": seed,
-        "particles": n,
-        "materials": {"glass": {"preset": "glass-bead"},
-                      "rubber": {"preset": "rubber", "poisson": 0.5}},
-        "components": comps,
-        "compression": {"pressure": 1.0e4, "tolerance": tolerance},
-    })
+    return _glass_rubber_scene(f"yade-{material}-{n}", n, seed, 0.5, comps,
+                               {"pressure": 1.0e4, "tolerance": tolerance})
 
 
 # ------------------------------------------------------------ pure-python parts

@@ -35,7 +35,7 @@ from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostPart
                       NoEquilibriumError, PyetcFileError, SceneError)
 from ..packing import Contacts, Packing
 from ..render import render_template
-from ..scene import PROTOCOL_TIMESTEP_FACTOR
+from ..scene import PHI_Z, PROTOCOL_TIMESTEP_FACTOR
 from .runner import run_engine, which
 
 ENGINE = "liggghts"
@@ -99,8 +99,6 @@ DEFAULT_OPTIONS = {
     "cap_share": 2.0,
 }
 
-#: phi * Z of a packing near jamming (0.62 x 6), for the Hertz contact strain estimate
-PHI_Z = 3.7
 
 
 def hertz_strain(scene):
@@ -217,11 +215,7 @@ def reference_timestep(scene):
     whatever the scene's time step settings and ``density_scale``: they change the
     integration step only, not the physical compression protocol.
     """
-    import copy
-
-    ref = copy.copy(scene)
-    ref.engine_options = {**scene.engine_options, "density_scale": 1.0}
-    return PROTOCOL_TIMESTEP_FACTOR * ref.rayleigh_timestep()
+    return PROTOCOL_TIMESTEP_FACTOR * min(scene.rayleigh_times().values())
 
 
 def integration_steps(protocol_steps, dt0, dt, multiple):
