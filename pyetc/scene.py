@@ -51,6 +51,24 @@ PROTOCOL_TIMESTEP_FACTOR = 0.17
 PHI_Z = 3.7
 
 
+def mean_contact_force(radius, pressure, phi_z=PHI_Z):
+    """Mean normal force (N) on a contact of a sphere of ``radius`` (m) at ``pressure`` (Pa).
+
+    f = 4 pi r^2 p / (phi Z) (physics.md section 4.7): a sphere at the mean stress
+    p shares p r^2 among its contacts.  Arrays broadcast.
+    """
+    return 4.0 * np.pi * np.asarray(radius) ** 2 * pressure / phi_z
+
+
+def hertz_overlap(force, estar, rstar):
+    """Hertz overlap (m) of a contact carrying ``force`` (N).
+
+    delta = (3 f / (4 E* sqrt(R*)))^(2/3), with the effective modulus ``estar`` (Pa)
+    and radius ``rstar`` (m) of the pair (physics.md section 4.7).  Arrays broadcast.
+    """
+    return (3.0 * np.asarray(force) / (4.0 * estar * np.sqrt(rstar))) ** (2.0 / 3.0)
+
+
 def _schema():
     with resources.files("pyetc").joinpath("schemas/scene.schema.json").open() as fh:
         return json.load(fh)
@@ -349,8 +367,7 @@ class Scene:
                 estar = 1.0 / ((1.0 - ma["poisson"] ** 2) / ma["young"]
                                + (1.0 - mb["poisson"] ** 2) / mb["young"])
                 rstar = ra * rb / (ra + rb)
-                f = 4.0 * math.pi * min(ra, rb) ** 2 * p / PHI_Z
-                delta = (3.0 * f / (4.0 * estar * math.sqrt(rstar))) ** (2.0 / 3.0)
+                delta = float(hertz_overlap(mean_contact_force(min(ra, rb), p), estar, rstar))
                 k = 2.0 * estar * math.sqrt(rstar * delta)
                 mass = [m["density"] * (scales or {}).get(n, 1.0) * 4.0 / 3.0 * math.pi * r ** 3
                         for m, n, r in ((ma, a, ra), (mb, b, rb))]

@@ -141,3 +141,19 @@ def test_missing_file_and_bad_yaml(tmp_path):
     p.write_text("name: [unclosed\n")
     with pytest.raises(SceneError, match="not valid YAML"):
         load_scene(p)
+
+
+def test_hertz_overlap_inverts_the_hertz_law():
+    from pyetc.scene import PHI_Z, hertz_overlap, mean_contact_force
+    estar, rstar = np.array([3.7e10, 9.7e7]), np.array([6.0e-5, 2.5e-4])
+    f = mean_contact_force(2 * rstar, 1.0e4)
+    np.testing.assert_allclose(f, 4 * np.pi * (2 * rstar) ** 2 * 1.0e4 / PHI_Z)
+    delta = hertz_overlap(f, estar, rstar)
+    np.testing.assert_allclose(4.0 / 3.0 * estar * np.sqrt(rstar) * delta ** 1.5, f, rtol=1e-12)
+    # equal spheres: the strain delta/d is the closed form of docs/engines-liggghts.md
+    from pyetc.engines.liggghts import hertz_strain
+    s = scene_from_dict(scene())                  # the stiffest material in use: glass
+    m = s.materials["glass"]
+    e = m["young"] / (2 * (1 - m["poisson"] ** 2))
+    assert hertz_strain(s) == pytest.approx(
+        0.5 * (3 * np.sqrt(2) * np.pi * 1.0e4 / (PHI_Z * e)) ** (2 / 3), rel=1e-12)

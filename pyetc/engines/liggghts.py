@@ -35,7 +35,7 @@ from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostPart
                       NoEquilibriumError, PyetcFileError, SceneError)
 from ..packing import Contacts, Packing
 from ..render import render_template
-from ..scene import PHI_Z, PROTOCOL_TIMESTEP_FACTOR
+from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from .runner import run_engine, which
 
 ENGINE = "liggghts"
@@ -104,9 +104,10 @@ DEFAULT_OPTIONS = {
 def hertz_strain(scene):
     """Contact strain delta/d of the stiffest material in use at the target pressure.
 
-    Effective-medium estimate for equal Hertz spheres: P = phi Z E* (delta/R)^(3/2)
-    / (3 sqrt(2) pi) with E* = E / (2 (1 - nu^2)) and phi Z ~ 3.7 (from the pressure
-    as the contact virial of N Z / 2 equal Hertz contacts).
+    Effective-medium estimate for equal Hertz spheres: the Hertz overlap under the
+    mean contact force 4 pi R^2 p / (phi Z) (:func:`pyetc.scene.mean_contact_force`,
+    phi Z = 3.7), with E* = E / (2 (1 - nu^2)) and R* = R / 2; equivalently
+    P = phi Z E* (delta/R)^(3/2) / (3 sqrt(2) pi).
     Glass (preset glass-bead) at 10 kPa: 4.5e-5; rubber (Poisson 0.49): 3.7e-3.
 
     Parameters
@@ -124,8 +125,8 @@ def hertz_strain(scene):
     m = scene.materials[stiff]
     e_star = m["young"] / (2.0 * (1.0 - m["poisson"] ** 2))
     p = float(scene.compression["pressure"])
-    d_over_r = (3.0 * np.sqrt(2.0) * np.pi * p / (PHI_Z * e_star)) ** (2.0 / 3.0)
-    return 0.5 * float(d_over_r)
+    # the strain does not depend on the size: spheres of unit diameter
+    return float(hertz_overlap(mean_contact_force(0.5, p), e_star, 0.25))
 
 ERROR_PATTERNS = (r"^ERROR", r"ERROR on proc", r"Segmentation fault", r"Lost atoms")
 

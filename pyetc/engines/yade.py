@@ -41,7 +41,7 @@ from ..errors import (ConfigError, DumpFormatError, EngineError, LostParticlesEr
                       NoEquilibriumError)
 from ..packing import Contacts, Packing
 from ..render import render_template
-from ..scene import PROTOCOL_TIMESTEP_FACTOR
+from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from . import runner
 
 ENGINE = "yade"
@@ -92,6 +92,10 @@ DEFAULT_SERVO = {
     "contact_damping": True,
     "strain_mix": "harmonic",
 }
+
+#: phi Z of the servo's strain estimate (0.62 x 6; :data:`pyetc.scene.PHI_Z` rounds it
+#: to 3.7).  Kept as measured: the servo settings in docs/benchmarks.md were tuned with it.
+SERVO_PHI_Z = 0.62 * 6.0
 
 #: Largest density scale the driver applies by itself (see :func:`density_scales`).
 AUTO_DENSITY_SCALE_MAX = 1000.0
@@ -212,8 +216,8 @@ def hertz_strain(scene, mix="harmonic"):
 
     For each material, the Hertz overlap of a same-material contact carrying
     the mean contact force f = 4 pi R^2 p / (phi Z) (physics.md section 4.7,
-    phi Z about 0.62 x 6), divided by the diameter.  Sets the step size of the
-    deck's servo.
+    phi Z = :data:`SERVO_PHI_Z`), divided by the diameter.  Sets the step size of
+    the deck's servo.
 
     Parameters
     ----------
@@ -233,9 +237,7 @@ def hertz_strain(scene, mix="harmonic"):
         mat = scene.materials[comp.material]
         rad = 0.5 * comp.diameter.d_mean
         estar = mat["young"] / (2.0 * (1.0 - mat["poisson"] ** 2))
-        rstar = 0.5 * rad
-        f = 4.0 * math.pi * rad ** 2 * p / (0.62 * 6.0)
-        delta = (3.0 * f / (4.0 * estar * math.sqrt(rstar))) ** (2.0 / 3.0)
+        delta = float(hertz_overlap(mean_contact_force(rad, p, SERVO_PHI_Z), estar, 0.5 * rad))
         shares.append(comp.volume_fraction)
         strains.append(delta / (2.0 * rad))
     w = np.asarray(shares) / np.sum(shares)
