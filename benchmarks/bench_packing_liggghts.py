@@ -32,6 +32,8 @@ plain, damp0.3, damp3
     no viscous damping, 3e-5 / dt0, 3e-4 / dt0 (default 1e-4 / dt0);
 ds10, ds100
     glass density x10 / x100 (scene engine_options.density_scale);
+rubber0.1, rubber0.01
+    rubber density x0.1 / x0.01 (the glass still sets the time step);
 ub3e-3, ub1e-2
     equilibrium criterion: unbalanced force ratio below 3e-3 / 1e-2 (default 1e-3).
 
@@ -72,7 +74,8 @@ from pyetc.scene import scene_from_dict  # noqa: E402
 
 RUBBER = {"R1": [2.5e-4, 3.0e-4], "R4": [8.5e-4, 1.13e-3], "R025": [1.12e-4, 1.12e-4],
           "R013": [1.3e-4, 1.3e-4]}
-#: name: (deck options, scene engine_options, scene compression overrides)
+#: name: (deck options, scene engine_options, scene compression overrides[, rubber
+#: material overrides])
 CONFIGS = {
     "ref": ({}, {"timestep_factor": 0.17}, {}),
     "default": ({}, {}, {}),
@@ -95,6 +98,9 @@ CONFIGS = {
     # neighbour skin as a share of the smallest diameter (default 0.3)
     "skin0.1": ({"skin_share": 0.1}, {}, {}),
     "skin0.2": ({"skin_share": 0.2}, {}, {}),
+    # rubber 10 x / 100 x lighter (1050 kg/m^3 in the preset): the glass still sets the step
+    "rubber0.1": ({}, {}, {}, {"density": 105.0}),
+    "rubber0.01": ({}, {}, {}, {"density": 10.5}),
     "ub3e-3": ({}, {}, {"unbalanced": 3e-3}),
     "ub1e-2": ({}, {}, {"unbalanced": 1e-2}),
 }
@@ -102,7 +108,7 @@ SECTION = "## Packing: LIGGGHTS"
 
 
 def mixture_scene(mix, n, seed, engine_options=None, tolerance=0.01, boundary="periodic",
-                  compression=None):
+                  compression=None, rubber=None):
     """Lee et al. mixture 'R<rd>-F<percent glass>' with N particles."""
     m = re.fullmatch(r"(R1|R4|R025|R013)-F(\d+)", mix)
     if not m:
@@ -120,7 +126,7 @@ def mixture_scene(mix, n, seed, engine_options=None, tolerance=0.01, boundary="p
         "name": f"bench-{mix}-N{n}-s{seed}", "engine": "liggghts", "seed": seed, "particles": n,
         "boundary": boundary,
         "materials": {"glass": {"preset": "glass-bead"},
-                      "rubber": {"preset": "rubber", "poisson": 0.49}},
+                      "rubber": {"preset": "rubber", "poisson": 0.49, **(rubber or {})}},
         "components": comps,
         "compression": {"pressure": 1.0e4, "tolerance": tolerance, **(compression or {})},
         "engine_options": dict(engine_options or {}),
@@ -128,8 +134,8 @@ def mixture_scene(mix, n, seed, engine_options=None, tolerance=0.01, boundary="p
 
 
 def run_one(mix, n, config, seed, timeout, tolerance=0.01, boundary="periodic"):
-    opts, eng, comp = CONFIGS[config]
-    scene = mixture_scene(mix, n, seed, eng, tolerance, boundary, comp)
+    opts, eng, comp, *rubber = CONFIGS[config]
+    scene = mixture_scene(mix, n, seed, eng, tolerance, boundary, comp, *rubber)
     work = Path(tempfile.mkdtemp(prefix="bench-liggghts-"))
     try:
         drv.render(scene, work, options=opts)

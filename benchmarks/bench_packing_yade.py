@@ -67,58 +67,69 @@ ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "benchmarks.md"
 SECTION = "## Packing: YADE"
 
-#: Lever settings: ``density`` is the glass density factor (None: the driver's
-#: automatic choice, :func:`pyetc.engines.yade.density_scales`), ``servo`` are
+#: Lever settings: ``density`` is the glass density factor (None: the scene's,
+#: no scaling; "auto": :meth:`pyetc.scene.Scene.density_scales`), ``servo`` are
 #: overrides of :data:`pyetc.engines.yade.DEFAULT_SERVO`, ``phi0`` the initial
 #: solid fraction, ``threads`` the OpenMP threads.  "default" is the driver as
 #: shipped; "old" the settings of the first version (glass x100, servo let go at
 #: unbalanced < 0.5 x threshold, fixed 2000-step relaxation before the check).
 CASES = {
     "default": {"density": None, "servo": {}, "phi0": 0.15},
+    # the driver's automatic glass mass scaling, its default until 2026-12-12 16:40; the
+    # levers below were measured on top of it (their commands in docs/benchmarks.md
+    # reproduce those runs), so they keep it
+    "auto": {"density": "auto", "servo": {}, "phi0": 0.15},
     "old": {"density": 100.0, "servo": {"release_unbalanced": 0.5, "damping": 0.7},
             "phi0": 0.15},
     # levers against the damping-0.7 settings used before damping 0.2 became the default
-    "damping0.7": {"density": None, "servo": {"damping": 0.7}, "phi0": 0.15},
-    "d0.7-release50": {"density": None, "servo": {"damping": 0.7, "release_unbalanced": 50.0},
+    "damping0.7": {"density": "auto", "servo": {"damping": 0.7}, "phi0": 0.15},
+    "d0.7-release50": {"density": "auto", "servo": {"damping": 0.7, "release_unbalanced": 50.0},
                        "phi0": 0.15},
     "d0.7-noscale": {"density": 1.0, "servo": {"damping": 0.7}, "phi0": 0.15},
     "d0.7-x100": {"density": 100.0, "servo": {"damping": 0.7}, "phi0": 0.15},
     "d0.7-x1000": {"density": 1000.0, "servo": {"damping": 0.7}, "phi0": 0.15},
-    "damping0.9": {"density": None, "servo": {"damping": 0.9}, "phi0": 0.15},
-    "damping0.4": {"density": None, "servo": {"damping": 0.4}, "phi0": 0.15},
-    "damping0.2": {"density": None, "servo": {"damping": 0.2}, "phi0": 0.15},
-    "damping0.1": {"density": None, "servo": {"damping": 0.1}, "phi0": 0.15},
+    "damping0.9": {"density": "auto", "servo": {"damping": 0.9}, "phi0": 0.15},
+    "damping0.4": {"density": "auto", "servo": {"damping": 0.4}, "phi0": 0.15},
+    "damping0.2": {"density": "auto", "servo": {"damping": 0.2}, "phi0": 0.15},
+    "damping0.1": {"density": "auto", "servo": {"damping": 0.1}, "phi0": 0.15},
     "noscale": {"density": 1.0, "servo": {}, "phi0": 0.15},
     "x100": {"density": 100.0, "servo": {}, "phi0": 0.15},
-    "dense0.3": {"density": None, "servo": {}, "phi0": 0.3},
-    "verlet0.5": {"density": None, "servo": {"verlet_dist": -0.5}, "phi0": 0.15},
-    "check300": {"density": None, "servo": {"check_interval": 300}, "phi0": 0.15},
-    "j2": {"density": None, "servo": {}, "phi0": 0.15, "threads": 2},
+    "dense0.3": {"density": "auto", "servo": {}, "phi0": 0.3},
+    "verlet0.5": {"density": "auto", "servo": {"verlet_dist": -0.5}, "phi0": 0.15},
+    "check300": {"density": "auto", "servo": {"check_interval": 300}, "phi0": 0.15},
+    "j2": {"density": "auto", "servo": {}, "phi0": 0.15, "threads": 2},
     # integration step (scene engine_options.timestep_factor) with the protocol clock
     # fixed: servo interval, gas-phase rate and relaxation follow physical time
-    "tf0.17": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.17},
-    "tf0.35": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.35},
-    "tf0.5": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.5},
-    "tf0.7": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.7},
-    "tf0.5-dense0.3": {"density": None, "servo": {}, "phi0": 0.3, "tf": 0.5},
+    "tf0.17": {"density": "auto", "servo": {}, "phi0": 0.15, "tf": 0.17},
+    "tf0.35": {"density": "auto", "servo": {}, "phi0": 0.15, "tf": 0.35},
+    "tf0.5": {"density": "auto", "servo": {}, "phi0": 0.15, "tf": 0.5},
+    "tf0.7": {"density": "auto", "servo": {}, "phi0": 0.15, "tf": 0.7},
+    "tf0.5-dense0.3": {"density": "auto", "servo": {}, "phi0": 0.3, "tf": 0.5},
     # contacts without the viscous damping of the restitution coefficient (the
     # driver before 2026-12-12 14:30 ignored the materials' restitution)
-    "nodamp": {"density": None, "servo": {"contact_damping": False}, "phi0": 0.15},
+    "nodamp": {"density": "auto", "servo": {"contact_damping": False}, "phi0": 0.15},
     # gas-phase strain cap per protocol step (default 5e-5)
-    "gas2": {"density": None, "servo": {"rate_gas": 1e-4}, "phi0": 0.15},
-    "gas4": {"density": None, "servo": {"rate_gas": 2e-4}, "phi0": 0.15},
+    "gas2": {"density": "auto", "servo": {"rate_gas": 1e-4}, "phi0": 0.15},
+    "gas4": {"density": "auto", "servo": {"rate_gas": 2e-4}, "phi0": 0.15},
     # the servo's strain estimate: materials combined geometrically / arithmetically
-    "mixgeo": {"density": None, "servo": {"strain_mix": "geometric"}, "phi0": 0.15},
-    "mixarith": {"density": None, "servo": {"strain_mix": "arithmetic"}, "phi0": 0.15},
+    "mixgeo": {"density": "auto", "servo": {"strain_mix": "geometric"}, "phi0": 0.15},
+    "mixarith": {"density": "auto", "servo": {"strain_mix": "arithmetic"}, "phi0": 0.15},
     # the servo lets go at this multiple of the unbalanced threshold (default 5)
-    "release20": {"density": None, "servo": {"release_unbalanced": 20.0}, "phi0": 0.15},
-    "release100": {"density": None, "servo": {"release_unbalanced": 100.0}, "phi0": 0.15},
+    "release20": {"density": "auto", "servo": {"release_unbalanced": 20.0}, "phi0": 0.15},
+    "release100": {"density": "auto", "servo": {"release_unbalanced": 100.0}, "phi0": 0.15},
     # servo gains: Newton-step share and integral gain (defaults 1.0 and 0.05)
-    "gain0.5": {"density": None, "servo": {"gain": 0.5}, "phi0": 0.15},
-    "ki0.02": {"density": None, "servo": {"integral_gain": 0.02}, "phi0": 0.15},
-    "ki0": {"density": None, "servo": {"integral_gain": 0.0}, "phi0": 0.15},
-    "gain0.5-ki0.02": {"density": None, "servo": {"gain": 0.5, "integral_gain": 0.02},
+    # bodies stored along a Morton curve of their positions (default: placement order)
+    "morton": {"density": "auto", "servo": {"spatial_order": True}, "phi0": 0.15},
+    "gain0.5": {"density": "auto", "servo": {"gain": 0.5}, "phi0": 0.15},
+    "ki0.02": {"density": "auto", "servo": {"integral_gain": 0.02}, "phi0": 0.15},
+    "ki0": {"density": "auto", "servo": {"integral_gain": 0.0}, "phi0": 0.15},
+    "gain0.5-ki0.02": {"density": "auto", "servo": {"gain": 0.5, "integral_gain": 0.02},
                        "phi0": 0.15},
+    "gain2": {"density": "auto", "servo": {"gain": 2.0}, "phi0": 0.15},
+    "ki0.1": {"density": "auto", "servo": {"integral_gain": 0.1}, "phi0": 0.15},
+    "ki0.2": {"density": "auto", "servo": {"integral_gain": 0.2}, "phi0": 0.15},
+    # servo update every 50 protocol steps (default 100)
+    "check50": {"density": "auto", "servo": {"check_interval": 50}, "phi0": 0.15},
 }
 
 

@@ -116,8 +116,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("files", nargs="+", type=Path)
     ap.add_argument("--ref", default="ref", help="reference configuration (case) name")
+    ap.add_argument("--cases", nargs="+", help="keep only these configurations (cases)")
+    ap.add_argument("--classes", nargs="+", help="keep only these classes (e.g. R1-F40)")
     args = ap.parse_args(argv)
     rows = [r for f in args.files for r in load(f)]
+    if args.cases:
+        rows = [r for r in rows if r["config"] in args.cases]
+    if args.classes:
+        rows = [r for r in rows if r["class"] in args.classes]
     print(summarize(rows, args.ref))
 
 

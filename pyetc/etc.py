@@ -27,6 +27,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from .errors import ConfigError, PackingError
+from .neighbors import spatial_order
 from .solvers import Balance, solve
 
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -69,31 +70,6 @@ class EtcResult:
                if k not in ("temperatures", "plane_positions", "plane_conductivity", "tensor")}
         out["tensor"] = None if self.tensor is None else np.asarray(self.tensor).tolist()
         return out
-
-
-def _spread_bits(v):
-    """Insert two zero bits between the low 21 bits of ``v`` (for 3D Morton codes)."""
-    v = v.astype(np.uint64) & np.uint64(0x1FFFFF)
-    v = (v | (v << np.uint64(32))) & np.uint64(0x1F00000000FFFF)
-    v = (v | (v << np.uint64(16))) & np.uint64(0x1F0000FF0000FF)
-    v = (v | (v << np.uint64(8))) & np.uint64(0x100F00F00F00F00F)
-    v = (v | (v << np.uint64(4))) & np.uint64(0x10C30C30C30C30C3)
-    v = (v | (v << np.uint64(2))) & np.uint64(0x1249249249249249)
-    return v
-
-
-def spatial_order(positions, cell):
-    """Permutation sorting points along a Morton (Z-order) curve of cells of size ``cell``.
-
-    Engines number particles in insertion order, which is random in space;
-    sparse matrix-vector products on a spatially sorted system run about twice
-    as fast (docs/benchmarks.md).
-    """
-    x = np.asarray(positions, float)
-    c = np.floor((x - x.min(axis=0)) / cell).astype(np.int64)
-    code = _spread_bits(c[:, 0]) | (_spread_bits(c[:, 1]) << np.uint64(1)) | \
-        (_spread_bits(c[:, 2]) << np.uint64(2))
-    return np.argsort(code, kind="stable")
 
 
 def reduced_system(n, i, j, H, free, fixed_values):

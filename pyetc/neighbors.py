@@ -32,6 +32,45 @@ def minimum_image(d, lengths, periodic):
     return d
 
 
+def _spread_bits(v):
+    """Insert two zero bits between the low 21 bits of ``v`` (for 3D Morton codes)."""
+    v = v.astype(np.uint64) & np.uint64(0x1FFFFF)
+    v = (v | (v << np.uint64(32))) & np.uint64(0x1F00000000FFFF)
+    v = (v | (v << np.uint64(16))) & np.uint64(0x1F0000FF0000FF)
+    v = (v | (v << np.uint64(8))) & np.uint64(0x100F00F00F00F00F)
+    v = (v | (v << np.uint64(4))) & np.uint64(0x10C30C30C30C30C3)
+    v = (v | (v << np.uint64(2))) & np.uint64(0x1249249249249249)
+    return v
+
+
+def spatial_order(positions, cell):
+    """Permutation sorting points along a Morton (Z-order) curve of cells of size ``cell``.
+
+    Engines number particles in insertion order, which is random in space.
+    Sorted, nearby points get nearby indices: sparse matrix-vector products on
+    a sorted conductance system run about twice as fast (docs/benchmarks.md).
+    The YADE driver can store its bodies in this order (servo option
+    ``spatial_order``; measured no faster, so off).
+
+    Parameters
+    ----------
+    positions : (N, 3) array, m
+    cell : float
+        Edge of the cells (m) whose indices are interleaved; points in one cell
+        keep their input order.
+
+    Returns
+    -------
+    (N,) int array
+        Indices into ``positions``.
+    """
+    x = np.asarray(positions, float)
+    c = np.floor((x - x.min(axis=0)) / cell).astype(np.int64)
+    code = _spread_bits(c[:, 0]) | (_spread_bits(c[:, 1]) << np.uint64(1)) | \
+        (_spread_bits(c[:, 2]) << np.uint64(2))
+    return np.argsort(code, kind="stable")
+
+
 def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_gap=0.0):
     """All particle pairs whose surfaces are closer than a cutoff.
 

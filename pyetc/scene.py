@@ -50,6 +50,9 @@ PROTOCOL_TIMESTEP_FACTOR = 0.17
 #: radius r at pressure p is 4 pi r^2 p / (phi Z) (physics.md section 4.7).
 PHI_Z = 3.7
 
+#: Largest factor ``engine_options.density_scale: auto`` applies (:meth:`Scene.density_scales`).
+AUTO_DENSITY_SCALE_MAX = 1000.0
+
 
 def mean_contact_force(radius, pressure, phi_z=PHI_Z):
     """Mean normal force (N) on a contact of a sphere of ``radius`` (m) at ``pressure`` (Pa).
@@ -320,8 +323,7 @@ class Scene:
 
     def rayleigh_timestep(self):
         """Smallest Rayleigh time over the materials in use (s), with the scene's density scaling."""
-        scales = {n: self.density_scale(n) for n in self.materials}
-        return min(self.rayleigh_times(scales).values())
+        return min(self.rayleigh_times(self.density_scales()).values())
 
     def stiffest_material(self, among=None):
         """Name of the material with the largest shear modulus.
@@ -332,10 +334,41 @@ class Scene:
         names = self.materials if among is None else among
         return max(names, key=lambda k: self.materials[k]["shear_modulus"])
 
+    def density_scales(self, option=None):
+        """Density multiplier of every material (docs/scene.md, "Mass scaling").
+
+        ``engine_options.density_scale`` multiplies the density of the stiffest
+        material.  ``"auto"`` chooses the factor that gives the stiffest material in
+        use the shortest Rayleigh time of the other materials in use, at most
+        :data:`AUTO_DENSITY_SCALE_MAX` (1 for a single material: a uniform mass
+        scale only stretches time).  Without gravity the static state does not
+        depend on mass; the path to it does.
+
+        Parameters
+        ----------
+        option : float or "auto", optional
+            Used instead of ``engine_options.density_scale`` (benchmarks).
+
+        Returns
+        -------
+        dict
+            material name -> factor (1.0 for all but at most one material).
+        """
+        opt = self.engine_options.get("density_scale", 1.0) if option is None else option
+        out = {n: 1.0 for n in self.materials}
+        if opt != "auto":
+            out[self.stiffest_material()] = float(opt)
+            return out
+        times = self.rayleigh_times()
+        if len(times) > 1:
+            stiff = self.stiffest_material(times)
+            others = min(t for k, t in times.items() if k != stiff)
+            out[stiff] = float(min(AUTO_DENSITY_SCALE_MAX, max(1.0, (others / times[stiff]) ** 2)))
+        return out
+
     def density_scale(self, material):
-        """Density multiplier for ``material`` (the stiffest material only)."""
-        s = float(self.engine_options.get("density_scale", 1.0))
-        return s if material == self.stiffest_material() else 1.0
+        """Density multiplier for ``material`` (:meth:`density_scales`)."""
+        return self.density_scales()[material]
 
     def contact_periods(self, scales=None):
         """Hertz contact period (s) of each pair of materials in use at the target pressure.
@@ -387,9 +420,8 @@ class Scene:
         contact period at the target pressure over ``steps_per_contact``, both with
         the scene's density scaling.
         """
-        scales = {n: self.density_scale(n) for n in self.materials}
         return min(self.engine_options["timestep_factor"] * self.rayleigh_timestep(),
-                   self.contact_timestep(scales))
+                   self.contact_timestep(self.density_scales()))
 
     def summary(self):
         """Scalars stored with every packing made from this scene."""

@@ -1,21 +1,21 @@
 """LIGGGHTS and YADE make the same small scene: both reach the target, and agree.
 
 The scene: a few hundred particles, glass beads and rubber, size ratio 4
-(Lee et al. Case 2 shape), 10 kPa, periodic cell.  The two engines share the
-scene's particle list (same seed, same diameters) but not the packing history:
-LIGGGHTS grows radii into the box and servos the box, YADE compresses the
-cell, with different damping.  A frictional packing remembers its history, so
-the engines are expected to differ by more than the replicate spread of one
-engine.  Tolerances: porosity within 0.03 (absolute) and the mechanical
-coordination number within 20 % (relative).  Replicate spreads measured on
-this machine (docs/benchmarks.md) are 0.002-0.006 in porosity and 0.1-0.3 in Z
-at N = 1000-3000, about twice that at N = 300.  On 2026-12-12 the engines gave
-porosity 0.336 (LIGGGHTS) and 0.319 (YADE), and mechanical Z 4.44 and 4.63, with
-the time step of 0.17 t_R; with the current step (0.425 t_R of glass for LIGGGHTS,
-and for YADE whose R_D 4 glass scale is capped) 0.314 and 0.342, Z 4.37 and 4.63:
-differences of 0.017-0.027 and 4-6 %.  The tolerances fail a broken deck (a
-packing off target by 10 % in density or a third of its contacts); at 300
-particles the engine-to-engine difference is close to the porosity tolerance.
+(Lee et al. Case 2 shape), 10 kPa, periodic cell, made with three seeds by each
+engine.  The two engines share each seed's particle list (same diameters) but
+not the packing history: LIGGGHTS grows radii into the box and servos the box,
+YADE compresses the cell, with different damping.  A frictional packing
+remembers its history, so the engines are expected to differ by about their
+replicate spread, and this scene's spread is large: 94 % of its 300 particles
+are small glass beads in the pores of about 18 rubber spheres.  Measured on
+2026-12-12 (seeds 1-5, current decks): porosity 0.324 +- 0.012 (LIGGGHTS) and
+0.338 +- 0.023 (YADE), load-bearing Z 4.54 +- 0.14 and 4.48 +- 0.23.  One seed
+each can differ by 0.038 in porosity; the means of three seeds differ by
+sqrt((0.012^2 + 0.023^2) / 3) = 0.015 (one standard deviation) in porosity and
+about 3.5 % in Z.  Tolerances, on the three-seed means: porosity within 0.03 and
+load-bearing Z within 10 % (both about two standard deviations).  They fail a
+broken deck (a packing off target by 10 % in density, or with a third of its
+contacts missing).  Seeds 1-3 gave porosity 0.328 and 0.328, Z 4.58 and 4.49.
 """
 
 import numpy as np
@@ -40,25 +40,30 @@ SCENE = {
 }
 
 
+SEEDS = (1, 2, 3)
+
+
 @pytest.fixture(scope="module")
 def packings(tmp_path_factory):
     out = {}
     d = tmp_path_factory.mktemp("compare")
     for engine in ("liggghts", "yade"):
-        scene = scene_from_dict(SCENE, engine=engine)
-        out[engine] = (scene, pack(scene, d / f"{engine}.h5"))
+        for seed in SEEDS:
+            scene = scene_from_dict({**SCENE, "seed": seed}, engine=engine)
+            out[engine, seed] = (scene, pack(scene, d / f"{engine}-{seed}.h5"))
     return out
 
 
 @pytest.mark.parametrize("engine", ["liggghts", "yade"])
 def test_each_engine_reaches_the_target(packings, engine):
-    scene, p = packings[engine]
-    assert scene.size_ratio() == pytest.approx(4.0)
-    assert p.n_particles == int(scene.counts().sum())
-    diag = np.diag(p.stress)
-    np.testing.assert_allclose(diag, 1.0e4, rtol=0.02)
-    assert overlap_fraction(p) < MAX_OVERLAP_FRACTION
-    assert p.attrs["engine"] == engine and p.attrs["template_hash"]
+    for seed in SEEDS:
+        scene, p = packings[engine, seed]
+        assert scene.size_ratio() == pytest.approx(4.0)
+        assert p.n_particles == int(scene.counts().sum())
+        diag = np.diag(p.stress)
+        np.testing.assert_allclose(diag, 1.0e4, rtol=0.02)
+        assert overlap_fraction(p) < MAX_OVERLAP_FRACTION
+        assert p.attrs["engine"] == engine and p.attrs["template_hash"]
 
 
 def mechanical_coordination(p):
@@ -76,13 +81,18 @@ def mechanical_coordination(p):
 
 
 def test_engines_agree(packings):
-    (_, a), (_, b) = packings["liggghts"], packings["yade"]
-    na, nb = a.porosity(), b.porosity()
-    (za, fa), (zb, fb) = mechanical_coordination(a), mechanical_coordination(b)
-    print(f"porosity liggghts {na:.4f} yade {nb:.4f}; Z (load-bearing) liggghts {za:.3f} "
-          f"yade {zb:.3f}; load-bearing share {fa:.2f} / {fb:.2f}; plain 2C/N "
-          f"{a.coordination():.3f} / {b.coordination():.3f}")
+    stats = {}
+    for engine in ("liggghts", "yade"):
+        ps = [packings[engine, seed][1] for seed in SEEDS]
+        stats[engine] = (np.mean([p.porosity() for p in ps]),
+                         np.mean([mechanical_coordination(p)[0] for p in ps]))
+        print(f"{engine}: porosity {[round(float(p.porosity()), 4) for p in ps]}, Z (load-bearing) "
+              f"{[round(mechanical_coordination(p)[0], 3) for p in ps]}, plain 2C/N "
+              f"{[round(p.coordination(), 3) for p in ps]}")
+    (na, za), (nb, zb) = stats["liggghts"], stats["yade"]
     assert abs(na - nb) < 0.03
-    assert abs(za - zb) / max(za, zb) < 0.20
-    # the same particles went in
-    np.testing.assert_allclose(np.sort(a.radii), np.sort(b.radii), rtol=1e-12)
+    assert abs(za - zb) / max(za, zb) < 0.10
+    for seed in SEEDS:
+        # the same particles went in
+        a, b = packings["liggghts", seed][1], packings["yade", seed][1]
+        np.testing.assert_allclose(np.sort(a.radii), np.sort(b.radii), rtol=1e-12)

@@ -225,6 +225,25 @@ def test_render_writes_deck_data_and_meta(tmp_path):
         drv.render(s, tmp_path / "x", options={"no_such_option": 1})
 
 
+def test_render_auto_density_scale(tmp_path):
+    """density_scale 'auto' scales the glass density in the data file and the step."""
+    s = small_scene(density_scale="auto")
+    scale = s.density_scales()["glass"]
+    # glass Rayleigh time equal to rubber's at the smallest radii of both
+    rg, rr = 1.06e-4, 1.25e-4
+    g, r = s.materials["glass"], s.materials["rubber"]
+    t_r = np.pi * rr * np.sqrt(r["density"] / r["shear_modulus"]) / (0.1631 * r["poisson"] + 0.8766)
+    t_g = np.pi * rg * np.sqrt(g["density"] / g["shear_modulus"]) / (0.1631 * g["poisson"] + 0.8766)
+    assert scale == pytest.approx((t_r / t_g) ** 2, rel=1e-12)
+    assert s.density_scales()["rubber"] == 1.0
+    drv.render(s, tmp_path)
+    rows = [ln.split() for ln in (tmp_path / drv.DATA).read_text().splitlines()[12:] if ln.strip()]
+    dens = {int(t): float(rho) for _, t, _, rho, *_ in rows}
+    assert dens[1] == pytest.approx(g["density"] * scale, rel=1e-12)
+    assert dens[2] == pytest.approx(r["density"], rel=1e-12)
+    assert s.timestep() > small_scene().timestep()
+
+
 @pytest.mark.engine
 @engine
 def test_timeout_names_log_and_leaves_no_output(tmp_path):

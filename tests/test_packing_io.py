@@ -142,3 +142,17 @@ def test_metrics_of_a_cell_too_small_for_the_effective_zone(tmp_path, capsys):
     simple_cubic(3).write(path)
     assert main(["info", str(path), "--epsilon", "1.0"]) == 0
     assert '"coordination_zone": null' in capsys.readouterr().out
+
+
+def test_spatial_order_interleaves_the_axes():
+    from pyetc.neighbors import spatial_order
+    # unit cells at the corners of a 2x2x2 block: the code of a cell is x + 2 y + 4 z
+    corners = np.array([[x, y, z] for z in (1.5, 0.5) for y in (0.5, 1.5) for x in (1.5, 0.5)])
+    code = [(c[0] > 1) + 2 * (c[1] > 1) + 4 * (c[2] > 1) for c in corners]
+    np.testing.assert_array_equal(spatial_order(corners, 1.0), np.argsort(code))
+    rng = np.random.default_rng(4)
+    x = rng.random((2000, 3)) * np.array([2.0, 1.0, 3.0])
+    perm = spatial_order(x, 0.05)
+    np.testing.assert_array_equal(np.sort(perm), np.arange(2000))
+    hop = np.linalg.norm(np.diff(x[perm], axis=0), axis=1).mean()
+    assert hop < 0.2 * np.linalg.norm(np.diff(x, axis=0), axis=1).mean()

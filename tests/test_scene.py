@@ -116,6 +116,8 @@ def test_same_seed_same_particles():
     ({"compression": {"pressure": -5}}, "compression.pressure"),
     ({"materials": {"glass": {"preset": "granite"}}}, "materials.glass.preset"),
     ({"materials": {"glass": {"density": 2500}}}, "materials.glass"),
+    ({"engine_options": {"density_scale": "fast"}}, "engine_options.density_scale"),
+    ({"engine_options": {"density_scale": 0}}, "engine_options.density_scale"),
 ])
 def test_invalid_scenes_name_the_field(change, field):
     with pytest.raises(SceneError) as err:

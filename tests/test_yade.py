@@ -20,8 +20,8 @@ from pyetc.engines import MAX_OVERLAP_FRACTION, overlap_fraction, pack
 from pyetc.engines import yade as Y
 from pyetc.errors import (ConfigError, DumpFormatError, EngineTimeoutError, LostParticlesError,
                           NoEquilibriumError)
-from pyetc.neighbors import contacts_from_geometry
-from pyetc.scene import scene_from_dict
+from pyetc.neighbors import contacts_from_geometry, spatial_order
+from pyetc.scene import AUTO_DENSITY_SCALE_MAX, scene_from_dict
 
 DATA = Path(__file__).parent / "data" / "yade"
 HAVE_YADE = shutil.which("yade") is not None
@@ -70,12 +70,12 @@ def _rayleigh(scene, material, r):
 
 
 def test_auto_density_scale_equalises_rayleigh_times():
-    s = small_scene(density_scale=1.0)           # 1.0: the driver chooses
+    s = small_scene(density_scale="auto")
     scales, mode = Y.density_scales(s)
     assert mode == "auto" and scales["rubber"] == 1.0
     tg, tr = _rayleigh(s, "glass", 1.06e-4), _rayleigh(s, "rubber", 1.06e-4)
     assert scales["glass"] == pytest.approx((tr / tg) ** 2, rel=1e-12)
-    assert 100 < scales["glass"] < Y.AUTO_DENSITY_SCALE_MAX
+    assert 100 < scales["glass"] < AUTO_DENSITY_SCALE_MAX
     # both species now have the same Rayleigh time, 23 x the unscaled glass one; the
     # soft rubber contacts then set the step (about 5.7 t_R per period, 32 steps)
     assert Y.protocol_timestep(s) == pytest.approx(0.17 * tr, rel=1e-12)
@@ -89,18 +89,25 @@ def test_density_scale_from_scene_and_single_material():
     s = small_scene()                            # density_scale 100 given by the scene
     assert Y.density_scales(s) == ({"glass": 100.0, "rubber": 1.0}, "scene")
     assert Y.timestep(s) == pytest.approx(s.timestep(), rel=1e-12)
+    # the default, 1.0: no scaling (the driver scaled by itself before; docs/benchmarks.md)
+    u = small_scene(density_scale=1.0)
+    assert Y.density_scales(u) == ({"glass": 1.0, "rubber": 1.0}, "scene")
+    assert Y.timestep(u) == pytest.approx(u.timestep(), rel=1e-12)
+    assert Y.protocol_timestep(u) == pytest.approx(0.17 * _rayleigh(u, "glass", 1.06e-4), rel=1e-12)
     for mat in ("glass", "rubber"):
         # one material in use: a uniform mass scale saves no steps, so none is applied
         g = single_scene(mat)
         assert Y.density_scales(g)[0] == {"glass": 1.0, "rubber": 1.0}
+        assert scene_from_dict({**g.as_dict(), "engine_options": {"density_scale": "auto"}}
+                               ).density_scales() == {"glass": 1.0, "rubber": 1.0}
         assert Y.timestep(g) == pytest.approx(g.timestep(), rel=1e-12)
 
 
 def test_auto_density_scale_is_capped():
-    raw = small_scene(n=3000, density_scale=1.0).as_dict()
+    raw = small_scene(n=3000, density_scale="auto").as_dict()
     raw["components"][1]["diameter"] = {"uniform": [8.5e-4, 1.13e-3]}     # R_D 4
     s = scene_from_dict(raw)
-    assert Y.density_scales(s)[0]["glass"] == Y.AUTO_DENSITY_SCALE_MAX
+    assert Y.density_scales(s)[0]["glass"] == AUTO_DENSITY_SCALE_MAX
 
 
 def test_random_loose_positions_no_overlap_and_seeded():
@@ -138,6 +145,16 @@ def test_render_writes_deck_particles_and_meta(tmp_path):
     assert [n for n, _ in meta["materials"]] == s.material_names
     # glass density scaled in the deck, rubber untouched
     assert "251000.0" in text and "1050.0" in text
+
+
+def test_render_can_store_bodies_in_spatial_order(tmp_path):
+    s = small_scene()
+    Y.render(s, tmp_path, servo={"spatial_order": True})
+    table = np.load(tmp_path / Y.PARTICLES_IN)
+    d, m, box, x = Y.initial_state(s)
+    perm = spatial_order(x, np.mean(d))
+    assert not np.array_equal(perm, np.arange(d.size))
+    np.testing.assert_array_equal(table, np.column_stack([x, d / 2, m])[perm])
 
 
 def _deck_constant(text, name):
@@ -383,7 +400,7 @@ def packed(tmp_path_factory):
     if not HAVE_YADE:
         pytest.skip("yade is not installed")
     out = tmp_path_factory.mktemp("yade") / "small.h5"
-    # the pipeline's tolerance; density_scale 1.0: the driver's automatic scale
+    # the pipeline's tolerance; density_scale 1.0, the default: unscaled masses
     s = small_scene(density_scale=1.0, tolerance=0.02)
     return s, out, pack(s, out)
 
@@ -413,10 +430,9 @@ def test_pack_reaches_target(packed):
     assert 0.35 < p.porosity() < 0.48
     assert p.coordination() > 4.0
     assert p.attrs["engine_version"] == Y.version()
-    # the deck ran with the automatic density scale, and says so
-    scales, mode = Y.density_scales(s)
-    assert p.attrs["yade_density_scale_mode"] == "auto"
-    assert json.loads(p.attrs["yade_density_scale"]) == pytest.approx(scales)
+    # the deck ran with unscaled masses, and says so
+    assert p.attrs["yade_density_scale_mode"] == "scene"
+    assert json.loads(p.attrs["yade_density_scale"]) == {"glass": 1.0, "rubber": 1.0}
     assert p.attrs["yade_timestep"] == pytest.approx(Y.timestep(s), rel=1e-12)
 
 

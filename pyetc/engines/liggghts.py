@@ -403,7 +403,7 @@ def render(scene, outdir, *, options=None):
         "friction": [f"{x:.17g}" for x in fric.ravel()],
         "timestep": f"{dt:.17g}",
         "timestep_factor": scene.engine_options["timestep_factor"],
-        "density_scale": scene.engine_options.get("density_scale", 1.0),
+        "density_scale": scene.density_scale(stiff),
         "stiff_material": stiff,
         "skin": f"{opts['skin_share'] * float(d.min()):.6g}",
         "pressure": f"{float(scene.compression['pressure']):.17g}",

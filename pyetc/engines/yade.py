@@ -39,6 +39,7 @@ import numpy as np
 
 from ..errors import (ConfigError, DumpFormatError, EngineError, LostParticlesError,
                       NoEquilibriumError)
+from ..neighbors import spatial_order
 from ..packing import Contacts, Packing
 from ..render import render_template
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
@@ -91,14 +92,14 @@ DEFAULT_SERVO = {
     "cell_shift_share": 0.5,
     "contact_damping": True,
     "strain_mix": "harmonic",
+    # True: bodies stored along a Morton curve of their loose positions; measured no
+    # faster per step (docs/benchmarks.md), so off
+    "spatial_order": False,
 }
 
 #: phi Z of the servo's strain estimate (0.62 x 6; :data:`pyetc.scene.PHI_Z` rounds it
 #: to 3.7).  Kept as measured: the servo settings in docs/benchmarks.md were tuned with it.
 SERVO_PHI_Z = 0.62 * 6.0
-
-#: Largest density scale the driver applies by itself (see :func:`density_scales`).
-AUTO_DENSITY_SCALE_MAX = 1000.0
 
 _VERSION = None
 
@@ -250,45 +251,28 @@ def hertz_strain(scene, mix="harmonic"):
 
 
 # ------------------------------------------------------- mass and time step
-def _rayleigh_times(scene):
-    """Unscaled Rayleigh time (s) of each material in use (:meth:`Scene.rayleigh_times`)."""
-    return scene.rayleigh_times()
-
-
 def density_scales(scene):
     """Density multiplier of each material in the YADE deck, and how it was chosen.
 
-    A scene value of ``engine_options.density_scale`` other than 1.0 is used as
-    :meth:`~pyetc.scene.Scene.density_scale` defines it (stiffest material only).
-    At 1.0 (the schema default) the driver scales the stiffest material so that
-    its Rayleigh time equals the shortest Rayleigh time of the other materials in
-    use, at most :data:`AUTO_DENSITY_SCALE_MAX`: the time step is then no longer
-    set by glass alone, and without gravity the static state does not depend on
-    mass (docs/engines-yade.md).  A single-material scene is not scaled: a
-    uniform mass scale only stretches time and saves no steps.
+    :meth:`pyetc.scene.Scene.density_scales`: ``engine_options.density_scale`` on the
+    stiffest material (default 1.0, none), or ``"auto"``.  Until 2026-12-12 16:40 the
+    driver applied ``auto`` by itself; with the time step and protocol clock of
+    today's deck it took 1.8 x the steps of unscaled masses for R_D 1 F 0.4
+    (docs/benchmarks.md, "Mass scaling"), so it no longer does.
 
     Returns
     -------
     scales : dict
         material name -> factor (1.0 for all but at most one material).
     mode : str
-        ``"scene"`` or ``"auto"``.
+        ``"auto"`` or ``"scene"``.
     """
-    names = scene.material_names
-    s_scene = float(scene.engine_options.get("density_scale", 1.0))
-    if s_scene != 1.0:
-        return {n: scene.density_scale(n) for n in names}, "scene"
-    scales = {n: 1.0 for n in names}
-    times = _rayleigh_times(scene)
-    if len(times) > 1:
-        stiff = scene.stiffest_material(times)
-        others = min(t for k, t in times.items() if k != stiff)
-        scales[stiff] = float(min(AUTO_DENSITY_SCALE_MAX, max(1.0, (others / times[stiff]) ** 2)))
-    return scales, "auto"
+    mode = "auto" if scene.engine_options.get("density_scale", 1.0) == "auto" else "scene"
+    return scene.density_scales(), mode
 
 
 def _shortest_rayleigh(scene, scales):
-    times = _rayleigh_times(scene)
+    times = scene.rayleigh_times()
     return min(t * math.sqrt(scales[k]) for k, t in times.items())
 
 
@@ -374,10 +358,10 @@ def render(scene, outdir, *, servo=None, density_scale=None):
     outdir : path
     servo : dict, optional
         Overrides of :data:`DEFAULT_SERVO` (used by the benchmarks).
-    density_scale : float, optional
-        Density factor of the stiffest material, overriding both the scene and
-        the driver's automatic choice (:func:`density_scales`); 1.0 means no
-        scaling.  Used by the benchmarks.
+    density_scale : float or "auto", optional
+        Used instead of the scene's ``engine_options.density_scale``
+        (:meth:`pyetc.scene.Scene.density_scales`); 1.0 means no scaling.  Used by
+        the benchmarks.
 
     Returns
     -------
@@ -392,13 +376,16 @@ def render(scene, outdir, *, servo=None, density_scale=None):
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     d, m, box, x = initial_state(scene)
+    if opts["spatial_order"]:
+        # a lever tried for the growth of YADE's cost per particle-step with N
+        perm = spatial_order(x, float(np.mean(d)))
+        d, m, x = d[perm], m[perm], x[perm]
     table = np.column_stack([x, 0.5 * d, m.astype(float)])
     np.save(outdir / PARTICLES_IN, table)
     names = scene.material_names
     scales, scale_mode = density_scales(scene)
     if density_scale is not None:
-        stiff = scene.stiffest_material()
-        scales = {n: float(density_scale) if n == stiff else 1.0 for n in scales}
+        scales = scene.density_scales(density_scale)
         scale_mode = "render"
     dt = timestep(scene, scales)
     dt0 = protocol_timestep(scene, scales)
@@ -654,8 +641,8 @@ def read_output(workdir, *, scene=None):
                       attrs={"yade_version": str(res["yade_version"]),
                              "yade_steps": int(res["steps"]),
                              "yade_unbalanced": float(res.get("unbalanced", float("nan"))),
-                             # the deck's own time step and masses: the driver may scale
-                             # densities beyond the scene's density_scale (density_scales)
+                             # the deck's own time step and masses (a benchmark may
+                             # override the scene's density_scale, render(density_scale=))
                              "yade_timestep": float(res.get("timestep", float("nan"))),
                              "yade_density_scale": json.dumps(meta.get("density_scale", {})),
                              "yade_density_scale_mode": str(meta.get("density_scale_mode",
