@@ -130,6 +130,9 @@ CASES = {
     "ki0.2": {"density": "auto", "servo": {"integral_gain": 0.2}, "phi0": 0.15},
     # servo update every 50 protocol steps (default 100)
     "check50": {"density": "auto", "servo": {"check_interval": 50}, "phi0": 0.15},
+    # local (Cundall) damping 0 / 0.05 with contact damping on, unscaled masses
+    "damping0": {"density": None, "servo": {"damping": 0.0}, "phi0": 0.15},
+    "damping0.05": {"density": None, "servo": {"damping": 0.05}, "phi0": 0.15},
 }
 
 
