@@ -133,6 +133,9 @@ CASES = {
     # local (Cundall) damping 0 / 0.05 with contact damping on, unscaled masses
     "damping0": {"density": None, "servo": {"damping": 0.0}, "phi0": 0.15},
     "damping0.05": {"density": None, "servo": {"damping": 0.05}, "phi0": 0.15},
+    # the LIGGGHTS deck's damping: viscous drag 1e-4 per protocol step, no local damping
+    "viscous": {"density": None, "servo": {"damping": 0.0, "viscous_per_step": 1e-4}, "phi0": 0.15},
+    "viscous+local": {"density": None, "servo": {"viscous_per_step": 1e-4}, "phi0": 0.15},
 }
 
 

@@ -157,6 +157,24 @@ def test_render_can_store_bodies_in_spatial_order(tmp_path):
     np.testing.assert_array_equal(table, np.column_stack([x, d / 2, m])[perm])
 
 
+def test_viscous_drag_matches_the_liggghts_damping_rate(tmp_path):
+    s = small_scene()
+    assert "DRAG = []" in Y.render(s, tmp_path / "off").read_text()
+    text = Y.render(s, tmp_path / "on", servo={"viscous_per_step": 1e-4}).read_text()
+    drag = json.loads(next(ln for ln in text.splitlines() if ln.startswith("DRAG = "))
+                      .split("=", 1)[1].split("#")[0])
+    meta = json.loads((tmp_path / "on" / Y.META).read_text())
+    table = np.load(tmp_path / "on" / Y.PARTICLES_IN)
+    rate = 1e-4 * meta["timestep"] / meta["protocol_timestep"]     # per deck time unit (step)
+    assert [k for k, _ in drag] == [0, 1]
+    for k, nu in drag:
+        name = s.material_names[k]
+        r = table[table[:, 4] == k, 3]
+        rho = s.materials[name]["density"] * meta["density_scale"][name]
+        mass = np.mean(4 / 3 * np.pi * r ** 3 * rho)
+        assert 6 * np.pi * nu * np.mean(r) == pytest.approx(mass * rate, rel=1e-12)
+
+
 def _deck_constant(text, name):
     line = next(ln for ln in text.splitlines() if ln.startswith(name + " = "))
     return float(line.split("=", 1)[1].split("#")[0])
@@ -477,6 +495,19 @@ def test_same_seed_same_packing(tmp_path):
     q = pack(s, tmp_path / "b.h5")
     np.testing.assert_array_equal(p.positions, q.positions)
     np.testing.assert_array_equal(p.stress, q.stress)
+
+
+@pytest.mark.engine
+@needs_yade
+def test_viscous_drag_deck_runs_to_the_target(tmp_path):
+    """The drag path of the deck (servo option viscous_per_step) runs in YADE."""
+    s = single_scene("glass")
+    Y.render(s, tmp_path, servo={"damping": 0.0, "viscous_per_step": 1e-4})
+    Y.run(s, tmp_path, np=1, timeout=300, log_path=tmp_path / "yade.log")
+    p = Y.read_output(tmp_path, scene=s)
+    _check_target(s, p)
+    assert json.loads(p.attrs["yade_servo"])["viscous_per_step"] == 1e-4
+    assert "LinearDragEngine" in (tmp_path / Y.DECK).read_text()
 
 
 @pytest.mark.engine

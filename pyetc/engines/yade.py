@@ -95,6 +95,10 @@ DEFAULT_SERVO = {
     # True: bodies stored along a Morton curve of their loose positions; measured no
     # faster per step (docs/benchmarks.md), so off
     "spatial_order": False,
+    # viscous drag on each body's velocity relative to the cell's mean flow, gamma/m =
+    # this / dt0 with the mean mass and radius of each material (the LIGGGHTS deck's
+    # fix viscous; there 1e-4); 0: none
+    "viscous_per_step": 0.0,
 }
 
 #: phi Z of the servo's strain estimate (0.62 x 6; :data:`pyetc.scene.PHI_Z` rounds it
@@ -335,6 +339,27 @@ def _restitution_pairs(scene):
     return [[a, b, 0.5 * (e[a] + e[b])] for a in range(len(e)) for b in range(a, len(e))]
 
 
+def _drag(d, m, names, scene, scales, rate):
+    """[[material id, nu], ...] of LinearDragEngine for a drag rate per deck time unit.
+
+    YADE's drag is 6 pi nu r v; nu is chosen per material so that at the mean radius
+    it equals the mean mass times ``rate``, as the LIGGGHTS deck's per-type
+    ``fix viscous`` gamma.  Empty for ``rate`` 0.
+    """
+    if rate <= 0:
+        return []
+    out = []
+    for k, name in enumerate(names):
+        sel = m == k
+        if not np.any(sel):
+            continue
+        r = 0.5 * d[sel]
+        rho = float(scene.materials[name]["density"]) * scales[name]
+        mass = float(np.mean(4.0 / 3.0 * math.pi * r ** 3 * rho))
+        out.append([k, mass * rate / (6.0 * math.pi * float(np.mean(r)))])
+    return out
+
+
 def _wall_material(scene, scales):
     """[young, poisson, density] of the walls: the stiffest particle material's.
 
@@ -425,6 +450,7 @@ def render(scene, outdir, *, servo=None, density_scale=None):
         "box": repr([float(v) for v in box]),
         "wall_material_json": json.dumps(_wall_material(scene, scales)),
         "restitution_json": json.dumps(_restitution_pairs(scene) if opts["contact_damping"] else []),
+        "drag_json": json.dumps(_drag(d, m, names, scene, scales, float(opts["viscous_per_step"]) * dt / dt0)),
     }
     deck = outdir / DECK
     deck.write_text(render_template(ENGINE, "packing.py.j2", ctx))
