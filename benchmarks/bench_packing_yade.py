@@ -6,9 +6,13 @@ step, porosity, coordination number, stress and largest overlap.  The cases
 (:data:`CASES`) switch one lever at a time against the driver's defaults
 (docs/engines-yade.md):
 
-density     glass density factor (none, x100, x1000, or the driver's automatic
-            choice); no gravity, so the static state does not depend on mass;
-damping     Cundall local damping of NewtonIntegrator;
+density     glass density factor (none, the default; x100, x1000, or "auto", the
+            driver's own choice until 2026-12-12 16:40); no gravity, so the static
+            state does not depend on mass;
+damping     Cundall local damping of NewtonIntegrator; "viscous" the LIGGGHTS deck's
+            drag instead;
+morton      bodies stored along a Morton curve;
+gain, ki    servo gains;
 release     unbalanced force (x the scene threshold) at which the servo lets go;
 dense       initial random placement at a higher solid fraction;
 verlet      collider sweep distance;
