@@ -321,9 +321,14 @@ class Scene:
             out[comp.material] = min(rmin, out.get(comp.material, math.inf))
         return out
 
-    def rayleigh_timestep(self):
-        """Smallest Rayleigh time over the materials in use (s), with the scene's density scaling."""
-        return min(self.rayleigh_times(self.density_scales()).values())
+    def rayleigh_timestep(self, scales=None):
+        """Smallest Rayleigh time over the materials in use (s), with density scaling.
+
+        ``scales`` maps material names to density factors (default: the scene's,
+        :meth:`density_scales`).
+        """
+        return min(self.rayleigh_times(self.density_scales() if scales is None
+                                       else scales).values())
 
     def stiffest_material(self, among=None):
         """Name of the material with the largest shear modulus.
@@ -413,15 +418,17 @@ class Scene:
         return (min(self.contact_periods(scales).values())
                 / float(self.engine_options["steps_per_contact"]))
 
-    def timestep(self):
+    def timestep(self, scales=None):
         """Integration step (s), docs/scene.md "Time step".
 
         The smaller of ``timestep_factor`` x the Rayleigh time and the shortest Hertz
         contact period at the target pressure over ``steps_per_contact``, both with
-        the scene's density scaling.
+        density scaling (``scales``; default: the scene's, :meth:`density_scales`).
         """
-        return min(self.engine_options["timestep_factor"] * self.rayleigh_timestep(),
-                   self.contact_timestep(self.density_scales()))
+        if scales is None:
+            scales = self.density_scales()
+        return min(self.engine_options["timestep_factor"] * self.rayleigh_timestep(scales),
+                   self.contact_timestep(scales))
 
     def summary(self):
         """Scalars stored with every packing made from this scene."""

@@ -232,9 +232,12 @@ def test_render_auto_density_scale(tmp_path):
     # glass Rayleigh time equal to rubber's at the smallest radii of both
     rg, rr = 1.06e-4, 1.25e-4
     g, r = s.materials["glass"], s.materials["rubber"]
-    t_r = np.pi * rr * np.sqrt(r["density"] / r["shear_modulus"]) / (0.1631 * r["poisson"] + 0.8766)
-    t_g = np.pi * rg * np.sqrt(g["density"] / g["shear_modulus"]) / (0.1631 * g["poisson"] + 0.8766)
-    assert scale == pytest.approx((t_r / t_g) ** 2, rel=1e-12)
+
+    def rayleigh(mat, radius):
+        return (np.pi * radius * np.sqrt(mat["density"] / mat["shear_modulus"])
+                / (0.1631 * mat["poisson"] + 0.8766))
+
+    assert scale == pytest.approx((rayleigh(r, rr) / rayleigh(g, rg)) ** 2, rel=1e-12)
     assert s.density_scales()["rubber"] == 1.0
     drv.render(s, tmp_path)
     rows = [ln.split() for ln in (tmp_path / drv.DATA).read_text().splitlines()[12:] if ln.strip()]

@@ -71,6 +71,29 @@ def overlap_fraction(packing):
     return float(np.max(c.overlap / rmin))
 
 
+def mean_masses(diameters, material, densities):
+    """Mean particle mass (kg) of each material index.
+
+    Parameters
+    ----------
+    diameters : (N,) array, m
+    material : (N,) int array
+        Material index of each particle.
+    densities : sequence of float
+        Density (kg/m^3) of each material index, as the deck uses it.
+
+    Returns
+    -------
+    (M,) array
+        A material without particles gets the mass of a sphere of the mean
+        diameter of all particles (the decks still need a value for its type).
+    """
+    d = np.asarray(diameters, float)
+    return np.array([np.mean(rho * np.pi / 6 * d[material == t] ** 3) if np.any(material == t)
+                     else rho * np.pi / 6 * float(np.mean(d)) ** 3
+                     for t, rho in enumerate(densities)])
+
+
 def missing_contacts(packing, *, rel_overlap=MISSING_CONTACT_OVERLAP):
     """Pairs that overlap in the final geometry but are not in the engine's contact list.
 

@@ -36,6 +36,7 @@ from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostPart
 from ..packing import Contacts, Packing
 from ..render import render_template
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
+from . import mean_masses
 from .runner import run_engine, which
 
 ENGINE = "liggghts"
@@ -364,9 +365,7 @@ def render(scene, outdir, *, options=None):
 
     # mass-proportional damping: gamma_type = c * <m>_type / dt; fix viscous takes one
     # gamma and per-type scale factors
-    mean_mass = np.array([np.mean(rho[t] * np.pi / 6 * d[mat == t] ** 3) if np.any(mat == t)
-                          else rho[t] * np.pi / 6 * float(np.mean(d)) ** 3
-                          for t in range(len(names))])
+    mean_mass = mean_masses(d, mat, rho)
     gamma = float(opts["damping_per_step"]) * mean_mass / dt0
     stiff = scene.stiffest_material()
     young = [m["young"] for m in mats]

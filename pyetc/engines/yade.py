@@ -43,7 +43,7 @@ from ..neighbors import spatial_order
 from ..packing import Contacts, Packing
 from ..render import render_template
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
-from . import runner
+from . import mean_masses, runner
 
 ENGINE = "yade"
 EXECUTABLE = "yade"
@@ -275,22 +275,10 @@ def density_scales(scene):
     return scene.density_scales(), mode
 
 
-def _shortest_rayleigh(scene, scales):
-    times = scene.rayleigh_times()
-    return min(t * math.sqrt(scales[k]) for k, t in times.items())
-
-
 def timestep(scene, scales=None):
-    """Time step of the deck (s), with the deck's density scales (docs/scene.md, "Time step").
-
-    The smaller of ``timestep_factor`` x the shortest scaled Rayleigh time and the
-    shortest scaled Hertz contact period at the target pressure over
-    ``steps_per_contact`` (:meth:`pyetc.scene.Scene.contact_timestep`).
-    """
-    if scales is None:
-        scales = density_scales(scene)[0]
-    return float(min(scene.engine_options["timestep_factor"] * _shortest_rayleigh(scene, scales),
-                     scene.contact_timestep(scales)))
+    """Time step of the deck (s): :meth:`pyetc.scene.Scene.timestep` with the deck's
+    density scales (default: the scene's; docs/scene.md, "Time step")."""
+    return float(scene.timestep(scales))
 
 
 def protocol_timestep(scene, scales=None):
@@ -299,9 +287,7 @@ def protocol_timestep(scene, scales=None):
     Servo intervals, the gas-phase rate and the relaxation are set per dt0
     (:func:`protocol_steps`), whatever the integration step.
     """
-    if scales is None:
-        scales = density_scales(scene)[0]
-    return float(PROTOCOL_TIMESTEP_FACTOR * _shortest_rayleigh(scene, scales))
+    return float(PROTOCOL_TIMESTEP_FACTOR * scene.rayleigh_timestep(scales))
 
 
 def protocol_steps(opts, dt, dt0):
@@ -348,16 +334,10 @@ def _drag(d, m, names, scene, scales, rate):
     """
     if rate <= 0:
         return []
-    out = []
-    for k, name in enumerate(names):
-        sel = m == k
-        if not np.any(sel):
-            continue
-        r = 0.5 * d[sel]
-        rho = float(scene.materials[name]["density"]) * scales[name]
-        mass = float(np.mean(4.0 / 3.0 * math.pi * r ** 3 * rho))
-        out.append([k, mass * rate / (6.0 * math.pi * float(np.mean(r)))])
-    return out
+    rho = [float(scene.materials[n]["density"]) * scales[n] for n in names]
+    mass = mean_masses(d, m, rho)
+    return [[k, float(mass[k]) * rate / (3.0 * math.pi * float(np.mean(d[m == k])))]
+            for k in range(len(names)) if np.any(m == k)]
 
 
 def _wall_material(scene, scales):
