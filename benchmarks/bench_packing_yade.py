@@ -22,7 +22,8 @@ nodamp      contacts without the viscous damping of the materials' restitution;
 tf          integration step: timestep_factor (Rayleigh bound) with the protocol
             clock fixed (servo interval, gas-phase rate and relaxation per
             0.17 x Rayleigh); "tf0.17" is the step before 2026-12-12 11:00,
-            "default" min(0.425 x Rayleigh, contact period / 32).
+            "default" min(0.425 x Rayleigh, contact period / 32);
+ub          equilibrium criterion (compression.unbalanced of the scene).
 
 Every row also carries the network k_eff of the packing (periodic cell, ``bob``
 in vacuum and ``yun-evans`` in air); ``benchmarks/summarize_packing.py`` turns the
@@ -140,11 +141,14 @@ CASES = {
     # the LIGGGHTS deck's damping: viscous drag 1e-4 per protocol step, no local damping
     "viscous": {"density": None, "servo": {"damping": 0.0, "viscous_per_step": 1e-4}, "phi0": 0.15},
     "viscous+local": {"density": None, "servo": {"viscous_per_step": 1e-4}, "phi0": 0.15},
+    # equilibrium criterion: unbalanced force ratio below 3e-3 / 1e-2 (scene default 1e-3)
+    "ub3e-3": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 3e-3},
+    "ub1e-2": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 1e-2},
 }
 
 
 def lee_scene(n, rd, f_glass, seed, *, phi0, density_scale=1.0, pressure=1.0e4,
-              tolerance=0.01, timestep_factor=None):
+              tolerance=0.01, timestep_factor=None, unbalanced=None):
     """Lee et al. (2015) mixture: glass 0.212-0.3 mm, rubber scaled by R_D, F = glass volume share."""
     g = [2.12e-4, 3.0e-4]
     comps = []
@@ -160,7 +164,8 @@ def lee_scene(n, rd, f_glass, seed, *, phi0, density_scale=1.0, pressure=1.0e4,
                       "rubber": {"preset": "rubber", "poisson": 0.49}},
         "components": comps,
         "compression": {"pressure": pressure, "initial_solid_fraction": phi0,
-                        "tolerance": tolerance},
+                        "tolerance": tolerance,
+                        **({} if unbalanced is None else {"unbalanced": unbalanced})},
         "engine_options": {"density_scale": density_scale, "timeout": 3000,
                            **({} if timestep_factor is None
                               else {"timestep_factor": timestep_factor})},
@@ -171,7 +176,7 @@ def run_case(n, rd, f_glass, seed, case, timeout, tolerance=0.01):
     """Make one packing with the settings of ``case``; return a result row."""
     cfg = CASES[case]
     scene = lee_scene(n, rd, f_glass, seed, phi0=cfg["phi0"], tolerance=tolerance,
-                      timestep_factor=cfg.get("tf"))
+                      timestep_factor=cfg.get("tf"), unbalanced=cfg.get("unbalanced"))
     row = {"N": n, "R_D": rd, "F": f_glass, "seed": seed, "case": case, "tolerance": tolerance}
     # render/run/read/check as pack() does, with the lever's settings
     with tempfile.TemporaryDirectory(prefix="bench-yade-") as tmp:
