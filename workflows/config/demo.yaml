@@ -1,4 +1,4 @@
-# Demo sweep: 3 size ratios x 3 fractions, small packings, one seed; about 10 minutes on 2 cores.
+# Demo sweep: 3 size ratios x 3 fractions, small packings, one seed; about 2 minutes on 2 cores.
 title: demo (glass beads and rubber, Lee et al. 2015 cases at small N)
 out: results/demo
 engines: [liggghts]
