@@ -22,7 +22,8 @@ nodamp      contacts without the viscous damping of the materials' restitution;
 tf          integration step: timestep_factor (Rayleigh bound) with the protocol
             clock fixed (servo interval, gas-phase rate and relaxation per
             0.17 x Rayleigh); "tf0.17" is the step before 2026-12-12 11:00,
-            "default" min(0.425 x Rayleigh, contact period / 32);
+            "default" min(0.425 x Rayleigh, contact period / 32); "tf0.17u" the
+            0.17 step with unscaled masses (the shipped driver without the lever);
 ub          equilibrium criterion (compression.unbalanced of the scene).
 
 Every row also carries the network k_eff of the packing (periodic cell, ``bob``
@@ -141,6 +142,9 @@ CASES = {
     # the LIGGGHTS deck's damping: viscous drag 1e-4 per protocol step, no local damping
     "viscous": {"density": None, "servo": {"damping": 0.0, "viscous_per_step": 1e-4}, "phi0": 0.15},
     "viscous+local": {"density": None, "servo": {"viscous_per_step": 1e-4}, "phi0": 0.15},
+    # Lee et al.'s 0.17 x Rayleigh step with unscaled masses: the time-step lever of the
+    # shipped driver switched off (tf0.17 above keeps the old automatic glass scaling)
+    "tf0.17u": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.17},
     # equilibrium criterion: unbalanced force ratio below 3e-3 / 1e-2 (scene default 1e-3)
     "ub3e-3": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 3e-3},
     "ub1e-2": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 1e-2},
