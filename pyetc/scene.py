@@ -330,6 +330,17 @@ class Scene:
         return min(self.rayleigh_times(self.density_scales() if scales is None
                                        else scales).values())
 
+    def protocol_timestep(self, scales=None):
+        """The protocol clock dt0 (s): the unit of servo gains, damping rates and chunks.
+
+        PROTOCOL_TIMESTEP_FACTOR (Lee et al.'s 0.17) x the smallest Rayleigh time of the
+        materials in use with density factors ``scales`` (default: none).  The decks
+        set their compression protocol per dt0, so a longer integration step
+        (:meth:`timestep`) integrates the same physical protocol more coarsely
+        (docs/scene.md, "Time step").
+        """
+        return PROTOCOL_TIMESTEP_FACTOR * min(self.rayleigh_times(scales).values())
+
     def stiffest_material(self, among=None):
         """Name of the material with the largest shear modulus.
 

@@ -213,11 +213,11 @@ def initial_cloud(scene, solid_fraction=None, *, max_trials=20000):
 def reference_timestep(scene):
     """The protocol clock dt0 (s): the unit of servo gains, damping rates and chunks.
 
-    PROTOCOL_TIMESTEP_FACTOR x the shortest Rayleigh time of the unscaled materials,
-    whatever the scene's time step settings and ``density_scale``: they change the
+    :meth:`pyetc.scene.Scene.protocol_timestep` of the unscaled materials, whatever
+    the scene's time step settings and ``density_scale``: they change the
     integration step only, not the physical compression protocol.
     """
-    return PROTOCOL_TIMESTEP_FACTOR * min(scene.rayleigh_times().values())
+    return scene.protocol_timestep()
 
 
 def integration_steps(protocol_steps, dt0, dt, multiple):

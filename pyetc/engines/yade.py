@@ -282,12 +282,15 @@ def timestep(scene, scales=None):
 
 
 def protocol_timestep(scene, scales=None):
-    """The protocol clock dt0 (s): PROTOCOL_TIMESTEP_FACTOR x the shortest scaled Rayleigh time.
+    """The protocol clock dt0 (s): :meth:`pyetc.scene.Scene.protocol_timestep` with the
+    deck's density scales (default: the scene's).
 
     Servo intervals, the gas-phase rate and the relaxation are set per dt0
-    (:func:`protocol_steps`), whatever the integration step.
+    (:func:`protocol_steps`), whatever the integration step.  Unlike the LIGGGHTS
+    deck, whose clock ignores mass scaling, this one follows the scaled masses: the
+    servo settings in docs/benchmarks.md were measured so.
     """
-    return float(PROTOCOL_TIMESTEP_FACTOR * scene.rayleigh_timestep(scales))
+    return float(scene.protocol_timestep(scene.density_scales() if scales is None else scales))
 
 
 def protocol_steps(opts, dt, dt0):
