@@ -26,8 +26,8 @@ spc24
     time step min(1.0 x Rayleigh, contact period / 24) (glass 0.8 x Rayleigh);
 tf0.17 ... tf1.0
     timestep_factor as named, steps_per_contact at its default;
-cap0.5, cap8
-    servo jam cap of 0.5 / 8 Hertz contact strains per update (default 2);
+cap0.5, cap1, cap8
+    servo jam cap of 0.5 / 1 / 8 Hertz contact strains per update (default 2);
 plain, damp0.3, damp3
     no viscous damping, 3e-5 / dt0, 3e-4 / dt0 (default 1e-4 / dt0);
 ds10, ds100
@@ -80,6 +80,7 @@ CONFIGS = {
     "ref": ({}, {"timestep_factor": 0.17}, {}),
     "default": ({}, {}, {}),
     "cap0.5": ({"cap_share": 0.5}, {}, {}),
+    "cap1": ({"cap_share": 1.0}, {}, {}),
     "cap8": ({"cap_share": 8.0}, {}, {}),
     "plain": ({"damping_per_step": 0.0}, {}, {}),
     "damp0.3": ({"damping_per_step": 3e-5}, {}, {}),
