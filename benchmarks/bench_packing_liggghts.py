@@ -34,6 +34,11 @@ ds10, ds100
     glass density x10 / x100 (scene engine_options.density_scale);
 rubber0.1, rubber0.01
     rubber density x0.1 / x0.01 (the glass still sets the time step);
+ds0.3, ds0.1
+    glass density x0.3 / x0.1: lighter glass, a shorter step (the protocol clock stays);
+glassG0.1
+    glass shear modulus x0.1 (not a mass lever: it changes the material; measured to
+    see which contacts set the creep time of R_D 4);
 ub3e-3, ub1e-2
     equilibrium criterion: unbalanced force ratio below 3e-3 / 1e-2 (default 1e-3).
 
@@ -75,6 +80,7 @@ from pyetc.scene import scene_from_dict  # noqa: E402
 RUBBER = {"R1": [2.5e-4, 3.0e-4], "R4": [8.5e-4, 1.13e-3], "R025": [1.12e-4, 1.12e-4],
           "R013": [1.3e-4, 1.3e-4]}
 #: name: (deck options, scene engine_options, scene compression overrides[, rubber
+#: material overrides[, glass material overrides]])
 #: material overrides])
 CONFIGS = {
     "ref": ({}, {"timestep_factor": 0.17}, {}),
@@ -102,6 +108,9 @@ CONFIGS = {
     # rubber 10 x / 100 x lighter (1050 kg/m^3 in the preset): the glass still sets the step
     "rubber0.1": ({}, {}, {}, {"density": 105.0}),
     "rubber0.01": ({}, {}, {}, {"density": 10.5}),
+    "ds0.3": ({}, {"density_scale": 0.3}, {}),
+    "ds0.1": ({}, {"density_scale": 0.1}, {}),
+    "glassG0.1": ({}, {}, {}, {}, {"shear_modulus": 2.9e9}),
     "ub3e-3": ({}, {}, {"unbalanced": 3e-3}),
     "ub1e-2": ({}, {}, {"unbalanced": 1e-2}),
 }
@@ -109,7 +118,7 @@ SECTION = "## Packing: LIGGGHTS"
 
 
 def mixture_scene(mix, n, seed, engine_options=None, tolerance=0.01, boundary="periodic",
-                  compression=None, rubber=None):
+                  compression=None, rubber=None, glass=None):
     """Lee et al. mixture 'R<rd>-F<percent glass>' with N particles."""
     m = re.fullmatch(r"(R1|R4|R025|R013)-F(\d+)", mix)
     if not m:
@@ -126,7 +135,7 @@ def mixture_scene(mix, n, seed, engine_options=None, tolerance=0.01, boundary="p
     return scene_from_dict({
         "name": f"bench-{mix}-N{n}-s{seed}", "engine": "liggghts", "seed": seed, "particles": n,
         "boundary": boundary,
-        "materials": {"glass": {"preset": "glass-bead"},
+        "materials": {"glass": {"preset": "glass-bead", **(glass or {})},
                       "rubber": {"preset": "rubber", "poisson": 0.49, **(rubber or {})}},
         "components": comps,
         "compression": {"pressure": 1.0e4, "tolerance": tolerance, **(compression or {})},
@@ -135,8 +144,8 @@ def mixture_scene(mix, n, seed, engine_options=None, tolerance=0.01, boundary="p
 
 
 def run_one(mix, n, config, seed, timeout, tolerance=0.01, boundary="periodic"):
-    opts, eng, comp, *rubber = CONFIGS[config]
-    scene = mixture_scene(mix, n, seed, eng, tolerance, boundary, comp, *rubber)
+    opts, eng, comp, *mats = CONFIGS[config]
+    scene = mixture_scene(mix, n, seed, eng, tolerance, boundary, comp, *mats)
     work = Path(tempfile.mkdtemp(prefix="bench-liggghts-"))
     try:
         drv.render(scene, work, options=opts)
