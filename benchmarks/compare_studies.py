@@ -1,0 +1,76 @@
+"""Compare two runs of the size-ratio study packing by packing.
+
+Usage (from the repository root; each argument is a checkout that ran
+``snakemake --configfile workflows/config/lee2015.yaml``)::
+
+    .venv/bin/python benchmarks/compare_studies.py REFERENCE_CHECKOUT OTHER_CHECKOUT
+
+For every class (case x fraction) of the 3000-particle study packings it prints the
+mean steps of both runs, the speed-up in steps, the shift of porosity, Z and k_eff
+in pooled seed standard deviations, and the mean packing wall time (the rules'
+``benchmark:`` files); then the fitted parallel-column constant of both runs and how
+many packings took at most 60 s. Used for docs/benchmarks.md, "A longer step at
+N 3000".
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+STUDY = Path("results") / "lee2015"
+N_STUDY = 3000
+
+
+def pooled_shift(ref, other):
+    """Shift of the mean of ``other`` from ``ref`` in pooled seed standard deviations."""
+    sd = np.sqrt((np.var(ref, ddof=1) + np.var(other, ddof=1)) / 2.0)
+    return (np.mean(other) - np.mean(ref)) / sd if sd > 0 else 0.0
+
+
+def packing_walls(checkout):
+    """Wall time (s) of every study packing, from the rules' benchmark files."""
+    out = {}
+    for f in glob.glob(str(Path(checkout) / STUDY / "benchmarks" / "dem" / f"*N{N_STUDY}*")):
+        out[Path(f).stem] = float(Path(f).read_text().splitlines()[1].split()[0])
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("reference", help="checkout with the reference study results")
+    ap.add_argument("other", help="checkout with the study results to compare")
+    args = ap.parse_args(argv)
+    ref = pd.read_csv(Path(args.reference) / STUDY / "table.csv")
+    oth = pd.read_csv(Path(args.other) / STUDY / "table.csv")
+    m = ref.merge(oth, on=["sample", "law"], suffixes=("_r", "_o"))
+    m = m[m.particles_requested_r == N_STUDY]
+    walls_r, walls_o = packing_walls(args.reference), packing_walls(args.other)
+    print("| case | F | steps ref / other | speed-up | porosity | Z | k_eff | k_eff % "
+          "| packing wall ref / other (s) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for (case, frac), g in m.groupby(["case_r", "F_nominal_r"]):
+        sr, so = g.steps_r.mean(), g.steps_o.mean()
+        wr = np.mean([walls_r.get(s, np.nan) for s in g["sample"]])
+        wo = np.mean([walls_o.get(s, np.nan) for s in g["sample"]])
+        dk = (g.k_eff_o.mean() / g.k_eff_r.mean() - 1.0) * 100.0
+        print(f"| {case} | {frac:.1f} | {sr:.0f} / {so:.0f} | {sr / so:.2f} "
+              f"| {pooled_shift(g.porosity_r, g.porosity_o):+.1f} "
+              f"| {pooled_shift(g.z_r, g.z_o):+.1f} "
+              f"| {pooled_shift(g.k_eff_r, g.k_eff_o):+.1f} | {dk:+.1f} "
+              f"| {wr:.0f} / {wo:.0f} |")
+    for name, checkout, walls in (("reference", args.reference, walls_r),
+                                  ("other", args.other, walls_o)):
+        fit = json.loads((Path(checkout) / STUDY / "fit.json").read_text())
+        se = np.sqrt(np.diag(fit["covariance"]))
+        print(f"{name}: fit {fit['params']} (standard error {se}); packings <= 60 s: "
+              f"{sum(w <= 60.0 for w in walls.values())} of {len(walls)}")
+
+
+if __name__ == "__main__":
+    main()
