@@ -81,7 +81,6 @@ RUBBER = {"R1": [2.5e-4, 3.0e-4], "R4": [8.5e-4, 1.13e-3], "R025": [1.12e-4, 1.1
           "R013": [1.3e-4, 1.3e-4]}
 #: name: (deck options, scene engine_options, scene compression overrides[, rubber
 #: material overrides[, glass material overrides]])
-#: material overrides])
 CONFIGS = {
     "ref": ({}, {"timestep_factor": 0.17}, {}),
     "default": ({}, {}, {}),

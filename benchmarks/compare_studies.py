@@ -23,14 +23,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from summarize_packing import pooled_shift
+
 STUDY = Path("results") / "lee2015"
 N_STUDY = 3000
 
 
-def pooled_shift(ref, other):
-    """Shift of the mean of ``other`` from ``ref`` in pooled seed standard deviations."""
-    sd = np.sqrt((np.var(ref, ddof=1) + np.var(other, ddof=1)) / 2.0)
-    return (np.mean(other) - np.mean(ref)) / sd if sd > 0 else 0.0
+def _shift(ref, other):
+    """:func:`summarize_packing.pooled_shift`, 0 where the seeds do not spread."""
+    shift = pooled_shift(ref, other)
+    return 0.0 if shift is None else shift
 
 
 def packing_walls(checkout):
@@ -60,9 +62,9 @@ def main(argv=None):
         wo = np.mean([walls_o.get(s, np.nan) for s in g["sample"]])
         dk = (g.k_eff_o.mean() / g.k_eff_r.mean() - 1.0) * 100.0
         print(f"| {case} | {frac:.1f} | {sr:.0f} / {so:.0f} | {sr / so:.2f} "
-              f"| {pooled_shift(g.porosity_r, g.porosity_o):+.1f} "
-              f"| {pooled_shift(g.z_r, g.z_o):+.1f} "
-              f"| {pooled_shift(g.k_eff_r, g.k_eff_o):+.1f} | {dk:+.1f} "
+              f"| {_shift(g.porosity_r, g.porosity_o):+.1f} "
+              f"| {_shift(g.z_r, g.z_o):+.1f} "
+              f"| {_shift(g.k_eff_r, g.k_eff_o):+.1f} | {dk:+.1f} "
               f"| {wr:.0f} / {wo:.0f} |")
     for name, checkout, walls in (("reference", args.reference, walls_r),
                                   ("other", args.other, walls_o)):

@@ -96,20 +96,31 @@ def summarize(rows, ref):
             a, b = _vals(base, key), _vals(g, key)
             cells.append(f"{statistics.mean(a) / statistics.mean(b):.2f}" if a and b else "-")
         for key in STATE:
-            a, b = _vals(base, key), _vals(g, key)
-            if len(a) < 2:
-                cells.append("-")
-                continue
-            var_b = statistics.variance(b) if len(b) > 1 else statistics.variance(a)
-            pooled = ((statistics.variance(a) + var_b) / 2.0) ** 0.5
-            cells.append(f"{(statistics.mean(b) - statistics.mean(a)) / pooled:+.1f}"
-                         if pooled > 0 else "-")
+            shift = pooled_shift(_vals(base, key), _vals(g, key))
+            cells.append("-" if shift is None else f"{shift:+.1f}")
         for key in ("k_solid", "k_air"):
             a, b = _vals(base, key), _vals(g, key)
             cells.append(f"{100 * (statistics.mean(b) / statistics.mean(a) - 1):+.1f}"
                          if a and b else "-")
         out.append(f"| {cls} | {n} | {cfg} | " + " | ".join(cells) + " |")
     return "\n".join(out)
+
+
+def pooled_shift(ref, other):
+    """Shift of the mean of ``other`` from that of ``ref`` in pooled seed deviations.
+
+    The pooled deviation is sqrt((s_ref^2 + s_other^2) / 2); a single ``other``
+    value borrows the variance of ``ref``.  None when ``ref`` has fewer than two
+    values or both spreads are zero.
+    """
+    ref, other = list(ref), list(other)
+    if len(ref) < 2 or not other:
+        return None
+    var_o = statistics.variance(other) if len(other) > 1 else statistics.variance(ref)
+    pooled = ((statistics.variance(ref) + var_o) / 2.0) ** 0.5
+    if pooled <= 0:
+        return None
+    return (statistics.mean(other) - statistics.mean(ref)) / pooled
 
 
 def main(argv=None):
