@@ -97,6 +97,15 @@ CONFIGS = {
     "tf0.5": ({}, {"timestep_factor": 0.5}, {}),
     "tf0.7": ({}, {"timestep_factor": 0.7}, {}),
     "tf1.0": ({}, {"timestep_factor": 1.0}, {}),
+    # tf0.7 with the jam cap held at the default's strain rate: tf0.7's step (0.6 t_R,
+    # 3.54 protocol steps) makes the servo act every step, so a cap of 2 Hertz strains
+    # per update would allow 5 / 3.54 = 1.41 x the default's rate
+    "tf0.7c": ({"cap_share": 2.0 * 3.535 / 5.0}, {"timestep_factor": 0.7}, {}),
+    # the default step with the servo every integration step (2.5 instead of 5 protocol
+    # steps; deform_every 2 protocol steps rounds to 1 step): tf0.7's denser servo
+    # sampling and 2 x the jam cap's strain rate without its longer step
+    "srv1": ({"deform_every": 2}, {}, {}),
+    "srv1p0.5": ({"deform_every": 2}, {}, {}, {"poisson": 0.5}),
     "spc24": ({}, {"timestep_factor": 1.0, "steps_per_contact": 24}, {}),
     # hand over from the servo to relaxation at this multiple of the unbalanced threshold
     "suf5": ({"servo_unbalanced_factor": 5.0}, {}, {}),
@@ -110,6 +119,9 @@ CONFIGS = {
     "ds0.3": ({}, {"density_scale": 0.3}, {}),
     "ds0.1": ({}, {"density_scale": 0.1}, {}),
     "glassG0.1": ({}, {}, {}, {}, {"shear_modulus": 2.9e9}),
+    # the study's rubber (the preset's Poisson ratio 0.5 instead of the benchmarks' 0.49)
+    "p0.5": ({}, {}, {}, {"poisson": 0.5}),
+    "tf0.7p0.5": ({}, {"timestep_factor": 0.7}, {}, {"poisson": 0.5}),
     "ub3e-3": ({}, {}, {"unbalanced": 3e-3}),
     "ub1e-2": ({}, {}, {"unbalanced": 1e-2}),
 }

@@ -145,6 +145,9 @@ CASES = {
     # Lee et al.'s 0.17 x Rayleigh step with unscaled masses: the time-step lever of the
     # shipped driver switched off (tf0.17 above keeps the old automatic glass scaling)
     "tf0.17u": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.17},
+    # the LIGGGHTS lead of 2026-12-18 on the shipped driver: asks for 0.7 t_R, gets
+    # min(0.7 t_R, contact period / 32) = 0.6 t_R for every class with glass
+    "tf0.7u": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.7},
     # equilibrium criterion: unbalanced force ratio below 3e-3 / 1e-2 (scene default 1e-3)
     "ub3e-3": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 3e-3},
     "ub1e-2": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 1e-2},

@@ -7,8 +7,9 @@ Usage (from the repository root; each argument is a checkout that ran
 
 For every class (case x fraction) of the 3000-particle study packings it prints the
 mean steps of both runs, the speed-up in steps, the shift of porosity, Z and k_eff
-in pooled seed standard deviations, and the mean packing wall time (the rules'
-``benchmark:`` files); then the fitted parallel-column constant of both runs and how
+in pooled seed standard deviations, the smallest two-sample t-test p-value of
+porosity and Z (:func:`summarize_packing.two_sample_p`), and the mean packing wall
+time (the rules' ``benchmark:`` files); then the fitted parallel-column constant of both runs and how
 many packings took at most 60 s. Used for docs/benchmarks.md, "A longer step at
 N 3000".
 """
@@ -23,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from summarize_packing import pooled_shift
+from summarize_packing import pooled_shift, two_sample_p
 
 STUDY = Path("results") / "lee2015"
 N_STUDY = 3000
@@ -54,17 +55,20 @@ def main(argv=None):
     m = m[m.particles_requested_r == N_STUDY]
     walls_r, walls_o = packing_walls(args.reference), packing_walls(args.other)
     print("| case | F | steps ref / other | speed-up | porosity | Z | k_eff | k_eff % "
-          "| packing wall ref / other (s) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "| lowest p | packing wall ref / other (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for (case, frac), g in m.groupby(["case_r", "F_nominal_r"]):
         sr, so = g.steps_r.mean(), g.steps_o.mean()
         wr = np.mean([walls_r.get(s, np.nan) for s in g["sample"]])
         wo = np.mean([walls_o.get(s, np.nan) for s in g["sample"]])
         dk = (g.k_eff_o.mean() / g.k_eff_r.mean() - 1.0) * 100.0
+        tests = [(two_sample_p(g[f"{q}_r"], g[f"{q}_o"]), q) for q in ("porosity", "z")]
+        tests = [t for t in tests if t[0] is not None]
+        low = f"{min(tests)[0]:.3f} ({min(tests)[1]})" if tests else "-"
         print(f"| {case} | {frac:.1f} | {sr:.0f} / {so:.0f} | {sr / so:.2f} "
               f"| {_shift(g.porosity_r, g.porosity_o):+.1f} "
               f"| {_shift(g.z_r, g.z_o):+.1f} "
-              f"| {_shift(g.k_eff_r, g.k_eff_o):+.1f} | {dk:+.1f} "
+              f"| {_shift(g.k_eff_r, g.k_eff_o):+.1f} | {dk:+.1f} | {low} "
               f"| {wr:.0f} / {wo:.0f} |")
     for name, checkout, walls in (("reference", args.reference, walls_r),
                                   ("other", args.other, walls_o)):

@@ -7,9 +7,14 @@ steps, CPU time, porosity, coordination number Z, mean stress P and the network
 k_eff (``bob`` in vacuum and ``yun-evans`` in air, periodic cell), then for every
 configuration other than the reference the shift of the mean of porosity, Z, P and
 k_eff divided by the pooled seed standard deviation of the two, sqrt((s_ref^2 +
-s^2) / 2), and the relative shift of the two k_eff.  A lever leaves the packing
-unchanged when these shifts stay within about 2 (with 3 seeds each, a shift of 2
-pooled deviations is about the 95 % level of a two-sample t test).
+s^2) / 2), the relative shift of the two k_eff, and the smallest p-value of a
+two-sample t test over porosity, Z and P (Student's, equal variances: the pooled
+deviation above) with the quantity it belongs to.  A shift of d pooled deviations is
+t = d / sqrt(1/n_ref + 1/n), so the 5 % level is d = 2.27 with 3 seeds each but
+d = 1.29 with 6: judge by p, not by d alone.  And with k classes x 3 quantities
+compared, about 0.05 x 3k of them fall below p = 0.05 by chance alone.  The same
+seed gives both configurations the same initial cloud, so the last column repeats the
+test paired by seed (Student's paired t test over the seeds both ran, at least 3).
 
 Usage (from the repository root)::
 
@@ -25,8 +30,12 @@ import json
 import statistics
 from pathlib import Path
 
+from scipy import stats
+
 #: quantities whose shift is judged against the seed spread
 STATE = ("porosity", "Z", "P", "k_solid", "k_air")
+#: the issue's criterion: these must stay within their replicate spread
+CRITERION = ("porosity", "Z", "P")
 
 
 def load(path):
@@ -85,8 +94,8 @@ def summarize(rows, ref):
     out += ["", f"Shift of the mean against `{ref}` in pooled seed standard deviations, and "
             "of k_eff in %; speed-up = reference steps (CPU) / steps (CPU):", "",
             "| class | N | config | speed-up (steps) | speed-up (CPU) | "
-            + " | ".join(STATE) + " | k solid % | k air % |",
-            "|---|---|---|---|---|" + "---|" * (len(STATE) + 2)]
+            + " | ".join(STATE) + " | k solid % | k air % | lowest p | lowest p, paired |",
+            "|---|---|---|---|---|" + "---|" * (len(STATE) + 4)]
     for (cls, n, cfg), g in sorted(groups.items()):
         base = groups.get((cls, n, ref))
         if cfg == ref or not base:
@@ -102,6 +111,12 @@ def summarize(rows, ref):
             a, b = _vals(base, key), _vals(g, key)
             cells.append(f"{100 * (statistics.mean(b) / statistics.mean(a) - 1):+.1f}"
                          if a and b else "-")
+        tests = [(two_sample_p(_vals(base, key), _vals(g, key)), key) for key in CRITERION]
+        tests = [t for t in tests if t[0] is not None]
+        cells.append(f"{min(tests)[0]:.3f} ({min(tests)[1]})" if tests else "-")
+        tests = [(paired_p(base, g, key), key) for key in CRITERION]
+        tests = [t for t in tests if t[0] is not None]
+        cells.append(f"{min(tests)[0]:.3f} ({min(tests)[1]})" if tests else "-")
         out.append(f"| {cls} | {n} | {cfg} | " + " | ".join(cells) + " |")
     return "\n".join(out)
 
@@ -121,6 +136,35 @@ def pooled_shift(ref, other):
     if pooled <= 0:
         return None
     return (statistics.mean(other) - statistics.mean(ref)) / pooled
+
+
+def two_sample_p(ref, other):
+    """Two-sided p-value of Student's two-sample t test (equal variances) of the means.
+
+    None when either sample has fewer than two values or neither spreads.
+    """
+    ref, other = list(ref), list(other)
+    if len(ref) < 2 or len(other) < 2:
+        return None
+    if statistics.variance(ref) + statistics.variance(other) <= 0:
+        return None
+    return float(stats.ttest_ind(ref, other, equal_var=True).pvalue)
+
+
+def paired_p(ref_rows, rows, key):
+    """Two-sided p-value of Student's paired t test of ``key`` over the seeds both ran.
+
+    None when fewer than 3 seeds are shared or the differences do not spread.
+    """
+    a = {r["seed"]: r[key] for r in ref_rows if "error" not in r and r.get(key) is not None}
+    b = {r["seed"]: r[key] for r in rows if "error" not in r and r.get(key) is not None}
+    seeds = sorted(set(a) & set(b))
+    if len(seeds) < 3:
+        return None
+    diff = [b[k] - a[k] for k in seeds]
+    if statistics.variance(diff) <= 0:
+        return None
+    return float(stats.ttest_rel([b[k] for k in seeds], [a[k] for k in seeds]).pvalue)
 
 
 def main(argv=None):

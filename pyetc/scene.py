@@ -46,6 +46,13 @@ MIN_BOX_DIAMETERS = 2.2
 #: so changing it keeps the physical compression protocol (docs/scene.md).
 PROTOCOL_TIMESTEP_FACTOR = 0.17
 
+#: Default ``engine_options.timestep_factor`` of each engine (docs/scene.md, "Time
+#: step").  LIGGGHTS: 0.7, which the contact bound (32 steps per Hertz period) cuts to
+#: 0.6 t_R in every scene with glass beads; measured against 0.425 at N 1000-10000 and
+#: over the whole size-ratio study (docs/benchmarks.md, "A longer step at N 3000").
+#: YADE keeps 0.425 (2.5 protocol steps) until its deck is measured as thoroughly.
+DEFAULT_TIMESTEP_FACTOR = {"liggghts": 0.7, "yade": 0.425}
+
 #: phi Z of a packing near jamming (0.62 x 6): the mean contact force on a sphere of
 #: radius r at pressure p is 4 pi r^2 p / (phi Z) (physics.md section 4.7).
 PHI_Z = 3.7
@@ -485,6 +492,8 @@ def scene_from_dict(data, *, source=None, engine=None):
     schema = _schema()
     validate_against_schema(data, schema, source)
     _fill_defaults(schema, data)
+    # after the engine override: the default step depends on the engine that runs it
+    data["engine_options"].setdefault("timestep_factor", DEFAULT_TIMESTEP_FACTOR[data["engine"]])
 
     materials = {}
     for name, spec in data["materials"].items():

@@ -358,13 +358,23 @@ def test_servo_gain_is_capped_by_the_hertz_strain(tmp_path):
     assert kjam * s.timestep() * every == pytest.approx(o["cap_share"] * eps, rel=1e-9)
 
 
-def test_default_step_is_a_whole_multiple_of_the_protocol_step(tmp_path):
-    """The default 0.425 t_R is 2.5 protocol steps: the servo acts every 2 integration
-    steps, exactly the 5 protocol steps of the reference deck, and chunks are 400
-    steps, so the physical protocol is the same to the last step."""
+def test_default_step_and_servo_period(tmp_path):
+    """With glass in the scene the default step is the contact bound, a glass Hertz
+    period / 32 = 0.6 t_R = 3.54 protocol steps (below 0.7 t_R): the servo acts every
+    integration step (3.54 instead of the reference 5 protocol steps, still shorter),
+    a chunk of 1000 protocol steps is 283 steps and a relaxation round 2 chunks. The
+    old default 0.425 t_R was exactly 2.5 protocol steps (servo every 2 steps, chunks
+    of 400)."""
     s = study_scene("R4", 0.6, 1000)
-    drv.render(s, tmp_path)
-    meta = json.loads((tmp_path / drv.META).read_text())
+    drv.render(s, tmp_path / "default")
+    meta = json.loads((tmp_path / "default" / drv.META).read_text())
+    assert meta["timestep"] == pytest.approx(s.contact_timestep(), rel=1e-12)
+    assert 0.55 < meta["timestep"] / s.rayleigh_timestep() < 0.65
+    assert meta["timestep"] / meta["reference_timestep"] == pytest.approx(3.54, abs=0.01)
+    assert (meta["deform_every_steps"], meta["chunk_steps"], meta["relax_steps"]) == (1, 283, 566)
+    old = study_scene("R4", 0.6, 1000, timestep_factor=0.425)
+    drv.render(old, tmp_path / "old")
+    meta = json.loads((tmp_path / "old" / drv.META).read_text())
     assert meta["timestep"] == pytest.approx(2.5 * meta["reference_timestep"], rel=1e-12)
     assert (meta["deform_every_steps"], meta["chunk_steps"], meta["relax_steps"]) == (2, 400, 800)
 

@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from pyetc.errors import ConfigError, SceneError
-from pyetc.scene import load_scene, scene_from_dict
+from pyetc.scene import DEFAULT_TIMESTEP_FACTOR, load_scene, scene_from_dict
 
 BASE = {
     "name": "t",
@@ -42,7 +42,7 @@ def test_example_scene_and_derived_quantities(tmp_path):
     v = np.pi / 6 * d ** 3
     assert v[m == 0].sum() / v.sum() == pytest.approx(0.4, abs=0.03)
     assert s.compression["unbalanced"] > 0  # default filled
-    assert s.engine_options["timestep_factor"] == 0.425
+    assert s.engine_options["timestep_factor"] == DEFAULT_TIMESTEP_FACTOR[s.engine] == 0.7
     assert s.engine_options["steps_per_contact"] == 32
     # the time step is set by the small, stiff glass beads
     assert s.rayleigh_timestep() == pytest.approx(
@@ -72,9 +72,18 @@ def test_contact_period_and_time_step():
     assert set(per) == {("glass", "glass"), ("glass", "rubber"), ("rubber", "rubber")}
     t_gg = _hertz_period(g["young"], g["poisson"], g["density"], 1.06e-4, 1.0e4)
     assert per[("glass", "glass")] == pytest.approx(t_gg, rel=1e-12)
-    # glass at 10 kPa: about 19 Rayleigh times, so 0.425 t_R gives 45 steps per period
+    # glass at 10 kPa: about 19 Rayleigh times, so 32 steps per period (0.6 t_R) bind
+    # before LIGGGHTS' 0.7 t_R, and YADE's 0.425 t_R gives 45 steps per period
     assert 15 < t_gg / s.rayleigh_timestep() < 25
-    assert s.timestep() == pytest.approx(0.425 * s.rayleigh_timestep(), rel=1e-12)
+    assert s.timestep() == pytest.approx(s.contact_timestep(), rel=1e-12)
+    assert s.timestep() == pytest.approx(t_gg / 32, rel=1e-12)
+    assert 0.55 < s.timestep() / s.rayleigh_timestep() < 0.65
+    ys = scene_from_dict(scene(), engine="yade")
+    assert ys.engine_options["timestep_factor"] == 0.425
+    assert ys.timestep() == pytest.approx(0.425 * ys.rayleigh_timestep(), rel=1e-12)
+    # a factor given in the scene wins over the engine's default
+    given = scene_from_dict(scene(engine_options={"timestep_factor": 0.3}), engine="yade")
+    assert given.timestep() == pytest.approx(0.3 * given.rayleigh_timestep(), rel=1e-12)
     # Hertz: k ~ f^(1/3) ~ p^(1/3), so T ~ p^(-1/6); and T ~ sqrt(mass)
     hi = scene_from_dict(scene(compression={"pressure": 6.4e5}))
     assert hi.contact_periods()[("glass", "glass")] == pytest.approx(t_gg / 2, rel=1e-12)

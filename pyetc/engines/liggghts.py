@@ -336,7 +336,8 @@ def render(scene, outdir, *, options=None):
     # The servo period follows the protocol clock too: a servo acting every 5
     # integration steps of 0.5 t_R waits 3x longer in physical time, and a stiff glass
     # network then falls into a limit cycle (R_D 0.25, F 0.6, N 3000: +-10 % after
-    # 234 000 steps); the default 0.425 t_R makes it exactly 2 steps
+    # 234 000 steps); the default step of a scene with glass (the contact bound, 0.6 t_R
+    # = 3.54 protocol steps) makes it every step, the old default 0.425 t_R every 2
     every = max(1, int(round(every * dt0 / dt)))
     chunk = integration_steps(int(opts["chunk"]), dt0, dt, every)
     relax_steps = chunk * (int(opts["relax_steps"]) // int(opts["chunk"]))
