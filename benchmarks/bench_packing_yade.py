@@ -62,14 +62,18 @@ from pathlib import Path
 
 import numpy as np
 
-from pyetc.engines import check_packing, overlap_fraction
-from pyetc.engines import yade as Y
-from pyetc.errors import EngineError, PackingError
-from pyetc.etc import solve_periodic
-from pyetc.network import build_network
-from pyetc.scene import scene_from_dict
-
 ROOT = Path(__file__).resolve().parent.parent
+# the checkout this script lives in, not whichever one the venv's editable install
+# points to (a benchmark run from a snapshot copy must measure the snapshot's code)
+sys.path.insert(0, str(ROOT))
+
+from pyetc.engines import check_packing, overlap_fraction  # noqa: E402
+from pyetc.engines import yade as Y  # noqa: E402
+from pyetc.errors import EngineError, PackingError  # noqa: E402
+from pyetc.etc import solve_periodic  # noqa: E402
+from pyetc.network import build_network  # noqa: E402
+from pyetc.scene import scene_from_dict  # noqa: E402
+
 DOC = ROOT / "docs" / "benchmarks.md"
 SECTION = "## Packing: YADE"
 
