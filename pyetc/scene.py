@@ -49,7 +49,7 @@ PROTOCOL_TIMESTEP_FACTOR = 0.17
 #: Default ``engine_options.timestep_factor`` of each engine (docs/scene.md, "Time
 #: step").  LIGGGHTS: 0.7, which the contact bound (32 steps per Hertz period) cuts to
 #: 0.6 t_R in every scene with glass beads; measured against 0.425 at N 1000-10000 and
-#: over the whole size-ratio study (docs/benchmarks.md, "A longer step at N 3000").
+#: over the whole size-ratio study (docs/benchmarks.md, "The longer step adopted").
 #: YADE keeps 0.425 (2.5 protocol steps) until its deck is measured as thoroughly.
 DEFAULT_TIMESTEP_FACTOR = {"liggghts": 0.7, "yade": 0.425}
 
