@@ -11,7 +11,7 @@ in pooled seed standard deviations, the smallest two-sample t-test p-value of
 porosity and Z (:func:`summarize_packing.two_sample_p`), and the mean packing wall
 time (the rules' ``benchmark:`` files); then the fitted parallel-column constant of both runs and how
 many packings took at most 60 s. Used for docs/benchmarks.md, "A longer step at
-N 3000".
+N 3000" and "The longer step adopted".
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from summarize_packing import pooled_shift, two_sample_p
+from summarize_packing import lowest_p, pooled_shift, two_sample_p
 
 STUDY = Path("results") / "lee2015"
 N_STUDY = 3000
@@ -62,9 +62,7 @@ def main(argv=None):
         wr = np.mean([walls_r.get(s, np.nan) for s in g["sample"]])
         wo = np.mean([walls_o.get(s, np.nan) for s in g["sample"]])
         dk = (g.k_eff_o.mean() / g.k_eff_r.mean() - 1.0) * 100.0
-        tests = [(two_sample_p(g[f"{q}_r"], g[f"{q}_o"]), q) for q in ("porosity", "z")]
-        tests = [t for t in tests if t[0] is not None]
-        low = f"{min(tests)[0]:.3f} ({min(tests)[1]})" if tests else "-"
+        low = lowest_p({q: two_sample_p(g[f"{q}_r"], g[f"{q}_o"]) for q in ("porosity", "z")})
         print(f"| {case} | {frac:.1f} | {sr:.0f} / {so:.0f} | {sr / so:.2f} "
               f"| {_shift(g.porosity_r, g.porosity_o):+.1f} "
               f"| {_shift(g.z_r, g.z_o):+.1f} "

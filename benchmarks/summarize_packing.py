@@ -111,12 +111,9 @@ def summarize(rows, ref):
             a, b = _vals(base, key), _vals(g, key)
             cells.append(f"{100 * (statistics.mean(b) / statistics.mean(a) - 1):+.1f}"
                          if a and b else "-")
-        tests = [(two_sample_p(_vals(base, key), _vals(g, key)), key) for key in CRITERION]
-        tests = [t for t in tests if t[0] is not None]
-        cells.append(f"{min(tests)[0]:.3f} ({min(tests)[1]})" if tests else "-")
-        tests = [(paired_p(base, g, key), key) for key in CRITERION]
-        tests = [t for t in tests if t[0] is not None]
-        cells.append(f"{min(tests)[0]:.3f} ({min(tests)[1]})" if tests else "-")
+        cells.append(lowest_p({key: two_sample_p(_vals(base, key), _vals(g, key))
+                               for key in CRITERION}))
+        cells.append(lowest_p({key: paired_p(base, g, key) for key in CRITERION}))
         out.append(f"| {cls} | {n} | {cfg} | " + " | ".join(cells) + " |")
     return "\n".join(out)
 
@@ -165,6 +162,18 @@ def paired_p(ref_rows, rows, key):
     if statistics.variance(diff) <= 0:
         return None
     return float(stats.ttest_rel([b[k] for k in seeds], [a[k] for k in seeds]).pvalue)
+
+
+def lowest_p(p_by_quantity):
+    """Table cell: the smallest p-value and its quantity ('0.044 (porosity)'), '-' if none.
+
+    ``p_by_quantity`` maps quantity names to p-values or None (test not possible).
+    """
+    tests = [(p, q) for q, p in p_by_quantity.items() if p is not None]
+    if not tests:
+        return "-"
+    p, q = min(tests)
+    return f"{p:.3f} ({q})"
 
 
 def main(argv=None):
