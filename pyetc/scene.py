@@ -50,8 +50,10 @@ PROTOCOL_TIMESTEP_FACTOR = 0.17
 #: step").  LIGGGHTS: 0.7, which the contact bound (32 steps per Hertz period) cuts to
 #: 0.6 t_R in every scene with glass beads; measured against 0.425 at N 1000-10000 and
 #: over the whole size-ratio study (docs/benchmarks.md, "The longer step adopted").
-#: YADE keeps 0.425 (2.5 protocol steps) until its deck is measured as thoroughly.
-DEFAULT_TIMESTEP_FACTOR = {"liggghts": 0.7, "yade": 0.425}
+#: YADE: the same 0.7 since 2026-12-18 (0.425 before), measured at N 300, 1000 and
+#: 3000 with up to 8 seeds (docs/benchmarks.md, "The longer step adopted for YADE
+#: too").  Kept per engine: each engine's factor was measured on its own deck.
+DEFAULT_TIMESTEP_FACTOR = {"liggghts": 0.7, "yade": 0.7}
 
 #: phi Z of a packing near jamming (0.62 x 6): the mean contact force on a sphere of
 #: radius r at pressure p is 4 pi r^2 p / (phi Z) (physics.md section 4.7).

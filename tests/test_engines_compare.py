@@ -15,7 +15,12 @@ sqrt((0.012^2 + 0.023^2) / 3) = 0.015 (one standard deviation) in porosity and
 about 3.5 % in Z.  Tolerances, on the three-seed means: porosity within 0.03 and
 load-bearing Z within 10 % (both about two standard deviations).  They fail a
 broken deck (a packing off target by 10 % in density, or with a third of its
-contacts missing).  Seeds 1-3 gave porosity 0.328 and 0.328, Z 4.58 and 4.49.
+contacts missing).  Seeds 1-3 gave porosity 0.328 and 0.328, Z 4.58 and 4.49 with
+both engines at 0.425 t_R; with both at 0.6 t_R (the defaults since 2026-12-18)
+0.330 (LIGGGHTS) and 0.353 (YADE), Z 4.51 and 4.79.  Those three YADE seeds happen to
+be loose ones: over seeds 1-8 YADE gives porosity 0.348 +- 0.024 and Z 4.62 +- 0.26
+at 0.6 t_R, 0.337 +- 0.019 and 4.46 +- 0.18 at 0.425 t_R (0.5 and 0.7 pooled
+deviations apart).
 """
 
 import numpy as np

@@ -73,17 +73,19 @@ def test_contact_period_and_time_step():
     t_gg = _hertz_period(g["young"], g["poisson"], g["density"], 1.06e-4, 1.0e4)
     assert per[("glass", "glass")] == pytest.approx(t_gg, rel=1e-12)
     # glass at 10 kPa: about 19 Rayleigh times, so 32 steps per period (0.6 t_R) bind
-    # before LIGGGHTS' 0.7 t_R, and YADE's 0.425 t_R gives 45 steps per period
+    # before both engines' 0.7 t_R
     assert 15 < t_gg / s.rayleigh_timestep() < 25
     assert s.timestep() == pytest.approx(s.contact_timestep(), rel=1e-12)
     assert s.timestep() == pytest.approx(t_gg / 32, rel=1e-12)
     assert 0.55 < s.timestep() / s.rayleigh_timestep() < 0.65
     ys = scene_from_dict(scene(), engine="yade")
-    assert ys.engine_options["timestep_factor"] == 0.425
-    assert ys.timestep() == pytest.approx(0.425 * ys.rayleigh_timestep(), rel=1e-12)
-    # a factor given in the scene wins over the engine's default
-    given = scene_from_dict(scene(engine_options={"timestep_factor": 0.3}), engine="yade")
-    assert given.timestep() == pytest.approx(0.3 * given.rayleigh_timestep(), rel=1e-12)
+    assert ys.engine_options["timestep_factor"] == DEFAULT_TIMESTEP_FACTOR["yade"] == 0.7
+    assert ys.timestep() == pytest.approx(t_gg / 32, rel=1e-12)
+    # a factor given in the scene wins over the engine's default: the step of YADE's
+    # packings before 2026-12-18, 45 steps per glass period
+    old = scene_from_dict(scene(engine_options={"timestep_factor": 0.425}), engine="yade")
+    assert old.timestep() == pytest.approx(0.425 * old.rayleigh_timestep(), rel=1e-12)
+    assert 40 < t_gg / old.timestep() < 50
     # Hertz: k ~ f^(1/3) ~ p^(1/3), so T ~ p^(-1/6); and T ~ sqrt(mass)
     hi = scene_from_dict(scene(compression={"pressure": 6.4e5}))
     assert hi.contact_periods()[("glass", "glass")] == pytest.approx(t_gg / 2, rel=1e-12)
