@@ -20,14 +20,18 @@ ref
     the deck with Lee et al.'s time step, 0.17 x Rayleigh (the default before
     2026-12-12 11:00);
 default
-    the deck and scene defaults: time step min(0.425 x Rayleigh, shortest Hertz contact
-    period at the target pressure / 32);
+    the deck and scene defaults: time step min(0.7 x Rayleigh, shortest Hertz contact
+    period at the target pressure / 32), i.e. 0.6 t_R with glass (0.425 x Rayleigh
+    until 2026-12-18 11:00: a ``default`` row recorded before then is ``tf0.425``);
+tf0.425, tf0.425p0.5
+    the default of before 2026-12-18 11:00 (0.425 t_R), with the benchmarks' rubber
+    (Poisson 0.49) / the study's (0.5);
 spc24
     time step min(1.0 x Rayleigh, contact period / 24) (glass 0.8 x Rayleigh);
 tf0.17 ... tf1.0
     timestep_factor as named, steps_per_contact at its default;
-cap0.5, cap1, cap8
-    servo jam cap of 0.5 / 1 / 8 Hertz contact strains per update (default 2);
+cap0.5, cap1, cap3, cap4, cap8
+    servo jam cap of 0.5 / 1 / 3 / 4 / 8 Hertz contact strains per update (default 2);
 plain, damp0.3, damp3
     no viscous damping, 3e-5 / dt0, 3e-4 / dt0 (default 1e-4 / dt0);
 ds10, ds100
@@ -87,6 +91,9 @@ CONFIGS = {
     "cap0.5": ({"cap_share": 0.5}, {}, {}),
     "cap1": ({"cap_share": 1.0}, {}, {}),
     "cap8": ({"cap_share": 8.0}, {}, {}),
+    # the jam cap raised at the 0.6 t_R step (servo every step): 1.5 x / 2 x the default
+    "cap3": ({"cap_share": 3.0}, {}, {}),
+    "cap4": ({"cap_share": 4.0}, {}, {}),
     "plain": ({"damping_per_step": 0.0}, {}, {}),
     "damp0.3": ({"damping_per_step": 3e-5}, {}, {}),
     "damp3": ({"damping_per_step": 3e-4}, {}, {}),
@@ -96,16 +103,19 @@ CONFIGS = {
     "tf0.35": ({}, {"timestep_factor": 0.35}, {}),
     "tf0.5": ({}, {"timestep_factor": 0.5}, {}),
     "tf0.7": ({}, {"timestep_factor": 0.7}, {}),
+    # the default step until 2026-12-18 11:00
+    "tf0.425": ({}, {"timestep_factor": 0.425}, {}),
+    "tf0.425p0.5": ({}, {"timestep_factor": 0.425}, {}, {"poisson": 0.5}),
     "tf1.0": ({}, {"timestep_factor": 1.0}, {}),
     # tf0.7 with the jam cap held at the default's strain rate: tf0.7's step (0.6 t_R,
     # 3.54 protocol steps) makes the servo act every step, so a cap of 2 Hertz strains
     # per update would allow 5 / 3.54 = 1.41 x the default's rate
     "tf0.7c": ({"cap_share": 2.0 * 3.535 / 5.0}, {"timestep_factor": 0.7}, {}),
-    # the default step with the servo every integration step (2.5 instead of 5 protocol
-    # steps; deform_every 2 protocol steps rounds to 1 step): tf0.7's denser servo
-    # sampling and 2 x the jam cap's strain rate without its longer step
-    "srv1": ({"deform_every": 2}, {}, {}),
-    "srv1p0.5": ({"deform_every": 2}, {}, {}, {"poisson": 0.5}),
+    # the old default step, 0.425 t_R, with the servo every integration step (2.5 instead
+    # of 5 protocol steps; deform_every 2 protocol steps rounds to 1 step): tf0.7's
+    # denser servo sampling and 2 x the jam cap's strain rate without its longer step
+    "srv1": ({"deform_every": 2}, {"timestep_factor": 0.425}, {}),
+    "srv1p0.5": ({"deform_every": 2}, {"timestep_factor": 0.425}, {}, {"poisson": 0.5}),
     "spc24": ({}, {"timestep_factor": 1.0, "steps_per_contact": 24}, {}),
     # hand over from the servo to relaxation at this multiple of the unbalanced threshold
     "suf5": ({"servo_unbalanced_factor": 5.0}, {}, {}),
@@ -120,7 +130,8 @@ CONFIGS = {
     "ds0.1": ({}, {"density_scale": 0.1}, {}),
     "glassG0.1": ({}, {}, {}, {}, {"shear_modulus": 2.9e9}),
     # the study's rubber (the preset's Poisson ratio 0.5 instead of the benchmarks' 0.49)
-    "p0.5": ({}, {}, {}, {"poisson": 0.5}),
+    # the study's rubber at the old default step (measured as the default on 2026-12-18)
+    "p0.5": ({}, {"timestep_factor": 0.425}, {}, {"poisson": 0.5}),
     "tf0.7p0.5": ({}, {"timestep_factor": 0.7}, {}, {"poisson": 0.5}),
     "ub3e-3": ({}, {}, {"unbalanced": 3e-3}),
     "ub1e-2": ({}, {}, {"unbalanced": 1e-2}),

@@ -22,8 +22,10 @@ nodamp      contacts without the viscous damping of the materials' restitution;
 tf          integration step: timestep_factor (Rayleigh bound) with the protocol
             clock fixed (servo interval, gas-phase rate and relaxation per
             0.17 x Rayleigh); "tf0.17" is the step before 2026-12-12 11:00,
-            "default" min(0.425 x Rayleigh, contact period / 32); "tf0.17u" the
-            0.17 step with unscaled masses (the shipped driver without the lever);
+            "default" min(0.7 x Rayleigh, contact period / 32) since 2026-12-18
+            14:00 (0.425 x Rayleigh before: a "default" row recorded earlier is
+            "tf0.425u"); "tf0.17u" the 0.17 step with unscaled masses (the shipped
+            driver without the lever);
 ub          equilibrium criterion (compression.unbalanced of the scene).
 
 Every row also carries the network k_eff of the packing (periodic cell, ``bob``
@@ -152,6 +154,8 @@ CASES = {
     # the LIGGGHTS lead of 2026-12-18 on the shipped driver: asks for 0.7 t_R, gets
     # min(0.7 t_R, contact period / 32) = 0.6 t_R for every class with glass
     "tf0.7u": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.7},
+    # the shipped driver's step until 2026-12-18 14:00
+    "tf0.425u": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.425},
     # equilibrium criterion: unbalanced force ratio below 3e-3 / 1e-2 (scene default 1e-3)
     "ub3e-3": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 3e-3},
     "ub1e-2": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 1e-2},
