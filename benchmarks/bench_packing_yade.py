@@ -156,6 +156,9 @@ CASES = {
     "tf0.7u": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.7},
     # the shipped driver's step until 2026-12-18 14:00
     "tf0.425u": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.425},
+    # the servo holds the cell until the unbalanced force is at the scene's threshold
+    # (release_unbalanced 1 instead of 5), as the LIGGGHTS deck hands over
+    "release1": {"density": None, "servo": {"release_unbalanced": 1.0}, "phi0": 0.15},
     # equilibrium criterion: unbalanced force ratio below 3e-3 / 1e-2 (scene default 1e-3)
     "ub3e-3": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 3e-3},
     "ub1e-2": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 1e-2},
