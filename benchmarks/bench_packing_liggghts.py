@@ -23,9 +23,10 @@ default
     the deck and scene defaults: time step min(0.7 x Rayleigh, shortest Hertz contact
     period at the target pressure / 32), i.e. 0.6 t_R with glass (0.425 x Rayleigh
     until 2026-12-18 11:00: a ``default`` row recorded before then is ``tf0.425``);
-tf0.425, tf0.425p0.5
-    the default of before 2026-12-18 11:00 (0.425 t_R), with the benchmarks' rubber
-    (Poisson 0.49) / the study's (0.5);
+tf0.425
+    the default of before 2026-12-18 11:00 (0.425 t_R);
+p0.5, tf0.7p0.5
+    the study's rubber (Poisson 0.5 instead of the benchmarks' 0.49) at 0.425 / 0.7;
 spc24
     time step min(1.0 x Rayleigh, contact period / 24) (glass 0.8 x Rayleigh);
 tf0.17 ... tf1.0
@@ -105,7 +106,6 @@ CONFIGS = {
     "tf0.7": ({}, {"timestep_factor": 0.7}, {}),
     # the default step until 2026-12-18 11:00
     "tf0.425": ({}, {"timestep_factor": 0.425}, {}),
-    "tf0.425p0.5": ({}, {"timestep_factor": 0.425}, {}, {"poisson": 0.5}),
     "tf1.0": ({}, {"timestep_factor": 1.0}, {}),
     # tf0.7 with the jam cap held at the default's strain rate: tf0.7's step (0.6 t_R,
     # 3.54 protocol steps) makes the servo act every step, so a cap of 2 Hertz strains
@@ -129,8 +129,8 @@ CONFIGS = {
     "ds0.3": ({}, {"density_scale": 0.3}, {}),
     "ds0.1": ({}, {"density_scale": 0.1}, {}),
     "glassG0.1": ({}, {}, {}, {}, {"shear_modulus": 2.9e9}),
-    # the study's rubber (the preset's Poisson ratio 0.5 instead of the benchmarks' 0.49)
-    # the study's rubber at the old default step (measured as the default on 2026-12-18)
+    # the study's rubber (the preset's Poisson ratio 0.5 instead of the benchmarks' 0.49),
+    # at the old default step (it ran as the default on 2026-12-18) and at the new one
     "p0.5": ({}, {"timestep_factor": 0.425}, {}, {"poisson": 0.5}),
     "tf0.7p0.5": ({}, {"timestep_factor": 0.7}, {}, {"poisson": 0.5}),
     "ub3e-3": ({}, {}, {"unbalanced": 3e-3}),
