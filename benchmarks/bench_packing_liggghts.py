@@ -126,8 +126,9 @@ CONFIGS = {
     # rubber 10 x / 100 x lighter (1050 kg/m^3 in the preset): the glass still sets the step
     "rubber0.1": ({}, {}, {}, {"density": 105.0}),
     "rubber0.01": ({}, {}, {}, {"density": 10.5}),
-    # rubber 10 x heavier
+    # rubber 10 x / 100 x heavier
     "rubber10": ({}, {}, {}, {"density": 10500.0}),
+    "rubber100": ({}, {}, {}, {"density": 105000.0}),
     "ds0.3": ({}, {"density_scale": 0.3}, {}),
     "ds0.1": ({}, {"density_scale": 0.1}, {}),
     "glassG0.1": ({}, {}, {}, {}, {"shear_modulus": 2.9e9}),
