@@ -116,6 +116,10 @@ CONFIGS = {
     # denser servo sampling and 2 x the jam cap's strain rate without its longer step
     "srv1": ({"deform_every": 2}, {"timestep_factor": 0.425}, {}),
     "srv1p0.5": ({"deform_every": 2}, {"timestep_factor": 0.425}, {}, {"poisson": 0.5}),
+    # at the default 0.6 t_R step: the servo every 2 integration steps (8 protocol steps
+    # round to 2.26 -> 2) instead of every step, with the jam cap doubled so that the
+    # largest strain rate stays the default's; halves the servo's variable evaluations
+    "srv2": ({"deform_every": 8, "cap_share": 4.0}, {}, {}),
     "spc24": ({}, {"timestep_factor": 1.0, "steps_per_contact": 24}, {}),
     # hand over from the servo to relaxation at this multiple of the unbalanced threshold
     "suf5": ({"servo_unbalanced_factor": 5.0}, {}, {}),
