@@ -95,9 +95,11 @@ DEFAULT_SERVO = {
     # True: bodies stored along a Morton curve of their loose positions; measured no
     # faster per step (docs/benchmarks.md), so off
     "spatial_order": False,
-    # viscous drag on each body's velocity relative to the cell's mean flow, gamma/m =
-    # this / dt0 with the mean mass and radius of each material (the LIGGGHTS deck's
-    # fix viscous; there 1e-4); 0: none
+    # viscous drag on each body's velocity, gamma/m = this / dt0 with the mean mass and
+    # radius of each material (the rate of the LIGGGHTS deck's fix viscous; there 1e-4);
+    # 0: none.  YADE's LinearDragEngine acts on state.vel, which in a deforming periodic
+    # cell includes the cell's affine flow: unlike fix viscous it also resists the
+    # compression itself (docs/engines-yade.md), one reason it stays off
     "viscous_per_step": 0.0,
 }
 
