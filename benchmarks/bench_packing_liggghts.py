@@ -37,8 +37,11 @@ plain, damp0.3, damp3
     no viscous damping, 3e-5 / dt0, 3e-4 / dt0 (default 1e-4 / dt0);
 ds10, ds100
     glass density x10 / x100 (scene engine_options.density_scale);
-rubber0.1, rubber0.01
-    rubber density x0.1 / x0.01 (the glass still sets the time step);
+rubber0.1, rubber0.01, rubber10, rubber100
+    rubber density x0.1 / x0.01 / x10 / x100 (the glass still sets the time step);
+srv1, srv2
+    the servo every integration step at the old 0.425 t_R step / every other step at
+    the default step, with the jam cap doubled to keep the default's largest rate;
 ds0.3, ds0.1
     glass density x0.3 / x0.1: lighter glass, a shorter step (the protocol clock stays);
 glassG0.1
