@@ -175,6 +175,52 @@ def test_viscous_drag_matches_the_liggghts_damping_rate(tmp_path):
         assert 6 * np.pi * nu * np.mean(r) == pytest.approx(mass * rate, rel=1e-12)
 
 
+#: A free sphere in a periodic cell compressed at velGrad_xx = -1/s (SI; YADE's
+#: default homoDeform 2): its state.vel carries the affine flow velGrad x.  Given a
+#: velocity "extra" on top of that flow, one step with LinearDragEngine prints the drag
+#: force and -6 pi nu r extra, the drag on the velocity relative to the flow.
+DRAG_FRAME_SCRIPT = """
+import math
+O.periodic = True
+O.cell.setBox(1, 1, 1)
+mat = O.materials.append(FrictMat(young=1e6, density=1000))
+i = O.bodies.append(sphere((0.8, 0.5, 0.5), 0.05, material=mat))
+nu, r = 1.0, 0.05
+O.engines = [ForceResetter(), LinearDragEngine(ids=[i], nu=nu),
+             NewtonIntegrator(damping=0, gravity=(0, 0, 0))]
+O.dt = 1e-3
+O.cell.velGrad = Matrix3(-1, 0, 0, 0, 0, 0, 0, 0, 0)
+O.step()
+b = O.bodies[i]
+for extra in (0.0, 0.3):
+    b.state.pos = Vector3(0.8, 0.5, 0.5)
+    b.state.vel = O.cell.velGrad * b.state.pos + Vector3(extra, 0, 0)
+    O.step()
+    print("PYETC_DRAG", extra, O.forces.f(i)[0], -6 * math.pi * nu * r * extra,
+          -6 * math.pi * nu * r * (O.cell.velGrad * b.state.pos)[0])
+"""
+
+
+@pytest.mark.engine
+@needs_yade
+def test_drag_damps_the_velocity_relative_to_the_cell_flow(tmp_path):
+    """The deck's drag (viscous_per_step) is LIGGGHTS' fix viscous with remap x only if
+    YADE's LinearDragEngine leaves the cell's affine flow alone; checked on the
+    installed YADE."""
+    import subprocess
+    script = tmp_path / "drag_frame.py"
+    script.write_text(DRAG_FRAME_SCRIPT)
+    proc = subprocess.run(["yade", "-x", "-n", "-j1", str(script)], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    rows = [[float(v) for v in ln.split()[1:]] for ln in proc.stdout.splitlines()
+            if ln.startswith("PYETC_DRAG")]
+    assert len(rows) == 2, proc.stdout + proc.stderr
+    for extra, force, on_fluct, on_flow in rows:
+        # a drag on the total velocity would add on_flow (about 0.75 N) to the force
+        assert abs(on_flow) > 0.5
+        assert force == pytest.approx(on_fluct, abs=1e-3 * abs(on_flow)), extra
+
+
 def _deck_constant(text, name):
     line = next(ln for ln in text.splitlines() if ln.startswith(name + " = "))
     return float(line.split("=", 1)[1].split("#")[0])

@@ -97,9 +97,9 @@ DEFAULT_SERVO = {
     "spatial_order": False,
     # viscous drag on each body's velocity, gamma/m = this / dt0 with the mean mass and
     # radius of each material (the rate of the LIGGGHTS deck's fix viscous; there 1e-4);
-    # 0: none.  YADE's LinearDragEngine acts on state.vel, which in a deforming periodic
-    # cell includes the cell's affine flow: unlike fix viscous it also resists the
-    # compression itself (docs/engines-yade.md), one reason it stays off
+    # 0: none.  In a periodic cell YADE's LinearDragEngine damps the velocity relative to
+    # the cell's affine flow, as fix viscous with remap x does (docs/engines-yade.md);
+    # off because glass then packs with a lower Z (docs/benchmarks.md)
     "viscous_per_step": 0.0,
 }
 
