@@ -9,8 +9,10 @@ step, porosity, coordination number, stress and largest overlap.  The cases
 density     glass density factor (none, the default; x100, x1000, or "auto", the
             driver's own choice until 2026-12-12 16:40); no gravity, so the static
             state does not depend on mass;
-damping     Cundall local damping of NewtonIntegrator; "viscous" the LIGGGHTS deck's
-            drag instead;
+damping     Cundall local damping of NewtonIntegrator (0.2, the default until
+            2026-12-18 19:15: "local0.2"); "viscous" the LIGGGHTS deck's drag
+            instead (the default since), which damps the velocity relative to the
+            cell's flow;
 morton      bodies stored along a Morton curve;
 gain, ki    servo gains;
 release     unbalanced force (x the scene threshold) at which the servo lets go;
@@ -162,7 +164,18 @@ CASES = {
     # equilibrium criterion: unbalanced force ratio below 3e-3 / 1e-2 (scene default 1e-3)
     "ub3e-3": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 3e-3},
     "ub1e-2": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 1e-2},
+    # the shipped driver's damping until 2026-12-18 19:15: local damping 0.2, no drag
+    "local0.2": {"density": None, "servo": {}, "phi0": 0.15},
 }
+
+#: NewtonIntegrator damping 0.2 without drag, the driver's default until 2026-12-18
+#: 19:15 (then the LIGGGHTS deck's drag, "viscous").  Every case but "default" was
+#: measured on it and keeps it unless it sets damping or drag itself, so that the
+#: commands in docs/benchmarks.md reproduce their rows.
+PREVIOUS_DAMPING = {"damping": 0.2, "viscous_per_step": 0.0}
+for _name, _cfg in CASES.items():
+    if _name != "default":
+        _cfg["servo"] = {**PREVIOUS_DAMPING, **_cfg["servo"]}
 
 
 def lee_scene(n, rd, f_glass, seed, *, phi0, density_scale=1.0, pressure=1.0e4,

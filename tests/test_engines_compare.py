@@ -3,8 +3,9 @@
 The scene: a few hundred particles, glass beads and rubber, size ratio 4
 (Lee et al. Case 2 shape), 10 kPa, periodic cell, made with three seeds by each
 engine.  The two engines share each seed's particle list (same diameters) but
-not the packing history: LIGGGHTS grows radii into the box and servos the box,
-YADE compresses the cell, with different damping.  A frictional packing
+not the packing history: each engine has its own servo (LIGGGHTS on the box, YADE
+on the cell's velocity gradient); since 2026-12-18 both damp the bodies with the same
+viscous drag (before, YADE used local damping).  A frictional packing
 remembers its history, so the engines are expected to differ by about their
 replicate spread, and this scene's spread is large: 94 % of its 300 particles
 are small glass beads in the pores of about 18 rubber spheres.  Measured on
@@ -20,7 +21,8 @@ both engines at 0.425 t_R; with both at 0.6 t_R (the defaults since 2026-12-18)
 0.330 (LIGGGHTS) and 0.353 (YADE), Z 4.51 and 4.79.  Those three YADE seeds happen to
 be loose ones: over seeds 1-8 YADE gives porosity 0.348 +- 0.024 and Z 4.62 +- 0.26
 at 0.6 t_R, 0.337 +- 0.019 and 4.46 +- 0.18 at 0.425 t_R (0.5 and 0.7 pooled
-deviations apart).
+deviations apart).  With YADE's drag (the default since 2026-12-18 19:15) seeds 1-8
+give 0.340 +- 0.020 and 4.60 +- 0.11, seeds 1-3 0.340 and 4.61.
 """
 
 import numpy as np

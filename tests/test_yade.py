@@ -159,8 +159,8 @@ def test_render_can_store_bodies_in_spatial_order(tmp_path):
 
 def test_viscous_drag_matches_the_liggghts_damping_rate(tmp_path):
     s = small_scene()
-    assert "DRAG = []" in Y.render(s, tmp_path / "off").read_text()
-    text = Y.render(s, tmp_path / "on", servo={"viscous_per_step": 1e-4}).read_text()
+    assert "DRAG = []" in Y.render(s, tmp_path / "off", servo={"viscous_per_step": 0.0}).read_text()
+    text = Y.render(s, tmp_path / "on").read_text()          # the default: 1e-4
     drag = json.loads(next(ln for ln in text.splitlines() if ln.startswith("DRAG = "))
                       .split("=", 1)[1].split("#")[0])
     meta = json.loads((tmp_path / "on" / Y.META).read_text())
@@ -545,15 +545,17 @@ def test_same_seed_same_packing(tmp_path):
 
 @pytest.mark.engine
 @needs_yade
-def test_viscous_drag_deck_runs_to_the_target(tmp_path):
-    """The drag path of the deck (servo option viscous_per_step) runs in YADE."""
+def test_local_damping_deck_runs_to_the_target(tmp_path):
+    """The deck without drag, on NewtonIntegrator's local damping (the default until
+    2026-12-18), still runs to the target: the other packings here use the drag."""
     s = single_scene("glass")
-    Y.render(s, tmp_path, servo={"damping": 0.0, "viscous_per_step": 1e-4})
+    Y.render(s, tmp_path, servo={"damping": 0.2, "viscous_per_step": 0.0})
     Y.run(s, tmp_path, np=1, timeout=300, log_path=tmp_path / "yade.log")
     p = Y.read_output(tmp_path, scene=s)
     _check_target(s, p)
-    assert json.loads(p.attrs["yade_servo"])["viscous_per_step"] == 1e-4
-    assert "LinearDragEngine" in (tmp_path / Y.DECK).read_text()
+    servo = json.loads(p.attrs["yade_servo"])
+    assert servo["viscous_per_step"] == 0.0 and servo["damping"] == 0.2
+    assert "DRAG = []" in (tmp_path / Y.DECK).read_text()
 
 
 @pytest.mark.engine

@@ -77,9 +77,9 @@ CONTACT_COLUMNS = 11
 #: coefficients (as in the LIGGGHTS deck; off only for benchmarks), ``strain_mix``
 #: how :func:`hertz_strain` combines the materials.
 DEFAULT_SERVO = {
-    # 0.2: fewest steps measured (0.7 took 1.2-1.6 x the steps for mixtures and 4-5 x for
-    # glass only, 0.9 3 x; docs/benchmarks.md)
-    "damping": 0.2,
+    # none: the bodies are damped by the drag below, as in the LIGGGHTS deck (0.2, the
+    # default until 2026-12-18, took 1.8 x the steps for glass; docs/benchmarks.md)
+    "damping": 0.0,
     "gain": 1.0,
     "integral_gain": 0.05,
     "check_interval": 100,
@@ -96,11 +96,10 @@ DEFAULT_SERVO = {
     # faster per step (docs/benchmarks.md), so off
     "spatial_order": False,
     # viscous drag on each body's velocity, gamma/m = this / dt0 with the mean mass and
-    # radius of each material (the rate of the LIGGGHTS deck's fix viscous; there 1e-4);
-    # 0: none.  In a periodic cell YADE's LinearDragEngine damps the velocity relative to
-    # the cell's affine flow, as fix viscous with remap x does (docs/engines-yade.md);
-    # off because glass then packs with a lower Z (docs/benchmarks.md)
-    "viscous_per_step": 0.0,
+    # radius of each material: the rate of the LIGGGHTS deck's fix viscous; 0: none.  In
+    # a periodic cell YADE's LinearDragEngine damps the velocity relative to the cell's
+    # affine flow, as fix viscous with remap x does (docs/engines-yade.md)
+    "viscous_per_step": 1e-4,
 }
 
 #: phi Z of the servo's strain estimate (0.62 x 6; :data:`pyetc.scene.PHI_Z` rounds it
