@@ -166,6 +166,12 @@ CASES = {
     "ub1e-2": {"density": None, "servo": {}, "phi0": 0.15, "unbalanced": 1e-2},
     # the shipped driver's damping until 2026-12-18 19:15: local damping 0.2, no drag
     "local0.2": {"density": None, "servo": {}, "phi0": 0.15},
+    # on the shipped drag: the servo held until the unbalanced force is at the scene's
+    # threshold (release 1 instead of 5) / a servo update every 50 protocol steps
+    "drag-release1": {"density": None, "servo": {"damping": 0.0, "viscous_per_step": 1e-4,
+                                                 "release_unbalanced": 1.0}, "phi0": 0.15},
+    "drag-check50": {"density": None, "servo": {"damping": 0.0, "viscous_per_step": 1e-4,
+                                                "check_interval": 50}, "phi0": 0.15},
 }
 
 #: NewtonIntegrator damping 0.2 without drag, the driver's default until 2026-12-18
