@@ -87,6 +87,10 @@ SECTION = "## Packing: YADE"
 #: solid fraction, ``threads`` the OpenMP threads.  "default" is the driver as
 #: shipped; "old" the settings of the first version (glass x100, servo let go at
 #: unbalanced < 0.5 x threshold, fixed 2000-step relaxation before the check).
+#: The LIGGGHTS deck's damping: drag 1e-4 per protocol step, no local damping (the
+#: driver's default since 2026-12-18 19:15).
+DRAG = {"damping": 0.0, "viscous_per_step": 1e-4}
+
 CASES = {
     "default": {"density": None, "servo": {}, "phi0": 0.15},
     # the driver's automatic glass mass scaling, its default until 2026-12-12 16:40; the
@@ -148,7 +152,7 @@ CASES = {
     "damping0": {"density": None, "servo": {"damping": 0.0}, "phi0": 0.15},
     "damping0.05": {"density": None, "servo": {"damping": 0.05}, "phi0": 0.15},
     # the LIGGGHTS deck's damping: viscous drag 1e-4 per protocol step, no local damping
-    "viscous": {"density": None, "servo": {"damping": 0.0, "viscous_per_step": 1e-4}, "phi0": 0.15},
+    "viscous": {"density": None, "servo": dict(DRAG), "phi0": 0.15},
     "viscous+local": {"density": None, "servo": {"viscous_per_step": 1e-4}, "phi0": 0.15},
     # Lee et al.'s 0.17 x Rayleigh step with unscaled masses: the time-step lever of the
     # shipped driver switched off (tf0.17 above keeps the old automatic glass scaling)
@@ -168,10 +172,8 @@ CASES = {
     "local0.2": {"density": None, "servo": {}, "phi0": 0.15},
     # on the shipped drag: the servo held until the unbalanced force is at the scene's
     # threshold (release 1 instead of 5) / a servo update every 50 protocol steps
-    "drag-release1": {"density": None, "servo": {"damping": 0.0, "viscous_per_step": 1e-4,
-                                                 "release_unbalanced": 1.0}, "phi0": 0.15},
-    "drag-check50": {"density": None, "servo": {"damping": 0.0, "viscous_per_step": 1e-4,
-                                                "check_interval": 50}, "phi0": 0.15},
+    "drag-release1": {"density": None, "servo": {**DRAG, "release_unbalanced": 1.0}, "phi0": 0.15},
+    "drag-check50": {"density": None, "servo": {**DRAG, "check_interval": 50}, "phi0": 0.15},
 }
 
 #: NewtonIntegrator damping 0.2 without drag, the driver's default until 2026-12-18

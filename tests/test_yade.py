@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -207,10 +208,9 @@ def test_drag_damps_the_velocity_relative_to_the_cell_flow(tmp_path):
     """The deck's drag (viscous_per_step) is LIGGGHTS' fix viscous with remap x only if
     YADE's LinearDragEngine leaves the cell's affine flow alone; checked on the
     installed YADE."""
-    import subprocess
     script = tmp_path / "drag_frame.py"
     script.write_text(DRAG_FRAME_SCRIPT)
-    proc = subprocess.run(["yade", "-x", "-n", "-j1", str(script)], cwd=tmp_path,
+    proc = subprocess.run([Y.EXECUTABLE, "-x", "-n", "-j1", str(script)], cwd=tmp_path,
                           capture_output=True, text=True, timeout=120)
     rows = [[float(v) for v in ln.split()[1:]] for ln in proc.stdout.splitlines()
             if ln.startswith("PYETC_DRAG")]
