@@ -1,0 +1,133 @@
+"""Relaxation levers as edits of the rendered LIGGGHTS deck (measured, not shipped).
+
+Each edit changes the rendered periodic deck of a Lee et al. mixture
+(``bench_packing_liggghts.mixture_scene``); every seed runs with the shipped deck and
+with the edit.  Results and verdicts: docs/benchmarks.md, "A kinetic-energy quench"
+and "An unload-reload cycle".
+
+quench
+    after every servo chunk, if the global power sum_i F_i . v_i is negative (the
+    particles, on the whole, move against their net forces), every velocity is set
+    to zero: the quench step of FIRE-type relaxation.  LIGGGHTS 3.8's
+    ``run N every M "..."`` cannot carry it: with a ``velocity`` command in it the
+    second segment stops with "Lost atoms: original 0 current 0", so the check runs
+    between the deck's own chunks;
+unload
+    the first time the pressure is within the servo's band and the unbalanced ratio
+    below ``--trigger``, the servo's target drops to (1 - ``--amplitude``) x the
+    target for ``--hold`` steps and then returns to it; the hand-over to relaxation
+    waits for the cycle.  Unloading reverses the tangential displacements, which
+    takes contacts off the Coulomb limit (docs/benchmarks.md, "What slides").
+
+Usage (from the repository root)::
+
+    .venv/bin/python benchmarks/deck_edits_liggghts.py --edit quench --mixture R4-F40 \\
+        --n 1000 --seeds 1 2 3 --json benchmarks/data/q16_quench.jsonl
+    .venv/bin/python benchmarks/deck_edits_liggghts.py --edit unload --mixture R4-F40 \\
+        --n 1000 --seeds 1 2 3 --json benchmarks/data/u16_unload.jsonl
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_packing_liggghts import conductivities, mixture_scene  # noqa: E402
+
+from pyetc.engines import liggghts as drv  # noqa: E402
+
+HANDOVER = 'if "${okP} == 1 && ${okUs} == 1" then "jump SELF relax"'
+DONE = 'print "PYETC_DONE'
+
+# the global power, made current every step so the deck may read it between runs
+POWER = """variable pw atom fx*vx+fy*vy+fz*vz
+compute pwr all reduce sum v_pw
+fix pwa all ave/time 1 1 1 c_pwr
+variable pwr equal f_pwa
+variable nq equal 0
+"""
+QUENCH = 'if "${pwr} < 0.0" then "velocity all set 0.0 0.0 0.0" "variable nq equal ${nq}+1"\n'
+
+
+def quench_deck(deck: str, **_) -> str:
+    """The rendered periodic deck with the quench after every servo chunk."""
+    deck = deck.replace("thermo_style    custom step", POWER + "thermo_style    custom step", 1)
+    j = deck.index("unfix servo", deck.index("label servo"))
+    deck = deck[:j] + QUENCH + deck[j:]
+    return deck.replace(DONE, 'print "PYETC_EDIT quenches ${nq}"\n' + DONE, 1)
+
+
+def unload_deck(deck: str, *, pressure: float, amplitude: float, hold: int, trigger: float) -> str:
+    """The rendered periodic deck with one unload-reload cycle of the servo's target."""
+    setup = (f"variable cyc equal 0\nvariable Pfull equal {pressure!r}\n"
+             f"variable Plow equal {pressure * (1.0 - amplitude)!r}\nvariable nc0 equal 0\n")
+    deck = deck.replace("variable nrelax   equal 0\n", "variable nrelax   equal 0\n" + setup, 1)
+    cycle = (f'if "${{cyc}} == 1 && ${{stp}} >= ${{nc0}}" then "variable cyc equal 2" '
+             f'"variable Pt equal ${{Pfull}}"\n'
+             f'if "${{cyc}} == 0 && ${{okP}} == 1 && ${{unb}} < {trigger!r}" then '
+             f'"variable cyc equal 1" "variable Pt equal ${{Plow}}" "variable nc0 equal ${{stp}}+{hold}"\n')
+    assert HANDOVER in deck, "the deck's hand-over line changed"
+    deck = deck.replace(HANDOVER, cycle + HANDOVER.replace('${okUs} == 1"', '${okUs} == 1 && ${cyc} != 1"'), 1)
+    return deck.replace(DONE, 'print "PYETC_EDIT unloaded_at ${nc0}"\n' + DONE, 1)
+
+
+EDITS = {"quench": quench_deck, "unload": unload_deck}
+
+
+def run_one(mixture, n, seed, edit, timeout, **params) -> dict:
+    scene = mixture_scene(mixture, n, seed)
+    work = Path(tempfile.mkdtemp(prefix="deck-edit-liggghts-"))
+    try:
+        drv.render(scene, work)
+        if edit:
+            deck = work / drv.DECK
+            deck.write_text(EDITS[edit](deck.read_text(), pressure=scene.compression["pressure"], **params))
+        info = drv.run(scene, work, timeout=timeout, log_path=work / "log.txt")
+        p = drv.read_output(work, scene=scene)
+        found = re.findall(r"^PYETC_EDIT (\S+) (\S+)", (work / "log.txt").read_text(), re.M)
+        k_solid, _ = conductivities(p)
+        row = {"mixture": mixture, "n": n, "seed": seed, "edit": edit or "shipped",
+               "steps": info["steps"], "wall": info["wall"], "porosity": p.porosity(),
+               "Z": p.coordination(), "P": info["pressure"], "k_solid": k_solid}
+        if edit:
+            row.update(params)
+        row.update({k: float(v) for k, v in found})
+        return row
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--edit", choices=list(EDITS), required=True)
+    ap.add_argument("--mixture", default="R4-F40")
+    ap.add_argument("--n", type=int, default=1000)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--no-shipped", action="store_true", help="skip the shipped deck's runs")
+    ap.add_argument("--amplitude", type=float, default=0.1, help="unload: share of the target")
+    ap.add_argument("--hold", type=int, default=3000, help="unload: steps at the lower target")
+    ap.add_argument("--trigger", type=float, default=1e-2, help="unload: unbalanced ratio")
+    ap.add_argument("--timeout", type=float, default=900)
+    ap.add_argument("--json", type=Path, required=True, help="JSON lines, appended")
+    a = ap.parse_args(argv)
+    params = ({"amplitude": a.amplitude, "hold": a.hold, "trigger": a.trigger}
+              if a.edit == "unload" else {})
+    a.json.parent.mkdir(parents=True, exist_ok=True)
+    for seed in a.seeds:
+        for edit in ([] if a.no_shipped else [None]) + [a.edit]:
+            row = run_one(a.mixture, a.n, seed, edit, a.timeout, **(params if edit else {}))
+            print(json.dumps(row), flush=True)
+            with a.json.open("a") as f:
+                f.write(json.dumps(row) + "\n")
+
+
+if __name__ == "__main__":
+    main()
