@@ -17,7 +17,7 @@ unload
     below ``--trigger``, the servo's target drops to (1 - ``--amplitude``) x the
     target for ``--hold`` steps and then returns to it; the hand-over to relaxation
     waits for the cycle.  Unloading reverses the tangential displacements, which
-    takes contacts off the Coulomb limit (docs/benchmarks.md, "What slides").
+    should take contacts off the Coulomb limit (docs/benchmarks.md, "What slides").
 
 Usage (from the repository root)::
 
