@@ -39,11 +39,9 @@ LIMIT = 0.99
 PAIRS = {"glass-glass": (1, 1), "glass-rubber": (1, 2), "rubber-rubber": (2, 2)}
 
 
-def _entries(path: Path) -> np.ndarray:
-    """Rows after the ``ITEM: ENTRIES`` / ``ITEM: ATOMS`` header of a LIGGGHTS dump."""
-    lines = path.read_text().splitlines()
-    head = next(i for i, line in enumerate(lines) if line.startswith(("ITEM: ENTRIES", "ITEM: ATOMS")))
-    return np.loadtxt(lines[head + 1:], ndmin=2)
+def _entries(path: Path, kind: str) -> np.ndarray:
+    """The data rows of one LIGGGHTS dump (``kind`` "atoms" or "local"), by pyetc's reader."""
+    return drv._read_dump(path, kind, ())[2]
 
 
 def mobilized(contacts: np.ndarray, types: dict[int, int], friction: np.ndarray) -> dict:
@@ -83,13 +81,13 @@ def run(mixture: str, n: int, seed: int, every: int, timeout: float) -> list[dic
         rows = []
         steps = sorted(int(p.name.split(".")[2]) for p in work.glob("mob.c.*.dump"))
         for step in steps:
-            types = _types(_entries(work / f"mob.p.{step}.dump"))
-            c = _entries(work / f"mob.c.{step}.dump")
+            types = _types(_entries(work / f"mob.p.{step}.dump", "atoms"))
+            c = _entries(work / f"mob.c.{step}.dump", "local")
             if len(c):
                 rows.append({"step": step, **mobilized(c, types, friction)})
-        types = _types(_entries(work / "particles.dump"))
+        types = _types(_entries(work / drv.PARTICLE_DUMP, "atoms"))
         rows.append({"step": info["steps"], "final": True,
-                     **mobilized(_entries(work / "contacts.dump"), types, friction)})
+                     **mobilized(_entries(work / drv.CONTACT_DUMP, "local"), types, friction)})
         base = {"mixture": mixture, "n": n, "seed": seed, "steps": info["steps"]}
         return [{**base, **r} for r in rows]
     finally:
