@@ -2,8 +2,9 @@
 
 Each edit changes the rendered periodic deck of a Lee et al. mixture
 (``bench_packing_liggghts.mixture_scene``); every seed runs with the shipped deck and
-with the edit.  Results and verdicts: docs/benchmarks.md, "A kinetic-energy quench"
-and "An unload-reload cycle".
+with the edit.  Results and verdicts: docs/benchmarks.md, "A kinetic-energy quench",
+"An unload-reload cycle" and "Its amplitude, an overload, repeated cycles, and the
+tangential dashpot".
 
 quench
     after every servo chunk, if the global power sum_i F_i . v_i is negative (the
@@ -18,6 +19,10 @@ unload
     target for ``--hold`` steps and then returns to it; the hand-over to relaxation
     waits for the cycle.  Unloading reverses the tangential displacements, which
     should take contacts off the Coulomb limit (docs/benchmarks.md, "What slides").
+    ``--cycles K`` repeats it K times (each one fires at the next chunk that meets
+    the same condition); a negative amplitude overloads instead of unloading;
+tdamp
+    the Hertz model's tangential dashpot off (``tangential_damping off``).
 
 Usage (from the repository root)::
 
@@ -25,6 +30,8 @@ Usage (from the repository root)::
         --n 1000 --seeds 1 2 3 --json benchmarks/data/q16_quench.jsonl
     .venv/bin/python benchmarks/deck_edits_liggghts.py --edit unload --mixture R4-F40 \\
         --n 1000 --seeds 1 2 3 --json benchmarks/data/u16_unload.jsonl
+    .venv/bin/python benchmarks/deck_edits_liggghts.py --edit unload --amplitude 0.3 \\
+        --cycles 3 --mixture R4-F40 --n 1000 --seeds 1 2 3 --json benchmarks/data/u17_cyc3.jsonl
 """
 
 from __future__ import annotations
@@ -65,21 +72,45 @@ def quench_deck(deck: str, **_) -> str:
     return deck.replace(DONE, 'print "PYETC_EDIT quenches ${nq}"\n' + DONE, 1)
 
 
-def unload_deck(deck: str, *, pressure: float, amplitude: float, hold: int, trigger: float) -> str:
-    """The rendered periodic deck with one unload-reload cycle of the servo's target."""
-    setup = (f"variable cyc equal 0\nvariable Pfull equal {pressure!r}\n"
+PAIR = "pair_style      gran model hertz tangential history"
+
+
+def tdamp_deck(deck: str, **_) -> str:
+    """The rendered deck with the contacts' tangential dashpot off.
+
+    LIGGGHTS' ``tangential_damping off`` keyword of the Hertz model: the tangential
+    force is the history spring alone, capped at the Coulomb limit.  A dashpot acts
+    on velocities only, so like the drag it leaves a static state unchanged.
+    """
+    assert PAIR + "\n" in deck, "the deck's pair style changed"
+    return deck.replace(PAIR + "\n", PAIR + " tangential_damping off\n", 1)
+
+
+def unload_deck(deck: str, *, pressure: float, amplitude: float, hold: int, trigger: float,
+                cycles: int = 1) -> str:
+    """The rendered periodic deck with ``cycles`` unload-reload cycles of the servo's target.
+
+    A negative ``amplitude`` overloads instead: the target rises to (1 - amplitude) x
+    the target for ``hold`` steps.  Each cycle fires the first time, after the previous
+    one, that the pressure is within the servo's band and the unbalanced ratio below
+    ``trigger``; the hand-over to relaxation waits for the last.
+    """
+    setup = (f"variable cyc equal 0\nvariable ncyc equal 0\nvariable Pfull equal {pressure!r}\n"
              f"variable Plow equal {pressure * (1.0 - amplitude)!r}\nvariable nc0 equal 0\n")
     deck = deck.replace("variable nrelax   equal 0\n", "variable nrelax   equal 0\n" + setup, 1)
-    cycle = (f'if "${{cyc}} == 1 && ${{stp}} >= ${{nc0}}" then "variable cyc equal 2" '
-             f'"variable Pt equal ${{Pfull}}"\n'
+    # cyc: 0 armed, 1 at the changed target, 2 all cycles done
+    cycle = (f'if "${{cyc}} == 1 && ${{stp}} >= ${{nc0}}" then "variable cyc equal '
+             f'(${{ncyc}}>={cycles})*2" "variable Pt equal ${{Pfull}}"\n'
              f'if "${{cyc}} == 0 && ${{okP}} == 1 && ${{unb}} < {trigger!r}" then '
-             f'"variable cyc equal 1" "variable Pt equal ${{Plow}}" "variable nc0 equal ${{stp}}+{hold}"\n')
+             f'"variable cyc equal 1" "variable ncyc equal ${{ncyc}}+1" '
+             f'"variable Pt equal ${{Plow}}" "variable nc0 equal ${{stp}}+{hold}"\n')
     assert HANDOVER in deck, "the deck's hand-over line changed"
-    deck = deck.replace(HANDOVER, cycle + HANDOVER.replace('${okUs} == 1"', '${okUs} == 1 && ${cyc} != 1"'), 1)
-    return deck.replace(DONE, 'print "PYETC_EDIT unloaded_at ${nc0}"\n' + DONE, 1)
+    deck = deck.replace(HANDOVER, cycle + HANDOVER.replace('${okUs} == 1"', '${okUs} == 1 && ${cyc} == 2"'), 1)
+    return deck.replace(DONE, 'print "PYETC_EDIT unloaded_at ${nc0}"\nprint "PYETC_EDIT cycles ${ncyc}"\n'
+                        + DONE, 1)
 
 
-EDITS = {"quench": quench_deck, "unload": unload_deck}
+EDITS = {"quench": quench_deck, "unload": unload_deck, "tdamp": tdamp_deck}
 
 
 def run_one(mixture, n, seed, edit, timeout, **params) -> dict:
@@ -115,10 +146,12 @@ def main(argv=None) -> None:
     ap.add_argument("--amplitude", type=float, default=0.1, help="unload: share of the target")
     ap.add_argument("--hold", type=int, default=3000, help="unload: steps at the lower target")
     ap.add_argument("--trigger", type=float, default=1e-2, help="unload: unbalanced ratio")
+    ap.add_argument("--cycles", type=int, default=1, help="unload: number of cycles")
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--json", type=Path, required=True, help="JSON lines, appended")
     a = ap.parse_args(argv)
-    params = ({"amplitude": a.amplitude, "hold": a.hold, "trigger": a.trigger}
+    params = ({"amplitude": a.amplitude, "hold": a.hold, "trigger": a.trigger,
+               "cycles": a.cycles}
               if a.edit == "unload" else {})
     a.json.parent.mkdir(parents=True, exist_ok=True)
     for seed in a.seeds:
