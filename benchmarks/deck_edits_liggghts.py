@@ -22,7 +22,11 @@ unload
     ``--cycles K`` repeats it K times (each one fires at the next chunk that meets
     the same condition); a negative amplitude overloads instead of unloading;
 tdamp
-    the Hertz model's tangential dashpot off (``tangential_damping off``).
+    the Hertz model's tangential dashpot off (``tangential_damping off``);
+hold
+    no hand-over: the servo holds the pressure for ``--steps`` steps, then the packing
+    is written; the row adds the compaction rate per window of steps and the porosity
+    at the window ends (docs/benchmarks.md, "Does the creep end?").
 
 Usage (from the repository root)::
 
@@ -43,6 +47,8 @@ import shutil
 import sys
 import tempfile
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -110,7 +116,68 @@ def unload_deck(deck: str, *, pressure: float, amplitude: float, hold: int, trig
                         + DONE, 1)
 
 
-EDITS = {"quench": quench_deck, "unload": unload_deck, "tdamp": tdamp_deck}
+SERVO_LIMIT = 'if "${stp} >= ${maxsteps}" then "jump SELF fail"'
+
+
+def hold_deck(deck: str, *, hold_steps: int, **_) -> str:
+    """The rendered deck held under the servo for ``hold_steps`` steps, then written out.
+
+    No hand-over to relaxation: the servo holds the target pressure to the end, so the
+    thermo trace shows whether and when the creep of a packing dies out.
+    """
+    assert HANDOVER in deck and SERVO_LIMIT in deck, "the deck's servo loop changed"
+    deck = deck.replace(HANDOVER, "# hand-over removed: held under the servo to the end", 1)
+    deck = re.sub(r"variable maxsteps equal \d+", f"variable maxsteps equal {int(hold_steps)}", deck, count=1)
+    return deck.replace(SERVO_LIMIT, SERVO_LIMIT.replace("fail", "done"), 1)
+
+
+EDITS = {"quench": quench_deck, "unload": unload_deck, "tdamp": tdamp_deck, "hold": hold_deck}
+WINDOWS = (25_000, 50_000, 100_000, 200_000, 400_000, 800_000)
+
+
+def cell_trace(log: str):
+    """Steps, cell volumes (m^3) and unbalanced ratios of the deck's thermo lines."""
+    rows, cols = {}, None
+    for line in log.splitlines():
+        t = line.split()
+        if t[:1] == ["Step"]:
+            cols = {h: k for k, h in enumerate(t)} if "Lx" in t else cols
+            continue
+        if cols and len(t) == len(cols):
+            try:
+                v = [float(x) for x in t]
+            except ValueError:
+                continue
+            # the first line of a step: the end of a run, as the deck's checks see it (the
+            # next run's opening line recomputes the forces with full-step velocities)
+            rows.setdefault(int(v[cols["Step"]]),
+                            (v[cols["Lx"]] * v[cols["Ly"]] * v[cols["Lz"]], v[cols["unb"]]))
+    steps = np.array(sorted(rows))
+    vol, unb = (np.array([rows[k][j] for k in steps]) for j in (0, 1))
+    return steps, vol, unb
+
+
+def creep_summary(log: str, solid_volume: float) -> dict:
+    """Compaction rate and unbalanced ratio per window of steps, and porosity at its ends.
+
+    ``windows``: [first step, last step, rate, median unbalanced ratio] for each window
+    of :data:`WINDOWS` the run covers, the rate being the slope of ln(cell volume) per
+    1 000 steps fitted over the window; ``porosity_at``: {step: 1 - V_solid / V_cell}
+    at the first thermo line at or after each window end, with the final packing's
+    overlap-corrected solid volume.
+    """
+    steps, vol, unb = cell_trace(log)
+    out = {"windows": [], "porosity_at": {}}
+    for a, b in zip(WINDOWS[:-1], WINDOWS[1:]):
+        m = (steps >= a) & (steps <= b)
+        if m.sum() >= 5:
+            rate = 1000.0 * np.polyfit(steps[m], np.log(vol[m]), 1)[0]
+            out["windows"].append([a, b, float(rate), float(np.median(unb[m]))])
+    for w in WINDOWS:
+        if w <= steps[-1]:
+            k = int(np.searchsorted(steps, w))
+            out["porosity_at"][int(steps[k])] = 1.0 - solid_volume / float(vol[k])
+    return out
 
 
 def run_one(mixture, n, seed, edit, timeout, **params) -> dict:
@@ -124,13 +191,16 @@ def run_one(mixture, n, seed, edit, timeout, **params) -> dict:
         info = drv.run(scene, work, timeout=timeout, log_path=work / "log.txt")
         p = drv.read_output(work, scene=scene)
         found = re.findall(r"^PYETC_EDIT (\S+) (\S+)", (work / "log.txt").read_text(), re.M)
-        k_solid, _ = conductivities(p)
+        k_solid, k_air = conductivities(p)
         row = {"mixture": mixture, "n": n, "seed": seed, "edit": edit or "shipped",
                "steps": info["steps"], "wall": info["wall"], "porosity": p.porosity(),
                "Z": p.coordination(), "P": info["pressure"], "k_solid": k_solid}
         if edit:
             row.update(params)
         row.update({k: float(v) for k, v in found})
+        if edit == "hold":
+            row["k_air"] = k_air
+            row.update(creep_summary((work / "log.txt").read_text(), p.solid_volume()))
         return row
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -147,12 +217,13 @@ def main(argv=None) -> None:
     ap.add_argument("--hold", type=int, default=3000, help="unload: steps at the lower target")
     ap.add_argument("--trigger", type=float, default=1e-2, help="unload: unbalanced ratio")
     ap.add_argument("--cycles", type=int, default=1, help="unload: number of cycles")
+    ap.add_argument("--steps", type=int, default=400_000, help="hold: steps under the servo")
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--json", type=Path, required=True, help="JSON lines, appended")
     a = ap.parse_args(argv)
-    params = ({"amplitude": a.amplitude, "hold": a.hold, "trigger": a.trigger,
-               "cycles": a.cycles}
-              if a.edit == "unload" else {})
+    params = {"unload": {"amplitude": a.amplitude, "hold": a.hold, "trigger": a.trigger,
+                         "cycles": a.cycles},
+              "hold": {"hold_steps": a.steps}}.get(a.edit, {})
     a.json.parent.mkdir(parents=True, exist_ok=True)
     for seed in a.seeds:
         for edit in ([] if a.no_shipped else [None]) + [a.edit]:
