@@ -3,8 +3,8 @@
 Each edit changes the rendered periodic deck of a Lee et al. mixture
 (``bench_packing_liggghts.mixture_scene``); every seed runs with the shipped deck and
 with the edit.  Results and verdicts: docs/benchmarks.md, "A kinetic-energy quench",
-"An unload-reload cycle" and "Its amplitude, an overload, repeated cycles, and the
-tangential dashpot".
+"An unload-reload cycle", "Its amplitude, an overload, repeated cycles, and the
+tangential dashpot", "Does the creep end?" and "Stronger contact dashpots".
 
 quench
     after every servo chunk, if the global power sum_i F_i . v_i is negative (the
@@ -23,6 +23,9 @@ unload
     the same condition); a negative amplitude overloads instead of unloading;
 tdamp
     the Hertz model's tangential dashpot off (``tangential_damping off``);
+restitution
+    every pair's coefficient of restitution set to ``--restitution`` (stronger or
+    weaker contact dashpots);
 hold
     no hand-over: the servo holds the pressure for ``--steps`` steps, then the packing
     is written; the row adds the compaction rate per window of steps and the porosity
@@ -116,6 +119,19 @@ def unload_deck(deck: str, *, pressure: float, amplitude: float, hold: int, trig
                         + DONE, 1)
 
 
+def restitution_deck(deck: str, *, restitution: float, **_) -> str:
+    """The rendered deck with every pair's coefficient of restitution set to ``restitution``.
+
+    The restitution sets the contacts' normal and tangential dashpots; like the drag it
+    acts on velocities only and leaves a static state unchanged.
+    """
+    m = re.search(r"^(fix m3 all property/global coefficientRestitution peratomtypepair (\d+)) .*$",
+                  deck, re.M)
+    assert m, "the deck's restitution line changed"
+    n = int(m.group(2))
+    return deck.replace(m.group(0), m.group(1) + " " + " ".join([repr(restitution)] * n * n), 1)
+
+
 SERVO_LIMIT = 'if "${stp} >= ${maxsteps}" then "jump SELF fail"'
 
 
@@ -131,7 +147,8 @@ def hold_deck(deck: str, *, hold_steps: int, **_) -> str:
     return deck.replace(SERVO_LIMIT, SERVO_LIMIT.replace("fail", "done"), 1)
 
 
-EDITS = {"quench": quench_deck, "unload": unload_deck, "tdamp": tdamp_deck, "hold": hold_deck}
+EDITS = {"quench": quench_deck, "unload": unload_deck, "tdamp": tdamp_deck, "hold": hold_deck,
+         "restitution": restitution_deck}
 WINDOWS = (25_000, 50_000, 100_000, 200_000, 400_000, 800_000)
 
 
@@ -218,12 +235,14 @@ def main(argv=None) -> None:
     ap.add_argument("--trigger", type=float, default=1e-2, help="unload: unbalanced ratio")
     ap.add_argument("--cycles", type=int, default=1, help="unload: number of cycles")
     ap.add_argument("--steps", type=int, default=400_000, help="hold: steps under the servo")
+    ap.add_argument("--restitution", type=float, default=0.2, help="restitution: every pair's")
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--json", type=Path, required=True, help="JSON lines, appended")
     a = ap.parse_args(argv)
     params = {"unload": {"amplitude": a.amplitude, "hold": a.hold, "trigger": a.trigger,
                          "cycles": a.cycles},
-              "hold": {"hold_steps": a.steps}}.get(a.edit, {})
+              "hold": {"hold_steps": a.steps},
+              "restitution": {"restitution": a.restitution}}.get(a.edit, {})
     a.json.parent.mkdir(parents=True, exist_ok=True)
     for seed in a.seeds:
         for edit in ([] if a.no_shipped else [None]) + [a.edit]:
