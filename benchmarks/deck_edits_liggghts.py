@@ -207,7 +207,8 @@ def run_one(mixture, n, seed, edit, timeout, **params) -> dict:
             deck.write_text(EDITS[edit](deck.read_text(), pressure=scene.compression["pressure"], **params))
         info = drv.run(scene, work, timeout=timeout, log_path=work / "log.txt")
         p = drv.read_output(work, scene=scene)
-        found = re.findall(r"^PYETC_EDIT (\S+) (\S+)", (work / "log.txt").read_text(), re.M)
+        log = (work / "log.txt").read_text()
+        found = re.findall(r"^PYETC_EDIT (\S+) (\S+)", log, re.M)
         k_solid, k_air = conductivities(p)
         row = {"mixture": mixture, "n": n, "seed": seed, "edit": edit or "shipped",
                "steps": info["steps"], "wall": info["wall"], "porosity": p.porosity(),
@@ -217,7 +218,7 @@ def run_one(mixture, n, seed, edit, timeout, **params) -> dict:
         row.update({k: float(v) for k, v in found})
         if edit == "hold":
             row["k_air"] = k_air
-            row.update(creep_summary((work / "log.txt").read_text(), p.solid_volume()))
+            row.update(creep_summary(log, p.solid_volume()))
         return row
     finally:
         shutil.rmtree(work, ignore_errors=True)
