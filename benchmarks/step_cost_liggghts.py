@@ -12,8 +12,10 @@ same time as the shipped deck, one per core (``taskset``), in both core orders. 
 ratio reported is variant CPU / shipped CPU per concurrent pair.
 
 A variant is a list of deck lines added after the deck's ``atom_modify map array``
-line (``--line NAME=TEXT``, repeatable; ``\\n`` separates lines), or one of
-:data:`VARIANTS`.
+line (``--line NAME=TEXT``, repeatable; ``\\n`` separates lines), one of
+:data:`VARIANTS`, or the shipped deck run by another LIGGGHTS executable
+(``--binary NAME=PATH``, e.g. a build of one's own with other compiler flags; PATH
+may be a wrapper script that sets ``LD_LIBRARY_PATH``).
 
 Usage (from the repository root)::
 
@@ -59,8 +61,9 @@ def deck_variant(deck: str, lines: str) -> str:
     return deck.replace(ANCHOR, ANCHOR + lines.rstrip("\n") + "\n", 1)
 
 
-def start(workdir: Path, core: int) -> subprocess.Popen:
-    cmd = ["taskset", "-c", str(core), *drv.command(1)]
+def start(workdir: Path, core: int, exe: str | None = None) -> subprocess.Popen:
+    base = drv.command(1)
+    cmd = ["taskset", "-c", str(core), *([exe, *base[1:]] if exe else base)]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     # to a file: the engine's screen output of a long run would fill a pipe read only
     # after the run has ended
@@ -81,9 +84,9 @@ def finish(proc: subprocess.Popen) -> tuple[float, int]:
     return usage.ru_utime + usage.ru_stime, steps[-1]
 
 
-def pair(dirs: tuple[Path, Path]) -> list[tuple[float, int]]:
+def pair(dirs: tuple[Path, Path], exes: dict) -> list[tuple[float, int]]:
     """Run two decks at once, the first on core 0, the second on core 1."""
-    procs = [start(d, k) for k, d in enumerate(dirs)]
+    procs = [start(d, k, exes.get(d)) for k, d in enumerate(dirs)]
     return [finish(p) for p in procs]
 
 
@@ -96,6 +99,8 @@ def main(argv=None) -> None:
     ap.add_argument("--variants", nargs="*", default=[], choices=list(VARIANTS))
     ap.add_argument("--line", action="append", default=[], metavar="NAME=TEXT",
                     help="a variant of one's own: deck lines after the atom map line")
+    ap.add_argument("--binary", action="append", default=[], metavar="NAME=PATH",
+                    help="a variant of one's own: the shipped deck run by another executable")
     ap.add_argument("--rounds", type=int, default=3, help="pairs per core order")
     ap.add_argument("--json", type=Path, required=True, help="JSON lines, appended")
     a = ap.parse_args(argv)
@@ -106,8 +111,14 @@ def main(argv=None) -> None:
     for spec in a.line:
         name, _, text = spec.partition("=")
         variants[name] = text.replace("\\n", "\n")
+    binaries = {}
+    for spec in a.binary:
+        name, _, path = spec.partition("=")
+        if not (path and os.access(path, os.X_OK)):
+            ap.error(f"--binary {spec!r}: {path!r} is not an executable file")
+        variants[name], binaries[name] = "", str(Path(path).resolve())
     if not variants:
-        ap.error("name at least one variant (--variants or --line)")
+        ap.error("name at least one variant (--variants, --line or --binary)")
     work = Path(tempfile.mkdtemp(prefix="step-cost-liggghts-"))
     a.json.parent.mkdir(parents=True, exist_ok=True)
     try:
@@ -117,15 +128,17 @@ def main(argv=None) -> None:
         for name, lines in variants.items():
             var = work / name
             shutil.copytree(ship, var)
-            (var / drv.DECK).write_text(deck_variant(deck, lines))
+            if lines:
+                (var / drv.DECK).write_text(deck_variant(deck, lines))
+            exes = {var: binaries[name]} if name in binaries else {}
             ratios = []
             for r in range(a.rounds):
                 for order in ((ship, var), (var, ship)):
-                    res = dict(zip(order, pair(order)))
+                    res = dict(zip(order, pair(order, exes)))
                     (c_ref, s_ref), (c_var, s_var) = res[ship], res[var]
                     ratios.append(c_var / c_ref)
                     row = {"mixture": a.mixture, "n": a.n, "seed": a.seed, "variant": name,
-                           "lines": lines, "round": r, "variant_core": order.index(var),
+                           "lines": lines, "binary": binaries.get(name), "round": r, "variant_core": order.index(var),
                            "cpu_shipped": c_ref, "cpu_variant": c_var,
                            "steps_shipped": s_ref, "steps_variant": s_var,
                            "ratio": c_var / c_ref}
