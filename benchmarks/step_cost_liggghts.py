@@ -9,7 +9,9 @@ number of steps (``--steps``; the deck then stops at its step limit), and the sp
 of the machine, which drifted by 1.8 x within 20 minutes on 2026-12-20
 (docs/benchmarks.md, "Atom sorting"), is cancelled by running each variant at the
 same time as the shipped deck, one per core (``taskset``), in both core orders. The
-ratio reported is variant CPU / shipped CPU per concurrent pair.
+ratio reported is the variant's CPU per step over the shipped deck's, per concurrent
+pair (both normally stop at the same step; a variant that ends earlier in equilibrium
+is still compared per step).
 
 A variant is a list of deck lines added after the deck's ``atom_modify map array``
 line (``--line NAME=TEXT``, repeatable; ``\\n`` separates lines), one of
@@ -110,6 +112,8 @@ def main(argv=None) -> None:
     variants = {v: VARIANTS[v].format(dmin=dmin) for v in a.variants}
     for spec in a.line:
         name, _, text = spec.partition("=")
+        if not (name and text.strip()):
+            ap.error(f"--line {spec!r}: give NAME=deck lines")
         variants[name] = text.replace("\\n", "\n")
     binaries = {}
     for spec in a.binary:
@@ -136,12 +140,13 @@ def main(argv=None) -> None:
                 for order in ((ship, var), (var, ship)):
                     res = dict(zip(order, pair(order, exes)))
                     (c_ref, s_ref), (c_var, s_var) = res[ship], res[var]
-                    ratios.append(c_var / c_ref)
+                    ratio = (c_var / s_var) / (c_ref / s_ref)
+                    ratios.append(ratio)
                     row = {"mixture": a.mixture, "n": a.n, "seed": a.seed, "variant": name,
-                           "lines": lines, "binary": binaries.get(name), "round": r, "variant_core": order.index(var),
+                           "lines": lines, "binary": binaries.get(name), "round": r,
+                           "variant_core": order.index(var),
                            "cpu_shipped": c_ref, "cpu_variant": c_var,
-                           "steps_shipped": s_ref, "steps_variant": s_var,
-                           "ratio": c_var / c_ref}
+                           "steps_shipped": s_ref, "steps_variant": s_var, "ratio": ratio}
                     print(json.dumps(row), flush=True)
                     with a.json.open("a") as f:
                         f.write(json.dumps(row) + "\n")
