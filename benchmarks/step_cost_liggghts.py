@@ -43,6 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_packing_liggghts import mixture_scene  # noqa: E402
 
 from pyetc.engines import liggghts as drv  # noqa: E402
+from pyetc.engines.runner import PROGRESS_RE  # noqa: E402
 
 ANCHOR = "atom_modify     map array\n"
 
@@ -63,33 +64,34 @@ def deck_variant(deck: str, lines: str) -> str:
     return deck.replace(ANCHOR, ANCHOR + lines.rstrip("\n") + "\n", 1)
 
 
+SCREEN = "screen.txt"
+
+
 def start(workdir: Path, core: int, exe: str | None = None) -> subprocess.Popen:
     base = drv.command(1)
     cmd = ["taskset", "-c", str(core), *([exe, *base[1:]] if exe else base)]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     # to a file: the engine's screen output of a long run would fill a pipe read only
     # after the run has ended
-    with (workdir / "screen.txt").open("w") as out:
-        proc = subprocess.Popen(cmd, cwd=workdir, env=env, stdout=out, stderr=subprocess.STDOUT)
-    proc.screen = workdir / "screen.txt"
-    return proc
+    with (workdir / SCREEN).open("w") as out:
+        return subprocess.Popen(cmd, cwd=workdir, env=env, stdout=out, stderr=subprocess.STDOUT)
 
 
-def finish(proc: subprocess.Popen) -> tuple[float, int]:
+def finish(proc: subprocess.Popen, workdir: Path) -> tuple[float, int]:
     """CPU seconds of the finished engine run and the last step it reported."""
     _, status, usage = os.wait4(proc.pid, 0)
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    out = proc.screen.read_text()
-    steps = [int(t.split()[1]) for t in out.splitlines() if t.startswith("PYETC_PROGRESS")]
+    out = (workdir / SCREEN).read_text()
+    steps = [int(m.group(1)) for m in map(PROGRESS_RE.match, out.splitlines()) if m]
     if not steps:
-        raise RuntimeError(f"LIGGGHTS printed no progress (exit {proc.returncode}):\n{out[-2000:]}")
+        raise RuntimeError(f"LIGGGHTS printed no progress (exit "
+                           f"{os.waitstatus_to_exitcode(status)}):\n{out[-2000:]}")
     return usage.ru_utime + usage.ru_stime, steps[-1]
 
 
 def pair(dirs: tuple[Path, Path], exes: dict) -> list[tuple[float, int]]:
     """Run two decks at once, the first on core 0, the second on core 1."""
     procs = [start(d, k, exes.get(d)) for k, d in enumerate(dirs)]
-    return [finish(p) for p in procs]
+    return [finish(p, d) for p, d in zip(procs, dirs)]
 
 
 def main(argv=None) -> None:
@@ -107,8 +109,7 @@ def main(argv=None) -> None:
     ap.add_argument("--json", type=Path, required=True, help="JSON lines, appended")
     a = ap.parse_args(argv)
     scene = mixture_scene(a.mixture, a.n, a.seed, {"max_steps": a.steps})
-    dmin = min(c["diameter"].get("value", min(c["diameter"].get("uniform", [1.0])))
-               for c in scene.raw["components"])
+    dmin = 2.0 * min(scene.smallest_radii().values())
     variants = {v: VARIANTS[v].format(dmin=dmin) for v in a.variants}
     for spec in a.line:
         name, _, text = spec.partition("=")
