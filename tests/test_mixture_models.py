@@ -98,6 +98,35 @@ def test_zehner_schlunder_limits():
     assert mm.zehner_schlunder(10, 1, 0.3) > mm.zehner_schlunder(10, 1, 0.5)
 
 
+def _zs_reference(ks, kf, e, C="1.25"):
+    """Eq. M7 evaluated directly in 60-digit decimal arithmetic."""
+    from decimal import Decimal as D, localcontext
+    with localcontext() as ctx:
+        ctx.prec = 60
+        ks, kf, e, C = D(repr(ks)), D(repr(kf)), D(repr(e)), D(C)
+        lam = kf / ks
+        B = C * ((1 - e) / e) ** (D(10) / D(9))
+        lB = lam * B
+        br = 2 / (1 - lB) * ((1 - lam) * B / (1 - lB) ** 2 * (1 / lB).ln()
+                             - (B + 1) / 2 - (B - 1) / (1 - lB))
+        return float(kf * (1 - (1 - e).sqrt() + (1 - e).sqrt() * br))
+
+
+@pytest.mark.parametrize("e", [0.3, 0.4, 0.6])
+def test_zehner_schlunder_stable_through_its_removable_singularity(e):
+    # at k_s = B k_f (lam B = 1) the direct form of M7 cancels terms in 1/u^3; on both
+    # sides of the series/direct switch at |u| = 0.05 the result keeps 1e-12
+    B = 1.25 * ((1 - e) / e) ** (10 / 9)
+    for u in (0.3, 0.06, 0.051, 0.049, 1e-2, 1e-4, 3e-6, 1.5e-6, 1e-9,
+              -1e-9, -1e-6, -1e-3, -0.049, -0.051, -0.3):
+        ks = B / (1 - u)                      # lam = (1 - u)/B
+        got = mm.zehner_schlunder(ks, 1.0, e)
+        assert got == pytest.approx(_zs_reference(ks, 1.0, e), rel=1e-12), u
+    # exactly at the singularity: the series' limit (2B + 1)/3 for the bracket
+    s = np.sqrt(1 - e)
+    assert mm.zehner_schlunder(B, 1.0, e) == pytest.approx(1 - s + s * (2 * B + 1) / 3, rel=1e-14)
+
+
 def test_chan_tien_lattices():
     k, a, r = 1.0, 1e-5, 1e-3
     assert mm.chan_tien(k, a, r, "sc") == pytest.approx(a / (0.531 * 2 * r), rel=1e-12)

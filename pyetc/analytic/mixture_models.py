@@ -183,6 +183,36 @@ def bruggeman_multiphase(k, v):
     return float(brentq(g, lo, kmax, xtol=1e-15 * kmax, rtol=1e-13))
 
 
+def _zs_bracket(lam, B):
+    """The bracket of eq. M7 with its prefactor 2/(1 - lam B), stable near lam B = 1.
+
+    With u = 1 - lam B the direct form cancels terms in 1/u^3 and loses all its digits
+    as u -> 0 (the singularity is removable). There the series
+    2 sum_{n>=1} u^(n-1) [(B-1)/(n+2) + 1/(n+1)] (docs/mixture-models.md, M7) is used;
+    it equals (2B+1)/3 at u = 0.
+    """
+    lam, B = np.broadcast_arrays(np.asarray(lam, float), np.asarray(B, float))
+    u = 1 - lam * B
+    near = np.abs(u) < _ZS_SERIES_U
+    us = np.where(near, u, 0.0)
+    series = np.zeros(u.shape)
+    for n in range(_ZS_SERIES_TERMS, 0, -1):     # Horner, smallest terms first
+        series = series * us + ((B - 1) / (n + 2) + 1 / (n + 1))
+    series *= 2
+    ud = np.where(near, 1.0, u)
+    lamd = np.where(near, 0.5 / B, lam)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        direct = (2 / ud) * ((1 - lamd) * B / ud ** 2 * np.log(1 / (lamd * B))
+                             - (B + 1) / 2 - (B - 1) / ud)
+    return np.where(near, series, direct)
+
+
+# |1 - lam B| below which eq. M7's bracket is summed as a series: the direct form is
+# good to about 1e-12 there and the series' next term is below 0.05^40
+_ZS_SERIES_U = 0.05
+_ZS_SERIES_TERMS = 40
+
+
 def zehner_schlunder(k_solid, k_fluid, porosity, shape_factor=1.25):
     """Zehner-Schlunder (1970) packed-bed model without radiation or flattening (eq. M7).
 
@@ -200,16 +230,7 @@ def zehner_schlunder(k_solid, k_fluid, porosity, shape_factor=1.25):
     out = np.zeros(ks.shape)
     ok = (kf > 0) & (ks > 0)
     lam = np.where(ok, kf / np.where(ks > 0, ks, 1.0), 1.0)
-    lB = lam * B
-    near = np.abs(1 - lB) < 1e-6
-    # the bracket has a removable singularity at lam B = 1; nudge and average
-    def bracket(lamv):
-        lBv = lamv * B
-        return (2 / (1 - lBv)) * ((1 - lamv) * B / (1 - lBv) ** 2 * np.log(1 / lBv)
-                                   - (B + 1) / 2 - (B - 1) / (1 - lBv))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        br = np.where(near, 0.5 * (bracket(lam * (1 + 1e-4)) + bracket(lam * (1 - 1e-4))),
-                      bracket(lam))
+    br = _zs_bracket(lam, B)
     val = kf * (1 - np.sqrt(1 - e) + np.sqrt(1 - e) * br)
     out = np.where(ok, val, 0.0)
     # solid as conductive as nothing: only the fluid conducts, through its own fraction
