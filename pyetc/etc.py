@@ -1,4 +1,4 @@
-"""Measure the effective conductivity of a network (docs/network.md, eqs. M1-M6).
+"""Measure the effective conductivity of a network (docs/network.md, eqs. M0-M4).
 
 Two boundary kinds:
 
@@ -43,6 +43,7 @@ class EtcResult:
     axis: str
     k_eff: float
     k_planes: float = float("nan")
+    n_planes: int = 0
     tensor: np.ndarray = None
     temperatures: np.ndarray = None
     plane_positions: np.ndarray = None
@@ -121,6 +122,13 @@ def _nothing_conducts(res, temps, note):
     return res
 
 
+def _band_distance(z, bottom, top):
+    """Distance between the mean centre positions of the top and bottom particle sets."""
+    if not (top.any() and bottom.any()):
+        return float("nan")
+    return float(z[top].mean() - z[bottom].mean())
+
+
 def _components(n, i, j):
     adj = sp.coo_matrix((np.ones(i.size), (i, j)), shape=(n, n)).tocsr()
     return connected_components(adj, directed=False)
@@ -193,8 +201,8 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
         raise PackingError(f"the box is too thin along {axis}: a particle touches both boundaries")
     res = EtcResult(boundary="walls", axis=axis, k_eff=0.0, n_nodes=n)
     area = float(np.prod(np.delete(L, ax)))
-    length = float(x[top, ax].mean() - x[bottom, ax].mean()) if top.any() and bottom.any() else np.nan
-    res.area, res.length = area, length
+    res.area = area
+    res.length = _band_distance(x[:, ax], bottom, top)
     ncomp, lab = _components(n, i, j)
     has_b = np.bincount(lab[bottom], minlength=ncomp) > 0
     has_t = np.bincount(lab[top], minlength=ncomp) > 0
@@ -209,6 +217,9 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     if not keep.any():
         return _nothing_conducts(res, temps, "no spanning cluster: no conducting path joins "
                                  "the two boundaries; k_eff = 0")
+    # the distance between the isotherms: over the boundary particles held at T_hot and
+    # T_cold, not over the rattlers and dropped clusters of the bands (docs/network.md M1)
+    length = res.length = _band_distance(x[:, ax], keep & bottom, keep & top)
     ek = keep[i] & keep[j]
     i, j, H, l = i[ek], j[ek], H[ek], l[ek]
     res.n_edges = int(i.size)
@@ -248,7 +259,7 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     res.k_eff = float(Q * length / (area * dT))
     res.temperatures = temps
     # cross-sectional planes (Lee et al.): flux through the plane over the local gradient
-    zb, zt = x[bottom, ax].mean(), x[top, ax].mean()
+    zb, zt = x[keep & bottom, ax].mean(), x[keep & top, ax].mean()
     zs = zb + (np.arange(n_planes) + 0.5) / n_planes * (zt - zb)
     zi = x[i, ax]
     zj = zi + l[:, ax]
@@ -277,7 +288,10 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     good = np.isfinite(prof) & (prof > 0)
     res.plane_positions = zs
     res.plane_conductivity = prof
-    res.k_planes = float(good.sum() / np.sum(1.0 / prof[good])) if good.any() else 0.0
+    res.n_planes = int(good.sum())
+    # no plane with enough particles to fit a gradient: unmeasured (NaN), not zero,
+    # which would read as "no spanning cluster"
+    res.k_planes = float(good.sum() / np.sum(1.0 / prof[good])) if good.any() else float("nan")
     res.times["total"] = time.perf_counter() - t0
     return res
 

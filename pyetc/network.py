@@ -138,6 +138,7 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
     """
     info = laws.law_info(law)
     radius = radius or info.default_radius
+    requested = radius
     if radius not in laws.RADIUS_CHOICES:
         raise ConfigError(f"unknown contact radius; choose one of {list(laws.RADIUS_CHOICES)}",
                           field="radius", value=radius)
@@ -172,8 +173,12 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
     if law == "bob":
         H = laws.bob(a, ki, kj)
     elif law == "liggghts":
-        a_l = a if radius != "hertz" else laws.lens_radius(ri, rj, d)
-        H = laws.liggghts(a_l, ki, kj)
+        if radius == "hertz":
+            # eq. N5 is defined on the lens radius, as LIGGGHTS computes it; record and
+            # store the radius the conductances were built from, not the one asked for
+            a = laws.lens_radius(ri, rj, d)
+            requested, radius = radius, "lens"
+        H = laws.liggghts(a, ki, kj)
     elif law == "electrical":
         H = laws.electrical(a, ki, kj)
     else:
@@ -182,6 +187,7 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
     params = {
         "law": law,
         "radius": radius,
+        "radius_requested": requested,
         "epsilon": float(epsilon) if info.near_contacts else 0.0,
         "fluid_conductivity": float(fluid_conductivity) if law == "yun-evans" else 0.0,
         "chi": {f"{a_}-{b_}": float(chim[x, y]) for x, a_ in enumerate(packing.material_names)

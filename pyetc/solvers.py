@@ -1,4 +1,4 @@
-"""Sparse solvers for symmetric positive definite network systems (docs/solvers.md).
+"""Sparse solvers for symmetric positive definite network systems (docs/network.md, "Solvers").
 
 ``solve(A, b, method=...)`` solves A x = b for one or several right-hand sides
 with a named, swappable method:

@@ -297,3 +297,46 @@ def test_dense_monodisperse_dem_packing_close_to_affine():
     assert np.all(ratio <= 1.0)
     assert np.all(ratio > 0.92)
     assert np.ptp(ratio) < 0.01  # isotropic
+
+
+def test_liggghts_law_records_the_lens_radius_it_uses():
+    # eq. N5 is built on a_g whatever --radius asks for; the record must say so
+    p = synthetic.simple_cubic(3, overlap=1e-5, periodic=True)
+    lens = build_network(p, "liggghts", radius="lens")
+    asked_hertz = build_network(p, "liggghts", radius="hertz")
+    np.testing.assert_array_equal(asked_hertz.H, lens.H)
+    np.testing.assert_array_equal(asked_hertz.a, lens.a)
+    assert asked_hertz.params["radius"] == "lens"
+    assert asked_hertz.params["radius_requested"] == "hertz"
+    assert lens.params["radius_requested"] == "lens"
+    bob = build_network(p, "bob", radius="hertz")
+    assert bob.params["radius"] == "hertz"
+    assert not np.allclose(bob.a, lens.a)           # a_H and a_g do differ here
+
+
+def test_walls_length_ignores_band_particles_outside_the_spanning_cluster():
+    # a column of 12 spheres joins the walls; a floating 3x3x3 cube sits with its
+    # bottom layer inside the bottom band. Exact: 11 contacts in series over 11 spacings,
+    # k = H s / A whatever else lies in the bands
+    r = 1e-3
+    s = 2 * r - 1e-5
+    L = 12 * s
+    g = np.stack(np.meshgrid(*[np.arange(3)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    cube = (g + [1.0, 1.0, 0.9]) * s       # bottom layer at 0.9 s: in the band (centre < 2r)
+    col = np.column_stack([np.full(12, 6.5 * s), np.full(12, 6.5 * s), (np.arange(12) + 0.5) * s])
+    pos = np.vstack([cube, col])
+    mat = [synthetic._material("glass", 1.0)]
+    p = Packing(pos, np.full(len(pos), r), np.zeros(len(pos), int), mat, [0, 0, 0], [L] * 3,
+                [True, True, False])
+    net = build_network(p, "bob")
+    res = measure(p, net, boundary="walls", axis="z")
+    assert res.n_spanning == 12 and res.n_components_dropped == 1
+    assert res.length == pytest.approx(11 * s, rel=1e-12)
+    assert res.k_eff == pytest.approx(net.H[0] * s / L ** 2, rel=1e-9)
+
+
+def test_planes_unmeasurable_in_a_short_chain_are_nan_not_zero():
+    p = synthetic.chain([1e-3] * 10, overlap=1e-6)
+    res = measure(p, build_network(p, "bob"))
+    assert res.k_eff > 0
+    assert res.n_planes == 0 and np.isnan(res.k_planes)
