@@ -11,13 +11,20 @@ import contextlib
 import os
 import tempfile
 
+from .errors import PyetcFileError
+
 
 def temporary_path(path, suffix=None):
     """A new empty temporary file beside ``path`` (same directory, so rename is atomic)."""
     path = os.fspath(path)
     d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=suffix or ".tmp", dir=d)
+    try:
+        os.makedirs(d, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=suffix or ".tmp", dir=d)
+    except OSError as exc:
+        # a path through a regular file, a read-only or virtual directory: name the output
+        raise PyetcFileError(f"{path}: cannot write the output here "
+                             f"({exc.strerror or exc}: {exc.filename or d})") from None
     os.close(fd)
     return tmp
 
@@ -42,6 +49,40 @@ def atomic_write(path, suffix=None):
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_directory(path):
+    """Yield a new temporary directory beside ``path``; it becomes ``path`` on success.
+
+    A directory already at ``path`` is replaced only once the new one is complete; on
+    failure the temporary directory is removed and ``path`` is left as it was.
+    """
+    import shutil
+
+    path = os.path.abspath(os.fspath(path))
+    parent = os.path.dirname(path)
+    try:
+        os.makedirs(parent, exist_ok=True)
+        tmp = tempfile.mkdtemp(prefix=f".{os.path.basename(path)}.", dir=parent)
+    except OSError as exc:
+        raise PyetcFileError(f"{path}: cannot write the output here "
+                             f"({exc.strerror or exc}: {exc.filename or parent})") from None
+    try:
+        yield tmp
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)
+        if os.path.isdir(path) and not os.path.islink(path):
+            old = tempfile.mkdtemp(prefix=f".{os.path.basename(path)}.old.", dir=parent)
+            os.replace(path, os.path.join(old, "d"))
+            os.replace(tmp, path)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 

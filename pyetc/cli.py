@@ -9,7 +9,7 @@ import pkgutil
 import sys
 
 from . import __version__, commands
-from .errors import PyetcError
+from .errors import PyetcError, PyetcFileError
 
 
 def _command_modules():
@@ -46,6 +46,12 @@ def main(argv=None):
     except PyetcError as exc:
         print(f"pyetc {args.command}: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except OSError as exc:
+        # an output that cannot be written (a directory, a read-only place, a path
+        # through a file): one line naming the path, the exit code of a file error
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"pyetc {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return PyetcFileError.exit_code
     except KeyboardInterrupt:
         print("pyetc: interrupted", file=sys.stderr)
         return 130

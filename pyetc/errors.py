@@ -25,6 +25,7 @@ class ConfigError(PyetcError, ValueError):
     exit_code = 2
 
     def __init__(self, message, *, source=None, field=None, value=None):
+        self.message = message
         self.source = source
         self.field = field
         self.value = value

@@ -446,6 +446,9 @@ def solve_periodic(packing, net, *, method="auto", rtol=1e-10):
 
 def measure(packing, net, *, boundary="walls", axis="z", method="auto", rtol=1e-10, ktol=None, **kw):
     """Dispatch to :func:`solve_walls` or :func:`solve_periodic`."""
+    if ktol is not None and not (np.isfinite(ktol) and 0 <= ktol < 1):
+        raise ConfigError("the flux-balance tolerance must be a number in [0, 1) (0: off)",
+                          field="ktol", value=ktol)
     if boundary == "walls":
         return solve_walls(packing, net, axis=axis, method=method, rtol=rtol, ktol=ktol, **kw)
     if boundary == "periodic":

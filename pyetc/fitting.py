@@ -25,6 +25,7 @@ from scipy.optimize import least_squares
 from .analytic import mixture_models as mm
 from .analytic import parallel_column as pc
 from .errors import ConfigError, FitError, ModelError
+from .textfiles import read_text
 
 #: CSV columns understood by the models (<m> is a material name, e.g. glass).
 COLUMNS = {
@@ -222,10 +223,8 @@ def least_squares_fit(func, x0, y, *, names, sigma=None, relative=False, bounds=
 def read_results_csv(path):
     """Rows of a results CSV as a list of dicts (numbers parsed; other cells kept as text)."""
     path = os.fspath(path)
-    if not os.path.exists(path):
-        raise ConfigError("no such results file", source=path)
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    text = read_text(path, what="results file", error=lambda msg: ConfigError(msg, source=path))
+    rows = list(csv.DictReader(text.splitlines()))
     if not rows:
         raise ConfigError("results table has no rows", source=path)
     out = []

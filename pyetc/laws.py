@@ -239,3 +239,23 @@ def _split_pair(key, names):
             if key in (f"{x}-{y}", f"{x}:{y}", f"{x},{y}"):
                 return x, y
     return None
+
+
+def split_law_params(params):
+    """Named law parameters (``--param``) as (epsilon, chi overrides).
+
+    Known names: ``epsilon``, ``chi`` (every pair) and ``chi.A-B`` (one pair); any
+    other name is a :class:`ConfigError`.
+    """
+    params = dict(params or {})
+    epsilon = params.pop("epsilon", LEE_EPSILON)
+    chi = {}
+    for k in list(params):
+        if k == "chi":
+            chi["*"] = params.pop(k)
+        elif k.startswith("chi."):
+            chi[k[4:]] = params.pop(k)
+    if params:
+        raise ConfigError("unknown law parameter; known: epsilon, chi, chi.A-B",
+                          field="param", value=sorted(params)[0])
+    return epsilon, chi

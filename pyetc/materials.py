@@ -20,6 +20,7 @@ electrical conductivity S/m.
 from __future__ import annotations
 
 import copy
+import math
 
 from .errors import SceneError
 
@@ -74,6 +75,19 @@ PRESETS = {
 }
 
 
+#: Admissible values of each field (finite, and the physical range). Poisson 0.5
+#: (incompressible rubber) is allowed: the decks' Hertz laws take it.
+_FIELD_RANGES = {
+    "density": (lambda v: v > 0, "> 0"),
+    "shear_modulus": (lambda v: v > 0, "> 0"),
+    "poisson": (lambda v: -1 < v <= 0.5, "in (-1, 0.5]"),
+    "friction": (lambda v: v >= 0, ">= 0"),
+    "restitution": (lambda v: 0 < v <= 1, "in (0, 1]"),
+    "conductivity": (lambda v: v >= 0, ">= 0"),
+    "electrical_conductivity": (lambda v: v >= 0, ">= 0"),
+}
+
+
 def young_modulus(shear_modulus, poisson):
     """Young's modulus E = 2 G (1 + nu) of an isotropic elastic solid."""
     return 2.0 * shear_modulus * (1.0 + poisson)
@@ -106,12 +120,26 @@ def resolve_material(name, spec, *, source=None):
         record = copy.deepcopy(PRESETS[preset])
     else:
         record = {"restitution": 0.5, "electrical_conductivity": 0.0}
+    unknown = sorted(set(spec) - set(MATERIAL_FIELDS))
+    if unknown:
+        raise SceneError(f"unknown material field; known: {sorted(MATERIAL_FIELDS)} and preset",
+                         source=source, field=f"materials.{name}.{unknown[0]}")
     record.update(spec)
     missing = [f for f in MATERIAL_FIELDS if f not in record]
     if missing:
         raise SceneError(
             f"material needs {', '.join(missing)} (or a preset)",
             source=source, field=f"materials.{name}")
+    for key, (ok, rule) in _FIELD_RANGES.items():
+        v = record[key]
+        try:
+            fine = math.isfinite(float(v)) and ok(float(v))
+        except (TypeError, ValueError):
+            fine = False
+        if not fine:
+            raise SceneError(f"must be a finite number {rule}", source=source,
+                             field=f"materials.{name}.{key}", value=v)
+        record[key] = float(v)
     record["young"] = young_modulus(record["shear_modulus"], record["poisson"])
     record["preset"] = preset or ""
     return record

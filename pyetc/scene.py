@@ -23,6 +23,7 @@ import yaml
 
 from .errors import SceneError
 from .materials import resolve_material
+from .textfiles import read_text
 from .yamlio import load_yaml
 
 #: Highest Poisson ratio each engine accepts for Hertz-Mindlin contacts.
@@ -474,6 +475,18 @@ class Scene:
         return hashlib.sha256(json.dumps(self.raw, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def _refuse_non_finite(obj, source, where=""):
+    """NaN and infinity pass the schema's bounds (every comparison with NaN is false)."""
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            _refuse_non_finite(v, source, f"{where}.{k}" if where else str(k))
+    elif isinstance(obj, list):
+        for k, v in enumerate(obj):
+            _refuse_non_finite(v, source, f"{where}.{k}")
+    elif isinstance(obj, float) and not math.isfinite(obj):
+        raise SceneError("must be a finite number", source=source, field=where, value=obj)
+
+
 def scene_from_dict(data, *, source=None, engine=None):
     """Validate a scene mapping and return a :class:`Scene`.
 
@@ -491,6 +504,7 @@ def scene_from_dict(data, *, source=None, engine=None):
     data = copy.deepcopy(data)
     if engine is not None:
         data["engine"] = engine
+    _refuse_non_finite(data, source)
     schema = _schema()
     validate_against_schema(data, schema, source)
     _fill_defaults(schema, data)
@@ -540,11 +554,11 @@ def scene_from_dict(data, *, source=None, engine=None):
 def load_scene(path, *, engine=None):
     """Load and validate a YAML scene file."""
     path = os.fspath(path)
+    text = read_text(path, what="scene file", error=lambda msg: SceneError(msg, source=path))
     try:
-        with open(path) as fh:
-            data = load_yaml(fh)
-    except FileNotFoundError:
-        raise SceneError("no such scene file", source=path) from None
+        data = load_yaml(text)
     except yaml.YAMLError as exc:
-        raise SceneError(f"not valid YAML ({exc})", source=path) from None
+        # one line: PyYAML's message spans several, with the offending line quoted
+        detail = " ".join(str(exc).split())
+        raise SceneError(f"not valid YAML ({detail})", source=path) from None
     return scene_from_dict(data, source=path, engine=engine)

@@ -165,6 +165,9 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
     """
     if method not in METHODS:
         raise ConfigError(f"unknown solver; choose one of {list(METHODS)}", field="solver", value=method)
+    if not (np.isfinite(rtol) and 0 < rtol < 1):
+        # a NaN tolerance would make every convergence test pass
+        raise ConfigError("the residual tolerance must be a number in (0, 1)", field="rtol", value=rtol)
     A = sp.csr_matrix(A)
     b = np.asarray(b, float)
     single = b.ndim == 1

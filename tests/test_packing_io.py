@@ -156,3 +156,109 @@ def test_spatial_order_interleaves_the_axes():
     np.testing.assert_array_equal(np.sort(perm), np.arange(2000))
     hop = np.linalg.norm(np.diff(x[perm], axis=0), axis=1).mean()
     assert hop < 0.2 * np.linalg.norm(np.diff(x, axis=0), axis=1).mean()
+
+
+EXAMPLE = __import__("pathlib").Path(__file__).resolve().parent.parent / "examples" / "glass-rubber-R4-F40.yaml"
+
+
+def _one_line_error(capsys, *needles):
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and len(err.splitlines()) == 1, err
+    for n in needles:
+        assert n in err, err
+    return err
+
+
+def test_etc_output_names_that_would_overwrite_inputs_are_refused(tmp_path, capsys):
+    # -o PACKING.json would write the arrays over PACKING.h5, -o X.h5 the JSON over them
+    p = synthetic.simple_cubic(3, periodic=False)
+    path = tmp_path / "p.h5"
+    p.write(path)
+    before = path.read_bytes()
+    assert main(["etc", str(path), "-o", str(tmp_path / "p.json")]) == 2
+    _one_line_error(capsys, "overwrite the input packing")
+    assert main(["etc", str(path), "-o", str(tmp_path / "res.h5")]) == 2
+    _one_line_error(capsys, "RESULT.json")
+    assert path.read_bytes() == before and sorted(x.name for x in tmp_path.iterdir()) == ["p.h5"]
+    read_packing(path)
+
+
+def test_unusable_outputs_and_inputs_give_one_line(tmp_path, capsys):
+    p = synthetic.simple_cubic(3, periodic=False)
+    path = tmp_path / "p.h5"
+    p.write(path)
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    adir = tmp_path / "adir"
+    adir.mkdir()
+    # an output path through a regular file
+    assert main(["etc", str(path), "-o", str(afile / "r.json")]) == 4
+    _one_line_error(capsys, "cannot write the output")
+    assert main(["render", str(EXAMPLE), "-o", str(afile / "deck")]) == 4
+    _one_line_error(capsys, "cannot write the output")
+    # a directory or a binary file where a text input belongs
+    assert main(["render", str(adir), "-o", str(tmp_path / "d1")]) == 2
+    _one_line_error(capsys, "scene file is a directory")
+    assert main(["render", str(path), "-o", str(tmp_path / "d2")]) == 2
+    _one_line_error(capsys, "not a text file")
+    assert main(["import", "table", str(adir), "--material", "glass-bead", "-o", str(tmp_path / "t.h5")]) == 3
+    _one_line_error(capsys, "particle table is a directory")
+    assert main(["fit", str(path)]) == 2
+    _one_line_error(capsys, "results file is not a text file")
+    # a NaN tolerance would pass every convergence test
+    assert main(["etc", str(path), "--rtol", "nan", "-o", str(tmp_path / "r.json")]) == 2
+    _one_line_error(capsys, "rtol")
+    assert main(["etc", str(path), "--ktol", "-1", "-o", str(tmp_path / "r.json")]) == 2
+    _one_line_error(capsys, "ktol")
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["adir", "afile", "p.h5"]
+
+
+def test_failed_render_and_non_finite_scene_values_leave_nothing(tmp_path, capsys):
+    import yaml
+
+    scene = yaml.safe_load(EXAMPLE.read_text())
+    bad = dict(scene, compression={**scene.get("compression", {}), "pressure": float("nan")})
+    f = tmp_path / "nan.yaml"
+    f.write_text(yaml.safe_dump(bad))
+    assert main(["render", str(f), "-o", str(tmp_path / "deck")]) == 2
+    _one_line_error(capsys, "compression.pressure", "finite")
+    # 30 similar spheres cannot be placed at random without overlap at solid fraction 0.5
+    bad = dict(scene, particles=30, compression={**scene.get("compression", {}),
+                                                  "initial_solid_fraction": 0.5})
+    bad["components"] = [dict(c, diameter={"uniform": [2.5e-4, 3.0e-4]}) for c in scene["components"]]
+    f.write_text(yaml.safe_dump(bad))
+    # the initial cloud cannot be placed (after the deck directory would have been made):
+    # nothing is left (the same path serves both engines; YADE's placement gives up later)
+    assert main(["render", str(f), "-o", str(tmp_path / "deck")]) == 2
+    _one_line_error(capsys, "initial_solid_fraction")
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["nan.yaml"]
+    # a good render replaces an existing deck directory whole
+    (tmp_path / "deck").mkdir()
+    (tmp_path / "deck" / "stale.txt").write_text("old")
+    assert main(["render", str(EXAMPLE), "-o", str(tmp_path / "deck")]) == 0
+    assert not (tmp_path / "deck" / "stale.txt").exists() and (tmp_path / "deck" / "in.packing").exists()
+
+
+def test_table_import_materials_file_and_scene_option(tmp_path, capsys):
+    table = tmp_path / "t.txt"
+    table.write_text("".join(f"{x * 2e-3} 0 0 1e-3 glass\n" for x in range(3)))
+    out = tmp_path / "t.h5"
+    mats = tmp_path / "m.yaml"
+    for text, needle in (("glass: [1, 2", "not valid YAML"), ("- glass\n", "mapping"),
+                         ("glass: notadict\n", "materials.glass"),
+                         ("glass: {preset: glass-bead, poisson: 0.9}\n", "materials.glass.poisson"),
+                         ("glass: {preset: glass-bead, density: -5}\n", "materials.glass.density"),
+                         ("glass: {preset: glass-bead, colour: red}\n", "materials.glass.colour")):
+        mats.write_text(text)
+        assert main(["import", "table", str(table), "--materials", str(mats), "-o", str(out)]) == 2
+        _one_line_error(capsys, needle)
+    assert main(["import", "table", str(table), "--materials", str(tmp_path / "none.yaml"),
+                 "-o", str(out)]) == 2
+    _one_line_error(capsys, "no such materials file")
+    # --scene belongs to engine runs; before, it made a table import print success and write nothing
+    assert main(["import", "table", str(table), "--scene", str(EXAMPLE), "-o", str(out)]) == 2
+    _one_line_error(capsys, "--scene")
+    assert not out.exists()
+    mats.write_text("glass: {preset: glass-bead}\n")
+    assert main(["import", "table", str(table), "--materials", str(mats), "-o", str(out)]) == 0
+    assert read_packing(out).n_particles == 3

@@ -9,9 +9,9 @@ import time
 import numpy as np
 
 from .. import __version__
-from ..errors import ConfigError
 from ..etc import measure
-from ..laws import AIR_CONDUCTIVITY, LAWS, LEE_EPSILON, RADIUS_CHOICES
+from ..errors import ConfigError
+from ..laws import AIR_CONDUCTIVITY, LAWS, RADIUS_CHOICES, split_law_params
 from ..metrics import packing_metrics
 from ..network import build_network
 from ..atomic import _jsonable, atomic_write, write_json
@@ -52,17 +52,7 @@ def add_arguments(p):
 def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conductivity=AIR_CONDUCTIVITY,
             conductivity=None, boundary="walls", axis="z", solver="auto", rtol=1e-10, ktol=1e-8):
     """Network + solve + metrics for one packing; returns (result, network, summary dict)."""
-    params = dict(params or {})
-    epsilon = params.pop("epsilon", LEE_EPSILON)
-    chi = {}
-    for k in list(params):
-        if k == "chi":
-            chi["*"] = params.pop(k)
-        elif k.startswith("chi."):
-            chi[k[4:]] = params.pop(k)
-    if params:
-        raise ConfigError("unknown law parameter; known: epsilon, chi, chi.A-B",
-                          field="param", value=sorted(params)[0])
+    epsilon, chi = split_law_params(params)
     t0 = time.perf_counter()
     net = build_network(packing, law, radius=radius, epsilon=epsilon, chi=chi or None,
                         fluid_conductivity=fluid_conductivity, conductivity=conductivity)
@@ -79,12 +69,28 @@ def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conduct
     return res, net, summary
 
 
+def result_paths(path, packing_path=None):
+    """RESULT.json and its companion RESULT.h5; refuse names that would overwrite an input.
+
+    ``-o res.h5`` would write the arrays and then the JSON under one name, and
+    ``-o PACKING.json`` would replace the packing being read with the arrays.
+    """
+    base, ext = os.path.splitext(path)
+    if ext.lower() != ".json":
+        raise ConfigError("the result is a JSON file (its arrays go to a companion .h5 beside it); "
+                          "name it RESULT.json", field="output", value=path)
+    h5path = base + ".h5"
+    if packing_path and os.path.abspath(h5path) == os.path.abspath(packing_path):
+        raise ConfigError(f"the result's companion arrays file {h5path} would overwrite the input "
+                          "packing; choose another output name", field="output", value=path)
+    return path, h5path
+
+
 def write_result(path, summary, res):
     """Write RESULT.json and its companion RESULT.h5 (arrays), both atomically."""
     import h5py
 
-    base, _ = os.path.splitext(path)
-    h5path = base + ".h5"
+    path, h5path = result_paths(path)
     summary = dict(summary)
     summary["arrays"] = os.path.basename(h5path)
     with atomic_write(h5path) as tmp, h5py.File(tmp, "w") as f:
@@ -106,20 +112,23 @@ def write_result(path, summary, res):
 def run(args):
     cond = parse_assignments(args.conductivity, "conductivity")
     params = parse_assignments(args.param, "param")
+    if args.output:
+        result_paths(args.output, args.packing)      # before any work: refuse a bad name
     packing = read_packing(args.packing)
     res, net, summary = compute(packing, law=args.law, params=params, radius=args.radius,
                                 fluid_conductivity=args.fluid_conductivity, conductivity=cond,
                                 boundary=args.boundary, axis=args.axis, solver=args.solver,
                                 rtol=args.rtol, ktol=args.ktol)
     summary["packing_file"] = os.path.abspath(args.packing)
-    if args.output:
-        write_result(args.output, summary, res)
     if args.vtk:
+        # before the result: a failed VTK write leaves no result files behind
         from ..vtk import write_points
 
         T = res.temperatures if res.temperatures.ndim == 1 else res.temperatures[:, 2]
         write_points(args.vtk, packing.positions, {"temperature": T, "radius": packing.radii,
                                                     "material": packing.material})
+    if args.output:
+        write_result(args.output, summary, res)
     line = f"k_eff = {res.k_eff:.6g} W/(m K)"
     if args.boundary == "walls":
         line += f"  (planes: {res.k_planes:.6g}; flux balance {res.flux_balance:.1e})"

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import yaml
+
 from ..engines import driver
+from ..errors import ConfigError
 from ..readers.table import read_table
+from ..textfiles import read_text
 from ..yamlio import load_yaml
 
 NAME = "import"
@@ -23,13 +27,33 @@ def add_arguments(p):
                    "target pressure, overlaps and particle count, and records provenance")
 
 
+def _materials_file(path):
+    """Material records {name: record} from a YAML file (a scene's ``materials:`` or bare)."""
+    def error(msg):
+        return ConfigError(msg, source=path, field="materials")
+
+    text = read_text(path, what="materials file", error=error)
+    try:
+        data = load_yaml(text)
+    except yaml.YAMLError as exc:
+        raise error(f"not valid YAML ({' '.join(str(exc).split())})") from None
+    if isinstance(data, dict) and isinstance(data.get("materials"), dict):
+        data = data["materials"]
+    if not isinstance(data, dict) or not data:
+        raise error("expected a mapping of material names to records")
+    for name, rec in data.items():
+        if not isinstance(rec, dict):
+            raise ConfigError("a material record must be a mapping", source=path,
+                              field=f"materials.{name}", value=rec)
+    return data
+
+
 def run(args):
+    if args.kind == "table" and args.scene:
+        raise ConfigError("--scene is for engine runs (liggghts, yade); a table takes "
+                          "--material/--materials", field="scene", value=args.scene)
     if args.kind == "table":
-        mats = None
-        if args.materials:
-            with open(args.materials) as fh:
-                mats = load_yaml(fh)
-            mats = mats.get("materials", mats)
+        mats = _materials_file(args.materials) if args.materials else None
         p = read_table(args.source, material=args.material, materials=mats, box=args.box,
                        periodic=args.periodic)
     elif args.scene:

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+
+from ..atomic import atomic_directory
 from ..engines import ENGINES, driver
 from ..scene import load_scene
 
@@ -17,6 +20,9 @@ def add_arguments(p):
 
 def run(args):
     scene = load_scene(args.scene, engine=args.engine)
-    deck = driver(scene.engine).render(scene, args.output)
-    print(deck)
+    # rendered beside the target and renamed when complete: a scene the deck cannot be
+    # made from (no room for the initial cloud, say) leaves no directory behind
+    with atomic_directory(args.output) as tmp:
+        deck = driver(scene.engine).render(scene, tmp)
+    print(os.path.join(args.output, os.path.relpath(deck, tmp)))
     return 0

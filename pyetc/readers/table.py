@@ -15,6 +15,7 @@ from ..errors import DumpFormatError, SceneError
 from ..materials import PRESETS, resolve_material
 from ..neighbors import contacts_from_geometry
 from ..packing import Packing
+from ..textfiles import read_text
 
 #: Short names accepted for presets in a material column.
 ALIASES = {"glass": "glass-bead", "chrome": "chrome-ball", "steel": "chrome-ball"}
@@ -47,16 +48,14 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False)
         Treat the box as periodic (needs ``box``).
     """
     path = os.fspath(path)
-    if not os.path.exists(path):
-        raise DumpFormatError("no such file", path=path)
+    text = read_text(path, what="particle table", error=lambda msg: DumpFormatError(msg, path=path))
     rows = []
-    with open(path) as fh:
-        for lineno, line in enumerate(fh, 1):
-            s = line.split("#", 1)[0].strip()
-            if not s:
-                continue
-            parts = [p for p in s.replace(",", " ").replace(";", " ").split()]
-            rows.append((lineno, parts))
+    for lineno, line in enumerate(text.splitlines(), 1):
+        s = line.split("#", 1)[0].strip()
+        if not s:
+            continue
+        parts = [p for p in s.replace(",", " ").replace(";", " ").split()]
+        rows.append((lineno, parts))
     if not rows:
         raise DumpFormatError("the table has no particle rows", path=path)
 
