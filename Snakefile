@@ -5,10 +5,15 @@ from snakemake.utils import min_version
 min_version("8.0")
 
 
-# the demo sweep unless a --configfile was given (configs are merged, not replaced)
-if not config:
+import os
 
-    configfile: "workflows/config/demo.yaml"
+# the demo sweep unless a --configfile was given (config files are merged, not
+# replaced, so the demo's cases must not leak into another sweep); --config KEY=VALUE
+# alone still runs the demo with that change. Found beside this Snakefile, so that
+# --directory may point anywhere.
+if not getattr(workflow, "overwrite_configfiles", None) and not config.get("cases"):
+
+    configfile: os.path.join(workflow.basedir, "workflows", "config", "demo.yaml")
 
 
 include: "workflows/rules/common.smk"

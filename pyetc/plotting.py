@@ -118,13 +118,19 @@ def _materials(row):
 
 
 def percolation_panel(rows, path, kkey="k_eff"):
-    """Conductivity, connected conducting particles and threshold against F (Figs. 10-12)."""
+    """Conductivity, connected conducting particles and threshold against F (Figs. 10-12).
+
+    The particle count is that of the same network as ``kkey``: ``n_spanning_<v>`` for
+    ``k_eff_<v>`` (a variant such as the adiabatic insulator), ``n_spanning`` for the
+    main network.
+    """
+    nkey = "n_spanning" + kkey[len("k_eff"):] if kkey.startswith("k_eff") else "n_spanning"
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
     thresholds = []
     for (case, engine), rs in sorted(_groups(rows).items()):
         x, m, s = _mean_spread(rs, "F_nominal", kkey)
         axs[0].errorbar(x, m, yerr=s, marker="o", capsize=3, label=f"{case} ({engine})")
-        x2, n, ns = _mean_spread(rs, "F_nominal", "n_spanning")
+        x2, n, ns = _mean_spread(rs, "F_nominal", nkey)
         axs[1].errorbar(x2, n, yerr=ns, marker="s", capsize=3, label=f"{case} ({engine})")
         pos = x[m > 0]
         thr = float(pos.min()) if pos.size else float("nan")

@@ -39,7 +39,19 @@ class Sample:
 
     @property
     def id(self):
-        return f"{self.engine}_{self.case}_F{self.fraction:.2f}_N{self.particles}_s{self.seed}"
+        return f"{self.engine}_{self.case}_F{fraction_label(self.fraction)}_N{self.particles}_s{self.seed}"
+
+
+def fraction_label(fraction):
+    """The fraction as it appears in a sample id: two decimals, more when they would round.
+
+    0.4 -> ``0.40``, 0.125 -> ``0.125``: the id parses back to the fraction itself
+    (to six decimals), so two fractions never share an id by rounding.
+    """
+    label = f"{fraction:.2f}"
+    if abs(float(label) - fraction) > 1e-12:
+        label = f"{fraction:.6f}".rstrip("0")
+    return label
 
 
 def _fractions_ok(fracs, where):
@@ -82,23 +94,38 @@ def samples(config):
                 for f in config["fractions"]:
                     for seed in config["seeds"]:
                         out.append(Sample(engine, case, float(f), int(config["particles"]), int(seed)))
-    conv = config.get("convergence")
-    if conv:
-        for n in conv.get("particles", []):
-            for seed in conv.get("seeds", config["seeds"][:1]):
-                out.append(Sample(conv.get("engine", config["engines"][0]), conv["case"],
-                                  float(conv["fraction"]), int(n), int(seed)))
+    where = "rows" if rows else "cases"
     for s in out:
         if s.case not in config["cases"]:
             raise ConfigError(f"unknown case; the config defines {sorted(config['cases'])}",
-                              field="rows.case", value=s.case)
-        _fractions_ok([s.fraction], "rows.fraction")
-    seen, uniq = set(), []
+                              field=f"{where}.case", value=s.case)
+        _fractions_ok([s.fraction], f"{where}.fraction")
+    out += convergence_samples(config)
+    seen, uniq = {}, []
     for s in out:
         if s.id not in seen:
-            seen.add(s.id)
+            seen[s.id] = s
             uniq.append(s)
+        elif seen[s.id] != s:
+            raise ConfigError(f"two samples share the id {s.id} (fractions {seen[s.id].fraction!r} "
+                              f"and {s.fraction!r}); make the fractions differ by more than 1e-6",
+                              field="fractions", value=s.fraction)
     return uniq
+
+
+def convergence_samples(config):
+    """The samples of the config's convergence study (engine, case, fraction, N x seeds)."""
+    conv = config.get("convergence")
+    if not conv:
+        return []
+    if conv["case"] not in config["cases"]:
+        raise ConfigError(f"unknown case; the config defines {sorted(config['cases'])}",
+                          field="convergence.case", value=conv["case"])
+    _fractions_ok([conv["fraction"]], "convergence.fraction")
+    engine = conv.get("engine", config["engines"][0])
+    return [Sample(engine, conv["case"], float(conv["fraction"]), int(n), int(seed))
+            for n in conv.get("particles", [])
+            for seed in conv.get("seeds", config["seeds"][:1])]
 
 
 def parse_sample_id(sample_id):
@@ -140,6 +167,62 @@ def scene_dict(config, sample):
     for key, val in (case.get("compression") or {}).items():
         scene["compression"][key] = val
     return scene
+
+
+def check_config(config, source="config"):
+    """Check what the schema cannot before any job runs; raise ConfigError naming the field.
+
+    Material names (conductive, insulating, variant conductivities, chi pairs), law
+    parameter names, the fit's model, free parameters and target column, the
+    convergence study's solvers, and every sample's scene (:func:`check_scenes`).
+    The stages that use them would otherwise fail only after the DEM runs.
+    """
+    from . import fitting, laws, solvers
+
+    mats = list(config["materials"])
+    matlist = [(m, {}) for m in mats]
+    for key in ("conductive", "insulating"):
+        m = config[key]["material"]
+        if m not in mats:
+            raise ConfigError(f"no such material; the config defines {mats}", source=source,
+                              field=f"{key}.material", value=m)
+    net = config.get("network") or {}
+    variants = net.get("variants") or {}
+    for where, params in [("network.params", net.get("params"))] + [
+            (f"network.variants.{v}.params", var.get("params")) for v, var in variants.items()]:
+        try:
+            _, chi = laws.split_law_params(params)
+            laws.chi_matrix(matlist, chi)
+        except ConfigError as exc:
+            field = where if exc.field == "param" else f"{where}.{exc.field}"
+            raise ConfigError(exc.message, source=source, field=field, value=exc.value) from None
+    for v, var in variants.items():
+        for m in var.get("conductivity") or {}:
+            if m not in mats:
+                raise ConfigError(f"no such material; the config defines {mats}", source=source,
+                                  field=f"network.variants.{v}.conductivity", value=m)
+    fit = config.get("fit") or {}
+    model = fit.get("model", "parallel-column")
+    if model not in fitting.MODELS:
+        raise ConfigError(f"unknown model; choose one of {list(fitting.MODELS)}", source=source,
+                          field="fit.model", value=model)
+    for name in fit.get("free") or []:
+        pair = model == "parallel-column" and name.startswith("f_")
+        if name not in fitting.DEFAULTS[model] and not pair:
+            raise ConfigError(f"model {model!r} has no parameter of that name; it knows "
+                              f"{sorted(fitting.DEFAULTS[model])}"
+                              + (" and f_<a>_<b>" if model == "parallel-column" else ""),
+                              source=source, field="fit.free", value=name)
+    target = fit.get("target", "k_eff")
+    targets = ["k_eff"] + [f"k_eff_{v}" for v in variants]
+    if target not in targets:
+        raise ConfigError(f"not a column of the table; choose one of {targets}", source=source,
+                          field="fit.target", value=target)
+    for name in (config.get("convergence") or {}).get("solvers") or []:
+        if name not in solvers.METHODS:
+            raise ConfigError(f"unknown solver; choose one of {list(solvers.METHODS)}",
+                              source=source, field="convergence.solvers", value=name)
+    check_scenes(config, source=source)
 
 
 def check_scenes(config, source="config"):

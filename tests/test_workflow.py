@@ -52,11 +52,27 @@ def test_dry_run_of_every_shipped_config(config, tmp_path):
     assert job_counts(r.stdout + r.stderr).get("dem", 0) > 0
 
 
+def test_demo_is_the_default_config_from_any_directory(tmp_path):
+    # no --configfile: the demo beside the Snakefile, also with --directory elsewhere
+    # and with a --config override on top
+    r = snakemake("-n", "-s", str(ROOT / "Snakefile"), "--directory", str(tmp_path),
+                  "--config", "mpi_ranks=2")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert job_counts(r.stdout + r.stderr).get("dem", 0) > 0
+
+
 @pytest.mark.parametrize("change, key", [
     ({"fractions": [0.5, 1.5]}, "fractions"),
     ({"colour": "blue"}, "colour"),
     ({"network": {"law": "magic"}}, "law"),
     ({"particles": 20}, "particles"),
+    # settings only the late stages read, refused before the DEM runs too
+    ({"network": {"params": {"epsilom": 0.5}}}, "epsilom"),
+    ({"network": {"variants": {"adiabatic": {"conductivity": {"rubbr": 0.0}}}}}, "rubbr"),
+    ({"fit": {"model": "parallel-column", "free": ["contact_factor"]}}, "fit.free"),
+    ({"fit": {"target": "k_eff_hot"}}, "fit.target"),
+    ({"cases": {"R_1": {"diameter": {"value": 1.0e-3}}}}, "R_1"),
+    ({"conductive": {"material": "glas", "diameter": {"value": 1.0e-3}}}, "conductive.material"),
 ])
 def test_invalid_configs_are_refused_before_any_job(change, key, tmp_path):
     cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
@@ -150,3 +166,32 @@ def test_profiles_parse_and_plan(profile, tmp_path):
                   "--config", f"out={tmp_path}")
     assert r.returncode == 0, r.stdout + r.stderr
     assert job_counts(r.stdout + r.stderr).get("dem", 0) > 0
+
+
+def test_sample_ids_keep_the_fraction_and_never_collide():
+    from pyetc.errors import ConfigError
+    from pyetc.sweep import fraction_label, parse_sample_id, samples
+
+    assert fraction_label(0.4) == "0.40" and fraction_label(0.0) == "0.00"
+    assert fraction_label(0.125) == "0.125" and fraction_label(0.204) == "0.204"
+    cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
+    cfg.pop("convergence")
+    cfg["fractions"] = [0.201, 0.204, 0.125]
+    ids = [s.id for s in samples(cfg)]
+    assert len(ids) == len(set(ids)) == 2 * 2 * 3
+    assert {parse_sample_id(i).fraction for i in ids} == {0.201, 0.204, 0.125}
+    cfg["fractions"] = [0.2000001, 0.2000002]
+    with pytest.raises(ConfigError, match="share the id"):
+        samples(cfg)
+
+
+def test_convergence_samples_follow_the_configs_engine_and_seeds():
+    from pyetc.sweep import convergence_samples
+
+    cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
+    cfg["seeds"] = [1, 2, 3]
+    cfg["convergence"].update(particles=[300, 600])
+    got = convergence_samples(cfg)
+    assert {(s.engine, s.particles, s.seed) for s in got} == {("liggghts", 300, 1), ("liggghts", 600, 1)}
+    cfg["convergence"]["seeds"] = [2, 3]
+    assert len(convergence_samples(cfg)) == 4

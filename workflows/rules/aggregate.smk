@@ -16,7 +16,7 @@ rule aggregate:
     log:
         os.path.join(OUT, "logs", "aggregate.log"),
     params:
-        samples=list(SAMPLES),
+        samples=sample_records(),
         variants=VARIANTS,
         stages=["dem", "import", "network", "analytic"],
     conda:

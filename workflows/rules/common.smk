@@ -1,12 +1,14 @@
 # Shared helpers: config validation (schema + every scene), the sample table, paths.
+import dataclasses
 import json
 import os
+import re
 import sys
 
 from snakemake.utils import validate
 
 from pyetc.errors import ConfigError
-from pyetc.sweep import check_scenes, parse_sample_id, samples, scene_dict
+from pyetc.sweep import check_config, convergence_samples as sweep_convergence_samples, samples, scene_dict
 from pyetc.yamlio import coerce_numbers
 
 report: "../report/workflow.rst"
@@ -15,14 +17,20 @@ report: "../report/workflow.rst"
 coerce_numbers(config)
 validate(config, schema="../schemas/config.schema.yaml", set_default=True)
 try:
-    # refuse impossible scenes before any job starts, naming sample and field
-    check_scenes(config, source="config")
+    # refuse impossible scenes, unknown names and late-stage settings before any job
+    # starts, naming sample and field
+    check_config(config, source="config")
+    SAMPLES = {s.id: s for s in samples(config)}
 except ConfigError as exc:
     raise WorkflowError(f"invalid config: {exc}")
 
 OUT = config["out"]
-SAMPLES = {s.id: s for s in samples(config)}
 VARIANTS = list(config["network"]["variants"])
+
+
+wildcard_constraints:
+    sample="|".join(map(re.escape, SAMPLES)),
+
 # how rules call pyetc: the Python running Snakemake (the project venv) unless the config says
 PYETC = config.get("pyetc_command") or f"{sys.executable} -m pyetc.cli"
 
@@ -54,16 +62,22 @@ def network_args(variant=None):
 
 
 def convergence_samples():
-    conv = config.get("convergence")
-    if not conv:
-        return []
-    return [s for s in SAMPLES.values()
-            if s.case == conv["case"] and abs(s.fraction - conv["fraction"]) < 1e-9
-            and s.particles in conv.get("particles", [])]
+    return sweep_convergence_samples(config)
+
+
+def dem_runtime(wildcards):
+    """Minutes a DEM job may take: the engine timeout of its scene (a case may override it)."""
+    opts = scene_dict(config, sample(wildcards))["engine_options"]
+    return int(float(opts.get("timeout", 3600)) / 60) + 5
 
 
 def dem_threads(wildcards):
     return config["mpi_ranks"] if sample(wildcards).engine == "liggghts" else 1
+
+
+def sample_records():
+    """Every sample's fields, in SAMPLES order (scripts rebuild Sample objects from them)."""
+    return [dataclasses.asdict(s) for s in SAMPLES.values()]
 
 
 def sample_files(name):

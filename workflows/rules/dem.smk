@@ -20,10 +20,14 @@ rule dem:
         "yade",
         "openmpi",
     threads: lambda wildcards: dem_threads(wildcards)
+    # on SLURM (executor plugin) a LIGGGHTS job with several ranks is an MPI job:
+    # ntasks = ranks, and mpirun runs inside the allocation; other jobs take one task
     resources:
         mem_mb=2000,
-        runtime=int(config["engine_options"].get("timeout", 3600) / 60) + 5,
-        mpi_tasks=lambda wildcards: dem_threads(wildcards),
+        runtime=lambda wildcards: dem_runtime(wildcards),
+        tasks=lambda wildcards: dem_threads(wildcards),
+        cpus_per_task=1,
+        mpi=lambda wildcards: "mpirun" if dem_threads(wildcards) > 1 else "",
     params:
         pyetc=PYETC,
     shell:

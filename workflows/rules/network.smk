@@ -32,7 +32,7 @@ rule network_variant:
         pyetc=PYETC,
         args=lambda wildcards: network_args(wildcards.variant),
     wildcard_constraints:
-        variant="|".join(VARIANTS) if VARIANTS else "no_variants",
+        variant="|".join(map(re.escape, VARIANTS)) if VARIANTS else "no_variants",
     conda:
         "../envs/pyetc.yaml"
     shell:

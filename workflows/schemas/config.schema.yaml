@@ -45,6 +45,8 @@ properties:
     type: object
     minProperties: 1
     description: size-ratio cases; each gives the insulating component's diameter distribution
+    # a case name is part of the sample id, {engine}_{case}_F..._N..._s...
+    propertyNames: {pattern: "^[A-Za-z0-9.+-]+$"}
     additionalProperties:
       type: object
       additionalProperties: false
@@ -89,6 +91,7 @@ properties:
       params:
         type: object
         default: {epsilon: 0.5}
+        propertyNames: {pattern: "^(epsilon|chi|chi[.].+)$"}
         additionalProperties: {type: number}
       fluid_conductivity: {type: number, minimum: 0, default: 0.026}
       boundary: {enum: [walls, periodic], default: walls}
@@ -99,6 +102,8 @@ properties:
         type: object
         default: {}
         description: extra network runs on every packing, e.g. adiabatic insulator
+        # a variant name is part of file names and table columns (etc_<v>.json, k_eff_<v>)
+        propertyNames: {pattern: "^[A-Za-z0-9-]+$"}
         additionalProperties:
           type: object
           additionalProperties: false
@@ -106,7 +111,10 @@ properties:
             law: {enum: [bob, yun-evans, liggghts, electrical]}
             boundary: {enum: [walls, periodic]}
             conductivity: {type: object, additionalProperties: {type: number, minimum: 0}}
-            params: {type: object, additionalProperties: {type: number}}
+            params:
+              type: object
+              propertyNames: {pattern: "^(epsilon|chi|chi[.].+)$"}
+              additionalProperties: {type: number}
             fluid_conductivity: {type: number, minimum: 0}
   analytic:
     type: object
@@ -119,11 +127,11 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      model: {type: string, default: parallel-column}
+      model: {enum: [parallel-column, hamilton-crosser, zehner-schlunder], default: parallel-column}
       free:
         type: array
         items: {type: string}
-        default: [contact_factor]
+        default: [c]
       target: {type: string, default: k_eff}
   convergence:
     type: object
@@ -141,7 +149,7 @@ properties:
         items: {type: integer, minimum: 0}
       solvers:
         type: array
-        items: {type: string}
+        items: {enum: [auto, direct, amg, amg-sa, jacobi, gauss-seidel]}
         default: [direct, amg, jacobi, gauss-seidel]
       rtols:
         type: array

@@ -2,13 +2,16 @@
 import csv
 import shutil
 import sys
+import traceback
 
 from pyetc import plotting
 from pyetc.aggregate import read_table
+from pyetc.atomic import atomic_write
 
 sm = snakemake  # noqa: F821
-with open(sm.log[0], "w") as log:
-    sys.stderr = log
+
+
+def main(log):
     rows = read_table(sm.input.table)
     conv_ids = set(sm.params.convergence_ids)
     # the main sweep: drop the extra particle counts of the convergence study
@@ -21,7 +24,7 @@ with open(sm.log[0], "w") as log:
     chf = plotting.k_vs_fraction(main, sm.output.k_F, title="network ETC against F (Lee et al. Figs. 4-5)")
     plotting.k_vs_fraction(main, sm.output.k_V, xkey="V", xlabel="conductive volume fraction V = (1-n) F",
                            title="network ETC against V")
-    with open(sm.output.chf, "w", newline="") as fh:
+    with atomic_write(sm.output.chf) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=["case", "engine", "characteristic_fraction"])
         w.writeheader()
         w.writerows(chf)
@@ -36,5 +39,14 @@ with open(sm.log[0], "w") as log:
                           ykey="k_eff_solid" if "solid" in variants else "k_eff")
     conv_rows = [r for r in rows if r["sample"] in conv_ids]
     plotting.speed_error_panel(list(sm.input.convergence), conv_rows, sm.output.speed)
-    shutil.copyfile(sm.input.table, sm.output.table)
+    with atomic_write(sm.output.table) as tmp:
+        shutil.copyfile(sm.input.table, tmp)
     log.write("done\n")
+
+
+with open(sm.log[0], "w") as log:
+    try:
+        main(log)
+    except Exception:
+        traceback.print_exc(file=log)
+        sys.exit(1)

@@ -1,8 +1,18 @@
 """Snakemake script: write one sample's scene YAML (validated by the engine stage)."""
+import sys
+import traceback
+
 import yaml
+
+from pyetc.atomic import atomic_write
 
 sm = snakemake  # noqa: F821
 with open(sm.log[0], "w") as log:
-    with open(sm.output[0], "w") as out:
-        yaml.safe_dump(sm.params.scene, out, sort_keys=False)
-    log.write(f"wrote {sm.output[0]}\n")
+    try:
+        with atomic_write(sm.output[0]) as tmp:
+            with open(tmp, "w") as out:
+                yaml.safe_dump(sm.params.scene, out, sort_keys=False)
+        log.write(f"wrote {sm.output[0]}\n")
+    except Exception:
+        traceback.print_exc(file=log)
+        sys.exit(1)
