@@ -262,3 +262,32 @@ def test_table_import_materials_file_and_scene_option(tmp_path, capsys):
     mats.write_text("glass: {preset: glass-bead}\n")
     assert main(["import", "table", str(table), "--materials", str(mats), "-o", str(out)]) == 0
     assert read_packing(out).n_particles == 3
+
+
+def test_table_particles_outside_the_given_box_are_refused(tmp_path, capsys):
+    table = tmp_path / "t.txt"
+    table.write_text("1e-3 1e-3 1e-3 1e-3\n# comment\n5e-3 1e-3 1e-3 1e-3\n")
+    out = tmp_path / "t.h5"
+    args = ["import", "table", str(table), "--material", "glass-bead", "-o", str(out), "--box"]
+    assert main(args + ["0", "4e-3", "0", "4e-3", "0", "4e-3"]) == 2
+    _one_line_error(capsys, "outside the box", "line 3")
+    assert not out.exists()
+    assert main(args + ["0", "6e-3", "0", "4e-3", "0", "4e-3"]) == 0
+
+
+def test_convergence_refuses_bad_lists_and_records_provenance(tmp_path, capsys):
+    p = synthetic.simple_cubic(4, periodic=False)
+    p.attrs.update({"engine": "test", "seed": 3})
+    path = tmp_path / "p.h5"
+    p.write(path)
+    out = tmp_path / "c.json"
+    for opts, needle in ((["--rtols", "abc"], "rtols"), (["--solvers", "cholesky"], "solvers"),
+                         (["--param", "foo=1"], "foo"), (["--param", "chiglass-rubber=0.1"], "chiglass")):
+        assert main(["convergence", str(path), *opts, "-o", str(out)]) == 2
+        _one_line_error(capsys, needle)
+    assert not out.exists()
+    assert main(["convergence", str(path), "--solvers", "direct,amg", "--rtols", "1e-8",
+                 "--ktols", "1e-8", "-o", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["provenance"]["engine"] == "test" and d["provenance"]["seed"] == 3
+    assert d["boundary"] == "walls" and max(r["rel_error"] for r in d["rows"]) < 1e-6

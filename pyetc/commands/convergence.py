@@ -11,21 +11,24 @@ from __future__ import annotations
 import os
 import time
 
-from ..errors import SolverError
+from .. import __version__
+from ..errors import ConfigError, SolverError
+from ..laws import split_law_params
 from ..etc import measure
 from ..network import build_network
 from ..atomic import write_json
 from ..packing import read_packing
-from ..solvers import DIRECT_LIMIT
+from ..solvers import DIRECT_LIMIT, METHODS
 from ._options import parse_assignments
-from .etc import add_arguments as etc_arguments
+from .etc import PROVENANCE_KEYS, add_network_arguments
 
 NAME = "convergence"
 HELP = "time each solver at several tolerances on one packing against a reference k_eff"
 
 
 def add_arguments(p):
-    etc_arguments(p)
+    add_network_arguments(p)
+    p.add_argument("-o", "--output", help="write the study as JSON (atomically)")
     p.add_argument("--solvers", default="direct,amg,jacobi,gauss-seidel",
                    help="comma-separated solver names")
     p.add_argument("--rtols", default="1e-4,1e-6,1e-8,1e-10", help="comma-separated residual tolerances")
@@ -65,23 +68,40 @@ def study(packing, net, *, solvers, rtols, ktols=(), boundary="walls", axis="z")
             "n_particles": packing.n_particles, "n_edges": net.n_edges, "rows": rows}
 
 
+def _list(text, field, convert=str, choices=None):
+    """A comma-separated option as a list; a bad item is a ConfigError naming the option."""
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    out = []
+    for t in items:
+        try:
+            v = convert(t)
+        except ValueError:
+            raise ConfigError("not a number", field=field, value=t) from None
+        if choices is not None and v not in choices:
+            raise ConfigError(f"choose from {list(choices)}", field=field, value=t)
+        out.append(v)
+    return out
+
+
 def run(args):
+    solvers = _list(args.solvers, "solvers", choices=METHODS)
+    rtols = _list(args.rtols, "rtols", float)
+    ktols = _list(args.ktols, "ktols", float)
+    epsilon, chi = split_law_params(parse_assignments(args.param, "param"))
+    conductivity = parse_assignments(args.conductivity, "conductivity")
     packing = read_packing(args.packing)
-    params = parse_assignments(args.param, "param")
-    epsilon = params.pop("epsilon", 0.5)
-    chi = {("*" if k == "chi" else k[4:]): v for k, v in params.items() if k.startswith("chi")}
     t0 = time.perf_counter()
     net = build_network(packing, args.law, radius=args.radius, epsilon=epsilon, chi=chi or None,
-                        fluid_conductivity=args.fluid_conductivity,
-                        conductivity=parse_assignments(args.conductivity, "conductivity"))
+                        fluid_conductivity=args.fluid_conductivity, conductivity=conductivity)
     t_net = time.perf_counter() - t0
-    out = study(packing, net, solvers=[s for s in args.solvers.split(",") if s],
-                rtols=[float(r) for r in args.rtols.split(",") if r],
-                ktols=[float(r) for r in args.ktols.split(",") if r], boundary=args.boundary,
+    out = study(packing, net, solvers=solvers, rtols=rtols, ktols=ktols, boundary=args.boundary,
                 axis=args.axis)
     out["network_time"] = t_net
+    out["boundary"], out["axis"] = args.boundary, args.axis
     out["packing_file"] = os.path.abspath(args.packing)
     out["network"] = net.params
+    out["provenance"] = {k: packing.attrs.get(k) for k in PROVENANCE_KEYS if k in packing.attrs}
+    out["provenance"]["convergence_pyetc_version"] = __version__
     for row in out["rows"]:
         print(f"{row['solver']:>13} rtol {row['rtol']:<8g} ktol {row['ktol']:<8g} {row['time']:8.4f} s  "
               f"k_eff {row['k_eff']:.10g}  error {row['rel_error']:.2e} {row['failed']}")

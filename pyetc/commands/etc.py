@@ -27,7 +27,8 @@ PROVENANCE_KEYS = ("engine", "engine_version", "template_hash", "seed", "scene_n
                    "scene_digest", "size_ratio", "conductive_fraction", "pyetc_version")
 
 
-def add_arguments(p):
+def add_network_arguments(p):
+    """The packing and the network's options (law, radius, conductivities, boundary)."""
     p.add_argument("packing", help="packing HDF5 file")
     p.add_argument("--law", default="yun-evans", choices=sorted(LAWS))
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
@@ -40,6 +41,10 @@ def add_arguments(p):
                    help="override a material conductivity, e.g. rubber=0 (adiabatic)")
     p.add_argument("--boundary", choices=("walls", "periodic"), default="walls")
     p.add_argument("--axis", choices=("x", "y", "z"), default="z")
+
+
+def add_arguments(p):
+    add_network_arguments(p)
     p.add_argument("--solver", choices=METHODS, default="auto")
     p.add_argument("--rtol", type=float, default=1e-10, help="iterative solver residual tolerance")
     p.add_argument("--ktol", type=float, default=1e-8,

@@ -105,6 +105,12 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False)
         if not np.all(hi > lo):
             raise SceneError("box needs xlo < xhi, ylo < yhi, zlo < zhi", source=path,
                              field="box", value=list(map(float, box)))
+        outside = np.flatnonzero(np.any((pos < lo) | (pos > hi), axis=1))
+        if outside.size:
+            k = int(outside[0])
+            raise SceneError(f"{outside.size} particle centres lie outside the box, the first on "
+                             f"line {rows[k][0]} at {pos[k].tolist()}", source=path, field="box",
+                             value=list(map(float, box)))
     p = Packing(pos, r, mat_idx, mats, lo, hi, [periodic] * 3)
     p.validate(source=path)
     p.contacts = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)

@@ -43,8 +43,11 @@ def run_dir(*parts):
     return os.path.join(OUT, "runs", "{sample}", *parts)
 
 
-def network_args(variant=None):
-    """Command-line options of 'pyetc etc' for the main network or a variant."""
+def network_args(variant=None, solve=True):
+    """Command-line options of 'pyetc etc' for the main network or a variant.
+
+    ``solve=False``: the network's options only ('pyetc convergence' times the solvers).
+    """
     net = dict(config["network"])
     var = net["variants"].get(variant, {}) if variant else {}
     law = var.get("law", net["law"])
@@ -54,8 +57,10 @@ def network_args(variant=None):
         params = {k: v for k, v in params.items() if not k.startswith("chi")}
     args = [f"--law {law}", f"--radius {net['radius']}",
             f"--boundary {var.get('boundary', net['boundary'])}",
-            f"--axis {net['axis']}", f"--solver {net['solver']}", f"--rtol {net['rtol']}",
+            f"--axis {net['axis']}",
             f"--fluid-conductivity {var.get('fluid_conductivity', net['fluid_conductivity'])}"]
+    if solve:
+        args += [f"--solver {net['solver']}", f"--rtol {net['rtol']}"]
     args += [f"--param {k}={v}" for k, v in params.items()]
     args += [f"--conductivity {m}={k}" for m, k in var.get("conductivity", {}).items()]
     return " ".join(args)

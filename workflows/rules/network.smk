@@ -50,7 +50,7 @@ rule convergence:
         pyetc=PYETC,
         solvers=",".join(config.get("convergence", {}).get("solvers", [])),
         rtols=",".join(str(r) for r in config.get("convergence", {}).get("rtols", [])),
-        args=network_args(),
+        args=network_args(solve=False),
     conda:
         "../envs/pyetc.yaml"
     shell:
