@@ -48,3 +48,17 @@ def render_template(engine, name, context):
                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
                              trim_blocks=True, lstrip_blocks=True)
     return env.get_template(name).render(**context)
+
+
+#: Provenance a deck's sidecar (``pyetc-meta.json``) records at render time.
+META_PROVENANCE = ("scene_name", "scene_digest", "template_hash", "seed")
+
+
+def meta_provenance(meta):
+    """Packing attributes from a render sidecar: scene name and digest, template hash, seed.
+
+    Fields an older sidecar lacks are left out, so the packing says nothing rather
+    than something it does not know.
+    """
+    meta = meta if isinstance(meta, dict) else {}
+    return {k: meta[k] for k in META_PROVENANCE if meta.get(k) not in (None, "")}

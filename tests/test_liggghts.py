@@ -149,6 +149,34 @@ def test_pack_reaches_target_pressure(packed):
 
 @pytest.mark.engine
 @engine
+def test_pack_records_what_made_it(packed):
+    # the versions that rendered and ran it, not the ones installed at import
+    from pyetc.render import template_hash
+
+    scene, out, p = packed
+    a = Packing.read(out).attrs
+    assert a["engine"] == "liggghts" and "3." in a["engine_version"]
+    assert a["engine_version"] == json.loads(a["run_info"])["engine_version"]
+    assert a["template_hash"] == template_hash("liggghts")
+    assert a["seed"] == scene.seed and a["scene_name"] == scene.name
+    assert a["steps"] == json.loads(a["run_info"])["steps"] > 0
+
+
+def test_import_with_another_scene_is_refused(tmp_path):
+    from pyetc.engines import finalize
+    from pyetc.errors import ConfigError
+
+    scene = small_scene(seed=3, particles=100)
+    drv.render(scene, tmp_path)
+    meta = json.loads((tmp_path / drv.META).read_text())
+    assert meta["scene_digest"] == scene.digest() and len(meta["template_hash"]) == 16
+    with pytest.raises(ConfigError, match="another scene"):
+        finalize(small_scene(seed=4, particles=100), tmp_path, tmp_path / "p.h5")
+    assert not (tmp_path / "p.h5").exists()
+
+
+@pytest.mark.engine
+@engine
 def test_pack_overlaps_below_limit(packed):
     _, _, p = packed
     assert len(p.contacts) > p.n_particles

@@ -30,6 +30,8 @@ def test_predict_writes_json(packing_file, tmp_path, capsys):
     assert "NaN" not in text
     d = json.loads(text)
     pr, inp = d["predictions"], d["inputs"]
+    assert d["settings"]["radius"] == "hertz" and d["settings"]["sphericity"] == 1.0
+    assert "pyetc_version" in d["provenance"]
     delta, dsp = 2e-5, 2 * R - 2e-5
     a = np.sqrt(R * delta / 2)
     kh = 2 * K_GLASS * 0.25 / (K_GLASS + 0.25)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import yaml
 
-from ..engines import driver
+from ..engines import import_run
 from ..errors import ConfigError
 from ..readers.table import read_table
 from ..textfiles import read_text
@@ -63,7 +63,7 @@ def run(args):
         scene = load_scene(args.scene, engine=args.kind)
         p = finalize(scene, args.source, args.output)
     else:
-        p = driver(args.kind).read_output(args.source)
+        p = import_run(args.kind, args.source)
     if not args.scene:
         p.write(args.output)
     print(f"{args.output}: {p.n_particles} particles, {len(p.contacts)} contacts, "

@@ -22,6 +22,7 @@ from ..analytic import parallel_column as pc
 from ..errors import ConfigError, ModelError
 from .. import atomic
 from ..packing import read_packing
+from .etc import PROVENANCE_KEYS
 from ._options import parse_assignments
 
 NAME = "predict"
@@ -196,6 +197,12 @@ def run(args):
                      pressure=args.pressure, fluid_conductivity=args.fluid_conductivity,
                      sphericity=args.sphericity)
     result["packing"] = os.path.abspath(args.packing)
+    # the options that shaped the predictions, and where the packing came from
+    result["settings"] = {"models": list(args.model or ("all",)), "radius": args.radius,
+                          "strain": args.strain, "strain_method": args.strain_method,
+                          "pressure": args.pressure, "fluid_conductivity": args.fluid_conductivity,
+                          "sphericity": args.sphericity, "conductivity": cond}
+    result["provenance"] = {k: packing.attrs.get(k) for k in PROVENANCE_KEYS if k in packing.attrs}
     _print(result, args.packing)
     if args.output:
         write_json(args.output, result)

@@ -160,6 +160,15 @@ def check_packing(packing, scene, *, log_path=None):
 RUN_INFO = "pyetc-run.json"
 
 
+def _sidecar(path):
+    """The render sidecar of a run directory as a dict ({} when absent or unreadable)."""
+    try:
+        meta = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return {}
+    return meta if isinstance(meta, dict) else {}
+
+
 def run_deck(scene, workdir, *, np_=1, timeout=None, log_path):
     """Run an already rendered deck in ``workdir``; record the run facts in ``pyetc-run.json``."""
     drv = driver(scene.engine)
@@ -169,6 +178,23 @@ def run_deck(scene, workdir, *, np_=1, timeout=None, log_path):
     info["mpi_ranks"] = int(np_)
     (Path(workdir) / RUN_INFO).write_text(json.dumps(info, default=str))
     return info
+
+
+def import_run(engine, workdir):
+    """Read a run directory without its scene: the dumps, plus what the run recorded.
+
+    The render sidecar gives scene name and digest, template hash and seed (the
+    engine readers add them); ``pyetc-run.json``, written by ``pyetc run``, gives the
+    engine version that ran, the steps and the wall time.
+    """
+    workdir = Path(workdir)
+    packing = driver(engine).read_output(workdir)
+    info = _sidecar(workdir / RUN_INFO)
+    for key, attr in (("engine_version", "engine_version"), ("steps", "steps"),
+                      ("wall", "engine_wall_time")):
+        if info.get(key) not in (None, "") and attr not in packing.attrs:
+            packing.attrs[attr] = info[key]
+    return packing
 
 
 def finalize(scene, workdir, output, *, log_path=None, t_start=None):
@@ -186,6 +212,12 @@ def finalize(scene, workdir, output, *, log_path=None, t_start=None):
     info = {}
     if (workdir / RUN_INFO).exists():
         info = json.loads((workdir / RUN_INFO).read_text())
+    meta = _sidecar(workdir / drv.META)
+    for key, mine in (("scene_digest", scene.digest()), ("seed", scene.seed)):
+        if meta.get(key) not in (None, "") and meta[key] != mine:
+            raise ConfigError(f"the run in {workdir} was rendered from another scene "
+                              f"({key} {meta[key]!r} in {drv.META}, {mine!r} in the scene)",
+                              source=scene.source, field=key, value=mine)
     packing = drv.read_output(workdir, scene=scene)
     if packing.n_particles != int(scene.counts().sum()):
         raise LostParticlesError(
@@ -196,8 +228,11 @@ def finalize(scene, workdir, output, *, log_path=None, t_start=None):
     packing.attrs.update(scene.summary())
     packing.attrs.update({
         "engine": scene.engine,
-        "engine_version": drv.version(),
-        "template_hash": template_hash(scene.engine),
+        # what ran and what rendered it: the run's own record and the deck's sidecar
+        # first, the installed engine and templates only when those are silent
+        "engine_version": str(info.get("engine_version") or packing.attrs.get("engine_version")
+                              or drv.version()),
+        "template_hash": str(meta.get("template_hash") or template_hash(scene.engine)),
         "deck": deck.read_text() if deck.exists() else "",
         "scene": scene.to_yaml(),
         "scene_digest": scene.digest(),
@@ -206,7 +241,8 @@ def finalize(scene, workdir, output, *, log_path=None, t_start=None):
         # the step the engine really used (a driver may scale masses further)
         "timestep": float(info.get("timestep", scene.timestep())),
         "engine_wall_time": float(info.get("wall", np.nan)),
-        "steps": int(info.get("steps", -1) or -1),
+        "steps": int(info.get("steps") or packing.attrs.get("steps")
+                     or packing.attrs.get("yade_steps") or -1),
         "max_overlap_fraction": overlap_fraction(packing),
         "run_info": json.dumps(info, default=str),
     })

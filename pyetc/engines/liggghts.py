@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostParticlesError,
                       NoEquilibriumError, PyetcFileError, SceneError)
 from ..packing import Contacts, Packing
-from ..render import render_template
+from ..render import meta_provenance, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from . import mean_masses
 from .runner import run_engine, which
@@ -438,6 +438,8 @@ def render(scene, outdir, *, options=None):
     meta = {
         "engine": ENGINE,
         "scene_name": scene.name,
+        "scene_digest": scene.digest(),
+        "template_hash": template_hash(ENGINE),
         "seed": scene.seed,
         "n_particles": n,
         "materials": [[nm, scene.materials[nm]] for nm in scene_names],
@@ -548,7 +550,11 @@ def run(scene, workdir, *, np=1, timeout, log_path):
         raise EngineError("the deck ended without writing its final state and dumps",
                           log=log_path, engine=ENGINE)
     st = read_state(workdir / STATE)
+    text = Path(log_path).read_text(errors="replace") if Path(log_path).exists() else ""
+    m = re.search(r"LIGGGHTS \(Version ([^,)]+)", text)
     info.update({
+        # the version that ran, from its own banner (an import later may see another)
+        "engine_version": m.group(1).strip() if m else version(),
         "steps": st["steps"],
         "pressure": _trace(st["stress"]) / 3.0,
         "stress": st["stress"].tolist(),
@@ -706,6 +712,7 @@ def read_output(workdir, *, scene=None):
                                area=cd["contact_area"][first])
     pk.attrs.update(extra)
     pk.attrs["engine"] = ENGINE
+    pk.attrs.update(meta_provenance(meta))
     if meta:
         pk.attrs["density_used"] = json.dumps(meta.get("density_used", {}))
         pk.attrs["liggghts_options"] = json.dumps(meta.get("options", {}))

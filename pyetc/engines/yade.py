@@ -41,7 +41,7 @@ from ..errors import (ConfigError, DumpFormatError, EngineError, LostParticlesEr
                       NoEquilibriumError)
 from ..neighbors import spatial_order
 from ..packing import Contacts, Packing
-from ..render import render_template
+from ..render import meta_provenance, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from . import mean_masses, runner
 
@@ -441,6 +441,8 @@ def render(scene, outdir, *, servo=None, density_scale=None):
     meta = {
         "engine": ENGINE,
         "scene_name": scene.name,
+        "scene_digest": scene.digest(),
+        "template_hash": template_hash(ENGINE),
         "seed": scene.seed,
         "n_particles": int(d.size),
         "materials": [[name, scene.materials[name]] for name in names],
@@ -648,7 +650,9 @@ def read_output(workdir, *, scene=None):
     packing = Packing(positions=pos, radii=rad, material=mat, materials=materials,
                       box_lo=box_lo, box_hi=box_hi, periodic=np.full(3, not walls),
                       contacts=contacts, ids=ids, stress=np.asarray(res["stress"], float),
-                      attrs={"yade_version": str(res["yade_version"]),
+                      attrs={"engine": ENGINE, "engine_version": str(res["yade_version"]),
+                             **meta_provenance(meta),
+                             "yade_version": str(res["yade_version"]),
                              "yade_steps": int(res["steps"]),
                              "yade_unbalanced": float(res.get("unbalanced", float("nan"))),
                              # the deck's own time step and masses (a benchmark may
