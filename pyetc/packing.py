@@ -33,6 +33,7 @@ import numpy as np
 from . import __version__
 from .atomic import atomic_write, temporary_path
 from .errors import PackingError, PyetcFileError
+from .materials import MATERIAL_FIELDS
 
 FORMAT_NAME = "pyetc-packing"
 FORMAT_VERSION = 1
@@ -230,9 +231,14 @@ class Packing:
         nm = len(self.materials)
         if np.any((self.material < 0) | (self.material >= nm)):
             raise PackingError(f"{where}material index outside 0..{nm - 1}")
+        if not (np.shape(self.box_lo) == np.shape(self.box_hi) == np.shape(self.periodic) == (3,)):
+            raise PackingError(f"{where}box_lo, box_hi and periodic need 3 values each")
         if not np.all(self.box_hi > self.box_lo):
             raise PackingError(f"{where}box has non-positive extent {self.box_lengths}")
         c = self.contacts
+        sizes = {c.i.size, c.j.size, c.overlap.size, len(c.branch), c.normal_force.size, c.area.size}
+        if len(sizes) != 1 or c.branch.shape[1:] != (3,):
+            raise PackingError(f"{where}contact arrays differ in length or shape")
         if len(c):
             if np.any((c.i < 0) | (c.i >= n) | (c.j < 0) | (c.j >= n)):
                 raise PackingError(f"{where}a contact names a particle that does not exist")
@@ -349,11 +355,18 @@ def read_packing(path) -> Packing:
     with f:
         if _decode(f.attrs.get("format", "")) != FORMAT_NAME:
             raise PyetcFileError(f"{path}: not a pyetc packing file (attribute 'format' missing)")
+        version = f.attrs.get("format_version", FORMAT_VERSION)
+        if version != FORMAT_VERSION:
+            raise PyetcFileError(f"{path}: packing format_version {_decode(version)}; this pyetc reads "
+                                 f"version {FORMAT_VERSION}")
         try:
             order = json.loads(_decode(f["materials"].attrs["order"]))
             materials = []
             for name in order:
                 props = {k: _decode(v) for k, v in f["materials"][name].attrs.items() if k != "index"}
+                for k in MATERIAL_FIELDS:
+                    if k in props:
+                        props[k] = float(props[k])     # ValueError: a damaged record
                 materials.append((name, props))
             attrs = {k: _decode(v) for k, v in f.attrs.items()}
             c = f["contacts"]
@@ -375,6 +388,11 @@ def read_packing(path) -> Packing:
             )
         except KeyError as exc:
             raise PyetcFileError(f"{path}: packing file lacks {exc}") from exc
+        except (ValueError, TypeError) as exc:
+            # damaged content (a material order that is not JSON, arrays of the wrong
+            # shape or type): name the file, not a traceback
+            detail = " ".join(str(exc).split())
+            raise PyetcFileError(f"{path}: damaged packing file ({detail})") from None
     return pk.validate(source=path)
 
 

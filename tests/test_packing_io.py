@@ -291,3 +291,40 @@ def test_convergence_refuses_bad_lists_and_records_provenance(tmp_path, capsys):
     d = json.loads(out.read_text())
     assert d["provenance"]["engine"] == "test" and d["provenance"]["seed"] == 3
     assert d["boundary"] == "walls" and max(r["rel_error"] for r in d["rows"]) < 1e-6
+
+
+def test_damaged_packing_files_are_named_not_tracebacks(tmp_path, capsys):
+    import h5py
+
+    p = synthetic.simple_cubic(3, periodic=False)
+    good = tmp_path / "good.h5"
+    p.write(good)
+
+    def damaged(name, edit):
+        path = tmp_path / f"{name}.h5"
+        path.write_bytes(good.read_bytes())
+        with h5py.File(path, "r+") as f:
+            edit(f)
+        return path
+
+    def short_contacts(f):
+        i = f["contacts/i"][()]
+        del f["contacts/i"]
+        f["contacts/i"] = i[:-1]
+
+    def stress4(f):
+        del f["state/stress"]
+        f["state/stress"] = np.zeros(4)
+
+    cases = {
+        "order": (lambda f: f["materials"].attrs.__setitem__("order", "not json"), "damaged"),
+        "stress": (stress4, "damaged"),
+        "contacts": (short_contacts, "contact arrays differ"),
+        "material": (lambda f: f["materials/glass"].attrs.__setitem__("conductivity", "high"), "damaged"),
+        "version": (lambda f: f.attrs.__setitem__("format_version", 99), "format_version 99"),
+        "box": (lambda f: f.attrs.__setitem__("box_lo", [0.0, 0.0]), "damaged"),
+    }
+    for name, (edit, needle) in cases.items():
+        path = damaged(name, edit)
+        assert main(["info", str(path)]) in (3, 4), name
+        _one_line_error(capsys, str(path), needle)
