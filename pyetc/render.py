@@ -8,12 +8,13 @@ engine's template directory; it is stored with every packing.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 from pathlib import Path
 
 import jinja2
 
-from .errors import PyetcFileError
+from .errors import DumpFormatError, PyetcFileError
 
 
 def templates_root():
@@ -62,3 +63,29 @@ def meta_provenance(meta):
     """
     meta = meta if isinstance(meta, dict) else {}
     return {k: meta[k] for k in META_PROVENANCE if meta.get(k) not in (None, "")}
+
+
+def read_sidecar(path, *, required=False):
+    """A deck's ``pyetc-meta.json`` as a dict, its ``materials`` checked.
+
+    Returns {} when the file is absent and not ``required``; a file that is not a
+    JSON object, or whose ``materials`` are not [name, record] pairs, is a
+    :class:`DumpFormatError` naming it.
+    """
+    path = Path(path)
+    if not path.exists():
+        if required:
+            raise DumpFormatError("metadata sidecar missing (needed without a scene)", path=path)
+        return {}
+    try:
+        meta = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise DumpFormatError(f"not valid JSON ({' '.join(str(exc).split())})", path=path) from None
+    if not isinstance(meta, dict):
+        raise DumpFormatError("not a JSON object", path=path)
+    mats = meta.get("materials")
+    if mats is not None and not (isinstance(mats, list) and all(
+            isinstance(m, list) and len(m) == 2 and isinstance(m[0], str) and isinstance(m[1], dict)
+            for m in mats)):
+        raise DumpFormatError("'materials' must be a list of [name, record] pairs", path=path)
+    return meta

@@ -667,6 +667,19 @@ def test_missing_state_file_is_dump_format_error(recorded):
     assert drv.STATE in str(info.value)
 
 
+@pytest.mark.parametrize("text, needle", [
+    ("[1, 2]", "not a JSON object"),
+    ('{"materials": "glass"}', "pairs"),
+    ('{"materials": [["glass", 3]]}', "pairs"),
+    ("{not json", "not valid JSON"),
+])
+def test_damaged_sidecar_is_dump_format_error(recorded, text, needle):
+    (recorded / drv.META).write_text(text)
+    with pytest.raises(DumpFormatError, match=needle) as info:
+        drv.read_output(recorded)
+    assert drv.META in str(info.value)
+
+
 def test_overlap_limit_accepts_soft_indentation_and_refuses_crushing(recorded):
     """check_packing: 5.6 % of the bead radius (a glass bead in R_D 4 rubber, measured)
     passes, an overlap above MAX_OVERLAP_FRACTION is a failed packing."""

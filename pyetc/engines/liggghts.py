@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostParticlesError,
                       NoEquilibriumError, PyetcFileError, SceneError)
 from ..packing import Contacts, Packing
-from ..render import meta_provenance, render_template, template_hash
+from ..render import meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from . import mean_masses
 from .runner import run_engine, which
@@ -626,12 +626,7 @@ def read_output(workdir, *, scene=None):
     """
     workdir = Path(workdir)
     meta_path = workdir / META
-    meta = {}
-    if meta_path.exists():
-        try:
-            meta = json.loads(meta_path.read_text())
-        except json.JSONDecodeError as exc:
-            raise DumpFormatError(f"not valid JSON ({exc})", path=meta_path) from None
+    meta = read_sidecar(meta_path)
     if scene is not None:
         materials = [(nm, dict(scene.materials[nm])) for nm in scene.material_names]
     elif meta.get("materials"):

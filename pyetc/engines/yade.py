@@ -41,7 +41,7 @@ from ..errors import (ConfigError, DumpFormatError, EngineError, LostParticlesEr
                       NoEquilibriumError)
 from ..neighbors import spatial_order
 from ..packing import Contacts, Packing
-from ..render import meta_provenance, render_template, template_hash
+from ..render import meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from . import mean_masses, runner
 
@@ -562,6 +562,15 @@ def _read_result(path):
     if stress.shape != (3, 3) or size.shape != (3,) or not np.all(size > 0):
         raise DumpFormatError(f"'stress' must be 3x3 and 'cell_size' 3 positive lengths, got "
                               f"{stress.shape} and {size.tolist()}", path=path)
+    for key in ("steps", "n_particles", "n_contacts"):
+        if isinstance(res[key], bool) or not isinstance(res[key], int) or res[key] < 0:
+            raise DumpFormatError(f"'{key}' must be a count, got {res[key]!r}", path=path)
+    try:
+        lo = np.asarray(res.get("box_lo", [0.0, 0.0, 0.0]), float)
+    except (TypeError, ValueError):
+        lo = None
+    if lo is None or lo.shape != (3,):
+        raise DumpFormatError(f"'box_lo' must be 3 numbers, got {res.get('box_lo')!r}", path=path)
     return res
 
 
@@ -583,24 +592,15 @@ def read_output(workdir, *, scene=None):
     workdir = Path(workdir)
     res = _read_result(workdir / RESULT_OUT)
     meta_path = workdir / META
-    meta = {}
-    if meta_path.exists():
-        try:
-            meta = json.loads(meta_path.read_text())
-        except ValueError:
-            meta = {}
+    meta = read_sidecar(meta_path, required=scene is None)
     if scene is not None:
         names = scene.material_names
         materials = [(n, scene.materials[n]) for n in names]
+    elif meta.get("materials"):
+        materials = [(n, rec) for n, rec in meta["materials"]]
     else:
-        try:
-            meta = json.loads(meta_path.read_text())
-            materials = [(n, rec) for n, rec in meta["materials"]]
-        except FileNotFoundError:
-            raise DumpFormatError("metadata sidecar missing (needed without a scene)",
-                                  path=meta_path) from None
-        except (ValueError, KeyError, TypeError) as exc:
-            raise DumpFormatError(f"malformed metadata ({exc})", path=meta_path) from None
+        raise DumpFormatError("the sidecar names no materials (needed without a scene)",
+                              path=meta_path)
     ppath = workdir / PARTICLES_OUT
     P = _load_table(ppath, PARTICLE_COLUMNS)
     if P.shape[0] != int(res["n_particles"]):
@@ -613,7 +613,10 @@ def read_output(workdir, *, scene=None):
                               path=cpath)
     inp = workdir / PARTICLES_IN
     if inp.exists():
-        n_in = np.load(inp, mmap_mode="r").shape[0]
+        try:
+            n_in = np.load(inp, mmap_mode="r", allow_pickle=False).shape[0]
+        except (ValueError, OSError, EOFError, IndexError) as exc:
+            raise DumpFormatError(f"not a readable .npy table ({exc})", path=inp) from None
         if P.shape[0] != n_in:
             raise LostParticlesError(f"{P.shape[0]} particles in {ppath}, {n_in} were placed",
                                      engine=ENGINE)
