@@ -41,6 +41,18 @@ class ConfigError(PyetcError, ValueError):
         super().__init__(text)
 
 
+def with_source(exc, source):
+    """``exc`` naming ``source`` (a file) if it names none yet; other errors unchanged.
+
+    For commands that read one file and call functions that do not know its name.
+    """
+    if isinstance(exc, ConfigError) and not exc.source:
+        return type(exc)(exc.message, source=source, field=exc.field, value=exc.value)
+    if isinstance(exc, PackingError) and not str(exc).startswith(str(source)):
+        return type(exc)(f"{source}: {exc}")
+    return exc
+
+
 class SceneError(ConfigError):
     """A scene description is invalid."""
 

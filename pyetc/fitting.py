@@ -253,13 +253,13 @@ def _num(row, key, i, *, default=None):
     if key not in row or row[key] == "" or row[key] is None:
         if default is not None:
             return default
-        raise ConfigError("column missing or empty", field=f"row {i}: {key}")
+        raise ConfigError("column missing or empty", field=f"row {i + 1}: {key}")
     v = row[key]
     if isinstance(v, str):
-        raise ConfigError("not a number", field=f"row {i}: {key}", value=v)
+        raise ConfigError("not a number", field=f"row {i + 1}: {key}", value=v)
     v = float(v)
     if not np.isfinite(v):
-        raise ConfigError("not finite", field=f"row {i}: {key}", value=v)
+        raise ConfigError("not finite", field=f"row {i + 1}: {key}", value=v)
     return v
 
 
@@ -284,7 +284,7 @@ def _finite_or_nan(row, key, i):
     if v == "" or v is None:
         return float("nan")
     if isinstance(v, str):
-        raise ConfigError("not a number", field=f"row {i}: {key}", value=v)
+        raise ConfigError("not a number", field=f"row {i + 1}: {key}", value=v)
     return float(v)
 
 
@@ -292,7 +292,7 @@ def _row_inputs(row, i, conductive=None):
     """Parsed per-row inputs: names, k, radii, number x, volume v, phi."""
     names = material_names(row)
     if not names:
-        raise ConfigError("no conductivity columns k_<material>", field=f"row {i}")
+        raise ConfigError("no conductivity columns k_<material>", field=f"row {i + 1}")
     m = len(names)
     k = np.array([_num(row, f"k_{n}", i) for n in names])
     cond = conductive or names[0]
@@ -306,7 +306,7 @@ def _row_inputs(row, i, conductive=None):
                             _finite_or_nan(row, f"v_{n}", i) > 0 if f"v_{n}" in row else True
                             for n in names])
         if np.any(~np.isfinite(r) & present):
-            raise ConfigError("radius is not finite", field=f"row {i}: r_{names[int(np.flatnonzero(~np.isfinite(r) & present)[0])]}")
+            raise ConfigError("radius is not finite", field=f"row {i + 1}: r_{names[int(np.flatnonzero(~np.isfinite(r) & present)[0])]}")
         r = np.where(np.isfinite(r), r, 1.0)
     elif m == 2 and "size_ratio" in row:
         r = np.ones(2)
@@ -315,9 +315,9 @@ def _row_inputs(row, i, conductive=None):
         r = np.ones(1)
     else:
         raise ConfigError("need r_<material> for every material, or size_ratio for two",
-                          field=f"row {i}")
+                          field=f"row {i + 1}")
     if np.any(r <= 0):
-        raise ConfigError("radii must be > 0", field=f"row {i}", value=r.tolist())
+        raise ConfigError("radii must be > 0", field=f"row {i + 1}", value=r.tolist())
     if all(f"x_{n}" in row and row[f"x_{n}"] != "" for n in names):
         x = np.array([_num(row, f"x_{n}", i) for n in names])
         v = x * r ** 3 / np.sum(x * r ** 3)
@@ -332,9 +332,9 @@ def _row_inputs(row, i, conductive=None):
             v = np.ones(1)
         else:
             raise ConfigError("need x_<m> or v_<m> for every material, or conductive_fraction",
-                              field=f"row {i}")
+                              field=f"row {i + 1}")
         if np.any(v < 0) or np.any(v > 1):
-            raise ConfigError("volume fractions must lie in [0, 1]", field=f"row {i}",
+            raise ConfigError("volume fractions must lie in [0, 1]", field=f"row {i + 1}",
                               value=v.tolist())
         x = v / r ** 3
         x = x / x.sum()
@@ -343,7 +343,7 @@ def _row_inputs(row, i, conductive=None):
     else:
         phi = 1.0 - _num(row, "porosity", i)
     if not 0 < phi <= 1:
-        raise ConfigError("solid fraction must lie in (0, 1]", field=f"row {i}", value=phi)
+        raise ConfigError("solid fraction must lie in (0, 1]", field=f"row {i + 1}", value=phi)
     return names, k, r, x, v, phi
 
 
@@ -365,9 +365,9 @@ def _coordination(row, i, names, x):
         if np.any(bad):
             a, b = np.argwhere(bad)[0]
             raise ConfigError("coordination missing or not finite",
-                              field=f"row {i}: z_{names[a]}_{names[b]}")
+                              field=f"row {i + 1}: z_{names[a]}_{names[b]}")
         if np.any(Z < 0):
-            raise ConfigError("coordination must be >= 0", field=f"row {i}", value=Z.tolist())
+            raise ConfigError("coordination must be >= 0", field=f"row {i + 1}", value=Z.tolist())
         return np.nan_to_num(Z, nan=0.0)
     return _num(row, "z", i)
 

@@ -348,10 +348,13 @@ def read_packing(path) -> Packing:
     path = os.fspath(path)
     if not os.path.exists(path):
         raise PyetcFileError(f"{path}: no such packing file")
+    if os.path.isdir(path):
+        raise PyetcFileError(f"{path}: is a directory, not a packing file")
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
-        raise PyetcFileError(f"{path}: not an HDF5 file ({exc})") from exc
+        detail = " ".join(str(exc).split())      # h5py's message spans lines
+        raise PyetcFileError(f"{path}: not an HDF5 file ({detail})") from None
     with f:
         if _decode(f.attrs.get("format", "")) != FORMAT_NAME:
             raise PyetcFileError(f"{path}: not a pyetc packing file (attribute 'format' missing)")

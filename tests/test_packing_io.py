@@ -328,3 +328,19 @@ def test_damaged_packing_files_are_named_not_tracebacks(tmp_path, capsys):
         path = damaged(name, edit)
         assert main(["info", str(path)]) in (3, 4), name
         _one_line_error(capsys, str(path), needle)
+
+
+def test_errors_after_reading_name_the_file_they_came_from(tmp_path, capsys):
+    p = synthetic.simple_cubic(3, periodic=False)
+    path = tmp_path / "p.h5"
+    p.write(path)
+    # the network stage: a non-periodic packing asked for the periodic solve
+    assert main(["etc", str(path), "--boundary", "periodic"]) == 2
+    _one_line_error(capsys, str(path), "boundary")
+    assert main(["etc", str(tmp_path)]) == 4
+    _one_line_error(capsys, "is a directory")
+    # the fit: the file and the row as a spreadsheet counts data rows (from 1)
+    csv_ = tmp_path / "t.csv"
+    csv_.write_text("k_eff,porosity\n0.1,0.4\nabc,0.4\n")
+    assert main(["fit", str(csv_)]) == 2
+    _one_line_error(capsys, str(csv_), "row 2: k_eff")

@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import __version__
 from ..etc import measure
-from ..errors import ConfigError
+from ..errors import ConfigError, PackingError, with_source
 from ..laws import AIR_CONDUCTIVITY, LAWS, RADIUS_CHOICES, split_law_params
 from ..metrics import packing_metrics
 from ..network import build_network
@@ -120,10 +120,13 @@ def run(args):
     if args.output:
         result_paths(args.output, args.packing)      # before any work: refuse a bad name
     packing = read_packing(args.packing)
-    res, net, summary = compute(packing, law=args.law, params=params, radius=args.radius,
-                                fluid_conductivity=args.fluid_conductivity, conductivity=cond,
-                                boundary=args.boundary, axis=args.axis, solver=args.solver,
-                                rtol=args.rtol, ktol=args.ktol)
+    try:
+        res, net, summary = compute(packing, law=args.law, params=params, radius=args.radius,
+                                    fluid_conductivity=args.fluid_conductivity, conductivity=cond,
+                                    boundary=args.boundary, axis=args.axis, solver=args.solver,
+                                    rtol=args.rtol, ktol=args.ktol)
+    except (ConfigError, PackingError) as exc:
+        raise with_source(exc, args.packing) from None
     summary["packing_file"] = os.path.abspath(args.packing)
     if args.vtk:
         # before the result: a failed VTK write leaves no result files behind

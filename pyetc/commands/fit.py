@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 
 from .. import __version__
+from ..errors import ConfigError, with_source
 from ..fitting import COLUMNS, MODELS, fit_table, read_results_csv
 from ._options import parse_assignments
 from .predict import write_json
@@ -47,20 +48,21 @@ def run(args):
             print(f"{k:22s} {v}")
         return 0
     if not args.results:
-        from ..errors import ConfigError
         raise ConfigError("give the results CSV", field="results")
     rows = read_results_csv(args.results)
     if args.target != "k_eff":
         if args.target not in rows[0]:
-            from ..errors import ConfigError
             raise ConfigError("no such column in the results table", source=args.results,
                               field="target", value=args.target)
         # the models fit column k_eff: point it at the chosen network result
         rows = [{**r, "k_eff": r[args.target]} for r in rows]
     free = [f for f in args.free.split(",") if f.strip()]
-    res = fit_table(rows, args.model, free, fixed=parse_assignments(args.set, "set"),
-                    initial=parse_assignments(args.initial, "initial"), contact=args.contact,
-                    conductive=args.conductive, threshold=args.threshold)
+    try:
+        res = fit_table(rows, args.model, free, fixed=parse_assignments(args.set, "set"),
+                        initial=parse_assignments(args.initial, "initial"), contact=args.contact,
+                        conductive=args.conductive, threshold=args.threshold)
+    except ConfigError as exc:
+        raise with_source(exc, args.results) from None
     print(f"# {args.results}: model {res.model}, {len(res.observed)} points, dof {res.dof}")
     for nm, v in res.params.items():
         print(f"  {nm:16s} {v:.6g} +/- {res.stderr[nm]:.2g}")
