@@ -1,12 +1,16 @@
 """Reading the text inputs (scenes, particle tables, results tables) with clear errors.
 
-A missing file, a directory or a binary file (an HDF5 packing given as a scene)
-becomes the caller's pyetc error naming the path, not a Python traceback.
+A file that is missing, a directory or unreadable is a :class:`PyetcFileError`
+(an ``OSError``, exit code 4) whatever it should have held; a file that is there
+but binary (an HDF5 packing given as a scene) is the caller's format error. Both
+name the path: one line, no Python traceback.
 """
 
 from __future__ import annotations
 
 import os
+
+from .errors import PyetcFileError
 
 
 def read_text(path, *, what, error):
@@ -18,17 +22,18 @@ def read_text(path, *, what, error):
     what : str
         What the file should be, for the message ("scene file", "particle table").
     error : callable
-        ``error(message)`` returns the exception to raise (it names the path).
+        ``error(message)`` returns the exception for a file of the wrong kind (it
+        names the path).
     """
     path = os.fspath(path)
     try:
         with open(path, encoding="utf-8") as fh:
             return fh.read()
     except FileNotFoundError:
-        raise error(f"no such {what}") from None
+        raise PyetcFileError(f"{path}: no such {what}") from None
     except IsADirectoryError:
-        raise error(f"the {what} is a directory") from None
+        raise PyetcFileError(f"{path}: the {what} is a directory") from None
     except UnicodeDecodeError:
         raise error(f"the {what} is not a text file (binary content)") from None
     except OSError as exc:
-        raise error(f"cannot read the {what} ({exc.strerror or exc})") from None
+        raise PyetcFileError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None

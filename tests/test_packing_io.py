@@ -197,11 +197,11 @@ def test_unusable_outputs_and_inputs_give_one_line(tmp_path, capsys):
     assert main(["render", str(EXAMPLE), "-o", str(afile / "deck")]) == 4
     _one_line_error(capsys, "cannot write the output")
     # a directory or a binary file where a text input belongs
-    assert main(["render", str(adir), "-o", str(tmp_path / "d1")]) == 2
+    assert main(["render", str(adir), "-o", str(tmp_path / "d1")]) == 4
     _one_line_error(capsys, "scene file is a directory")
     assert main(["render", str(path), "-o", str(tmp_path / "d2")]) == 2
     _one_line_error(capsys, "not a text file")
-    assert main(["import", "table", str(adir), "--material", "glass-bead", "-o", str(tmp_path / "t.h5")]) == 3
+    assert main(["import", "table", str(adir), "--material", "glass-bead", "-o", str(tmp_path / "t.h5")]) == 4
     _one_line_error(capsys, "particle table is a directory")
     assert main(["fit", str(path)]) == 2
     _one_line_error(capsys, "results file is not a text file")
@@ -253,7 +253,7 @@ def test_table_import_materials_file_and_scene_option(tmp_path, capsys):
         assert main(["import", "table", str(table), "--materials", str(mats), "-o", str(out)]) == 2
         _one_line_error(capsys, needle)
     assert main(["import", "table", str(table), "--materials", str(tmp_path / "none.yaml"),
-                 "-o", str(out)]) == 2
+                 "-o", str(out)]) == 4
     _one_line_error(capsys, "no such materials file")
     # --scene belongs to engine runs; before, it made a table import print success and write nothing
     assert main(["import", "table", str(table), "--scene", str(EXAMPLE), "-o", str(out)]) == 2

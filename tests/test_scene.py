@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from pyetc.errors import ConfigError, SceneError
+from pyetc.errors import ConfigError, PyetcFileError, SceneError
 from pyetc.scene import DEFAULT_TIMESTEP_FACTOR, load_scene, scene_from_dict
 
 BASE = {
@@ -148,7 +148,7 @@ def test_poisson_limit():
 
 
 def test_missing_file_and_bad_yaml(tmp_path):
-    with pytest.raises(SceneError, match="no such scene file"):
+    with pytest.raises(PyetcFileError, match="no such scene file"):   # an OSError, exit 4
         load_scene(tmp_path / "nope.yaml")
     p = tmp_path / "bad.yaml"
     p.write_text("name: [unclosed\n")
