@@ -31,8 +31,19 @@ VARIANTS = list(config["network"]["variants"])
 wildcard_constraints:
     sample="|".join(map(re.escape, SAMPLES)),
 
-# how rules call pyetc: the Python running Snakemake (the project venv) unless the config says
-PYETC = config.get("pyetc_command") or f"{sys.executable} -m pyetc.cli"
+def _conda_deployment():
+    try:
+        from snakemake.settings.types import DeploymentMethod
+
+        return DeploymentMethod.CONDA in workflow.deployment_settings.deployment_method
+    except Exception:  # older Snakemake: no deployment settings, no conda route
+        return False
+
+
+# how rules call pyetc: the Python running Snakemake (the project venv), or, with
+# --software-deployment-method conda, the env's own python; a config may say otherwise
+PYETC = config.get("pyetc_command") or (
+    "python -m pyetc.cli" if _conda_deployment() else f"{sys.executable} -m pyetc.cli")
 
 
 def sample(wildcards):
