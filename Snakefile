@@ -27,6 +27,14 @@ include: "workflows/rules/fit.smk"
 include: "workflows/rules/report.smk"
 
 
+# bookkeeping jobs run on the submit host, not as cluster jobs of their own
+localrules:
+    all,
+    scene,
+    aggregate,
+    fit,
+
+
 rule all:
     input:
         all_targets(),

@@ -104,6 +104,11 @@ def coordination_panel(rows, path, variant="adiabatic"):
     axs[0].set_xlabel("conductive fraction F")
     axs[0].set_ylabel(f"k_eff, {variant} (W/m K)")
     axs[0].set_title("insulator made adiabatic (Lee et al. Fig. 7a)")
+    if not axs[0].lines:
+        # say why the panel is empty rather than leave a blank axis under the caption
+        axs[0].text(0.5, 0.5, f"no network variant '{variant}' in this sweep\n"
+                    "(network.variants in the config)", ha="center", va="center",
+                    transform=axs[0].transAxes)
     axs[1].set_xlabel("conductive fraction F")
     axs[1].set_ylabel(f"Z {cond}-{cond}")
     axs[1].set_title("coordination of the conductive phase (Fig. 7b)")
