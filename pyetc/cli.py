@@ -6,7 +6,9 @@ import argparse
 import importlib
 import logging
 import pkgutil
+import signal
 import sys
+import threading
 
 from . import __version__, commands
 from .errors import PyetcError, PyetcFileError
@@ -21,6 +23,18 @@ def _command_modules():
     return mods
 
 
+class _DefaultsFormatter(argparse.HelpFormatter):
+    """Help that states an option's default when it has a real one and says none yet."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        d = action.default
+        if (action.option_strings and d not in (None, [], False, argparse.SUPPRESS)
+                and "default" not in text and action.nargs != 0):
+            text += " (default: %(default)s)"
+        return text
+
+
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="pyetc",
@@ -29,10 +43,40 @@ def build_parser():
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress at INFO level")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for mod in _command_modules():
-        p = sub.add_parser(mod.NAME, help=mod.HELP, description=getattr(mod, "DESCRIPTION", mod.HELP))
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=getattr(mod, "DESCRIPTION", mod.HELP),
+                           formatter_class=_DefaultsFormatter)
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
     return parser
+
+
+def reference_markdown(width=100):
+    """The command reference (docs/cli.md): every sub-command's ``--help``, as Markdown.
+
+    ``make docs`` writes it; a test checks that the file is current.
+    """
+    import os
+
+    old = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = str(width)      # argparse wraps to the terminal's width
+    try:
+        parser = build_parser()
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        parts = ["# Command reference",
+                 "",
+                 "Generated from the parsers by `make docs` (`pyetc.cli.reference_markdown`);",
+                 "`tests/test_packing_io.py` fails when this file is out of date. Exit codes are",
+                 "listed in the README, \"Using pyetc\".",
+                 "",
+                 "```text", parser.format_help().rstrip(), "```"]
+        for name, p in sub.choices.items():
+            parts += ["", f"## pyetc {name}", "", "```text", p.format_help().rstrip(), "```"]
+        return "\n".join(parts) + "\n"
+    finally:
+        if old is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = old
 
 
 def main(argv=None):
@@ -41,6 +85,9 @@ def main(argv=None):
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminated)
     try:
         return int(args._run(args) or 0)
     except PyetcError as exc:
@@ -55,6 +102,15 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("pyetc: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _terminated(signum, frame):
+    # SIGTERM (a scheduler, kill): unwind as for Ctrl-C, so that the engine is stopped
+    # and temporary run directories and partial outputs are removed on the way out
+    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":

@@ -288,9 +288,38 @@ def test_timeout_names_log_and_leaves_no_output(tmp_path):
 
 @pytest.mark.engine
 @engine
+def test_deck_that_stops_early_in_a_reused_directory_is_an_error(tmp_path):
+    """LIGGGHTS exits 0 when a deck ends early (or after catching SIGTERM); the dumps of
+    an earlier run in the same directory must not pass for this one's."""
+    from pyetc.engines import run_deck
+
+    scene = small_scene(particles=100)
+    drv.render(scene, tmp_path)
+    for name in (drv.STATE, drv.PARTICLE_DUMP, drv.CONTACT_DUMP):
+        shutil.copy(DATA / name, tmp_path / name)          # a finished earlier run
+    deck = (tmp_path / drv.DECK).read_text().splitlines()
+    first_run = next(k for k, ln in enumerate(deck) if ln.startswith("run "))
+    (tmp_path / drv.DECK).write_text("\n".join(deck[:first_run]) + "\n")
+    with pytest.raises(EngineError, match="PYETC_DONE|final state"):
+        run_deck(scene, tmp_path, log_path=tmp_path / "engine.log")
+    assert not (tmp_path / drv.STATE).exists() and not (tmp_path / "pyetc-run.json").exists()
+
+
+def test_exit_codes_are_described():
+    from pyetc.engines.runner import describe_exit
+
+    assert describe_exit(1) == "exit code 1"
+    assert describe_exit(-9) == "killed by signal SIGKILL"
+    assert "SIGKILL" in describe_exit(137)
+
+
+@pytest.mark.engine
+@engine
 def test_pressure_not_reached_is_no_equilibrium(tmp_path):
     """max_steps too small: the deck reports PYETC_FAIL, the driver NoEquilibriumError."""
     out = tmp_path / "m.h5"
+    # a packing left from an earlier run must not survive beside this run's failure log
+    out.write_bytes(b"an earlier packing")
     with pytest.raises(NoEquilibriumError) as info:
         pack(small_scene(max_steps=1000), out)
     assert str(out.with_suffix(".log")) in str(info.value)

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..errors import ConfigError, NoEquilibriumError
+from ..errors import ConfigError, DumpFormatError, NoEquilibriumError
 from ..render import template_hash
 
 log = logging.getLogger("pyetc.engines")
@@ -173,6 +173,8 @@ def run_deck(scene, workdir, *, np_=1, timeout=None, log_path):
     """Run an already rendered deck in ``workdir``; record the run facts in ``pyetc-run.json``."""
     drv = driver(scene.engine)
     timeout = float(timeout or scene.engine_options["timeout"])
+    # a reused directory: the last run's record must not outlive a failed new run
+    (Path(workdir) / RUN_INFO).unlink(missing_ok=True)
     info = drv.run(scene, Path(workdir), np=np_, timeout=timeout, log_path=log_path)
     info = {k: v for k, v in info.items() if k != "markers"}
     info["mpi_ranks"] = int(np_)
@@ -211,7 +213,13 @@ def finalize(scene, workdir, output, *, log_path=None, t_start=None):
     workdir = Path(workdir)
     info = {}
     if (workdir / RUN_INFO).exists():
-        info = json.loads((workdir / RUN_INFO).read_text())
+        try:
+            info = json.loads((workdir / RUN_INFO).read_text())
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            raise DumpFormatError(f"not valid JSON ({' '.join(str(exc).split())})",
+                                  path=workdir / RUN_INFO) from None
+        if not isinstance(info, dict):
+            raise DumpFormatError("not a JSON object", path=workdir / RUN_INFO)
     meta = _sidecar(workdir / drv.META)
     for key, mine in (("scene_digest", scene.digest()), ("seed", scene.seed)):
         if meta.get(key) not in (None, "") and meta[key] != mine:
@@ -296,6 +304,11 @@ def pack(scene, output, *, np_=1, workdir=None, keep_workdir=False, timeout=None
         drv.render(scene, workdir)
         run_deck(scene, workdir, np_=np_, timeout=timeout, log_path=log_path)
         packing = finalize(scene, workdir, output, log_path=log_path, t_start=t0)
+    except BaseException:
+        # a packing left from an earlier run would sit beside this run's failure log
+        # as if it were this scene's result
+        output.unlink(missing_ok=True)
+        raise
     finally:
         if tmpdir is not None and not keep_workdir:
             shutil.rmtree(tmpdir, ignore_errors=True)

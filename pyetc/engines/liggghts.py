@@ -60,7 +60,7 @@ PARTICLE_COLUMNS = ("id", "type", "x", "y", "z", "radius")
 #: PROTOCOL_TIMESTEP_FACTOR x the unscaled Rayleigh time), so a longer integration
 #: step (``timestep_factor``) or density scaling runs the same physical protocol in
 #: fewer steps; ``chunk`` and ``relax_steps`` count protocol steps and are converted
-#: to integration steps (docs/engines-liggghts.md, "Time step and protocol clock").
+#: to integration steps (docs/engines-liggghts.md, "Time step and materials").
 DEFAULT_OPTIONS = {
     # fix deform (and the pressure it reads) acts every this many protocol steps
     # (at least every integration step); LIGGGHTS re-parses the servo formulas at each
@@ -531,6 +531,9 @@ def run(scene, workdir, *, np=1, timeout, log_path):
     """
     # ``np`` (the contract's name for MPI ranks) shadows numpy in this function
     workdir = Path(workdir)
+    # a reused directory: the previous run's dumps must not pass for this run's
+    for name in (STATE, PARTICLE_DUMP, CONTACT_DUMP):
+        (workdir / name).unlink(missing_ok=True)
     try:
         info = run_engine(command(np), cwd=workdir, log_path=log_path, timeout=timeout,
                           engine=ENGINE, error_patterns=ERROR_PATTERNS,
@@ -549,8 +552,12 @@ def run(scene, workdir, *, np=1, timeout, log_path):
     if not (workdir / STATE).exists() or not (workdir / PARTICLE_DUMP).exists():
         raise EngineError("the deck ended without writing its final state and dumps",
                           log=log_path, engine=ENGINE)
-    st = read_state(workdir / STATE)
     text = Path(log_path).read_text(errors="replace") if Path(log_path).exists() else ""
+    if "PYETC_DONE" not in text:
+        # LIGGGHTS caught a signal, wrote a restart file and exited 0 part-way
+        raise EngineError("the deck stopped before its end (no PYETC_DONE line in the log; "
+                          "interrupted or killed?)", log=log_path, engine=ENGINE)
+    st = read_state(workdir / STATE)
     m = re.search(r"LIGGGHTS \(Version ([^,)]+)", text)
     info.update({
         # the version that ran, from its own banner (an import later may see another)

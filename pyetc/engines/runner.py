@@ -5,10 +5,12 @@ start their executable through :func:`run_engine`, which
 
 * writes the engine's combined stdout/stderr to a log file as it runs;
 * shows progress: lines the deck prints as ``PYETC_PROGRESS <done> <total> <text>``
-  drive a tqdm bar (disabled when ``CI`` is set or stderr is not a terminal;
-  then the lines go to the Python logger at INFO level);
-* kills the whole process group on timeout and raises
-  :class:`~pyetc.errors.EngineTimeoutError`;
+  drive a tqdm bar on a terminal; when stderr is not one (a log file, a pipe) they
+  are printed as lines; under ``CI`` they go to the Python logger at INFO level
+  only (quiet by default);
+* on timeout, or when pyetc itself is interrupted or terminated, stops the whole
+  process group (SIGTERM, which mpirun forwards to its ranks, then SIGKILL) and
+  raises :class:`~pyetc.errors.EngineTimeoutError` for a timeout;
 * raises :class:`~pyetc.errors.EngineError` with the last lines of the log when
   the engine exits non-zero or prints a line matching ``error_patterns``.
 """
@@ -37,6 +39,41 @@ FAIL_RE = re.compile(r"PYETC_FAIL\s+(\S+)\s*(.*)")
 def progress_enabled():
     """tqdm bars only for interactive, non-CI runs."""
     return not os.environ.get("CI") and sys.stderr.isatty()
+
+
+#: Seconds between SIGTERM and SIGKILL when an engine is stopped: enough for mpirun
+#: to pass the signal on to its ranks (each in a process group of its own).
+STOP_GRACE = 5.0
+
+
+def stop_group(proc, grace=STOP_GRACE):
+    """Stop ``proc``'s process group: SIGTERM, then SIGKILL if it is still there."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        if proc.poll() is not None:
+            return
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            continue
+
+
+def describe_exit(code):
+    """An exit code as words: a signal's name for a process killed by one."""
+    if code is not None and code < 0:
+        try:
+            return f"killed by signal {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    if code is not None and code > 128:
+        try:
+            return f"exit code {code} (a rank killed by {signal.Signals(code - 128).name}?)"
+        except ValueError:
+            pass
+    return f"exit code {code}"
 
 
 def which(executable):
@@ -112,10 +149,7 @@ def run_engine(cmd, *, cwd, log_path, timeout, engine, error_patterns=(), env=No
 
         def killer():
             timed_out.set()
-            try:
-                os.killpg(proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+            stop_group(proc)
 
         timer = threading.Timer(timeout, killer)
         timer.start()
@@ -133,8 +167,11 @@ def run_engine(cmd, *, cwd, log_path, timeout, engine, error_patterns=(), env=No
                     if bar is not None and frac is not None:
                         bar.n = min(100.0, 100.0 * frac)
                         bar.set_postfix_str(m.group(3)[:60], refresh=True)
-                    else:
+                    elif os.environ.get("CI"):
                         log.info("%s: %s", engine, m.group(3) or line.strip())
+                    else:
+                        print(f"{desc or engine}: {m.group(3) or line.strip()}", file=sys.stderr,
+                              flush=True)
                     continue
                 if FAIL_RE.search(line):
                     markers.append(line.strip())
@@ -145,14 +182,19 @@ def run_engine(cmd, *, cwd, log_path, timeout, engine, error_patterns=(), env=No
             proc.wait()
         finally:
             timer.cancel()
+            # interrupted (Ctrl-C, SIGTERM) or failed while reading: the engine runs in a
+            # session of its own and would outlive pyetc
+            stop_group(proc)
             if bar is not None:
                 bar.close()
         wall = time.monotonic() - t0
-        logf.write(f"# pyetc: exit code {proc.returncode}, wall {wall:.2f} s\n")
+        how = f"timed out after {timeout:g} s, stopped" if timed_out.is_set() else \
+            describe_exit(proc.returncode)
+        logf.write(f"# pyetc: {how}, wall {wall:.2f} s\n")
     if timed_out.is_set():
         raise EngineTimeoutError(f"timed out after {timeout:g} s", engine=engine, log=log_path)
     if proc.returncode != 0 or found_error:
-        first = found_error[0] if found_error else f"exit code {proc.returncode}"
+        first = found_error[0] if found_error else describe_exit(proc.returncode)
         raise EngineError(f"engine run failed: {first}\n--- last lines of the log ---\n"
                           f"{tail(log_path)}", engine=engine, log=log_path)
     return {"wall": wall, "returncode": proc.returncode, "markers": markers}

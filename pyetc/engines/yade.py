@@ -221,7 +221,7 @@ def hertz_strain(scene, mix="harmonic"):
     """Estimated cell strain between first contact and the target pressure.
 
     For each material, the Hertz overlap of a same-material contact carrying
-    the mean contact force f = 4 pi R^2 p / (phi Z) (physics.md section 4.7,
+    the mean contact force f = 4 pi R^2 p / (phi Z) (docs/parallel-column.md eq. 17a,
     phi Z = :data:`SERVO_PHI_Z`), divided by the diameter.  Sets the step size of
     the deck's servo.
 
