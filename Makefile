@@ -12,7 +12,7 @@ CORES ?= 2
 CONFIG ?= workflows/config/demo.yaml
 OUT ?= results/demo
 
-.PHONY: setup system venv test test-fast demo report lint bench clean
+.PHONY: setup system venv test test-fast demo report lint bench docs clean
 
 setup: system venv
 
@@ -38,7 +38,7 @@ $(VENV)/.installed: pyproject.toml
 test: setup
 	CI=$${CI:-} $(VENV)/bin/pytest -q -ra
 
-# without the engines and the pipeline (seconds)
+# without the engines and the pipeline (under a minute)
 test-fast: venv
 	$(VENV)/bin/pytest -q -m "not engine and not workflow"
 
@@ -49,6 +49,10 @@ demo: setup
 	$(VENV)/bin/snakemake --cores 1 --configfile $(CONFIG) --config out=$(OUT) \
 	  --report $(OUT)/report.html
 	@echo "report: $(OUT)/report.html"
+
+# the command reference, from the parsers themselves
+docs: venv
+	$(PY) -c "from pyetc.cli import reference_markdown; open('docs/cli.md', 'w').write(reference_markdown())"
 
 lint: venv
 	$(VENV)/bin/snakemake --lint --configfile $(CONFIG)

@@ -57,7 +57,7 @@ PROTOCOL_TIMESTEP_FACTOR = 0.17
 DEFAULT_TIMESTEP_FACTOR = {"liggghts": 0.7, "yade": 0.7}
 
 #: phi Z of a packing near jamming (0.62 x 6): the mean contact force on a sphere of
-#: radius r at pressure p is 4 pi r^2 p / (phi Z) (physics.md section 4.7).
+#: radius r at pressure p is 4 pi r^2 p / (phi Z) (docs/parallel-column.md eq. 17a).
 PHI_Z = 3.7
 
 #: Largest factor ``engine_options.density_scale: auto`` applies (:meth:`Scene.density_scales`).
@@ -67,7 +67,7 @@ AUTO_DENSITY_SCALE_MAX = 1000.0
 def mean_contact_force(radius, pressure, phi_z=PHI_Z):
     """Mean normal force (N) on a contact of a sphere of ``radius`` (m) at ``pressure`` (Pa).
 
-    f = 4 pi r^2 p / (phi Z) (physics.md section 4.7): a sphere at the mean stress
+    f = 4 pi r^2 p / (phi Z) (docs/parallel-column.md eq. 17a): a sphere at the mean stress
     p shares p r^2 among its contacts.  Arrays broadcast.
     """
     return 4.0 * np.pi * np.asarray(radius) ** 2 * pressure / phi_z
@@ -77,7 +77,7 @@ def hertz_overlap(force, estar, rstar):
     """Hertz overlap (m) of a contact carrying ``force`` (N).
 
     delta = (3 f / (4 E* sqrt(R*)))^(2/3), with the effective modulus ``estar`` (Pa)
-    and radius ``rstar`` (m) of the pair (physics.md section 4.7).  Arrays broadcast.
+    and radius ``rstar`` (m) of the pair (docs/parallel-column.md eq. 17a).  Arrays broadcast.
     """
     return (3.0 * np.asarray(force) / (4.0 * estar * np.sqrt(rstar))) ** (2.0 / 3.0)
 
@@ -303,7 +303,7 @@ class Scene:
         return max(c.diameter.d_max for c in self.components if c.volume_fraction > 0)
 
     def rayleigh_times(self, scales=None):
-        """Rayleigh time (s) of each material in use at its smallest radius, physics.md section 6.
+        """Rayleigh time (s) of each material in use at its smallest radius (docs/scene.md, time step).
 
         t_R = pi r sqrt(rho s / G) / (0.1631 nu + 0.8766), ``s`` the density scale of
         the material (``scales`` maps names to factors; default: none).

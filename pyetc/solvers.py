@@ -85,7 +85,7 @@ def _threadlimit():
     try:
         from threadpoolctl import threadpool_limits
 
-        # BLAS threads fight over 2 cores inside iterative solvers (docs/solvers.md)
+        # BLAS threads fight over 2 cores inside iterative solvers (docs/network.md, "Solvers")
         return threadpool_limits(limits=1, user_api="blas")
     except Exception:  # pragma: no cover - threadpoolctl missing
         import contextlib

@@ -344,3 +344,14 @@ def test_errors_after_reading_name_the_file_they_came_from(tmp_path, capsys):
     csv_.write_text("k_eff,porosity\n0.1,0.4\nabc,0.4\n")
     assert main(["fit", str(csv_)]) == 2
     _one_line_error(capsys, str(csv_), "row 2: k_eff")
+
+
+def test_command_reference_is_current():
+    # docs/cli.md is generated from the parsers (`make docs`); an option added or
+    # changed without regenerating it fails here
+    from pathlib import Path
+
+    from pyetc.cli import reference_markdown
+
+    doc = Path(__file__).resolve().parent.parent / "docs" / "cli.md"
+    assert doc.read_text() == reference_markdown(), "run `make docs`"

@@ -30,7 +30,8 @@ PROVENANCE_KEYS = ("engine", "engine_version", "template_hash", "seed", "scene_n
 def add_network_arguments(p):
     """The packing and the network's options (law, radius, conductivities, boundary)."""
     p.add_argument("packing", help="packing HDF5 file")
-    p.add_argument("--law", default="yun-evans", choices=sorted(LAWS))
+    p.add_argument("--law", default="yun-evans", choices=sorted(LAWS),
+                   help="pair conductance law (docs/network.md N4-N9)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="law parameter: epsilon=0.5, chi=0.8 (all pairs), chi.glass-rubber=0.5")
     p.add_argument("--radius", choices=RADIUS_CHOICES, default=None,
@@ -39,13 +40,15 @@ def add_network_arguments(p):
                    help="interstitial fluid conductivity, W/(m K); 0 for vacuum (default air 0.026)")
     p.add_argument("--conductivity", action="append", default=[], metavar="MATERIAL=K",
                    help="override a material conductivity, e.g. rubber=0 (adiabatic)")
-    p.add_argument("--boundary", choices=("walls", "periodic"), default="walls")
-    p.add_argument("--axis", choices=("x", "y", "z"), default="z")
+    p.add_argument("--boundary", choices=("walls", "periodic"), default="walls",
+                   help="hot and cold boundary sets along --axis, or the periodic cell's tensor")
+    p.add_argument("--axis", choices=("x", "y", "z"), default="z", help="heat-flow axis (walls)")
 
 
 def add_arguments(p):
     add_network_arguments(p)
-    p.add_argument("--solver", choices=METHODS, default="auto")
+    p.add_argument("--solver", choices=METHODS, default="auto",
+                   help="sparse solver (docs/network.md, Solvers)")
     p.add_argument("--rtol", type=float, default=1e-10, help="iterative solver residual tolerance")
     p.add_argument("--ktol", type=float, default=1e-8,
                    help="walls: stop an iterative solver once inlet and outlet heat flows agree "

@@ -20,7 +20,8 @@ HELP = "fit model parameters (e.g. contact factor, pair factors) to network ETCs
 
 def add_arguments(p):
     p.add_argument("results", nargs="?", help="results CSV (one row per packing)")
-    p.add_argument("--model", choices=MODELS, default="parallel-column")
+    p.add_argument("--model", choices=MODELS, default="parallel-column",
+                   help="model whose parameters are fitted (docs/parallel-column.md, Fitting)")
     p.add_argument("--free", default="c",
                    help="comma-separated free parameters: c, z_scale, f_<a>_<b> "
                         "(parallel-column); sphericity; shape_factor (default c)")

@@ -37,7 +37,7 @@ def add_arguments(p):
     p.add_argument("--model", action="append", choices=MODEL_CHOICES, default=None,
                    help="model(s) to evaluate (repeatable; default all)")
     p.add_argument("--conductivity", action="append", default=[], metavar="MATERIAL=K",
-                   help="override a material conductivity in W/(m K), e.g. glass=1.124 rubber=0")
+                   help="override a material conductivity in W/(m K), (repeatable: --conductivity glass=1.124 --conductivity rubber=0)")
     p.add_argument("--radius", choices=("hertz", "lens"), default="hertz",
                    help="contact radius: hertz a=sqrt(R* delta) (c=1) or geometric lens (c=2)")
     p.add_argument("--strain", type=float, default=None,

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 
+from ..atomic import write_json
 from ..errors import ConfigError
 
 NAME = "validate"
@@ -100,11 +101,5 @@ def run(args):
                                          seed=args.seed, fit_chi=not args.no_chi_fit))
         _print(records[-1])
     if args.output:
-        d = os.path.dirname(os.path.abspath(args.output))
-        if not os.path.isdir(d):
-            raise ConfigError("output directory does not exist", field="--output", value=args.output)
-        tmp = args.output + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(records, f, indent=1, default=float)
-        os.replace(tmp, args.output)
+        write_json(args.output, records)
     return 0

@@ -7,7 +7,7 @@ radius, network solve and parallel-column expression here is a call into
 there: the chi fits of the Yun-Evans law to a continuum value, the fit of the
 in-sphere resistance of the chain, and the table helpers.
 
-Laws compared (docs/network.md, physics.md section 2; a is a contact radius,
+Laws compared (docs/network.md N4-N9; a is a contact radius,
 k_h = 2 k_i k_j/(k_i + k_j); the continuum has insulated pores, so every law
 is used in its solid-only form):
 
