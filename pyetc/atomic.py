@@ -45,7 +45,12 @@ def atomic_write(path, suffix=None):
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
+        try:
+            os.replace(tmp, path)
+        except OSError as exc:
+            # the output name is taken by a directory, say: name it, not the temporary
+            raise PyetcFileError(f"{path}: cannot write the output here "
+                                 f"({exc.strerror or exc})") from None
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
