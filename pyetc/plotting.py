@@ -220,16 +220,25 @@ def fit_panel(fit_json, path):
 def speed_error_panel(conv_jsons, n_rows, path):
     """Time per stage against k_eff deviation: solver settings, and particle counts."""
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
-    for cj in conv_jsons:
+    # colour by solver, marker by particle count, line by stopping test
+    colours = {"direct": "C0", "amg": "C1", "amg-sa": "C5", "jacobi": "C2", "gauss-seidel": "C3"}
+    markers = "o^sDv<>"
+    for n_index, cj in enumerate(conv_jsons):
         with open(cj) as fh:
             c = json.load(fh)
         by = {}
         for r in c["rows"]:
             if _finite(r["rel_error"]):
-                by.setdefault(r["solver"], []).append((r["time"], max(r["rel_error"], 1e-16)))
-        for solver, pts in sorted(by.items()):
-            t, e = zip(*pts)
-            axs[0].loglog(t, e, marker="o", label=f"{solver} (N={c['n_particles']})")
+                # one series per solver and stopping test, in the order of its tolerance:
+                # residual (rtol) solid, flux balance (ktol) dashed
+                stop, tol = ("ktol", r["ktol"]) if r.get("ktol") else ("rtol", r["rtol"])
+                by.setdefault((r["solver"], stop), []).append(
+                    (-float(tol), r["time"], max(r["rel_error"], 1e-16)))
+        for (solver, stop), pts in sorted(by.items()):
+            _, t, e = zip(*sorted(pts))
+            axs[0].loglog(t, e, marker=markers[n_index % len(markers)],
+                          ls="-" if stop == "rtol" else "--", color=colours.get(solver, "C7"),
+                          label=f"{solver}{' ktol' if stop == 'ktol' else ''} (N={c['n_particles']})")
     axs[0].set_xlabel("solve time (s)")
     axs[0].set_ylabel("|k_eff - k_ref| / k_ref")
     axs[0].set_title("solvers: speed against error")
