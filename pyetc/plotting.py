@@ -21,6 +21,8 @@ from .atomic import atomic_write  # noqa: E402
 
 
 def _save(fig, path):
+    # panels side by side with log axes: keep one panel's tick labels off the next
+    fig.tight_layout()
     with atomic_write(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
     plt.close(fig)
