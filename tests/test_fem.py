@@ -248,6 +248,8 @@ def test_dem_packing_is_the_committed_scene(dem_packing):
     now = scene.as_dict()
     for key, value in stored.items():
         if key == "engine_options":
+            # ... and `threads`, which no code ever read, has left the schema since
+            value = {k: v for k, v in value.items() if k != "threads"}
             assert {k: now[key][k] for k in value} == value
         else:
             assert now[key] == value, key
@@ -326,3 +328,14 @@ def test_cli_validate_random_dem(tmp_path, capsys):
     assert rec["packing_attrs"]["engine"] == "liggghts"
     text = capsys.readouterr().out
     assert "yun-evans chi=0.85" in text and "pc affine a_g" in text
+
+
+@pytest.mark.parametrize("kind, a_over_r", [("sc", 0.6), ("bcc", 0.48), ("fcc", 0.43)])
+def test_lattice_range_is_checked_before_any_solve(kind, a_over_r):
+    # past these a/r the nominal solid fraction exceeds 1 and contact discs approach
+    # each other: refused at once, not after a voxel study
+    from pyetc.errors import ModelError
+
+    with pytest.raises(ModelError, match="smaller a/r"):
+        lattice_geometry(kind, a_over_r)
+    assert lattice_geometry(kind, a_over_r - 0.02).nominal_solid_fraction < 1

@@ -16,7 +16,7 @@
 :mod:`pyetc.fem.study`
     the validation cases (chain, lattices, a periodic DEM or generated packing).
 
-Pores are insulated exactly (solid-only conduction): the voxel solver keeps
-only solid voxels as unknowns.  Details and measured accuracy are in
+Solid-only conduction: the voxel solver keeps only solid voxels as unknowns
+(pores narrower than about a cell still conduct; see the voxel module).  Details and measured accuracy are in
 ``docs/validation.md``.
 """

@@ -34,7 +34,7 @@ distance to the edge).  gmsh meshes the quarter with quadratic (6-node,
 curved, on the exact sphere) triangles whose size grows linearly with the
 distance ``s`` from the disc edge::
 
-    h(s) = f * min(c_max r, c_min a + g s)
+    h(s) = min(f c_max r, c_min a f^4 + f g s)
 
 and scikit-fem solves with isoparametric P2 elements.  The size field makes
 the element size proportional to the distance from the singular point (a
@@ -174,7 +174,8 @@ def chain_conductance(a_over_r, *, factor=1.0, radius=1.0, conductivity=1.0):
         Contact-disc radius over sphere radius, in (0, 1).
     factor : float
         Mesh refinement factor f of the size field (see module docstring);
-        halving it halves every element size.
+        halving it halves the graded and the largest elements and makes the
+        smallest, at the disc edge, 16 times smaller (the f^4 term).
     radius : float
         Sphere radius r in m.
     conductivity : float

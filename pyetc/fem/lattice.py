@@ -41,6 +41,11 @@ BASES = {
 }
 #: Coordination number (nearest neighbours).
 COORDINATION = {"sc": 6, "bcc": 8, "fcc": 12, "chain": 2}
+#: Largest a/r (exclusive) a lattice case takes: where the nominal solid fraction
+#: (N V_sphere / V, lenses counted twice) reaches 1 (SC 0.5919, BCC 0.4760, FCC
+#: 0.4260), before the contact discs meet (SC 0.707, FCC 0.5) or BCC's second
+#: neighbours touch (0.5); the parallel-column rows need that fraction below 1.
+LATTICE_MAX_A_OVER_R = {"sc": 0.59, "bcc": 0.47, "fcc": 0.42, "chain": 1.0}
 #: Network ETC of the lattice is ``LATTICE_FACTOR * H / s`` (derivation in
 #: docs/validation.md: the affine field is exact on a Bravais lattice, and
 #: sum over contacts per cell of l_z^2 = s^2 (SC), 2 s^2 (BCC), 4 s^2 (FCC)).
@@ -112,7 +117,7 @@ def lattice_geometry(kind, a_over_r, *, radius=1.0, chain_width=1.2):
     ----------
     kind : {'sc', 'bcc', 'fcc', 'chain'}
     a_over_r : float
-        Nearest-neighbour lens radius over r, in (0, 1) ((0, 0.5) for BCC).
+        Nearest-neighbour lens radius over r, in (0, LATTICE_MAX_A_OVER_R[kind]): SC 0.59, BCC 0.47, FCC 0.42, chain 1.
     radius : float
         r in m.
     chain_width : float
@@ -127,8 +132,12 @@ def lattice_geometry(kind, a_over_r, *, radius=1.0, chain_width=1.2):
         raise ModelError(f"unknown lattice {kind!r}; choose sc, bcc, fcc or chain")
     if not 0.0 < a_over_r < 1.0:
         raise ModelError(f"a/r must lie in (0, 1), got {a_over_r!r}")
-    if kind == "bcc" and a_over_r >= 0.5:
-        raise ModelError("BCC second neighbours overlap for a/r >= 0.5; use a/r < 0.5")
+    # beyond these a/r, neighbouring contact discs meet (three spheres share a
+    # point) or second neighbours overlap: the pair network no longer describes the
+    # solid, and the nominal solid fraction (lenses counted once) exceeds 1
+    if a_over_r >= LATTICE_MAX_A_OVER_R.get(kind, 1.0):
+        raise ModelError(f"{kind.upper()} contacts meet or second neighbours overlap for "
+                         f"a/r >= {LATTICE_MAX_A_OVER_R[kind]:.3g}; use a smaller a/r")
     r = float(radius)
     d = 2.0 * r * math.sqrt(1.0 - a_over_r ** 2)
     if kind == "chain":

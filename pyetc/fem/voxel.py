@@ -5,8 +5,11 @@ temperatures are the unknowns.  Two neighbouring cells exchange heat through
 their common face with the conductance ``k f A_face / dx_normal``, where
 ``f`` is the *solid area fraction of that face*, sampled at ``m x m`` points
 of the face plane (``m = subsample``).  A face with ``f = 0`` carries nothing,
-so pores are insulated *exactly* (no small conductivity ratio), and only
-cells touching a solid face are unknowns.  Sampling the face itself (rather
+so pores are insulated without a small conductivity ratio, and only cells
+touching a solid face are unknowns.  Down to the cell size only: a cell is
+one node, so a cell whose faces see two spheres that do not touch joins them
+(a pore narrower than about a cell conducts; docs/validation.md, "Known
+biases of the voxel reference").  Sampling the face itself (rather
 than harmonic averaging of two cell indicators) matters at a contact neck,
 where the cross-section grows like ``a^2 + 2 h s`` within a cell of the
 contact plane: the face conductances then follow the true cross-section
