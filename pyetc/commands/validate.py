@@ -14,7 +14,6 @@ error is printed with it).  See docs/validation.md.
 
 from __future__ import annotations
 
-
 from ..atomic import write_json
 from ..errors import ConfigError
 
