@@ -339,3 +339,21 @@ def test_lattice_range_is_checked_before_any_solve(kind, a_over_r):
     with pytest.raises(ModelError, match="smaller a/r"):
         lattice_geometry(kind, a_over_r)
     assert lattice_geometry(kind, a_over_r - 0.02).nominal_solid_fraction < 1
+
+
+def test_bridge_cells_stop_conduction_across_a_pore():
+    # two spheres 0.002 r apart: exact conductance 0. With an odd cell count no face
+    # falls in the gap and the one-node cells bridge it (docs/validation.md, "Known
+    # biases"); cutting the cells that reach both spheres removes the bridge
+    from pyetc.fem.voxel import SphereGeometry, solve_dirichlet
+
+    L = 2.002
+    geom = SphereGeometry([[0, 0, 0], [0, 0, L]], 1.0, [0, 0, 0], [1.2, 1.2, L])
+    bridged = solve_dirichlet(geom, 41)
+    cut = solve_dirichlet(geom, 41, cut_bridges=True)
+    assert 4 * bridged.Q > 0.3            # H/(k r) of the bridge, against 0.187 for a/r 0.1
+    assert cut.n_cut > 0 and abs(cut.Q) < 1e-12
+    # a touching pair has no pore to bridge: nothing is cut, nothing changes
+    chain = lattice_geometry("chain", 0.3).geometry
+    a, b = solve_dirichlet(chain, 21), solve_dirichlet(chain, 21, cut_bridges=True)
+    assert b.n_cut == 0 and b.k_eff == pytest.approx(a.k_eff, rel=1e-9)

@@ -43,6 +43,9 @@ def add_arguments(parser):
                         "--level; small DEM contacts need finer grids than the presets)")
     p.add_argument("--no-chi-fit", action="store_true",
                    help="skip the fit of the Yun-Evans chi to the reference")
+    p.add_argument("--cut-bridges", action="store_true",
+                   help="cut out voxel cells that join two spheres across a pore "
+                        "(docs/validation.md, Known biases of the voxel reference)")
     common.append(p)
     for p in common:
         p.add_argument("--level", choices=["coarse", "fine"], default="coarse",
@@ -95,7 +98,8 @@ def run(args):
             raise ConfigError("--levels needs at least two increasing cell counts",
                               field="--levels", value=args.levels)
         records.append(study.random_case(packing, level=args.level, levels=args.levels,
-                                         seed=args.seed, fit_chi=not args.no_chi_fit))
+                                         seed=args.seed, fit_chi=not args.no_chi_fit,
+                                         cut_bridges=args.cut_bridges))
         _print(records[-1])
     if args.output:
         write_json(args.output, records)

@@ -147,7 +147,7 @@ def free_order_fields(packing, h, values, preds, *, fit_chi=True):
 
 
 def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VALUES, n=30,
-                phi_nominal=0.72, polydispersity=0.2, seed=1, fit_chi=True):
+                phi_nominal=0.72, polydispersity=0.2, seed=1, fit_chi=True, cut_bridges=False):
     """Small periodic random packing: voxel FV k_zz vs the periodic network with each law.
 
     Parameters
@@ -166,6 +166,9 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
     fit_chi : bool
         Also fit the chi whose network reproduces the reference (about 30
         network solves).
+    cut_bridges : bool
+        Cut out the voxel cells that would join two spheres across a pore
+        (:func:`pyetc.fem.voxel.bridge_cells`; docs/validation.md, "Known biases").
 
     Returns
     -------
@@ -188,7 +191,7 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
     geom = SphereGeometry(packing.positions, packing.radii, packing.box_lo, packing.box_hi,
                           periodic=True)
     lv = tuple(int(x) for x in levels) if levels is not None else _levels(RANDOM_LEVELS, level)
-    study, t_ref = _timed(voxel_study, geom, lv, conductivity=k)
+    study, t_ref = _timed(voxel_study, geom, lv, conductivity=k, cut_bridges=cut_bridges)
     k_ref = study.extrapolated
     preds, times, edges = compare.packing_predictions(packing, chis)
     c = packing.contacts
@@ -204,6 +207,7 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
     return {
         "chi_fit": chi, **extra,
         "case": "random", "n_particles": N, "box": packing.box_lengths.tolist(),
+        "cut_bridges": bool(cut_bridges), "cells_cut": [r.n_cut for r in study.results],
         "nominal_solid_fraction": phi, "coordination": 2.0 * len(c) / N, "n_contacts": len(c),
         "n_edges": edges,
         "a_over_r_quartiles": np.percentile(a_g / rmin, [0, 25, 50, 75, 100]).tolist(),

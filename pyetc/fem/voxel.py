@@ -115,6 +115,8 @@ class VoxelResult:
         CG iterations.
     wall_time : float
         Seconds for voxelisation + assembly + solve.
+    n_cut : int
+        Cells cut out as pore bridges (``cut_bridges``; 0 otherwise).
     """
 
     k_eff: float
@@ -126,6 +128,7 @@ class VoxelResult:
     flux_mismatch: float
     iterations: int
     wall_time: float
+    n_cut: int = 0
 
     def as_dict(self):
         d = dict(self.__dict__)
@@ -201,6 +204,77 @@ def face_fraction_grids(geom, n_z, subsample=4):
     return out, dx
 
 
+def bridge_cells(geom, n_z):
+    """Cells that would join two spheres across a pore: a mask of the grid's shape.
+
+    A cell is one node, so a cell within reach (half its diagonal) of two spheres whose
+    surfaces are apart (gap > 0) links them through its faces although the solid does
+    not. Only pairs with a gap below two cells are looked at: wider pores leave a
+    cell-free layer between the spheres.
+    """
+    from scipy.spatial import cKDTree
+
+    n, dx = _grid_shape(geom, n_z)
+    L = geom.lengths
+    reach = 0.5 * float(np.linalg.norm(dx))
+    x = geom.centres - geom.lo
+    if geom.periodic:
+        x = np.mod(x, L)
+    r = geom.radii
+    tree = cKDTree(x, boxsize=L if geom.periodic else None)
+    pairs = tree.query_pairs(2.0 * float(r.max()) + 2.0 * float(dx.max()), output_type="ndarray")
+    mask = np.zeros(tuple(n), bool)
+    if pairs.size == 0:
+        return mask
+    sep = x[pairs[:, 1]] - x[pairs[:, 0]]
+    if geom.periodic:
+        sep -= L * np.round(sep / L)
+    gap = np.linalg.norm(sep, axis=1) - r[pairs[:, 0]] - r[pairs[:, 1]]
+    close = (gap > 0) & (gap < 2.0 * float(dx.max()))
+    for (i, j), v in zip(pairs[close], sep[close]):
+        ci, cj = x[i], x[i] + v          # j's image next to i
+        lo_b = np.maximum(ci - r[i], cj - r[j]) - reach
+        hi_b = np.minimum(ci + r[i], cj + r[j]) + reach
+        idx = [np.arange(int(np.floor(lo_b[e] / dx[e])), int(np.ceil(hi_b[e] / dx[e])) + 1)
+               for e in range(3)]
+        g = np.meshgrid(*[(k + 0.5) * dx[e] for e, k in enumerate(idx)], indexing="ij")
+        pts = np.stack(g, -1)
+        near = ((np.linalg.norm(pts - ci, axis=-1) < r[i] + reach)
+                & (np.linalg.norm(pts - cj, axis=-1) < r[j] + reach))
+        if not near.any():
+            continue
+        hit = np.nonzero(near)
+        cells = [idx[e][hit[e]] for e in range(3)]
+        if geom.periodic:
+            cells = [c % n[e] for e, c in enumerate(cells)]
+        else:
+            inside = np.all([(c >= 0) & (c < n[e]) for e, c in enumerate(cells)], axis=0)
+            cells = [c[inside] for c in cells]
+        mask[tuple(cells)] = True
+    return mask
+
+
+def cut_cells(frac, mask, periodic):
+    """Zero every face of the cells in ``mask`` (in place): they carry nothing."""
+    n = mask.shape
+    for d in range(3):
+        f = frac[d]
+        for off in (0, 1):                  # the face below and the face above each cell
+            sl = [slice(None)] * 3
+            sl[d] = slice(off, off + n[d])
+            f[tuple(sl)][mask] = 0.0
+        if periodic:
+            # planes 0 and n_d are the same wrapping face
+            s0 = [slice(None)] * 3
+            s0[d] = slice(0, 1)
+            sn = [slice(None)] * 3
+            sn[d] = slice(n[d], n[d] + 1)
+            both = np.minimum(f[tuple(s0)], f[tuple(sn)])
+            f[tuple(s0)] = both
+            f[tuple(sn)] = both
+    return frac
+
+
 def _block_axes(d):
     """Labels of the axes of a face-sample array reshaped into (cell, sub) blocks."""
     labels = []
@@ -270,7 +344,7 @@ def _cg_amg(A, b):
     return x, len(residuals) - 1
 
 
-def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4):
+def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=False):
     """Fixed temperatures on the z faces (0 at lo, 1 at hi), insulated lateral faces.
 
     Parameters
@@ -282,6 +356,9 @@ def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4):
         Solid conductivity k, W/(m K).
     subsample : int
         Samples per face and tangential axis (see :func:`face_fraction_grids`).
+    cut_bridges : bool
+        Cut out the cells that would join two spheres across a pore
+        (:func:`bridge_cells`).
 
     Returns
     -------
@@ -289,6 +366,11 @@ def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4):
     """
     t0 = time.perf_counter()
     frac, dx = face_fraction_grids(geom, n_z, subsample)
+    n_cut = 0
+    if cut_bridges:
+        mask = bridge_cells(geom, n_z)
+        n_cut = int(mask.sum())
+        cut_cells(frac, mask, periodic=False)
     faces, n, idx = _face_lists(frac, dx, conductivity, periodic=False)
     ncell = idx.size
     A = _laplacian(faces, ncell)
@@ -307,7 +389,8 @@ def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4):
     use = anchored[lab] & (np.asarray(abs(A).sum(axis=1)).ravel() > 0)
     solid = float(np.mean(frac[2][:, :, :-1]))   # face-averaged solid fraction
     if not np.any(use):
-        return VoxelResult(0.0, 0.0, n_z, tuple(dx), 0, solid, 0.0, 0, time.perf_counter() - t0)
+        return VoxelResult(0.0, 0.0, n_z, tuple(dx), 0, solid, 0.0, 0, time.perf_counter() - t0,
+                           n_cut)
     sel = np.flatnonzero(use)
     x, it = _cg_amg(A[sel][:, sel].tocsr(), rhs[sel])
     T = np.zeros(ncell)
@@ -318,10 +401,10 @@ def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4):
     k_eff = q_bot * L[2] / (L[0] * L[1])
     mism = abs(q_top - q_bot) / max(abs(q_bot), 1e-300)
     return VoxelResult(k_eff, q_bot, n_z, tuple(dx), int(sel.size), solid,
-                       mism, it, time.perf_counter() - t0)
+                       mism, it, time.perf_counter() - t0, n_cut)
 
 
-def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=4):
+def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=False):
     """Periodic box, mean temperature drop of 1 K over the height along z.
 
     Returns
@@ -331,6 +414,11 @@ def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=4):
     """
     t0 = time.perf_counter()
     frac, dx = face_fraction_grids(geom, n_z, subsample)
+    n_cut = 0
+    if cut_bridges:
+        mask = bridge_cells(geom, n_z)
+        n_cut = int(mask.sum())
+        cut_cells(frac, mask, periodic=True)
     faces, n, idx = _face_lists(frac, dx, conductivity, periodic=True)
     ncell = idx.size
     A = _laplacian(faces, ncell)
@@ -343,7 +431,8 @@ def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=4):
     solid = float(np.mean(frac[2][:, :, :-1]))
     sel = np.flatnonzero(active)
     if sel.size == 0:
-        return VoxelResult(0.0, 0.0, n_z, tuple(dx), 0, solid, 0.0, 0, time.perf_counter() - t0)
+        return VoxelResult(0.0, 0.0, n_z, tuple(dx), 0, solid, 0.0, 0, time.perf_counter() - t0,
+                           n_cut)
     ncomp, lab = connected_components(A, directed=False)
     # pin the first cell of every cluster (exact: each cluster's rhs sums to 0)
     first = np.full(ncomp, -1)
@@ -361,7 +450,7 @@ def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=4):
     k_eff = q_wrap * L[2] / (L[0] * L[1] * dT)
     mism = abs(q_wrap - q_mid) / max(abs(q_wrap), 1e-300)
     return VoxelResult(k_eff, q_wrap, n_z, tuple(dx), int(sel.size), solid,
-                       mism, it, time.perf_counter() - t0)
+                       mism, it, time.perf_counter() - t0, n_cut)
 
 
 #: The face-sampling scheme is first order; its three-level observed order
@@ -369,7 +458,7 @@ def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=4):
 ORDER_BOUNDS = (1.0, 2.0)
 
 
-def voxel_study(geom, levels, *, conductivity=1.0, subsample=4):
+def voxel_study(geom, levels, *, conductivity=1.0, subsample=4, cut_bridges=False):
     """Refinement study over ``levels`` (cells along z, increasing by a constant ratio).
 
     Returns
@@ -378,7 +467,8 @@ def voxel_study(geom, levels, *, conductivity=1.0, subsample=4):
         of ``k_eff``; ``h`` is the cell size along z; ``results`` the VoxelResults.
     """
     solve = solve_periodic if geom.periodic else solve_dirichlet
-    res = [solve(geom, int(n), conductivity=conductivity, subsample=subsample) for n in levels]
+    res = [solve(geom, int(n), conductivity=conductivity, subsample=subsample,
+                 cut_bridges=cut_bridges) for n in levels]
     study = richardson([r.spacing[2] for r in res], [r.k_eff for r in res],
                        order_bounds=ORDER_BOUNDS)
     study.results = res
