@@ -35,6 +35,9 @@ from .atomic import atomic_write, temporary_path
 from .errors import PackingError, PyetcFileError
 from .materials import MATERIAL_FIELDS
 
+#: Units of the material attributes: the record's fields and the derived Young's modulus.
+MATERIAL_UNITS = {**MATERIAL_FIELDS, "young": "Pa"}
+
 FORMAT_NAME = "pyetc-packing"
 FORMAT_VERSION = 1
 
@@ -283,6 +286,17 @@ def atomic_output(path, suffix=None):
     return temporary_path(path, suffix)
 
 
+#: SI units of the root scalar attributes (recorded as the JSON attribute
+#: ``attribute_units``; datasets carry their own ``units``).
+ATTRIBUTE_UNITS = {
+    "box_lo": "m", "box_hi": "m", "porosity": "1", "coordination": "1",
+    "size_ratio": "1", "conductive_fraction": "1", "target_pressure": "Pa",
+    "pressure_tolerance": "1", "timestep": "s", "steps": "1", "engine_wall_time": "s",
+    "wall_time": "s", "max_overlap_fraction": "1", "contact_virial_pressure": "Pa",
+    "unbalanced_engine": "1", "n_particles": "1", "n_contacts": "1", "n_requested": "1",
+}
+
+
 def write_packing(p: Packing, path):
     """Write ``p`` to ``path`` (HDF5), atomically."""
     import h5py
@@ -301,7 +315,10 @@ def write_packing(p: Packing, path):
         f.attrs["porosity"] = p.porosity()
         f.attrs["coordination"] = p.coordination()
         for k, v in p.attrs.items():
-            f.attrs[k] = _attr_value(v)
+            if k != "attribute_units":
+                f.attrs[k] = _attr_value(v)
+        f.attrs["attribute_units"] = json.dumps(
+            {k: u for k, u in ATTRIBUTE_UNITS.items() if k in f.attrs})
         g = f.create_group("particles")
         _ds(g, "id", p.ids, "1")
         _ds(g, "position", p.positions, "m")
@@ -322,6 +339,7 @@ def write_packing(p: Packing, path):
             mg.attrs["index"] = idx
             for k, v in props.items():
                 mg.attrs[k] = _attr_value(v)
+            mg.attrs["units"] = json.dumps({k: u for k, u in MATERIAL_UNITS.items() if k in props})
         g = f.create_group("state")
         _ds(g, "stress", p.stress, "Pa")
         g["stress"].attrs["sign"] = "compression positive"
@@ -366,7 +384,8 @@ def read_packing(path) -> Packing:
             order = json.loads(_decode(f["materials"].attrs["order"]))
             materials = []
             for name in order:
-                props = {k: _decode(v) for k, v in f["materials"][name].attrs.items() if k != "index"}
+                props = {k: _decode(v) for k, v in f["materials"][name].attrs.items()
+                         if k not in ("index", "units")}
                 for k in MATERIAL_FIELDS:
                     if k in props:
                         props[k] = float(props[k])     # ValueError: a damaged record

@@ -11,7 +11,18 @@ import yaml
 
 
 class SciLoader(yaml.SafeLoader):
-    """SafeLoader that reads ``1e4``, ``1.0e4`` and ``3E-4`` as floats."""
+    """SafeLoader that reads ``1e4``, ``1.0e4`` and ``3E-4`` as floats and refuses
+    a key given twice in one mapping (PyYAML keeps the last one silently)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {key!r} appears twice in one mapping", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 SciLoader.add_implicit_resolver(

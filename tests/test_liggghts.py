@@ -729,3 +729,11 @@ def test_overlap_limit_accepts_soft_indentation_and_refuses_crushing(recorded):
     c.overlap[k] = 1.2 * MAX_OVERLAP_FRACTION * rmin
     with pytest.raises(NoEquilibriumError, match="largest overlap"):
         check_packing(p, scene)
+
+
+def test_run_without_a_deck_says_so(tmp_path):
+    from pyetc.engines import run_deck
+    from pyetc.errors import PyetcFileError
+
+    with pytest.raises(PyetcFileError, match="no liggghts deck"):
+        run_deck(small_scene(particles=100), tmp_path, log_path=tmp_path / "engine.log")

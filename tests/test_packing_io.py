@@ -22,6 +22,13 @@ def test_round_trip(tmp_path):
     path = tmp_path / "p.h5"
     p.write(path)
     q = read_packing(path)
+    import h5py
+
+    with h5py.File(path) as f:    # SI units recorded for the root scalars and materials
+        units = json.loads(f.attrs["attribute_units"])
+        assert units["box_lo"] == "m" and units["porosity"] == "1"
+        assert json.loads(f["materials"][p.material_names[0]].attrs["units"])["conductivity"] == "W/(m K)"
+    assert "units" not in q.materials[0][1]
     np.testing.assert_array_equal(q.positions, p.positions)
     np.testing.assert_array_equal(q.radii, p.radii)
     np.testing.assert_array_equal(q.contacts.i, p.contacts.i)

@@ -170,3 +170,11 @@ def test_hertz_overlap_inverts_the_hertz_law():
     e = m["young"] / (2 * (1 - m["poisson"] ** 2))
     assert hertz_strain(s) == pytest.approx(
         0.5 * (3 * np.sqrt(2) * np.pi * 1.0e4 / (PHI_Z * e)) ** (2 / 3), rel=1e-12)
+
+
+def test_a_key_given_twice_is_refused(tmp_path):
+    # PyYAML keeps the last of two equal keys without a word
+    p = tmp_path / "dup.yaml"
+    p.write_text("name: a\nname: b\n")
+    with pytest.raises(SceneError, match="appears twice"):
+        load_scene(p)

@@ -173,6 +173,10 @@ def run_deck(scene, workdir, *, np_=1, timeout=None, log_path):
     """Run an already rendered deck in ``workdir``; record the run facts in ``pyetc-run.json``."""
     drv = driver(scene.engine)
     timeout = float(timeout or scene.engine_options["timeout"])
+    if not (Path(workdir) / drv.DECK).is_file():
+        from ..errors import PyetcFileError
+        raise PyetcFileError(f"{Path(workdir) / drv.DECK}: no {scene.engine} deck here; "
+                             f"render one with 'pyetc render SCENE -o {workdir}'")
     # a reused directory: the last run's record must not outlive a failed new run
     (Path(workdir) / RUN_INFO).unlink(missing_ok=True)
     info = drv.run(scene, Path(workdir), np=np_, timeout=timeout, log_path=log_path)
@@ -308,6 +312,8 @@ def pack(scene, output, *, np_=1, workdir=None, keep_workdir=False, timeout=None
         # a packing left from an earlier run would sit beside this run's failure log
         # as if it were this scene's result
         output.unlink(missing_ok=True)
+        if tmpdir is None or keep_workdir:
+            log.warning("the failed run's directory is kept: %s", workdir)
         raise
     finally:
         if tmpdir is not None and not keep_workdir:
