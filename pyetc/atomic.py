@@ -14,6 +14,12 @@ import tempfile
 from .errors import PyetcFileError
 
 
+def _cannot_write(path, exc, where=None):
+    """The error for an output that cannot be written, naming the output (not a temporary)."""
+    detail = f"{exc.strerror or exc}: {where}" if where else f"{exc.strerror or exc}"
+    return PyetcFileError(f"{path}: cannot write the output here ({detail})")
+
+
 def temporary_path(path, suffix=None):
     """A new empty temporary file beside ``path`` (same directory, so rename is atomic)."""
     path = os.fspath(path)
@@ -23,8 +29,7 @@ def temporary_path(path, suffix=None):
         fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=suffix or ".tmp", dir=d)
     except OSError as exc:
         # a path through a regular file, a read-only or virtual directory: name the output
-        raise PyetcFileError(f"{path}: cannot write the output here "
-                             f"({exc.strerror or exc}: {exc.filename or d})") from None
+        raise _cannot_write(path, exc, exc.filename or d) from None
     os.close(fd)
     return tmp
 
@@ -49,8 +54,7 @@ def atomic_write(path, suffix=None):
             os.replace(tmp, path)
         except OSError as exc:
             # the output name is taken by a directory, say: name it, not the temporary
-            raise PyetcFileError(f"{path}: cannot write the output here "
-                                 f"({exc.strerror or exc})") from None
+            raise _cannot_write(path, exc) from None
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -72,8 +76,7 @@ def atomic_directory(path):
         os.makedirs(parent, exist_ok=True)
         tmp = tempfile.mkdtemp(prefix=f".{os.path.basename(path)}.", dir=parent)
     except OSError as exc:
-        raise PyetcFileError(f"{path}: cannot write the output here "
-                             f"({exc.strerror or exc}: {exc.filename or parent})") from None
+        raise _cannot_write(path, exc, exc.filename or parent) from None
     try:
         yield tmp
         umask = os.umask(0)

@@ -41,6 +41,11 @@ class ConfigError(PyetcError, ValueError):
         super().__init__(text)
 
 
+def one_line(exc):
+    """An exception's message on one line (PyYAML and h5py messages span several)."""
+    return " ".join(str(exc).split())
+
+
 def with_source(exc, source):
     """``exc`` naming ``source`` (a file) if it names none yet; other errors unchanged.
 

@@ -428,16 +428,20 @@ def predict_table(table, model="parallel-column", params=None, *, contact="hertz
                      for i, row in enumerate(_rows(table))])
 
 
-def _check_param_name(model, name, rows, conductive):
-    if name in DEFAULTS[model]:
-        return
-    if model == "parallel-column" and name.startswith("f_"):
-        names = material_names(rows[0])
-        _pair_factor_matrix({name: 1.0}, names)
+def check_parameter_name(model, name, *, field="free"):
+    """Refuse a name ``model`` has no parameter of; pair factors ``f_<a>_<b>`` pass
+    (their materials are checked against a table by :func:`fit_table`)."""
+    if name in DEFAULTS[model] or (model == "parallel-column" and name.startswith("f_")):
         return
     raise ConfigError(f"model {model!r} has no parameter of that name; it knows "
                       f"{sorted(DEFAULTS[model])}" + (" and f_<a>_<b>" if model == "parallel-column"
-                                                      else ""), field="free", value=name)
+                                                      else ""), field=field, value=name)
+
+
+def _check_param_name(model, name, rows, conductive):
+    check_parameter_name(model, name)
+    if name not in DEFAULTS[model]:
+        _pair_factor_matrix({name: 1.0}, material_names(rows[0]))
 
 
 def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initial=None,

@@ -32,7 +32,7 @@ import numpy as np
 
 from . import __version__
 from .atomic import atomic_write, temporary_path
-from .errors import PackingError, PyetcFileError
+from .errors import PackingError, PyetcFileError, one_line
 from .materials import MATERIAL_FIELDS
 
 #: Units of the material attributes: the record's fields and the derived Young's modulus.
@@ -371,8 +371,7 @@ def read_packing(path) -> Packing:
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
-        detail = " ".join(str(exc).split())      # h5py's message spans lines
-        raise PyetcFileError(f"{path}: not an HDF5 file ({detail})") from None
+        raise PyetcFileError(f"{path}: not an HDF5 file ({one_line(exc)})") from None
     with f:
         if _decode(f.attrs.get("format", "")) != FORMAT_NAME:
             raise PyetcFileError(f"{path}: not a pyetc packing file (attribute 'format' missing)")
@@ -413,8 +412,7 @@ def read_packing(path) -> Packing:
         except (ValueError, TypeError) as exc:
             # damaged content (a material order that is not JSON, arrays of the wrong
             # shape or type): name the file, not a traceback
-            detail = " ".join(str(exc).split())
-            raise PyetcFileError(f"{path}: damaged packing file ({detail})") from None
+            raise PyetcFileError(f"{path}: damaged packing file ({one_line(exc)})") from None
     return pk.validate(source=path)
 
 

@@ -8,13 +8,13 @@ engine's template directory; it is stored with every packing.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 from pathlib import Path
 
 import jinja2
 
 from .errors import DumpFormatError, PyetcFileError
+from .textfiles import read_json_object
 
 
 def templates_root():
@@ -72,17 +72,8 @@ def read_sidecar(path, *, required=False):
     JSON object, or whose ``materials`` are not [name, record] pairs, is a
     :class:`DumpFormatError` naming it.
     """
-    path = Path(path)
-    if not path.exists():
-        if required:
-            raise DumpFormatError("metadata sidecar missing (needed without a scene)", path=path)
-        return {}
-    try:
-        meta = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise DumpFormatError(f"not valid JSON ({' '.join(str(exc).split())})", path=path) from None
-    if not isinstance(meta, dict):
-        raise DumpFormatError("not a JSON object", path=path)
+    meta = read_json_object(path, missing="metadata sidecar missing (needed without a scene)"
+                            if required else None)
     mats = meta.get("materials")
     if mats is not None and not (isinstance(mats, list) and all(
             isinstance(m, list) and len(m) == 2 and isinstance(m[0], str) and isinstance(m[1], dict)

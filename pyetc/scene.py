@@ -23,8 +23,7 @@ import yaml
 
 from .errors import SceneError
 from .materials import resolve_material
-from .textfiles import read_text
-from .yamlio import load_yaml
+from .textfiles import read_yaml
 
 #: Highest Poisson ratio each engine accepts for Hertz-Mindlin contacts.
 #: LIGGGHTS 3.8.0 checks 0 <= nu <= 0.5.  YADE 2023.02a's Mindlin law stays finite at
@@ -554,11 +553,5 @@ def scene_from_dict(data, *, source=None, engine=None):
 def load_scene(path, *, engine=None):
     """Load and validate a YAML scene file."""
     path = os.fspath(path)
-    text = read_text(path, what="scene file", error=lambda msg: SceneError(msg, source=path))
-    try:
-        data = load_yaml(text)
-    except yaml.YAMLError as exc:
-        # one line: PyYAML's message spans several, with the offending line quoted
-        detail = " ".join(str(exc).split())
-        raise SceneError(f"not valid YAML ({detail})", source=path) from None
+    data = read_yaml(path, what="scene file", error=lambda msg: SceneError(msg, source=path))
     return scene_from_dict(data, source=path, engine=engine)

@@ -16,7 +16,7 @@ import os
 import re
 from dataclasses import dataclass
 
-from .errors import ConfigError
+from .errors import ConfigError, with_source
 from .scene import scene_from_dict
 
 #: Densest solid fraction expected of a packing (size ratio 4 mixtures reach 0.69).
@@ -207,12 +207,10 @@ def check_config(config, source="config"):
         raise ConfigError(f"unknown model; choose one of {list(fitting.MODELS)}", source=source,
                           field="fit.model", value=model)
     for name in fit.get("free") or []:
-        pair = model == "parallel-column" and name.startswith("f_")
-        if name not in fitting.DEFAULTS[model] and not pair:
-            raise ConfigError(f"model {model!r} has no parameter of that name; it knows "
-                              f"{sorted(fitting.DEFAULTS[model])}"
-                              + (" and f_<a>_<b>" if model == "parallel-column" else ""),
-                              source=source, field="fit.free", value=name)
+        try:
+            fitting.check_parameter_name(model, name, field="fit.free")
+        except ConfigError as exc:
+            raise with_source(exc, source) from None
     target = fit.get("target", "k_eff")
     targets = ["k_eff"] + [f"k_eff_{v}" for v in variants]
     if target not in targets:

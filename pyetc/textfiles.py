@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 
-from .errors import PyetcFileError
+from .errors import DumpFormatError, PyetcFileError, one_line
 
 
 def read_text(path, *, what, error):
@@ -37,3 +37,40 @@ def read_text(path, *, what, error):
         raise error(f"the {what} is not a text file (binary content)") from None
     except OSError as exc:
         raise PyetcFileError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
+
+
+def read_yaml(path, *, what, error):
+    """Parse ``path`` as YAML (:func:`pyetc.yamlio.load_yaml`); a syntax error is
+    ``error("not valid YAML (...)")`` on one line, file problems as :func:`read_text`."""
+    import yaml
+
+    from .yamlio import load_yaml
+
+    text = read_text(path, what=what, error=error)
+    try:
+        return load_yaml(text)
+    except yaml.YAMLError as exc:
+        raise error(f"not valid YAML ({one_line(exc)})") from None
+
+
+def read_json_object(path, *, missing=None):
+    """A JSON record a deck or run writes (sidecar, run record, result) as a dict.
+
+    An absent file gives {} unless ``missing`` is given, the message of the
+    :class:`DumpFormatError` raised then; a file that is not a JSON object is one.
+    """
+    import json
+
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        if missing:
+            raise DumpFormatError(missing, path=path)
+        return {}
+    try:
+        with open(path, encoding="utf-8") as fh:
+            obj = json.load(fh)
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise DumpFormatError(f"not valid JSON ({one_line(exc)})", path=path) from None
+    if not isinstance(obj, dict):
+        raise DumpFormatError("not a JSON object", path=path)
+    return obj

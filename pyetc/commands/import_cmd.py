@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import yaml
-
 from ..engines import import_run
 from ..errors import ConfigError
 from ..readers.table import read_table
-from ..textfiles import read_text
-from ..yamlio import load_yaml
+from ..textfiles import read_yaml
 
 NAME = "import"
 HELP = "import LIGGGHTS or YADE dumps, or a particle table (x y z r [material])"
@@ -32,11 +29,7 @@ def _materials_file(path):
     def error(msg):
         return ConfigError(msg, source=path, field="materials")
 
-    text = read_text(path, what="materials file", error=error)
-    try:
-        data = load_yaml(text)
-    except yaml.YAMLError as exc:
-        raise error(f"not valid YAML ({' '.join(str(exc).split())})") from None
+    data = read_yaml(path, what="materials file", error=error)
     if isinstance(data, dict) and isinstance(data.get("materials"), dict):
         data = data["materials"]
     if not isinstance(data, dict) or not data:

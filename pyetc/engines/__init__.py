@@ -33,8 +33,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..errors import ConfigError, DumpFormatError, NoEquilibriumError
-from ..render import template_hash
+from ..errors import ConfigError, NoEquilibriumError
+from ..render import read_sidecar, template_hash
+from ..textfiles import read_json_object
 
 log = logging.getLogger("pyetc.engines")
 
@@ -160,15 +161,6 @@ def check_packing(packing, scene, *, log_path=None):
 RUN_INFO = "pyetc-run.json"
 
 
-def _sidecar(path):
-    """The render sidecar of a run directory as a dict ({} when absent or unreadable)."""
-    try:
-        meta = json.loads(Path(path).read_text())
-    except (OSError, ValueError):
-        return {}
-    return meta if isinstance(meta, dict) else {}
-
-
 def run_deck(scene, workdir, *, np_=1, timeout=None, log_path):
     """Run an already rendered deck in ``workdir``; record the run facts in ``pyetc-run.json``."""
     drv = driver(scene.engine)
@@ -195,7 +187,7 @@ def import_run(engine, workdir):
     """
     workdir = Path(workdir)
     packing = driver(engine).read_output(workdir)
-    info = _sidecar(workdir / RUN_INFO)
+    info = read_json_object(workdir / RUN_INFO)
     for key, attr in (("engine_version", "engine_version"), ("steps", "steps"),
                       ("wall", "engine_wall_time")):
         if info.get(key) not in (None, "") and attr not in packing.attrs:
@@ -215,16 +207,8 @@ def finalize(scene, workdir, output, *, log_path=None, t_start=None):
 
     drv = driver(scene.engine)
     workdir = Path(workdir)
-    info = {}
-    if (workdir / RUN_INFO).exists():
-        try:
-            info = json.loads((workdir / RUN_INFO).read_text())
-        except (OSError, UnicodeDecodeError, ValueError) as exc:
-            raise DumpFormatError(f"not valid JSON ({' '.join(str(exc).split())})",
-                                  path=workdir / RUN_INFO) from None
-        if not isinstance(info, dict):
-            raise DumpFormatError("not a JSON object", path=workdir / RUN_INFO)
-    meta = _sidecar(workdir / drv.META)
+    info = read_json_object(workdir / RUN_INFO)
+    meta = read_sidecar(workdir / drv.META)
     for key, mine in (("scene_digest", scene.digest()), ("seed", scene.seed)):
         if meta.get(key) not in (None, "") and meta[key] != mine:
             raise ConfigError(f"the run in {workdir} was rendered from another scene "

@@ -42,6 +42,7 @@ from ..errors import (ConfigError, DumpFormatError, EngineError, LostParticlesEr
 from ..neighbors import spatial_order
 from ..packing import Contacts, Packing
 from ..render import meta_provenance, read_sidecar, render_template, template_hash
+from ..textfiles import read_json_object
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from . import mean_masses, runner
 
@@ -542,13 +543,8 @@ def _load_table(path, ncols):
 
 def _read_result(path):
     path = Path(path)
-    if not path.exists():
-        raise DumpFormatError("file missing (the run did not finish)", path=path)
-    try:
-        res = json.loads(path.read_text())
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise DumpFormatError(f"not valid JSON ({exc})", path=path) from None
-    if not isinstance(res, dict) or res.get("format") != "pyetc-yade-output":
+    res = read_json_object(path, missing="file missing (the run did not finish)")
+    if res.get("format") != "pyetc-yade-output":
         raise DumpFormatError("not a pyetc YADE result file (key 'format' missing)", path=path)
     need = ("stress", "cell_size", "steps", "yade_version", "n_particles", "n_contacts")
     missing = [k for k in need if k not in res]

@@ -275,6 +275,16 @@ def cut_cells(frac, mask, periodic):
     return frac
 
 
+def _face_fractions(geom, n_z, subsample, cut_bridges):
+    """Face fractions and spacing, with the pore bridges cut when asked; and the cut count."""
+    frac, dx = face_fraction_grids(geom, n_z, subsample)
+    if not cut_bridges:
+        return frac, dx, 0
+    mask = bridge_cells(geom, n_z)
+    cut_cells(frac, mask, periodic=geom.periodic)
+    return frac, dx, int(mask.sum())
+
+
 def _block_axes(d):
     """Labels of the axes of a face-sample array reshaped into (cell, sub) blocks."""
     labels = []
@@ -365,12 +375,7 @@ def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=Fal
     VoxelResult
     """
     t0 = time.perf_counter()
-    frac, dx = face_fraction_grids(geom, n_z, subsample)
-    n_cut = 0
-    if cut_bridges:
-        mask = bridge_cells(geom, n_z)
-        n_cut = int(mask.sum())
-        cut_cells(frac, mask, periodic=False)
+    frac, dx, n_cut = _face_fractions(geom, n_z, subsample, cut_bridges)
     faces, n, idx = _face_lists(frac, dx, conductivity, periodic=False)
     ncell = idx.size
     A = _laplacian(faces, ncell)
@@ -413,12 +418,7 @@ def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=Fals
         ``k_eff`` is the zz component of the effective conductivity tensor.
     """
     t0 = time.perf_counter()
-    frac, dx = face_fraction_grids(geom, n_z, subsample)
-    n_cut = 0
-    if cut_bridges:
-        mask = bridge_cells(geom, n_z)
-        n_cut = int(mask.sum())
-        cut_cells(frac, mask, periodic=True)
+    frac, dx, n_cut = _face_fractions(geom, n_z, subsample, cut_bridges)
     faces, n, idx = _face_lists(frac, dx, conductivity, periodic=True)
     ncell = idx.size
     A = _laplacian(faces, ncell)
