@@ -101,8 +101,10 @@ def _random_section(rec):
              f"Reference k_zz = {rec['reference']:.6g} W/(m K): Richardson value of "
              f"{', '.join(str(r['n_z']) for r in s['results'])} cells along z with the order "
              f"clamped to 1 (as for the lattices; estimated discretisation error "
-             f"{100 * s['relative_error_estimate']:.2g} %); voxel wall time "
-             f"{rec['wall_time_reference']:.0f} s." + (
+             f"{100 * s['relative_error_estimate']:.2g} %); "
+             + (f"pore bridges cut ({', '.join(str(c) for c in rec['cells_cut'])} cells); "
+                if rec.get("cut_bridges") else "pore bridges not cut; ")
+             + f"voxel wall time {rec['wall_time_reference']:.0f} s." + (
                  "" if rec.get("reference_free_order") is None else
                  f"  With the observed order {rec['observed_order']:.2f} instead: "
                  f"{rec['reference_free_order']:.6g} W/(m K)."), ""]

@@ -215,16 +215,19 @@ def test_richardson_order_bounds_tame_near_zero_order():
 #: LIGGGHTS packing of 40 rubber spheres at 40 kPa (tests/data/fem/README.md)
 DEM_PACKING = os.path.join(os.path.dirname(__file__), "data", "fem", "rubber40.h5")
 #: voxel k_zz/k of DEM_PACKING by n_z (cells along z), measured by
-#: solve_periodic(..., subsample=4) on 2026-12-12 (docs/validation.md, section 4)
-DEM_VOXEL = {20: 0.4230528, 40: 0.3217973, 80: 0.2476992, 160: 0.2028158}
-#: Richardson value of n_z = 60, 120, 240 (k_zz/k = 0.271733, 0.218252, 0.184673;
-#: observed order 0.67, clamped to 1) and its estimated error |ext - finest|, from
-#: ``pyetc validate random --packing tests/data/fem/rubber40.h5 --levels 60 120 240``
-#: (2026-12-12, 546 s; docs/validation.md).  The unclamped order gives 0.128015:
+#: solve_periodic(..., subsample=4) with the pore bridges cut (the default) on
+#: 2026-12-20 (docs/validation.md, section 5.3), and without the cut on 2026-12-12
+DEM_VOXEL = {20: 0.3256346, 40: 0.2795674, 80: 0.2317637, 160: 0.1966278}
+DEM_VOXEL_UNCUT = {20: 0.4230528, 40: 0.3217973, 80: 0.2476992, 160: 0.2028158}
+#: Richardson value of n_z = 60, 120, 240 with the pore bridges cut (k_zz/k =
+#: 0.249700, 0.209170, 0.181118; 833, 769, 624 cells cut; observed order 0.53,
+#: clamped to 1) and its estimated error |ext - finest|, from
+#: ``benchmarks/validate_fem.py --level fine`` (2026-12-20; docs/validation.md).
+#: The unclamped order gives 0.118052 (uncut, 2026-12-12: 0.151094 and 0.128015):
 #: the reference is uncertain by about 20 %, so the tests below only assert
 #: differences larger than that, or regress the network side exactly.
-DEM_REFERENCE = 0.1510942
-DEM_REFERENCE_ERROR = 0.0335790
+DEM_REFERENCE = 0.1530659
+DEM_REFERENCE_ERROR = 0.0280520
 
 
 @pytest.fixture(scope="module")
@@ -288,7 +291,12 @@ def test_dem_coarse_voxel_reproduces_study_and_lies_above_reference(dem_packing)
     # same geometry and solver as the recorded study: a deterministic pipeline
     for n, res in coarse.items():
         assert res.k_eff == pytest.approx(DEM_VOXEL[n], rel=1e-6)
-        assert res.flux_mismatch < 1e-8
+        assert res.flux_mismatch < 1e-8 and res.n_cut > 0
+    # the uncut scheme of the tables before 2026-12-20 is still reproducible, and its
+    # bridges across pores conduct: it lies above the cut values at every level
+    uncut = solve_periodic(geom, 20, conductivity=1.0, cut_bridges=False)
+    assert uncut.n_cut == 0 and uncut.k_eff == pytest.approx(DEM_VOXEL_UNCUT[20], rel=1e-6)
+    assert all(a > b for a, b in zip(DEM_VOXEL_UNCUT.values(), DEM_VOXEL.values()))
     # the study converges from above at every level (under-resolved necks
     # conduct too much), so a coarse grid over-predicts the reference by more
     # than the reference's own uncertainty
@@ -302,9 +310,9 @@ def test_dem_laws_against_recorded_reference(dem_packing):
     k = p.materials[0][1]["conductivity"]
     values, _, _ = compare.packing_predictions(p, chis=(1.0,))
     tol = DEM_REFERENCE_ERROR / DEM_REFERENCE   # the reference's own uncertainty
-    expect = {"bob(a_g)": +0.0011, "bob(a_H)": -0.2903, "liggghts": +0.7745,
-              "yun-evans chi=1": -0.1475, "pc affine a_g": +0.0292,
-              "pc series-parallel a_g": -0.1086}
+    expect = {"bob(a_g)": -0.0118, "bob(a_H)": -0.2994, "liggghts": +0.7516,
+              "yun-evans chi=1": -0.1585, "pc affine a_g": +0.0159,
+              "pc series-parallel a_g": -0.1201}
     for lab, err in expect.items():
         assert values[lab] / (k * DEM_REFERENCE) - 1 == pytest.approx(err, abs=1e-3), lab
     # bob(a_H) under-predicts beyond the reference's uncertainty, liggghts over-predicts
@@ -349,11 +357,26 @@ def test_bridge_cells_stop_conduction_across_a_pore():
 
     L = 2.002
     geom = SphereGeometry([[0, 0, 0], [0, 0, L]], 1.0, [0, 0, 0], [1.2, 1.2, L])
-    bridged = solve_dirichlet(geom, 41)
-    cut = solve_dirichlet(geom, 41, cut_bridges=True)
+    bridged = solve_dirichlet(geom, 41, cut_bridges=False)
+    cut = solve_dirichlet(geom, 41)          # cut by default
     assert 4 * bridged.Q > 0.3            # H/(k r) of the bridge, against 0.187 for a/r 0.1
     assert cut.n_cut > 0 and abs(cut.Q) < 1e-12
     # a touching pair has no pore to bridge: nothing is cut, nothing changes
     chain = lattice_geometry("chain", 0.3).geometry
-    a, b = solve_dirichlet(chain, 21), solve_dirichlet(chain, 21, cut_bridges=True)
+    a, b = solve_dirichlet(chain, 21, cut_bridges=False), solve_dirichlet(chain, 21)
     assert b.n_cut == 0 and b.k_eff == pytest.approx(a.k_eff, rel=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["sc", "bcc", "fcc", "chain"])
+def test_lattices_have_no_pore_to_cut(kind):
+    # the default bridge cut leaves the chain, calibration and lattice tables as
+    # they were: their reduced cells hold no separated pair with a gap below two
+    # cells at any tabulated level (16-128 along z; the coarsest grids are the
+    # strictest). The narrowest pore, BCC's second neighbours at a/r 0.4 (0.12 r),
+    # straddles a mirror plane of the reduced cell, which carries no flux anyway.
+    from pyetc.fem.voxel import bridge_cells
+
+    for a_over_r in (0.2, 0.3, 0.4):
+        geom = lattice_geometry(kind, a_over_r).geometry
+        for n_z in (16, 32):
+            assert not bridge_cells(geom, n_z).any(), (a_over_r, n_z)

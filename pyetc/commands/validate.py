@@ -14,6 +14,8 @@ error is printed with it).  See docs/validation.md.
 
 from __future__ import annotations
 
+import argparse
+
 from ..atomic import write_json
 from ..errors import ConfigError
 
@@ -43,9 +45,10 @@ def add_arguments(parser):
                         "--level; small DEM contacts need finer grids than the presets)")
     p.add_argument("--no-chi-fit", action="store_true",
                    help="skip the fit of the Yun-Evans chi to the reference")
-    p.add_argument("--cut-bridges", action="store_true",
+    p.add_argument("--cut-bridges", action=argparse.BooleanOptionalAction, default=True,
                    help="cut out voxel cells that join two spheres across a pore "
-                        "(docs/validation.md, Known biases of the voxel reference)")
+                        "(docs/validation.md, Known biases of the voxel reference); "
+                        "--no-cut-bridges gives the uncut scheme (default: cut)")
     common.append(p)
     for p in common:
         p.add_argument("--level", choices=["coarse", "fine"], default="coarse",

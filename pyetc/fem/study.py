@@ -102,6 +102,7 @@ def lattice_case(kind, a_over_r, *, level="fine", radius=1.0, conductivity=1.0,
         "reference": k_ref, "quantity": "k_eff (W/(m K))",
         "reference_link_H": H_eq, "reference_over_bob": H_eq / (2 * k * a),
         "study": study.as_dict(), "wall_time_reference": t_ref, "wall_time_laws": t_law,
+        "cells_cut": [res.n_cut for res in study.results],
         "rows": compare.compare_rows(k_ref, preds),
         "chi_fit": compare.fit_chi(H_eq, r, k, a),
     }
@@ -147,7 +148,7 @@ def free_order_fields(packing, h, values, preds, *, fit_chi=True):
 
 
 def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VALUES, n=30,
-                phi_nominal=0.72, polydispersity=0.2, seed=1, fit_chi=True, cut_bridges=False):
+                phi_nominal=0.72, polydispersity=0.2, seed=1, fit_chi=True, cut_bridges=True):
     """Small periodic random packing: voxel FV k_zz vs the periodic network with each law.
 
     Parameters
@@ -168,7 +169,8 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
         network solves).
     cut_bridges : bool
         Cut out the voxel cells that would join two spheres across a pore
-        (:func:`pyetc.fem.voxel.bridge_cells`; docs/validation.md, "Known biases").
+        (:func:`pyetc.fem.voxel.bridge_cells`; docs/validation.md, "Known biases"),
+        the default; False reproduces the uncut scheme.
 
     Returns
     -------

@@ -9,7 +9,8 @@ so pores are insulated without a small conductivity ratio, and only cells
 touching a solid face are unknowns.  Down to the cell size only: a cell is
 one node, so a cell whose faces see two spheres that do not touch joins them
 (a pore narrower than about a cell conducts; docs/validation.md, "Known
-biases of the voxel reference").  Sampling the face itself (rather
+biases of the voxel reference"); by default such cells are cut out
+(:func:`bridge_cells`, ``cut_bridges``).  Sampling the face itself (rather
 than harmonic averaging of two cell indicators) matters at a contact neck,
 where the cross-section grows like ``a^2 + 2 h s`` within a cell of the
 contact plane: the face conductances then follow the true cross-section
@@ -116,7 +117,8 @@ class VoxelResult:
     wall_time : float
         Seconds for voxelisation + assembly + solve.
     n_cut : int
-        Cells cut out as pore bridges (``cut_bridges``; 0 otherwise).
+        Cells cut out as pore bridges (``cut_bridges``; 0 without it or without
+        pores narrower than two cells, as in the chain and the lattices).
     """
 
     k_eff: float
@@ -354,7 +356,7 @@ def _cg_amg(A, b):
     return x, len(residuals) - 1
 
 
-def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=False):
+def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=True):
     """Fixed temperatures on the z faces (0 at lo, 1 at hi), insulated lateral faces.
 
     Parameters
@@ -368,7 +370,9 @@ def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=Fal
         Samples per face and tangential axis (see :func:`face_fraction_grids`).
     cut_bridges : bool
         Cut out the cells that would join two spheres across a pore
-        (:func:`bridge_cells`).
+        (:func:`bridge_cells`; the default since 2026-12-20, docs/validation.md,
+        "Known biases of the voxel reference"). False gives the uncut scheme of the
+        tables generated before that day.
 
     Returns
     -------
@@ -409,7 +413,7 @@ def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=Fal
                        mism, it, time.perf_counter() - t0, n_cut)
 
 
-def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=False):
+def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=True):
     """Periodic box, mean temperature drop of 1 K over the height along z.
 
     Returns
@@ -458,7 +462,7 @@ def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=Fals
 ORDER_BOUNDS = (1.0, 2.0)
 
 
-def voxel_study(geom, levels, *, conductivity=1.0, subsample=4, cut_bridges=False):
+def voxel_study(geom, levels, *, conductivity=1.0, subsample=4, cut_bridges=True):
     """Refinement study over ``levels`` (cells along z, increasing by a constant ratio).
 
     Returns
