@@ -61,7 +61,6 @@ def reference_markdown(width=100):
     os.environ["COLUMNS"] = str(width)      # argparse wraps to the terminal's width
     try:
         parser = build_parser()
-        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
         parts = ["# Command reference",
                  "",
                  "Generated from the parsers by `make docs` (`pyetc.cli.reference_markdown`);",
@@ -69,8 +68,17 @@ def reference_markdown(width=100):
                  "listed in the README, \"Using pyetc\".",
                  "",
                  "```text", parser.format_help().rstrip(), "```"]
-        for name, p in sub.choices.items():
-            parts += ["", f"## pyetc {name}", "", "```text", p.format_help().rstrip(), "```"]
+
+        def subcommands(p, prefix, level):
+            # nested sub-commands too (pyetc import liggghts, pyetc validate random)
+            for a in p._actions:
+                if isinstance(a, argparse._SubParsersAction):
+                    for name, child in a.choices.items():
+                        parts.extend(["", f"{'#' * level} {prefix} {name}", "", "```text",
+                                      child.format_help().rstrip(), "```"])
+                        subcommands(child, f"{prefix} {name}", level + 1)
+
+        subcommands(parser, "pyetc", 2)
         return "\n".join(parts) + "\n"
     finally:
         if old is None:
