@@ -4,7 +4,7 @@
 Usage::
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/validate_fem.py [--level fine|coarse]
-        [--json OUT.json] [--doc docs/validation.md] [--skip-random]
+        [--json OUT.json] [--doc docs/validation.md] [--skip-random] [--skip-pair]
 
 The tables replace everything between the ``<!-- BEGIN RESULTS -->`` and
 ``<!-- END RESULTS -->`` markers of the document (the prose around them is
@@ -27,11 +27,16 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from pyetc.fem.compare import CHI_VALUES, chi_from_bulk_fit, fit_bulk_resistance  # noqa: E402
-from pyetc.fem.study import chain_case, lattice_case, random_case  # noqa: E402
+from pyetc.fem.study import (chain_case, lattice_case, offgrid_chain_case, pair_case,  # noqa: E402
+                             random_case)
 
 CHAIN_RATIOS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5)
 LATTICE_RATIOS = {"sc": (0.2, 0.3, 0.4), "bcc": (0.2, 0.3, 0.4), "fcc": (0.2, 0.3, 0.4)}
 CALIBRATION_RATIOS = (0.2, 0.3, 0.5)
+#: Dissimilar pairs: glass bead (r 1, k 1.1) against rubber (k 0.25) of radius
+#: R_D = 4, 1, 0.25 (Lee et al.'s size ratios); a over the smaller radius.
+PAIR_SIZE_RATIOS = (4.0, 1.0, 0.25)
+PAIR_RATIOS = (0.01, 0.05, 0.1, 0.2)
 #: The DEM packing of the random case and its refinement levels (cells along
 #: z): its contacts (median a_g/r = 0.13) need cells of about r/40.
 DEM_PACKING = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "data",
@@ -46,8 +51,12 @@ def _pct(x):
     return f"{100 * x:+.1f}"
 
 
-def _err_table(records, key_cols, extra_models=()):
-    models = MODELS + list(extra_models)
+def _order(x):
+    return "none" if x is None else format(x, ".2f")
+
+
+def _err_table(records, key_cols, extra_models=(), models=None):
+    models = list(MODELS if models is None else models) + list(extra_models)
     head = key_cols[0] + ["reference", "est. disc. error"] + models + ["chi fit", "t_ref (s)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for rec in records:
@@ -71,7 +80,8 @@ def _study_table(records, label):
         order = "none (non-monotone)" if s["order"] is None else f"{s['order']:.2f}"
         if s.get("order_used") is not None and s["order"] is not None and s["order_used"] != s["order"]:
             order += f" (used {s['order_used']:g})"
-        lines.append(f"| {rec['case']} {rec.get('a_over_r', '')} | "
+        rd = f" R_D {rec['size_ratio']:g}" if "size_ratio" in rec else ""
+        lines.append(f"| {rec['case']}{rd} {rec.get('a_over_r', '')} | "
                      + ", ".join(f"{h:.3g}" for h in s["h"]) + " | "
                      + ", ".join(f"{v:.6g}" for v in s["values"]) + f" | {order} | "
                      f"{s['extrapolated']:.6g} | {100 * s['relative_error_estimate']:.2g} % | {n} |")
@@ -136,27 +146,54 @@ def render(out, command):
              f"(level `{out['level']}`, total {out['wall_time']:.0f} s).  Relative errors "
              "in % of the continuum reference (Richardson value); positive = the model "
              "over-predicts.", ""]
-    parts += ["### Chain of two overlapping spheres (axisymmetric P2 FEM, link conductance H)", "",
-              "Reference H/(2 k a) is the FEM link conductance over the `bob` value.", "",
-              _err_table(out["chain"], [["a/r", "H/(2ka)"],
-                                        lambda r: [f"{r['a_over_r']:g}", f"{r['reference_over_bob']:.5f}"]]),
-              "", "Refinement studies (h = mesh factor f):", "", _study_table(out["chain"], "case"), ""]
-    xs = [r["a_over_r"] for r in out["chain"]]
-    coeffs, err = fit_bulk_resistance(xs, [r["reference_over_bob"] for r in out["chain"]])
-    chis = chi_from_bulk_fit(xs, coeffs)
-    parts += ["Fit of the in-sphere resistance (chain): k r (1/H - 1/(2ka)) = "
-              f"{coeffs[0]:.5f} ln(r/a) {coeffs[1]:+.5f} {coeffs[2]:+.5f} (a/r) {coeffs[3]:+.5f} (a/r)^2 "
-              f"(1/(2 pi) = {1 / (2 * np.pi):.5f}); it reproduces H within {100 * err:.3f} % over "
-              f"a/r = {min(xs):g}..{max(xs):g}.  Equivalent Yun-Evans chi(a/r): "
-              + ", ".join(f"{x:g}: {c:.3f}" for x, c in zip(xs, chis)) + ".", ""]
+    if out.get("chain"):
+        parts += ["### Chain of two overlapping spheres (axisymmetric P2 FEM, link conductance H)", "",
+                  "Reference H/(2 k a) is the FEM link conductance over the `bob` value.", "",
+                  _err_table(out["chain"], [["a/r", "H/(2ka)"],
+                                            lambda r: [f"{r['a_over_r']:g}", f"{r['reference_over_bob']:.5f}"]]),
+                  "", "Refinement studies (h = mesh factor f):", "", _study_table(out["chain"], "case"), ""]
+        xs = [r["a_over_r"] for r in out["chain"]]
+        coeffs, err = fit_bulk_resistance(xs, [r["reference_over_bob"] for r in out["chain"]])
+        chis = chi_from_bulk_fit(xs, coeffs)
+        parts += ["Fit of the in-sphere resistance (chain): k r (1/H - 1/(2ka)) = "
+                  f"{coeffs[0]:.5f} ln(r/a) {coeffs[1]:+.5f} {coeffs[2]:+.5f} (a/r) {coeffs[3]:+.5f} (a/r)^2 "
+                  f"(1/(2 pi) = {1 / (2 * np.pi):.5f}); it reproduces H within {100 * err:.3f} % over "
+                  f"a/r = {min(xs):g}..{max(xs):g}.  Equivalent Yun-Evans chi(a/r): "
+                  + ", ".join(f"{x:g}: {c:.3f}" for x, c in zip(xs, chis)) + ".", ""]
+    if out.get("pair"):
+        pair_models = [m for m in MODELS if not m.startswith("parallel-column")]
+        parts += ["### Dissimilar pairs: glass bead and rubber (axisymmetric P2 FEM, link conductance H)", "",
+                  "Sphere A glass (r_A = 1, k 1.1 W/(m K)), B rubber (k 0.25 W/(m K)) of radius "
+                  "r_B = R_D r_A; a/r over the smaller radius; H/(2 k_h a) is the FEM link "
+                  "conductance over the `bob` value (k_h the harmonic mean).  `halves in series`: "
+                  "1/H = 1/(2 H_A) + 1/(2 H_B) from the identical-sphere chain at a/r_A and a/r_B.", "",
+                  _err_table(out["pair"], [["R_D", "a/r", "a/r_A", "a/r_B", "H/(2k_h a)"],
+                                           lambda r: [f"{r['size_ratio']:g}", f"{r['a_over_r']:g}",
+                                                      f"{r['a'] / r['radii'][0]:.4g}",
+                                                      f"{r['a'] / r['radii'][1]:.4g}",
+                                                      f"{r['reference_over_bob']:.5f}"]],
+                             extra_models=["halves in series"], models=pair_models),
+                  "", "Refinement studies (h = mesh factor f):", "",
+                  _study_table(out["pair"], "case"), ""]
     if out.get("calibration"):
         parts += ["### Voxel solver against the axisymmetric FEM (same chain, 3D reduced cell)", "",
-                  "| a/r | axisym H | voxel H (Richardson) | voxel finest | rel. diff. Richardson | rel. diff. finest | voxel order |",
-                  "|---|---|---|---|---|---|---|"]
+                  "Aligned: the contact plane on a cell face (cell from equator to contact plane, "
+                  "32-128 cells at `fine`); off-grid: the contact plane through the middle of a "
+                  "cell (cell from equator to equator, 65-257 cells, about the same cell size), as "
+                  "in packings, where contacts are oblique to the grid.", "",
+                  "| a/r | axisym H | voxel H (Richardson) | voxel finest | rel. diff. Richardson | rel. diff. finest | voxel order "
+                  "| off-grid rel. diff. Richardson | off-grid rel. diff. finest | off-grid order |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for c in out["calibration"]:
-            parts.append(f"| {c['a_over_r']:g} | {c['axisym']:.6g} | {c['voxel']:.6g} | {c['voxel_finest']:.6g} | "
-                         f"{_pct(c['voxel'] / c['axisym'] - 1)} % | {_pct(c['voxel_finest'] / c['axisym'] - 1)} % | "
-                         f"{'none' if c['order'] is None else format(c['order'], '.2f')} |")
+            row = (f"| {c['a_over_r']:g} | {c['axisym']:.6g} | {c['voxel']:.6g} | {c['voxel_finest']:.6g} | "
+                   f"{_pct(c['voxel'] / c['axisym'] - 1)} % | {_pct(c['voxel_finest'] / c['axisym'] - 1)} % | "
+                   f"{_order(c['order'])} |")
+            if "offgrid" in c:
+                row += (f" {_pct(c['offgrid'] / c['axisym'] - 1)} % | "
+                        f"{_pct(c['offgrid_finest'] / c['axisym'] - 1)} % | {_order(c['offgrid_order'])} |")
+            else:
+                row += " | | |"
+            parts.append(row)
         parts.append("")
     if out.get("lattice"):
         parts += ["### Cubic lattices (voxel FV on 1/8 cell, k_eff/k)", "",
@@ -187,6 +224,7 @@ def main(argv=None):
     ap.add_argument("--random-levels", type=int, nargs="+", default=None,
                     help="cells along z of the random-case levels (default: RANDOM_DEM_LEVELS)")
     ap.add_argument("--skip-lattice", action="store_true")
+    ap.add_argument("--skip-pair", action="store_true")
     ap.add_argument("--render-only", metavar="JSON",
                     help="re-render the tables from a JSON file of an earlier run")
     args = ap.parse_args(argv)
@@ -197,19 +235,29 @@ def main(argv=None):
             out = json.load(f)
         command = out.get("command", command)
         return _write_doc(out, command, args.doc)
-    out = {"command": command, "level": args.level, "chain": [], "lattice": [], "calibration": [], "random": None}
+    out = {"command": command, "level": args.level, "chain": [], "pair": [], "lattice": [],
+           "calibration": [], "random": None}
     for ar in (() if args.skip_chain else CHAIN_RATIOS):
         out["chain"].append(chain_case(ar, level=args.level))
         print(f"chain a/r={ar}: H/2ka={out['chain'][-1]['reference_over_bob']:.5f}", flush=True)
+    for rd in (() if args.skip_pair else PAIR_SIZE_RATIOS):
+        for ar in PAIR_RATIOS:
+            out["pair"].append(pair_case(ar, radii=(1.0, rd), level=args.level))
+            print(f"pair R_D={rd:g} a/r={ar}: H/2k_ha={out['pair'][-1]['reference_over_bob']:.5f}",
+                  flush=True)
     if not args.skip_lattice:
         for ar in CALIBRATION_RATIOS:
             v = lattice_case("chain", ar, level=args.level)
             ax = next((c for c in out["chain"] if c["a_over_r"] == ar), None) or chain_case(ar, level=args.level)
+            off = offgrid_chain_case(ar, level=args.level)
             out["calibration"].append({"a_over_r": ar, "axisym": ax["reference"],
                                        "voxel": v["reference_link_H"],
                                        "voxel_finest": v["reference_link_H"] * v["study"]["values"][-1] / v["study"]["extrapolated"],
-                                       "order": v["study"]["order"], "record": v})
-            print(f"calibration a/r={ar}: voxel/axisym={v['reference_link_H'] / ax['reference']:.5f}", flush=True)
+                                       "order": v["study"]["order"], "record": v,
+                                       "offgrid": off["H_extrapolated"], "offgrid_finest": off["H"][-1],
+                                       "offgrid_order": off["study"]["order"], "offgrid_record": off})
+            print(f"calibration a/r={ar}: voxel/axisym={v['reference_link_H'] / ax['reference']:.5f}, "
+                  f"off-grid {off['H_extrapolated'] / ax['reference']:.5f}", flush=True)
         for kind, ratios in LATTICE_RATIOS.items():
             for ar in ratios:
                 out["lattice"].append(lattice_case(kind, ar, level=args.level))

@@ -21,11 +21,12 @@ import pytest
 import importlib.util
 
 from pyetc import laws
+from pyetc.errors import ModelError
 from pyetc.analytic.parallel_column import contact_list_etc
 from pyetc.fem import compare  # noqa: E402
 from pyetc.network import build_network
 from pyetc.packing import Packing
-from pyetc.fem.axisym import chain_conductance, chain_study  # noqa: E402
+from pyetc.fem.axisym import chain_conductance, chain_study, pair_conductance  # noqa: E402
 from pyetc.fem.lattice import BASES, lattice_geometry  # noqa: E402
 from pyetc.fem.richardson import richardson  # noqa: E402
 from pyetc.fem.voxel import SphereGeometry, solve_dirichlet, solve_periodic  # noqa: E402
@@ -136,6 +137,114 @@ def test_sc_bob_network_is_k_a_over_r():
     assert compare.network_keff(p, net)[0] == pytest.approx(kk * a / r, rel=1e-10)
 
 
+def _assert_chain_edges_are(p, links):
+    """Every compared law's network on the 4-sphere periodic chain ``p`` has 4 edges of H links[law]."""
+    for lab, kw in compare.network_variants().items():
+        if lab not in links:
+            continue
+        net = build_network(p, **kw)
+        # four contacts (one wraps); yun-evans near-contacts carry nothing at k_f = 0
+        assert net.n_edges == 4
+        np.testing.assert_allclose(net.H, links[lab], rtol=1e-9, err_msg=lab)
+
+
+# ------------------------------------------------------------ dissimilar pairs
+@needs_fem
+def test_pair_of_equal_radii_is_two_chain_halves():
+    # identical spheres: the pair unit is two chain quarters, the same H
+    same = pair_conductance(0.2, (1.0, 1.0), (1.0, 1.0), factor=1.0)
+    assert same.H == pytest.approx(chain_conductance(0.2, factor=1.0).H, rel=1e-9)
+    # equal radii, different conductivities: the geometry is still symmetric about the
+    # disc, so the disc is an isotherm and the halves add in series exactly
+    mixed = pair_conductance(0.2, (1.0, 1.0), (1.1, 0.25), factor=1.0)
+    ha, hb = (chain_conductance(0.2, factor=1.0, conductivity=k).H for k in (1.1, 0.25))
+    assert mixed.H == pytest.approx(1.0 / (0.5 / ha + 0.5 / hb), rel=1e-9)
+    assert mixed.flux_mismatch < 1e-8
+
+
+@needs_fem
+def test_pair_is_reciprocal_and_scales():
+    ab = pair_conductance(0.05, (1.0, 4.0), (1.1, 0.25), factor=1.0)
+    ba = pair_conductance(0.05, (4.0, 1.0), (0.25, 1.1), factor=1.0)
+    assert ba.H == pytest.approx(ab.H, rel=1e-6)
+    # H = k r f(a/r, r_B/r_A, k_B/k_A); gmsh's mesh of the millimetre pair is not the
+    # exact image of the unit one, so this holds to the coarse mesh's error (0.7 %)
+    big = pair_conductance(0.05 * 2e-3, (2e-3, 8e-3), (3.3, 0.75), factor=1.0)
+    assert big.H == pytest.approx(ab.H * 2e-3 * 3.0, rel=2e-3)
+    assert ab.flux_mismatch < 1e-8
+
+
+@needs_fem
+def test_pair_approaches_the_half_space_limit():
+    # a small disc between a glass bead and a rubber sphere 4 times larger:
+    # H -> 4 a k_A k_B/(k_A + k_B) = 2 k_h a (two half-spaces), approached from below
+    # by the in-sphere resistance, which is smaller than the chain's at the same a/r_A
+    h = pair_conductance(0.01, (1.0, 4.0), (1.1, 0.25), factor=0.5).H_over_bob
+    assert 0.99 < h < 1.0
+    assert h > chain_conductance(0.01, factor=0.5).H_over_bob
+    with pytest.raises(ModelError):
+        pair_conductance(1.5, (1.0, 4.0), (1.1, 0.25))
+
+
+@needs_fem
+def test_pair_findings_glass_rubber():
+    # docs/validation.md, "Dissimilar pairs": the contact disc of a glass-rubber pair
+    # is an isotherm to better than 0.1 % (halves in series), bob(a_g) over-predicts
+    # by the in-sphere resistance, and Yun-Evans' in-particle cylinders of radius
+    # chi R_ij give the large sphere too much resistance: chi = 1 is lower for
+    # R_D 4 than for identical spheres at the same a/r
+    from pyetc.fem.study import pair_case
+
+    r4 = pair_case(0.2, radii=(1.0, 4.0), level="coarse")
+    r1 = pair_case(0.2, radii=(1.0, 1.0), level="coarse")
+    e4 = {row["model"]: row["rel_error"] for row in r4["rows"]}
+    e1 = {row["model"]: row["rel_error"] for row in r1["rows"]}
+    assert abs(e4["halves in series"]) < 1e-3 and abs(e1["halves in series"]) < 1e-8
+    assert 0.04 < e4["bob(a_g)"] < 0.07
+    assert e4["yun-evans chi=1"] < e1["yun-evans chi=1"] - 0.05
+    assert r4["chi_fit"] > r1["chi_fit"] + 0.5
+    assert r4["study"]["relative_error_estimate"] < 1e-4
+
+
+def test_pair_laws_are_pyetc_laws():
+    # the pair table uses the user-facing laws: compare.pair_laws reproduces
+    # build_network's edges on a periodic alternating chain of glass and rubber
+    ra, rb, ka, kb, ar = 1e-4, 4e-4, 1.1, 0.25, 0.2
+    a = ar * ra
+    d = math.sqrt(ra ** 2 - a ** 2) + math.sqrt(rb ** 2 - a ** 2)
+    p = Packing(positions=[[0, 0, m * d] for m in range(4)], radii=[ra, rb, ra, rb],
+                material=[0, 1, 0, 1],
+                materials=[("glass", {"conductivity": ka}), ("rubber", {"conductivity": kb})],
+                box_lo=[-3 * rb, -3 * rb, -0.5 * d], box_hi=[3 * rb, 3 * rb, 3.5 * d],
+                periodic=True)
+    links = compare.pair_laws(ra, rb, ka, kb, a, ra + rb - d)
+    _assert_chain_edges_are(p, links)
+    # and the chi fit inverts the dissimilar Yun-Evans law
+    H = 0.8 * links["bob(a_g)"]
+    chi = compare.fit_chi_pair(H, ra, rb, ka, kb, a)
+    assert laws.yun_evans(ra, rb, ka, kb, a, -1e-9, chi=chi, kf=0.0) == pytest.approx(H, rel=1e-12)
+
+
+@needs_fem
+def test_cli_validate_pair(tmp_path, capsys):
+    import json
+
+    from pyetc.cli import main
+
+    out = tmp_path / "pair.json"
+    assert main(["validate", "pair", "--ratios", "0.05", "--radii", "1", "4", "--level", "coarse",
+                 "-o", str(out)]) == 0
+    rec = json.loads(out.read_text())[0]
+    assert rec["case"] == "pair" and rec["size_ratio"] == 4.0
+    assert rec["conductivities"] == [1.1, 0.25]         # glass and rubber by default
+    assert rec["reference_over_bob"] == pytest.approx(0.97764, rel=1e-4)
+    assert "halves in series" in capsys.readouterr().out
+    bad = tmp_path / "bad.json"
+    assert main(["validate", "pair", "--conductivities", "1.1", "0", "-o", str(bad)]) == 2
+    assert main(["validate", "pair", "--ratios", "1.2", "-o", str(bad)]) == 2
+    assert not bad.exists()
+
+
 def test_link_laws_are_pyetc_laws():
     # the chain/lattice tables must use the user-facing laws, not copies:
     # compare.link_laws reproduces build_network's edge conductance on a
@@ -146,13 +255,7 @@ def test_link_laws_are_pyetc_laws():
                 materials=[("m", {"conductivity": kk})], box_lo=[-3 * r, -3 * r, -0.5 * d],
                 box_hi=[3 * r, 3 * r, 3.5 * d], periodic=True)
     links = compare.link_laws(r, kk, ar * r, 2 * r - d)
-    for lab, kw in compare.network_variants().items():
-        if lab not in links:
-            continue
-        net = build_network(p, **kw)
-        # four contacts (one wraps); yun-evans near-contacts carry nothing at k_f = 0
-        assert net.n_edges == 4
-        np.testing.assert_allclose(net.H, links[lab], rtol=1e-12, err_msg=lab)
+    _assert_chain_edges_are(p, links)
     assert links["bob(a_g)"] == pytest.approx(2 * kk * ar * r, rel=1e-12)
 
 
@@ -365,6 +468,21 @@ def test_bridge_cells_stop_conduction_across_a_pore():
     chain = lattice_geometry("chain", 0.3).geometry
     a, b = solve_dirichlet(chain, 21, cut_bridges=False), solve_dirichlet(chain, 21)
     assert b.n_cut == 0 and b.k_eff == pytest.approx(a.k_eff, rel=1e-9)
+
+
+def test_offgrid_chain_cell():
+    # the equator-to-equator chain cell with an even cell count puts a face on the
+    # contact plane and is the half cell mirrored: the same H to round-off
+    half = lattice_geometry("chain", 0.2)
+    full = lattice_geometry("chain", 0.2, chain_period=True)
+    h_half = solve_dirichlet(half.geometry, 16).k_eff / half.network_keff(1.0)
+    h_full = solve_dirichlet(full.geometry, 32).k_eff / full.network_keff(1.0)
+    assert h_full == pytest.approx(h_half, rel=1e-7)     # CG to a 1e-10 residual
+    # with an odd count the plane cuts through a cell, which conducts too much:
+    # above the aligned value at about the same cell size, and above the FEM's
+    # 0.366807 (docs/validation.md, "Known biases")
+    h_off = solve_dirichlet(full.geometry, 33).k_eff / full.network_keff(1.0)
+    assert h_off > 1.05 * h_half and h_off > 1.05 * 0.366807
 
 
 @pytest.mark.parametrize("kind", ["sc", "bcc", "fcc", "chain"])

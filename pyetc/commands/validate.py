@@ -3,6 +3,7 @@
 Examples::
 
     pyetc validate chain --ratios 0.01 0.05 0.1 0.2 0.5 --level fine -o chain.json
+    pyetc validate pair --ratios 0.02 0.05 0.2 --radii 1 4 --conductivities 1.1 0.25
     pyetc validate lattice fcc --ratios 0.2 0.3 --level coarse
     pyetc validate random --packing packing.h5 --level fine -o random.json
     pyetc validate random --packing tests/data/fem/rubber40.h5 --levels 40 80 160 -o dem.json
@@ -15,6 +16,7 @@ error is printed with it).  See docs/validation.md.
 from __future__ import annotations
 
 import argparse
+import math
 
 from ..atomic import write_json
 from ..errors import ConfigError
@@ -30,6 +32,18 @@ def add_arguments(parser):
     p = sub.add_parser("chain", help="periodic chain of two overlapping spheres (axisymmetric FEM)")
     p.add_argument("--ratios", type=float, nargs="+", default=[0.01, 0.05, 0.1, 0.2, 0.5],
                    metavar="A_OVER_R", help="contact radius over sphere radius (default: %(default)s)")
+    common.append(p)
+    p = sub.add_parser("pair", help="two different spheres sharing a contact disc "
+                                    "(axisymmetric FEM, alternating chain)")
+    p.add_argument("--ratios", type=float, nargs="+", default=[0.01, 0.05, 0.1, 0.2],
+                   metavar="A_OVER_R", help="contact radius over the smaller sphere radius "
+                                            "(default: %(default)s)")
+    p.add_argument("--radii", type=float, nargs=2, default=[1.0, 4.0], metavar=("R_A", "R_B"),
+                   help="sphere radii, m (default: %(default)s, the size ratio R_D 4)")
+    p.add_argument("--conductivities", type=float, nargs=2, default=[1.1, 0.25],
+                   metavar=("K_A", "K_B"),
+                   help="sphere conductivities, W/(m K) (default: %(default)s, glass bead "
+                        "and rubber of Lee et al. Table 3)")
     common.append(p)
     p = sub.add_parser("lattice", help="SC / BCC / FCC lattice (voxel FV on 1/8 of the cell)")
     p.add_argument("kind", choices=["sc", "bcc", "fcc", "chain"])
@@ -60,6 +74,9 @@ def _print(rec):
     s = rec["study"]
     order = "n/a" if s["order"] is None else f"{s['order']:.2f}"
     label = rec["case"] + (f" a/r={rec['a_over_r']:g}" if "a_over_r" in rec else "")
+    if rec["case"] == "pair":
+        label += (f" (r_B/r_A={rec['size_ratio']:g}, k_A={rec['conductivities'][0]:g}, "
+                  f"k_B={rec['conductivities'][1]:g}; a over the smaller radius)")
     print(f"{label}: reference {rec['quantity']} = {rec['reference']:.6g} "
           f"(est. discretisation error {100 * s['relative_error_estimate']:.2g} %, "
           f"observed order {order}, {rec['wall_time_reference']:.1f} s)")
@@ -86,6 +103,19 @@ def run(args):
     if args.case == "chain":
         for ar in args.ratios:
             records.append(study.chain_case(ar, level=args.level))
+            _print(records[-1])
+    elif args.case == "pair":
+        for name, values in (("--radii", args.radii), ("--conductivities", args.conductivities)):
+            if not all(math.isfinite(v) and v > 0 for v in values):
+                raise ConfigError(f"{name} must be two positive numbers", field=name,
+                                  value=values)
+        for ar in args.ratios:
+            if not 0.0 < ar < 1.0:
+                raise ConfigError("a/r must lie in (0, 1)", field="--ratios", value=ar)
+        for ar in args.ratios:
+            records.append(study.pair_case(ar, radii=tuple(args.radii),
+                                           conductivities=tuple(args.conductivities),
+                                           level=args.level))
             _print(records[-1])
     elif args.case == "lattice":
         for ar in args.ratios:

@@ -2,7 +2,8 @@
 
 :mod:`pyetc.fem.axisym`
     axisymmetric P2 finite elements (gmsh + scikit-fem) for a periodic chain of
-    overlapping spheres, very fine near the contact neck;
+    overlapping spheres and for a pair of different spheres (radii and
+    conductivities), very fine near the contact neck;
 :mod:`pyetc.fem.voxel`
     a finite-volume solve on a voxel grid of the solid indicator for 3D cells
     (simple-cubic, BCC, FCC) and small periodic random packings;
@@ -14,9 +15,10 @@
     :mod:`pyetc.etc`, :mod:`pyetc.analytic.parallel_column`), and the chi fits
     of the Yun-Evans law;
 :mod:`pyetc.fem.study`
-    the validation cases (chain, lattices, a periodic DEM or generated packing).
+    the validation cases (chain, dissimilar pair, off-grid voxel chain, lattices,
+    a periodic DEM or generated packing).
 
 Solid-only conduction: the voxel solver keeps only solid voxels as unknowns
-(pores narrower than about a cell still conduct; see the voxel module).  Details and measured accuracy are in
+(pores narrower than two cells are cut out by default; see the voxel module).  Details and measured accuracy are in
 ``docs/validation.md``.
 """

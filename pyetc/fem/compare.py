@@ -97,13 +97,22 @@ def link_laws(r, k, a_lens, overlap, chis=CHI_VALUES):
     dict
         law label -> H.
     """
-    aH = laws.hertz_radius(r, r, overlap)
-    out = {"bob(a_g)": float(laws.bob(a_lens, k, k)),
-           "bob(a_H)": float(laws.bob(aH, k, k)),
-           "liggghts": float(laws.liggghts(a_lens, k, k))}
+    return pair_laws(r, r, k, k, a_lens, overlap, chis)
+
+
+def pair_laws(ri, rj, ki, kj, a_lens, overlap, chis=CHI_VALUES):
+    """Link conductance of every compared law for spheres i and j (radii, conductivities), W/K.
+
+    ``a_lens`` is the lens radius a_g and ``overlap`` delta = r_i + r_j - d (> 0);
+    :func:`link_laws` is the case of identical spheres.
+    """
+    aH = laws.hertz_radius(ri, rj, overlap)
+    out = {"bob(a_g)": float(laws.bob(a_lens, ki, kj)),
+           "bob(a_H)": float(laws.bob(aH, ki, kj)),
+           "liggghts": float(laws.liggghts(a_lens, ki, kj))}
     for chi in chis:
         out[f"yun-evans chi={chi:g}"] = float(
-            laws.yun_evans(r, r, k, k, a_lens, -overlap, chi=chi, kf=0.0))
+            laws.yun_evans(ri, rj, ki, kj, a_lens, -overlap, chi=chi, kf=0.0))
     return out
 
 
@@ -119,10 +128,26 @@ def fit_chi(H_ref, r, k, a):
         None when H_ref >= 2 k a: no in-particle resistance can raise the
         series conductance above the core, so no chi exists.
     """
-    extra = 1.0 / H_ref - 1.0 / (2.0 * k * a)
+    return fit_chi_pair(H_ref, r, r, k, k, a)
+
+
+def fit_chi_pair(H_ref, ri, rj, ki, kj, a):
+    """chi that makes the solid-only Yun-Evans law reproduce H_ref for spheres i and j.
+
+    1/H_ref = 1/(2 k_h a) + (r_i/k_i + r_j/k_j) / (pi chi^2 R_ij^2), R_ij = 2 R*
+    (docs/network.md, N8 with k_f = 0).
+
+    Returns
+    -------
+    float or None
+        None when H_ref >= 2 k_h a (no chi exists).
+    """
+    kh = float(laws.harmonic_mean(ki, kj))
+    extra = 1.0 / H_ref - 1.0 / (2.0 * kh * a)
     if extra <= 0:
         return None
-    return math.sqrt(2.0 / (math.pi * k * r * extra))
+    rij = 2.0 * float(laws.reduced_radius(ri, rj))
+    return math.sqrt((ri / ki + rj / kj) / (math.pi * rij * rij * extra))
 
 
 def fit_bulk_resistance(a_over_r, H_over_bob):

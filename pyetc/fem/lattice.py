@@ -110,7 +110,7 @@ class LatticeCase:
         return Q * L[2] / (L[0] * L[1])
 
 
-def lattice_geometry(kind, a_over_r, *, radius=1.0, chain_width=1.2):
+def lattice_geometry(kind, a_over_r, *, radius=1.0, chain_width=1.2, chain_period=False):
     """Reduced cell of a cubic lattice (or chain) with contact radius a.
 
     Parameters
@@ -122,6 +122,12 @@ def lattice_geometry(kind, a_over_r, *, radius=1.0, chain_width=1.2):
         r in m.
     chain_width : float
         For 'chain': lateral half-width W of the cell in units of r (> 1).
+    chain_period : bool
+        For 'chain': a cell from equator to equator (height d, contact plane at
+        mid-height) instead of equator to contact plane (d/2).  With an odd
+        number of cells along z the contact plane then cuts through the middle
+        of a cell instead of lying on a face: the off-grid neck of
+        docs/validation.md, "Known biases of the voxel reference".
 
     Returns
     -------
@@ -144,7 +150,8 @@ def lattice_geometry(kind, a_over_r, *, radius=1.0, chain_width=1.2):
         if chain_width <= 1.0:
             raise ModelError("chain_width must exceed 1 (no lateral contacts)")
         W = chain_width * r
-        geom = SphereGeometry([[0, 0, 0], [0, 0, d]], r, [0, 0, 0], [W, W, d / 2])
+        geom = SphereGeometry([[0, 0, 0], [0, 0, d]], r, [0, 0, 0],
+                              [W, W, d if chain_period else d / 2])
         return LatticeCase(kind, float(a_over_r), r, d, d, geom, W)
     s = {"sc": d, "bcc": 2.0 * d / math.sqrt(3.0), "fcc": math.sqrt(2.0) * d}[kind]
     half = s / 2.0

@@ -17,7 +17,7 @@ import numpy as np
 from .. import laws
 from ..errors import ModelError
 from . import compare
-from .axisym import chain_study
+from .axisym import chain_study, pair_study
 from .lattice import lattice_geometry
 from .voxel import SphereGeometry, voxel_study
 
@@ -74,6 +74,46 @@ def chain_case(a_over_r, *, level="fine", radius=1.0, conductivity=1.0, chis=com
     }
 
 
+#: Glass bead and rubber of Lee et al. (2015), Table 3: conductivities in W/(m K).
+GLASS_RUBBER = (1.1, 0.25)
+
+
+def pair_case(a_over_r, *, radii=(1.0, 4.0), conductivities=GLASS_RUBBER, level="fine",
+              chis=compare.CHI_VALUES):
+    """Two different spheres with one contact disc: axisymmetric FEM link conductance vs the laws.
+
+    The geometry is the unit of an alternating chain A B A B (docs/validation.md,
+    "Dissimilar pairs"); ``a_over_r`` is the disc radius over the smaller radius.
+    Besides the laws, the record holds ``halves in series``: the two spheres'
+    half-sphere resistances from the identical-sphere chain at a/r_A and a/r_B,
+    1/H = 1/(2 H_A) + 1/(2 H_B), which is exact if the disc is an isotherm (true
+    for identical spheres by symmetry, and for two half-spaces of any
+    conductivities); its error measures how far the disc is from one.
+    """
+    ra, rb = (float(x) for x in radii)
+    ka, kb = (float(x) for x in conductivities)
+    a = float(a_over_r) * min(ra, rb)
+    factors = _levels(CHAIN_LEVELS, level)
+    study, t_fem = _timed(pair_study, a, (ra, rb), (ka, kb), factors=factors)
+    H_ref = study.extrapolated
+    d = math.sqrt(ra * ra - a * a) + math.sqrt(rb * rb - a * a)
+    delta = ra + rb - d
+    preds, t_law = _timed(compare.pair_laws, ra, rb, ka, kb, a, delta, chis)
+    halves = [chain_study(a / r, factors=factors, radius=r, conductivity=k).extrapolated
+              for r, k in ((ra, ka), (rb, kb))]
+    preds["halves in series"] = 1.0 / (0.5 / halves[0] + 0.5 / halves[1])
+    kh = float(laws.harmonic_mean(ka, kb))
+    return {
+        "case": "pair", "a_over_r": float(a_over_r), "a": a, "radii": [ra, rb],
+        "conductivities": [ka, kb], "size_ratio": rb / ra, "overlap": delta,
+        "reference": H_ref, "quantity": "H (W/K)", "reference_over_bob": H_ref / (2 * kh * a),
+        "chain_H": halves,
+        "study": study.as_dict(), "wall_time_reference": t_fem, "wall_time_laws": t_law,
+        "rows": compare.compare_rows(H_ref, preds),
+        "chi_fit": compare.fit_chi_pair(H_ref, ra, rb, ka, kb, a),
+    }
+
+
 def lattice_case(kind, a_over_r, *, level="fine", radius=1.0, conductivity=1.0,
                  chis=compare.CHI_VALUES):
     """Cubic lattice (reduced cell, voxel FV) ETC vs the network with each law."""
@@ -106,6 +146,24 @@ def lattice_case(kind, a_over_r, *, level="fine", radius=1.0, conductivity=1.0,
         "rows": compare.compare_rows(k_ref, preds),
         "chi_fit": compare.fit_chi(H_eq, r, k, a),
     }
+
+
+def offgrid_chain_case(a_over_r, *, level="fine", radius=1.0):
+    """The voxel chain with its contact plane through the middle of a cell.
+
+    The equator-to-equator cell (:func:`lattice_geometry` with ``chain_period``)
+    at 2 n + 1 cells along z for each aligned level n of :data:`LATTICE_LEVELS`:
+    about the same cell size as the aligned calibration, but no face on the
+    contact plane.  Returns the link conductance H (W/K for k = 1) per level and
+    the Richardson study over them (order clamped as for the lattices).
+    """
+    case = lattice_geometry("chain", a_over_r, radius=radius, chain_period=True)
+    levels = [2 * n + 1 for n in _levels(LATTICE_LEVELS, level)]
+    study, t_ref = _timed(voxel_study, case.geometry, levels, conductivity=1.0)
+    unit = case.network_keff(1.0)
+    return {"case": "chain off-grid", "a_over_r": a_over_r, "levels": levels,
+            "H": [v / unit for v in study.values], "H_extrapolated": study.extrapolated / unit,
+            "study": study.as_dict(), "wall_time_reference": t_ref}
 
 
 #: Smallest observed order for which the unclamped extrapolation is reported:
