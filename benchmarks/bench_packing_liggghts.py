@@ -145,6 +145,9 @@ CONFIGS = {
     "tf0.7p0.5": ({}, {"timestep_factor": 0.7}, {}, {"poisson": 0.5}),
     "ub3e-3": ({}, {}, {"unbalanced": 3e-3}),
     "ub1e-2": ({}, {}, {"unbalanced": 1e-2}),
+    # denser random cloud before the servo compression (default 0.15)
+    "phi0.25": ({}, {}, {"initial_solid_fraction": 0.25}),
+    "phi0.3": ({}, {}, {"initial_solid_fraction": 0.3}),
 }
 SECTION = "## Packing: LIGGGHTS"
 
