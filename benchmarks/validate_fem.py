@@ -28,7 +28,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 from pyetc.fem.compare import CHI_VALUES, chi_from_bulk_fit, fit_bulk_resistance  # noqa: E402
 from pyetc.fem.study import (chain_case, lattice_case, offgrid_chain_case, pair_case,  # noqa: E402
-                             random_case)
+                             random_case, two_material_copy)
 
 CHAIN_RATIOS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5)
 LATTICE_RATIOS = {"sc": (0.2, 0.3, 0.4), "bcc": (0.2, 0.3, 0.4), "fcc": (0.2, 0.3, 0.4)}
@@ -95,13 +95,20 @@ def _random_section(rec):
     s = rec["study"]
     title = ("DEM packing" if at.get("engine") in ("liggghts", "yade")
              else "Generated soft-sphere packing")
+    mats = rec.get("materials", {})
+    if len(mats) > 1:
+        title += ", two conductivities"
+        kdesc = "k = " + ", ".join(f"{v['conductivity']:g} W/(m K) ({name}, {v['count']} spheres)"
+                                   for name, v in mats.items())
+    else:
+        kdesc = f"k = {rec['conductivity']:g} W/(m K)"
     src = at.get("engine", "")
     if at.get("engine_version"):
         src += f" {at['engine_version']}"
     if at.get("scene_digest"):
         src += f", scene `{at.get('scene_name', '')}` digest {str(at['scene_digest'])[:12]}"
     lines = [f"### {title} (periodic, voxel FV reference, k_zz)", "",
-             f"{rec['n_particles']} spheres, k = {rec['conductivity']:g} W/(m K), nominal solid "
+             f"{rec['n_particles']} spheres, {kdesc}, nominal solid "
              f"fraction {rec['nominal_solid_fraction']:.3f}, Z = {rec['coordination']:.2f}, "
              f"{rec['n_contacts']} contacts, a_g/r_min quartiles "
              + ", ".join(f"{x:.3f}" for x in q)
@@ -207,6 +214,8 @@ def render(out, command):
                   _study_table(out["lattice"], "case"), ""]
     if out.get("random"):
         parts += _random_section(out["random"])
+    if out.get("random_mixed"):
+        parts += _random_section(out["random_mixed"])
     parts.append(END)
     return "\n".join(parts)
 
@@ -268,6 +277,11 @@ def main(argv=None):
         packing = read_packing(args.packing or DEM_PACKING)
         out["random"] = random_case(packing, levels=args.random_levels or RANDOM_DEM_LEVELS)
         print(f"random: k={out['random']['reference']:.5f}", flush=True)
+        # the same geometry with every other sphere of glass's conductivity: the
+        # network's mixed contacts against a continuum with two conductivities
+        out["random_mixed"] = random_case(two_material_copy(packing),
+                                          levels=args.random_levels or RANDOM_DEM_LEVELS)
+        print(f"random, two conductivities: k={out['random_mixed']['reference']:.5f}", flush=True)
     out["wall_time"] = time.perf_counter() - t0
     if args.json:
         with open(args.json, "w") as f:

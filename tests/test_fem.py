@@ -29,7 +29,7 @@ from pyetc.packing import Packing
 from pyetc.fem.axisym import chain_conductance, chain_study, pair_conductance  # noqa: E402
 from pyetc.fem.lattice import BASES, lattice_geometry  # noqa: E402
 from pyetc.fem.richardson import richardson  # noqa: E402
-from pyetc.fem.voxel import SphereGeometry, solve_dirichlet, solve_periodic  # noqa: E402
+from pyetc.fem.voxel import SphereGeometry, solve_dirichlet, solve_periodic, voxel_study  # noqa: E402
 
 #: the axisymmetric FEM needs the optional 'fem' extra (scikit-fem, gmsh, meshio);
 #: the voxel and network tests do not
@@ -423,6 +423,37 @@ def test_dem_laws_against_recorded_reference(dem_packing):
     assert values["liggghts"] > k * DEM_REFERENCE * (1 + tol)
 
 
+#: the DEM packing with every other sphere given glass's 1.1 W/(m K)
+#: (study.two_material_copy): voxel k_zz (W/(m K)) at 20 and 40 cells, and the
+#: Richardson value of 60, 120, 240 cells (order 0.49, clamped to 1) with its
+#: estimated error (benchmarks/validate_fem.py, 2026-12-20; docs/validation.md 5.3)
+DEM_MIXED_VOXEL = {20: 0.1639908, 40: 0.1388169}
+DEM_MIXED_REFERENCE = 0.0741611
+DEM_MIXED_REFERENCE_ERROR = 0.0142193
+
+
+def test_dem_two_conductivities(dem_packing):
+    from pyetc.fem.study import two_material_copy
+
+    p = two_material_copy(dem_packing)
+    assert p.material_names == ["rubber", "glass"] and np.sum(p.material == 1) == 20
+    k = np.array([props["conductivity"] for _, props in p.materials])[p.material]
+    geom = SphereGeometry(p.positions, p.radii, p.box_lo, p.box_hi, periodic=True,
+                          conductivities=k)
+    for n, v in DEM_MIXED_VOXEL.items():
+        res = solve_periodic(geom, n)
+        assert res.k_eff == pytest.approx(v, rel=1e-6) and res.flux_mismatch < 1e-8
+    # the network's mixed contacts add no error of their own: each law is off the
+    # continuum by what it is off for one material (test_dem_laws_against_recorded_reference)
+    values, _, _ = compare.packing_predictions(p, chis=(1.0,))
+    expect = {"bob(a_g)": -0.022, "bob(a_H)": -0.307, "liggghts": +0.733, "yun-evans chi=1": -0.166}
+    for lab, err in expect.items():
+        assert values[lab] / DEM_MIXED_REFERENCE - 1 == pytest.approx(err, abs=1e-3), lab
+    # and glass in half the spheres raises k_zz beyond both references' uncertainty
+    k_one = dem_packing.materials[0][1]["conductivity"] * DEM_REFERENCE
+    assert DEM_MIXED_REFERENCE - DEM_MIXED_REFERENCE_ERROR > k_one + 0.25 * DEM_REFERENCE_ERROR
+
+
 def test_cli_validate_random_dem(tmp_path, capsys):
     import json
 
@@ -483,6 +514,34 @@ def test_offgrid_chain_cell():
     # 0.366807 (docs/validation.md, "Known biases")
     h_off = solve_dirichlet(full.geometry, 33).k_eff / full.network_keff(1.0)
     assert h_off > 1.05 * h_half and h_off > 1.05 * 0.366807
+
+
+def test_voxel_two_conductivities():
+    from pyetc.fem.voxel import cell_conductivity
+
+    cell = lattice_geometry("chain", 0.2, chain_period=True)
+    g = cell.geometry
+
+    def with_k(k):
+        return SphereGeometry(g.centres, g.radii, g.lo, g.hi, conductivities=k)
+
+    # one relative conductivity of 1 is the one-material solver; a common factor scales
+    base = solve_dirichlet(g, 16)
+    assert with_k([1.0, 1.0]).conductivities is None
+    assert solve_dirichlet(with_k([2.0, 2.0]), 16).k_eff == pytest.approx(2 * base.k_eff, rel=1e-7)
+    # cells take the k of the sphere owning their centre: the lens splits at the
+    # contact plane (mid-height here), pore cells far from both get 0
+    kc = cell_conductivity(with_k([1.1, 0.25]), 16)
+    assert np.all(kc[:, :, :8][kc[:, :, :8] > 0] == 1.1) and np.all(kc[:, :, 8:][kc[:, :, 8:] > 0] == 0.25)
+    # glass against rubber, equal radii: the alternating chain of the axisymmetric
+    # pair (H = 0.149440 for a/r 0.2, docs/validation.md 5.1b); the interface lies on
+    # a face (even counts), where the harmonic mean of the two cells is exact
+    unit = cell.network_keff(1.0)
+    st = voxel_study(with_k([1.1, 0.25]), (16, 32, 64))
+    assert st.extrapolated / unit == pytest.approx(0.149440, rel=0.03)
+    assert st.values[-1] / unit < 0.149440          # converging from below, as aligned
+    with pytest.raises(ModelError):
+        with_k([1.1, 0.0])
 
 
 @pytest.mark.parametrize("kind", ["sc", "bcc", "fcc", "chain"])

@@ -205,6 +205,21 @@ def free_order_fields(packing, h, values, preds, *, fit_chi=True):
     return out
 
 
+def two_material_copy(packing, name="glass", conductivity=1.1, every=2):
+    """The same geometry with every ``every``-th particle (by index) of another material.
+
+    Conduction only: radii, positions and contacts stay those of the DEM run, so a
+    one-material DEM packing becomes a mixed-conductivity reference geometry
+    (docs/validation.md, 5.3).  The new material has ``conductivity`` W/(m K).
+    """
+    from dataclasses import replace
+
+    material = np.asarray(packing.material).copy()
+    material[::int(every)] = len(packing.materials)
+    materials = list(packing.materials) + [(name, {"conductivity": float(conductivity)})]
+    return replace(packing, material=material, materials=materials)
+
+
 def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VALUES, n=30,
                 phi_nominal=0.72, polydispersity=0.2, seed=1, fit_chi=True, cut_bridges=True):
     """Small periodic random packing: voxel FV k_zz vs the periodic network with each law.
@@ -243,13 +258,13 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
                                   polydispersity=polydispersity, seed=seed)
     if not np.all(packing.periodic):
         raise ModelError("the random-packing reference needs a packing periodic on all axes")
-    used = np.unique(packing.material)
-    if used.size != 1:
-        raise ModelError("the solid-phase reference handles one material; the packing uses "
-                         f"{[packing.material_names[m] for m in used]}")
-    k = float(packing.materials[int(used[0])][1].get("conductivity", 1.0))
+    k_mat = np.array([float(props.get("conductivity", 1.0)) for _, props in packing.materials])
+    k_sphere = k_mat[packing.material]
+    # one material: k scales the solve; several: each sphere carries its own k
+    # (cells owned by the sphere nearest in power distance, harmonic mean across faces)
+    k = float(k_sphere[0]) if np.all(k_sphere == k_sphere[0]) else 1.0
     geom = SphereGeometry(packing.positions, packing.radii, packing.box_lo, packing.box_hi,
-                          periodic=True)
+                          periodic=True, conductivities=None if k != 1.0 else k_sphere)
     lv = tuple(int(x) for x in levels) if levels is not None else _levels(RANDOM_LEVELS, level)
     study, t_ref = _timed(voxel_study, geom, lv, conductivity=k, cut_bridges=cut_bridges)
     k_ref = study.extrapolated
@@ -267,6 +282,9 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
     return {
         "chi_fit": chi, **extra,
         "case": "random", "n_particles": N, "box": packing.box_lengths.tolist(),
+        "materials": {name: {"conductivity": float(kk), "count": int(np.sum(packing.material == m))}
+                      for m, ((name, _), kk) in enumerate(zip(packing.materials, k_mat))
+                      if np.any(packing.material == m)},
         "cut_bridges": bool(cut_bridges), "cells_cut": [r.n_cut for r in study.results],
         "nominal_solid_fraction": phi, "coordination": 2.0 * len(c) / N, "n_contacts": len(c),
         "n_edges": edges,

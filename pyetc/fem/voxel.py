@@ -73,6 +73,12 @@ class SphereGeometry:
         Box corners.
     periodic : bool
         Whether the box is periodic on all three axes.
+    conductivities : (N,) array, optional
+        Conductivity of each sphere relative to the solver's ``conductivity``
+        (W/(m K) with the default 1); None: one material.  Each cell takes the
+        value of the sphere that owns its centre (smallest power distance
+        |x - c|^2 - r^2, which splits a lens at its contact plane), and a face
+        the harmonic mean of its two cells (:func:`cell_conductivity`).
     """
 
     centres: np.ndarray
@@ -80,12 +86,18 @@ class SphereGeometry:
     lo: np.ndarray
     hi: np.ndarray
     periodic: bool = False
+    conductivities: np.ndarray = None
 
     def __post_init__(self):
         self.centres = np.asarray(self.centres, float).reshape(-1, 3)
         self.radii = np.broadcast_to(np.asarray(self.radii, float), (len(self.centres),)).copy()
         self.lo = np.asarray(self.lo, float).reshape(3)
         self.hi = np.asarray(self.hi, float).reshape(3)
+        if self.conductivities is not None:
+            k = np.broadcast_to(np.asarray(self.conductivities, float), (len(self.centres),))
+            if not np.all(np.isfinite(k) & (k > 0)):
+                raise ModelError("sphere conductivities must be positive and finite")
+            self.conductivities = None if np.all(k == k[0]) and k[0] == 1.0 else k.copy()
 
     @property
     def lengths(self):
@@ -147,6 +159,31 @@ def _grid_shape(geom, n_z):
     return n, L / n
 
 
+def _sphere_windows(geom, coords, pad=0.0):
+    """For each sphere (and periodic image) reaching the grid: (index, slices, squared axes).
+
+    ``coords`` are the sample coordinates per axis (from the box corner); the window
+    is the sphere's bounding box widened by ``pad``; ``ax[e]`` holds the squared
+    distances of the window's samples to the centre along axis e.
+    """
+    L = geom.lengths
+    shifts = [np.zeros(3)]
+    if geom.periodic:
+        shifts = [np.array([i, j, k], float) * L for i in (-1, 0, 1)
+                  for j in (-1, 0, 1) for k in (-1, 0, 1)]
+    for i, (c0, r) in enumerate(zip(geom.centres, geom.radii)):
+        for shift in shifts:
+            c = c0 + shift - geom.lo
+            sl, ax = [], []
+            for e in range(3):
+                lo_i = int(np.searchsorted(coords[e], c[e] - r - pad))
+                hi_i = int(np.searchsorted(coords[e], c[e] + r + pad, side="right"))
+                sl.append(slice(lo_i, hi_i))
+                ax.append((coords[e][lo_i:hi_i] - c[e]) ** 2)
+            if all(x.size for x in ax):
+                yield i, tuple(sl), ax
+
+
 def face_fraction_grids(geom, n_z, subsample=4):
     """Solid area fraction of every cell face, one array per axis.
 
@@ -166,11 +203,6 @@ def face_fraction_grids(geom, n_z, subsample=4):
     m = int(subsample)
     if m < 1:
         raise ModelError(f"subsample must be >= 1, got {subsample!r}")
-    L = geom.lengths
-    shifts = [np.zeros(3)]
-    if geom.periodic:
-        shifts = [np.array([i, j, k], float) * L for i in (-1, 0, 1)
-                  for j in (-1, 0, 1) for k in (-1, 0, 1)]
     out = []
     for d in range(3):
         # sample coordinates: sub-cell centres on the tangential axes, the
@@ -179,20 +211,10 @@ def face_fraction_grids(geom, n_z, subsample=4):
         coords[d] = np.arange(n[d] + 1) * dx[d]
         shape = [c.size for c in coords]
         hits = np.zeros(shape, dtype=bool)
-        for c0, r in zip(geom.centres, geom.radii):
-            for s in shifts:
-                c = c0 + s - geom.lo
-                sl, ax = [], []
-                for e in range(3):
-                    lo_i = int(np.searchsorted(coords[e], c[e] - r))
-                    hi_i = int(np.searchsorted(coords[e], c[e] + r, side="right"))
-                    sl.append(slice(lo_i, hi_i))
-                    ax.append((coords[e][lo_i:hi_i] - c[e]) ** 2)
-                if any(x.size == 0 for x in ax):
-                    continue
-                inside = (ax[0][:, None, None] + ax[1][None, :, None]
-                          + ax[2][None, None, :]) < r * r
-                hits[tuple(sl)] |= inside
+        for i, sl, ax in _sphere_windows(geom, coords):
+            r = geom.radii[i]
+            hits[sl] |= (ax[0][:, None, None] + ax[1][None, :, None]
+                         + ax[2][None, None, :]) < r * r
         # average the m x m samples of each face
         blocks = []
         for e in range(3):
@@ -204,6 +226,45 @@ def face_fraction_grids(geom, n_z, subsample=4):
         axes = tuple(i for i, e in enumerate(_block_axes(d)) if e == "sub")
         out.append((h.sum(axis=axes, dtype=np.int32) / float(m * m)).astype(np.float32))
     return out, dx
+
+
+def cell_conductivity(geom, n_z):
+    """Relative conductivity of every cell (grid shape), or None for one material.
+
+    The owner of a cell is the sphere with the smallest power distance
+    |x - c|^2 - r^2 at the cell centre: inside one sphere that sphere, inside a
+    lens the sphere on the cell's side of the contact (radical) plane.  Cells
+    farther than a cell diagonal from every sphere get 0; no solid reaches their
+    faces.
+    """
+    if geom.conductivities is None:
+        return None
+    n, dx = _grid_shape(geom, n_z)
+    coords = [(np.arange(n[e]) + 0.5) * dx[e] for e in range(3)]
+    best = np.full(tuple(n), np.inf, dtype=np.float64)
+    kc = np.zeros(tuple(n), dtype=np.float64)
+    for i, sl, ax in _sphere_windows(geom, coords, pad=float(np.linalg.norm(dx))):
+        power = (ax[0][:, None, None] + ax[1][None, :, None] + ax[2][None, None, :]
+                 - geom.radii[i] ** 2)
+        b, kk = best[sl], kc[sl]
+        own = power < b
+        b[own] = power[own]
+        kk[own] = geom.conductivities[i]
+    return kc
+
+
+def _weight_faces(faces, kc):
+    """Scale each face conductance by the harmonic mean of its two cells' conductivities."""
+    if kc is None:
+        return faces
+    k = kc.ravel()
+    out = []
+    for a, b, c, wrap in faces:
+        ka, kb = k[a], k[b]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            hm = np.where(ka + kb > 0, 2.0 * ka * kb / (ka + kb), 0.0)
+        out.append((a, b, c * hm, wrap))
+    return out
 
 
 def bridge_cells(geom, n_z):
@@ -365,7 +426,8 @@ def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=Tru
     n_z : int
         Cells along z.
     conductivity : float
-        Solid conductivity k, W/(m K).
+        Solid conductivity k, W/(m K) (times each sphere's relative
+        ``geom.conductivities`` when given).
     subsample : int
         Samples per face and tangential axis (see :func:`face_fraction_grids`).
     cut_bridges : bool
@@ -381,6 +443,8 @@ def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=Tru
     t0 = time.perf_counter()
     frac, dx, n_cut = _face_fractions(geom, n_z, subsample, cut_bridges)
     faces, n, idx = _face_lists(frac, dx, conductivity, periodic=False)
+    kc = cell_conductivity(geom, n_z)
+    faces = _weight_faces(faces, kc)
     ncell = idx.size
     A = _laplacian(faces, ncell)
     area_z = dx[0] * dx[1]
@@ -389,6 +453,8 @@ def solve_dirichlet(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=Tru
     # half a cell between the boundary face and the first cell centre
     cb = 2.0 * conductivity * frac[2][:, :, 0].ravel().astype(float) * area_z / dx[2]
     ct = 2.0 * conductivity * frac[2][:, :, -1].ravel().astype(float) * area_z / dx[2]
+    if kc is not None:
+        cb, ct = cb * kc[:, :, 0].ravel(), ct * kc[:, :, -1].ravel()
     A = A + sp.diags(np.bincount(bot, cb, ncell) + np.bincount(top, ct, ncell))
     rhs = np.bincount(top, ct, ncell)
     ncomp, lab = connected_components(A, directed=False)
@@ -424,6 +490,7 @@ def solve_periodic(geom, n_z, *, conductivity=1.0, subsample=4, cut_bridges=True
     t0 = time.perf_counter()
     frac, dx, n_cut = _face_fractions(geom, n_z, subsample, cut_bridges)
     faces, n, idx = _face_lists(frac, dx, conductivity, periodic=True)
+    faces = _weight_faces(faces, cell_conductivity(geom, n_z))
     ncell = idx.size
     A = _laplacian(faces, ncell)
     a, b, c, wrapf = faces[2]
