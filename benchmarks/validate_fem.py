@@ -228,7 +228,7 @@ def main(argv=None):
     ap.add_argument("--skip-random", action="store_true")
     ap.add_argument("--skip-chain", action="store_true")
     ap.add_argument("--packing", default=None,
-                    help="periodic one-material packing for the random case (default: the DEM "
+                    help="periodic packing for the random case (default: the DEM "
                          "packing tests/data/fem/rubber40.h5)")
     ap.add_argument("--random-levels", type=int, nargs="+", default=None,
                     help="cells along z of the random-case levels (default: RANDOM_DEM_LEVELS)")

@@ -51,7 +51,7 @@ def add_arguments(parser):
                    help="nearest-neighbour lens radius over sphere radius (default: %(default)s)")
     common.append(p)
     p = sub.add_parser("random", help="periodic random packing (voxel FV)")
-    p.add_argument("--packing", help="periodic pyetc packing HDF5 file (single material); "
+    p.add_argument("--packing", help="periodic pyetc packing HDF5 file (each material's conductivity is used); "
                                      "default: a generated 30-sphere soft-sphere packing")
     p.add_argument("--seed", type=int, default=1, help="seed of the generated packing")
     p.add_argument("--levels", type=int, nargs="+", metavar="N",

@@ -227,8 +227,9 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
     Parameters
     ----------
     packing : pyetc.packing.Packing, optional
-        Periodic packing of one material (its ``conductivity`` is used,
-        default 1 W/(m K)), e.g. the DEM packing ``tests/data/fem/rubber40.h5``.
+        Periodic packing; each material's ``conductivity`` is used (default
+        1 W/(m K)), e.g. the DEM packing ``tests/data/fem/rubber40.h5`` or its
+        :func:`two_material_copy`.
         Without one, the soft-sphere packing of :mod:`pyetc.fem.random_packing`
         is generated from ``n``, ``phi_nominal``, ``polydispersity``, ``seed``.
     level : {'coarse', 'fine'}
