@@ -21,6 +21,9 @@ unload
     should take contacts off the Coulomb limit (docs/benchmarks.md, "What slides").
     ``--cycles K`` repeats it K times (each one fires at the next chunk that meets
     the same condition); a negative amplitude overloads instead of unloading;
+    ``--after K`` fires it only K steps after the pressure first entered the band and
+    while the unbalanced ratio is still above the equilibrium threshold (the creep
+    trigger); a packing that equilibrates first hands over without a cycle;
 tdamp
     the Hertz model's tangential dashpot off (``tangential_damping off``);
 restitution
@@ -96,13 +99,21 @@ def tdamp_deck(deck: str, **_) -> str:
 
 
 def unload_deck(deck: str, *, pressure: float, amplitude: float, hold: int, trigger: float,
-                cycles: int = 1) -> str:
+                cycles: int = 1, after: int | None = None) -> str:
     """The rendered periodic deck with ``cycles`` unload-reload cycles of the servo's target.
 
     A negative ``amplitude`` overloads instead: the target rises to (1 - amplitude) x
     the target for ``hold`` steps.  Each cycle fires the first time, after the previous
     one, that the pressure is within the servo's band and the unbalanced ratio below
     ``trigger``; the hand-over to relaxation waits for the last.
+
+    ``after`` (the creep trigger; None: off, the deck above unchanged): a cycle fires
+    only once at least ``after`` steps have passed since the pressure first entered the
+    servo's band (the end of the first chunk with okP), and only while the unbalanced
+    ratio is still at or above the equilibrium threshold (okUs 0).  The hand-over is
+    then allowed while no cycle is running (cyc 0 or 2), so a packing that reaches
+    equilibrium before that never unloads.  The steps counted are the deck's own
+    (``step`` at the end of a servo chunk), so the firing step is deterministic.
     """
     setup = (f"variable cyc equal 0\nvariable ncyc equal 0\nvariable Pfull equal {pressure!r}\n"
              f"variable Plow equal {pressure * (1.0 - amplitude)!r}\nvariable nc0 equal 0\n")
@@ -113,10 +124,20 @@ def unload_deck(deck: str, *, pressure: float, amplitude: float, hold: int, trig
              f'if "${{cyc}} == 0 && ${{okP}} == 1 && ${{unb}} < {trigger!r}" then '
              f'"variable cyc equal 1" "variable ncyc equal ${{ncyc}}+1" '
              f'"variable Pt equal ${{Plow}}" "variable nc0 equal ${{stp}}+{hold}"\n')
+    gate = '${cyc} == 2"'
+    report = 'print "PYETC_EDIT unloaded_at ${nc0}"\nprint "PYETC_EDIT cycles ${ncyc}"\n'
+    if after is not None:
+        # pin: step at the end of the first chunk within the band; due: pin + after
+        deck = deck.replace(setup, setup + "variable pin equal -1\nvariable due equal 2000000000\n", 1)
+        first = ('if "${pin} < 0 && ${okP} == 1" then "variable pin equal ${stp}" '
+                 f'"variable due equal ${{stp}}+{int(after)}"\n')
+        cycle = first + cycle.replace(f'${{unb}} < {trigger!r}" then',
+                                      f'${{unb}} < {trigger!r} && ${{okUs}} == 0 && ${{stp}} >= ${{due}}" then', 1)
+        gate = '${cyc} != 1"'
+        report += 'print "PYETC_EDIT inband_at ${pin}"\n'
     assert HANDOVER in deck, "the deck's hand-over line changed"
-    deck = deck.replace(HANDOVER, cycle + HANDOVER.replace('${okUs} == 1"', '${okUs} == 1 && ${cyc} == 2"'), 1)
-    return deck.replace(DONE, 'print "PYETC_EDIT unloaded_at ${nc0}"\nprint "PYETC_EDIT cycles ${ncyc}"\n'
-                        + DONE, 1)
+    deck = deck.replace(HANDOVER, cycle + HANDOVER.replace('${okUs} == 1"', '${okUs} == 1 && ' + gate), 1)
+    return deck.replace(DONE, report + DONE, 1)
 
 
 def restitution_deck(deck: str, *, restitution: float, **_) -> str:
@@ -235,13 +256,16 @@ def main(argv=None) -> None:
     ap.add_argument("--hold", type=int, default=3000, help="unload: steps at the lower target")
     ap.add_argument("--trigger", type=float, default=1e-2, help="unload: unbalanced ratio")
     ap.add_argument("--cycles", type=int, default=1, help="unload: number of cycles")
+    ap.add_argument("--after", type=int, default=None,
+                    help="unload: fire only K steps after the pressure first entered the band "
+                         "and while unbalanced >= the equilibrium threshold (default: off)")
     ap.add_argument("--steps", type=int, default=400_000, help="hold: steps under the servo")
     ap.add_argument("--restitution", type=float, default=0.2, help="restitution: every pair's")
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--json", type=Path, required=True, help="JSON lines, appended")
     a = ap.parse_args(argv)
     params = {"unload": {"amplitude": a.amplitude, "hold": a.hold, "trigger": a.trigger,
-                         "cycles": a.cycles},
+                         "cycles": a.cycles, **({} if a.after is None else {"after": a.after})},
               "hold": {"hold_steps": a.steps},
               "restitution": {"restitution": a.restitution}}.get(a.edit, {})
     a.json.parent.mkdir(parents=True, exist_ok=True)
