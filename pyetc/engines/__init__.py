@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..errors import ConfigError, NoEquilibriumError
+from ..errors import ConfigError, NoEquilibriumError, PyetcFileError
 from ..render import read_sidecar, template_hash
 from ..textfiles import read_json_object
 
@@ -166,7 +166,6 @@ def run_deck(scene, workdir, *, np_=1, timeout=None, log_path):
     drv = driver(scene.engine)
     timeout = float(timeout or scene.engine_options["timeout"])
     if not (Path(workdir) / drv.DECK).is_file():
-        from ..errors import PyetcFileError
         raise PyetcFileError(f"{Path(workdir) / drv.DECK}: no {scene.engine} deck here; "
                              f"render one with 'pyetc render SCENE -o {workdir}'")
     # a reused directory: the last run's record must not outlive a failed new run

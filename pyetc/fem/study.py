@@ -99,8 +99,9 @@ def pair_case(a_over_r, *, radii=(1.0, 4.0), conductivities=GLASS_RUBBER, level=
     d = math.sqrt(ra * ra - a * a) + math.sqrt(rb * rb - a * a)
     delta = ra + rb - d
     preds, t_law = _timed(compare.pair_laws, ra, rb, ka, kb, a, delta, chis)
-    halves = [chain_study(a / r, factors=factors, radius=r, conductivity=k).extrapolated
-              for r, k in ((ra, ka), (rb, kb))]
+    # the chain's H is k r f(a/r) (tested): one unit study per distinct a/r, scaled
+    unit = {x: chain_study(x, factors=factors).extrapolated for x in {a / ra, a / rb}}
+    halves = [k * r * unit[a / r] for r, k in ((ra, ka), (rb, kb))]
     preds["halves in series"] = 1.0 / (0.5 / halves[0] + 0.5 / halves[1])
     kh = float(laws.harmonic_mean(ka, kb))
     return {
@@ -263,9 +264,10 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
     k_sphere = k_mat[packing.material]
     # one material: k scales the solve; several: each sphere carries its own k
     # (cells owned by the sphere nearest in power distance, harmonic mean across faces)
-    k = float(k_sphere[0]) if np.all(k_sphere == k_sphere[0]) else 1.0
+    uniform = bool(np.all(k_sphere == k_sphere[0]))
+    k = float(k_sphere[0]) if uniform else 1.0
     geom = SphereGeometry(packing.positions, packing.radii, packing.box_lo, packing.box_hi,
-                          periodic=True, conductivities=None if k != 1.0 else k_sphere)
+                          periodic=True, conductivities=None if uniform else k_sphere)
     lv = tuple(int(x) for x in levels) if levels is not None else _levels(RANDOM_LEVELS, level)
     study, t_ref = _timed(voxel_study, geom, lv, conductivity=k, cut_bridges=cut_bridges)
     k_ref = study.extrapolated
