@@ -303,6 +303,17 @@ def test_cli_validate_chain(tmp_path, capsys):
     assert "bob(a_g)" in capsys.readouterr().out
 
 
+def test_richardson_with_uneven_levels():
+    # exact v = 1 + C h^p at uneven refinement (20, 40, 160 and 20, 80, 160 cells):
+    # the observed order and the limit must be those of the data, as with even levels
+    for n in ((20, 40, 160), (20, 80, 160), (10, 40, 80)):
+        h = [1.0 / k for k in n]
+        for p in (0.5, 1.0, 2.0):
+            res = richardson(h, [1.0 + 0.3 * x ** p for x in h])
+            assert res.order == pytest.approx(p, rel=1e-8), (n, p)
+            assert res.extrapolated == pytest.approx(1.0, abs=1e-10), (n, p)
+
+
 def test_richardson_order_bounds_tame_near_zero_order():
     # measured SC a/r = 0.2 voxel values (32, 64, 128 cells): observed order 0.18
     h, v = [1 / 32, 1 / 64, 1 / 128], [0.183217, 0.184786, 0.186176]
@@ -478,7 +489,7 @@ def test_lattice_range_is_checked_before_any_solve(kind, a_over_r):
     # each other: refused at once, not after a voxel study
     from pyetc.errors import ModelError
 
-    with pytest.raises(ModelError, match="smaller a/r"):
+    with pytest.raises(ModelError, match="nominal solid fraction .* reaches 1"):
         lattice_geometry(kind, a_over_r)
     assert lattice_geometry(kind, a_over_r - 0.02).nominal_solid_fraction < 1
 
@@ -557,3 +568,38 @@ def test_lattices_have_no_pore_to_cut(kind):
         geom = lattice_geometry(kind, a_over_r).geometry
         for n_z in (16, 32):
             assert not bridge_cells(geom, n_z).any(), (a_over_r, n_z)
+
+
+def test_lattice_chain_rows_are_the_chain_case_rows():
+    # the lattice chain and the chain case compare the same link predictions with
+    # two references (voxel, FEM): every model's (1 + error) ratio is then the ratio
+    # of the references. The parallel column too: it is one aligned column here,
+    # not the isotropic expression (which gave a third of it)
+    from pyetc.fem.study import chain_case, lattice_case
+
+    lat = {r["model"]: r["rel_error"] for r in lattice_case("chain", 0.3, level="coarse")["rows"]}
+    fem = {r["model"]: r["rel_error"] for r in chain_case(0.3, level="coarse")["rows"]}
+    assert set(lat) == set(fem) and "parallel-column c=2" in lat
+    ratios = np.array([(1 + lat[m]) / (1 + fem[m]) for m in fem])
+    np.testing.assert_allclose(ratios, ratios[0], rtol=1e-12)
+    assert abs(ratios[0] - 1) < 0.005      # voxel and FEM references agree to 0.5 %
+
+
+def test_bridge_cut_sees_every_periodic_image():
+    # BCC at a/r 0.4: second neighbours 0.117 r apart. In a one-cell periodic box they
+    # are a sphere and its own image; in a 2 x 2 x 2 box two spheres at half the box,
+    # each pair twice (through +L/2 and -L/2). A minimum-image search missed the first
+    # kind entirely and one of each pair of the second; the two boxes must agree
+    from pyetc.fem.lattice import BASES
+    from pyetc.fem.voxel import SphereGeometry, solve_periodic
+
+    s = lattice_geometry("bcc", 0.4).s
+    b = np.array(BASES["bcc"], float)
+    one = SphereGeometry(b * s, 1.0, [0, 0, 0], [s] * 3, periodic=True)
+    cells = np.array([(i, j, k) for i in range(2) for j in range(2) for k in range(2)], float)
+    eight = SphereGeometry((cells[:, None] + b[None]).reshape(-1, 3) * s, 1.0, [0, 0, 0],
+                           [2 * s] * 3, periodic=True)
+    r1, r8 = solve_periodic(one, 15), solve_periodic(eight, 30)
+    assert r1.n_cut > 0 and r8.n_cut == 8 * r1.n_cut
+    assert r1.k_eff == pytest.approx(r8.k_eff, rel=1e-9)
+    assert r1.k_eff < solve_periodic(one, 15, cut_bridges=False).k_eff

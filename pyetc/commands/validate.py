@@ -55,7 +55,7 @@ def add_arguments(parser):
                                      "default: a generated 30-sphere soft-sphere packing")
     p.add_argument("--seed", type=int, default=1, help="seed of the generated packing")
     p.add_argument("--levels", type=int, nargs="+", metavar="N",
-                   help="cells along z of each refinement level, constant ratio (overrides "
+                   help="cells along z of each refinement level, at least three (overrides "
                         "--level; small DEM contacts need finer grids than the presets)")
     p.add_argument("--no-chi-fit", action="store_true",
                    help="skip the fit of the Yun-Evans chi to the reference")
@@ -126,10 +126,11 @@ def run(args):
         if args.packing:
             from ..packing import read_packing
             packing = read_packing(args.packing)
-        if args.levels is not None and (len(args.levels) < 2 or any(
+        if args.levels is not None and (len(args.levels) < 3 or args.levels[0] < 4 or any(
                 b <= a for a, b in zip(args.levels, args.levels[1:]))):
-            raise ConfigError("--levels needs at least two increasing cell counts",
-                              field="--levels", value=args.levels)
+            # three levels give the observed order the extrapolation needs
+            raise ConfigError("--levels needs at least three increasing cell counts, the "
+                              "first at least 4", field="--levels", value=args.levels)
         records.append(study.random_case(packing, level=args.level, levels=args.levels,
                                          seed=args.seed, fit_chi=not args.no_chi_fit,
                                          cut_bridges=args.cut_bridges))

@@ -226,6 +226,18 @@ def _mesh_pair(a, ra, rb, factor):
     return _meshed(build, "sphere-pair")
 
 
+def _positive(**values):
+    """Refuse a value that is not a finite number > 0 before gmsh sees it (gmsh
+    aborts the whole process on an infinite size, and raises bare exceptions on 0)."""
+    for name, v in values.items():
+        try:
+            ok = math.isfinite(float(v)) and float(v) > 0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ModelError(f"{name} must be a finite number > 0, got {v!r}")
+
+
 def chain_conductance(a_over_r, *, factor=1.0, radius=1.0, conductivity=1.0):
     """Link conductance of a periodic chain of overlapping spheres (axisymmetric P2 FEM).
 
@@ -246,6 +258,7 @@ def chain_conductance(a_over_r, *, factor=1.0, radius=1.0, conductivity=1.0):
     -------
     ChainResult
     """
+    _positive(factor=factor, radius=radius, conductivity=conductivity)
     if not 0.0 < a_over_r < 1.0:
         raise ModelError(f"a/r must lie in (0, 1), got {a_over_r!r}")
     t0 = time.perf_counter()
@@ -364,6 +377,11 @@ def pair_conductance(a, radii, conductivities, *, factor=1.0):
     -------
     PairResult
     """
+    if len(radii) != 2 or len(conductivities) != 2:
+        raise ModelError(f"a pair needs two radii and two conductivities, got radii={radii!r}, "
+                         f"conductivities={conductivities!r}")
+    _positive(a=a, r_A=radii[0], r_B=radii[1], k_A=conductivities[0], k_B=conductivities[1],
+              factor=factor)
     ra, rb = (float(x) for x in radii)
     ka, kb = (float(x) for x in conductivities)
     a = float(a)
@@ -372,6 +390,12 @@ def pair_conductance(a, radii, conductivities, *, factor=1.0):
                          f"radii={radii!r}, conductivities={conductivities!r}")
     t0 = time.perf_counter()
     ha, hb = math.sqrt(ra * ra - a * a), math.sqrt(rb * rb - a * a)
+    if ha + hb <= max(ra, rb):
+        # the two neighbours of the smaller sphere in A B A B would overlap each other
+        raise ModelError(f"a = {a!r} is too large for radii {ra!r}, {rb!r}: in the alternating "
+                         f"chain the pair stands for, the larger spheres on either side of the "
+                         f"smaller one would overlap (needs sqrt(r_A^2 - a^2) + sqrt(r_B^2 - a^2) "
+                         f"> max(r_A, r_B))")
     pts, conn = _mesh_pair(a, ra, rb, factor)
     # quadrature points are interior to elements, and no element straddles the disc
     q, mismatch, n_dofs, n_el = _solve(pts, conn, lambda z: np.where(z < ha, ka, kb),

@@ -138,12 +138,14 @@ def lattice_geometry(kind, a_over_r, *, radius=1.0, chain_width=1.2, chain_perio
         raise ModelError(f"unknown lattice {kind!r}; choose sc, bcc, fcc or chain")
     if not 0.0 < a_over_r < 1.0:
         raise ModelError(f"a/r must lie in (0, 1), got {a_over_r!r}")
-    # beyond these a/r, neighbouring contact discs meet (three spheres share a
-    # point) or second neighbours overlap: the pair network no longer describes the
-    # solid, and the nominal solid fraction (lenses counted once) exceeds 1
+    if not (math.isfinite(radius) and radius > 0):
+        raise ModelError(f"radius must be a finite number > 0, got {radius!r}")
+    # the parallel-column rows need a nominal solid fraction (lenses counted twice)
+    # below 1; it reaches 1 before contact discs meet or BCC's second neighbours touch
     if a_over_r >= LATTICE_MAX_A_OVER_R.get(kind, 1.0):
-        raise ModelError(f"{kind.upper()} contacts meet or second neighbours overlap for "
-                         f"a/r >= {LATTICE_MAX_A_OVER_R[kind]:.3g}; use a smaller a/r")
+        raise ModelError(f"the nominal solid fraction of {kind.upper()} reaches 1 near "
+                         f"a/r = {LATTICE_MAX_A_OVER_R[kind]:.3g}; use a/r < "
+                         f"{LATTICE_MAX_A_OVER_R[kind]:.3g}")
     r = float(radius)
     d = 2.0 * r * math.sqrt(1.0 - a_over_r ** 2)
     if kind == "chain":

@@ -64,6 +64,32 @@ class RefinementStudy:
                 "results": [r.as_dict() if hasattr(r, "as_dict") else r for r in self.results]}
 
 
+def _observed_order(h, ratio):
+    """Order p > 0 with (h1^p - h2^p) / (h2^p - h3^p) = ``ratio`` for h1 > h2 > h3.
+
+    With a constant refinement ratio q this is log(ratio) / log(q); otherwise the
+    equation is solved numerically (its left side rises with p), so uneven levels
+    give the same order as even ones.  None when no p in (1e-3, 20) fits (the
+    values do not converge monotonically).
+    """
+    from scipy.optimize import brentq
+
+    h1, h2, h3 = h
+    if ratio <= 0:
+        return None
+    if math.isclose(h1 / h2, h2 / h3, rel_tol=1e-12):
+        p = math.log(ratio) / math.log(h2 / h3)
+        return p if p > 0 else None
+
+    def f(p):
+        return math.log((h1 ** p - h2 ** p) / (h2 ** p - h3 ** p)) - math.log(ratio)
+
+    lo, hi = 1e-3, 20.0
+    if f(lo) * f(hi) > 0:
+        return None
+    return brentq(f, lo, hi, xtol=1e-12)
+
+
 def richardson(h, values, *, assumed_order=None, order_bounds=None):
     """Observed order and Richardson extrapolation.
 
@@ -102,10 +128,8 @@ def richardson(h, values, *, assumed_order=None, order_bounds=None):
     d1, d2 = v[-2] - v[-3], v[-1] - v[-2]
     q1 = h[-3] / h[-2]
     p = None
-    if d1 != 0 and d2 != 0 and np.sign(d1) == np.sign(d2) and abs(d2) < abs(d1):
-        # equal ratios give p = log(d1/d2)/log(q); unequal ones are rare here
-        # and the same formula with the mean ratio is adequate for an estimate
-        p = math.log(abs(d1 / d2)) / math.log(math.sqrt(q * q1))
+    if d1 != 0 and d2 != 0 and np.sign(d1) == np.sign(d2):
+        p = _observed_order(h[-3:], d1 / d2)
     if p is None:
         return RefinementStudy(h, v, None, v[-1], abs(d2))
     pu = p if order_bounds is None else min(max(p, order_bounds[0]), order_bounds[1])

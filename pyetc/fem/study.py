@@ -41,6 +41,17 @@ def _timed(fn, *args, **kw):
     return out, time.perf_counter() - t0
 
 
+def _column_link(r, k, delta, c):
+    """The parallel column of a chain as the link conductance of the real chain (W/K).
+
+    One column of links of length 2 r with a = r sqrt(c eps), eps = delta / (2 r)
+    (docs/validation.md, "Parallel column"), converted to the chain's link length
+    d = 2 r - delta at the same k_eff: H_pc 2 r / d.
+    """
+    a_pc = r * math.sqrt(c * delta / (2.0 * r))
+    return float(laws.bob(a_pc, k, k)) * (2.0 * r) / (2.0 * r - delta)
+
+
 def chain_case(a_over_r, *, level="fine", radius=1.0, conductivity=1.0, chis=compare.CHI_VALUES):
     """Periodic two-sphere chain: axisymmetric FEM link conductance vs the laws.
 
@@ -59,11 +70,8 @@ def chain_case(a_over_r, *, level="fine", radius=1.0, conductivity=1.0, chis=com
     d = 2.0 * math.sqrt(r * r - a * a)
     delta = 2.0 * r - d
     preds, t_law = _timed(compare.link_laws, r, k, a, delta, chis)
-    # parallel column: one column of links of length 2 r, a = sqrt(c r^2 eps), eps = delta/(2r)
-    eps = delta / (2.0 * r)
-    for c, lab in ((2.0, "parallel-column c=2"), (1.0, "parallel-column c=1")):
-        a_pc = r * math.sqrt(c * eps)
-        preds[lab] = float(laws.bob(a_pc, k, k)) * (2.0 * r) / d
+    for c in (2.0, 1.0):
+        preds[f"parallel-column c={c:g}"] = _column_link(r, k, delta, c)
     return {
         "case": "chain", "a_over_r": a_over_r, "radius": r, "conductivity": k,
         "overlap_over_d": delta / (2 * r), "reference": H_ref, "quantity": "H (W/K)",
@@ -119,6 +127,8 @@ def lattice_case(kind, a_over_r, *, level="fine", radius=1.0, conductivity=1.0,
                  chis=compare.CHI_VALUES):
     """Cubic lattice (reduced cell, voxel FV) ETC vs the network with each law."""
     r, k = float(radius), float(conductivity)
+    if not (np.isfinite(k) and k > 0):
+        raise ModelError(f"conductivity must be a finite number > 0, got {conductivity!r}")
     case = lattice_geometry(kind, a_over_r, radius=r)
     study, t_ref = _timed(voxel_study, case.geometry, _levels(LATTICE_LEVELS, level),
                           conductivity=k)
@@ -130,8 +140,12 @@ def lattice_case(kind, a_over_r, *, level="fine", radius=1.0, conductivity=1.0,
              for lab, H in compare.link_laws(r, k, a, case.overlap, chis).items()}
     eps = case.overlap / (2.0 * r)
     phi, Z = case.nominal_solid_fraction, case.coordination
-    preds["parallel-column c=2"] = compare.parallel_column(phi, Z, k, eps, 2.0)
-    preds["parallel-column c=1"] = compare.parallel_column(phi, Z, k, eps, 1.0)
+    for c in (2.0, 1.0):
+        # the isotropic expression assumes randomly oriented contacts; every
+        # contact of a chain lies along z, so it is one aligned column there
+        preds[f"parallel-column c={c:g}"] = (
+            case.network_keff(_column_link(r, k, case.overlap, c)) if kind == "chain"
+            else compare.parallel_column(phi, Z, k, eps, c))
     t_law = time.perf_counter() - t0
     # the continuum value, not the network, defines the Yun-Evans chi here:
     # H_eq = k_ref s / factor is the uniform link conductance that reproduces k_ref
@@ -215,6 +229,13 @@ def two_material_copy(packing, name="glass", conductivity=1.1, every=2):
     """
     from dataclasses import replace
 
+    if int(every) != every or every < 1:
+        raise ModelError(f"every must be a whole number >= 1, got {every!r}")
+    if name in packing.material_names:
+        raise ModelError(f"the packing already has a material {name!r}; name the new one "
+                         f"otherwise")
+    if not (np.isfinite(conductivity) and conductivity > 0):
+        raise ModelError(f"conductivity must be a finite number > 0, got {conductivity!r}")
     material = np.asarray(packing.material).copy()
     material[::int(every)] = len(packing.materials)
     materials = list(packing.materials) + [(name, {"conductivity": float(conductivity)})]
@@ -236,7 +257,8 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
     level : {'coarse', 'fine'}
         Refinement levels of :data:`RANDOM_LEVELS`; ``levels`` overrides them.
     levels : sequence of int, optional
-        Cells along z per level (constant ratio).
+        Cells along z per level, at least three (any ratios: the observed order
+        solves the uneven-ratio equation, :func:`pyetc.fem.richardson.richardson`).
     chis : sequence of float
         Yun-Evans chi values tabulated.
     fit_chi : bool

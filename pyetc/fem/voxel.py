@@ -267,6 +267,39 @@ def _weight_faces(faces, kc):
     return out
 
 
+def _pairs_within(x, L, cutoff):
+    """Every pair of points, and of a point with its own periodic images, closer than
+    ``cutoff``: index pairs (m, 2) and separations x_j + shift - x_i (m, 3).
+
+    ``L`` is None (no periodicity) or the box lengths, with ``x`` in [0, L).  Unlike
+    a minimum-image search this keeps every image in the 26 neighbouring cells, so
+    a box narrower than twice the cutoff (a one-cell lattice, two spheres half a box
+    apart) loses no pair.  Farther images are left out: one would need a sphere
+    wider than the box, whose nearer images fill the space in between.
+    """
+    from itertools import product
+
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(x)
+    if L is None:
+        pairs = tree.query_pairs(cutoff, output_type="ndarray").reshape(-1, 2)
+        return pairs, x[pairs[:, 1]] - x[pairs[:, 0]]
+    L = np.asarray(L, float)
+    out_p, out_s = [], []
+    for shift in product((-1, 0, 1), repeat=3):
+        sv = np.asarray(shift) * L
+        d = tree.sparse_distance_matrix(cKDTree(x + sv), cutoff, output_type="ndarray")
+        i, j = d["i"], d["j"]
+        # each unordered pair once: i < j for every shift, a point and its own image
+        # for the shifts whose first nonzero component is positive
+        positive = next((c > 0 for c in shift if c != 0), False)
+        keep = (i < j) | ((i == j) & positive)
+        out_p.append(np.column_stack([i[keep], j[keep]]))
+        out_s.append(x[j[keep]] + sv - x[i[keep]])
+    return np.concatenate(out_p).astype(np.int64), np.concatenate(out_s)
+
+
 def bridge_cells(geom, n_z):
     """Cells that would join two spheres across a pore: a mask of the grid's shape.
 
@@ -275,8 +308,6 @@ def bridge_cells(geom, n_z):
     not. Only pairs with a gap below two cells are looked at: wider pores leave a
     cell-free layer between the spheres.
     """
-    from scipy.spatial import cKDTree
-
     n, dx = _grid_shape(geom, n_z)
     L = geom.lengths
     reach = 0.5 * float(np.linalg.norm(dx))
@@ -284,14 +315,11 @@ def bridge_cells(geom, n_z):
     if geom.periodic:
         x = np.mod(x, L)
     r = geom.radii
-    tree = cKDTree(x, boxsize=L if geom.periodic else None)
-    pairs = tree.query_pairs(2.0 * float(r.max()) + 2.0 * float(dx.max()), output_type="ndarray")
+    pairs, sep = _pairs_within(x, L if geom.periodic else None,
+                               2.0 * float(r.max()) + 2.0 * float(dx.max()))
     mask = np.zeros(tuple(n), bool)
     if pairs.size == 0:
         return mask
-    sep = x[pairs[:, 1]] - x[pairs[:, 0]]
-    if geom.periodic:
-        sep -= L * np.round(sep / L)
     gap = np.linalg.norm(sep, axis=1) - r[pairs[:, 0]] - r[pairs[:, 1]]
     close = (gap > 0) & (gap < 2.0 * float(dx.max()))
     for (i, j), v in zip(pairs[close], sep[close]):
@@ -314,6 +342,27 @@ def bridge_cells(geom, n_z):
             inside = np.all([(c >= 0) & (c < n[e]) for e, c in enumerate(cells)], axis=0)
             cells = [c[inside] for c in cells]
         mask[tuple(cells)] = True
+    return _solid_cells_kept(mask, x, r, dx, L if geom.periodic else None, reach)
+
+
+def _solid_cells_kept(mask, x, r, dx, L, reach):
+    """``mask`` without the cells lying wholly inside some sphere: a third sphere that
+    fills the gap between two others conducts there, and its cells stay."""
+    from scipy.spatial import cKDTree
+
+    cells = np.argwhere(mask)
+    if cells.size == 0:
+        return mask
+    pts = (cells + 0.5) * dx
+    tree = cKDTree(x, boxsize=L)
+    inside = np.zeros(len(pts), bool)
+    for c, near in enumerate(tree.query_ball_point(pts, float(r.max()))):
+        if near:
+            d = pts[c] - x[near]
+            if L is not None:
+                d -= L * np.round(d / L)
+            inside[c] = np.any(np.linalg.norm(d, axis=1) < r[near] - reach)
+    mask[tuple(cells[inside].T)] = False
     return mask
 
 
