@@ -70,8 +70,13 @@ def atomic_directory(path):
     """
     import shutil
 
-    path = os.path.abspath(os.fspath(path))
+    given = os.fspath(path)
+    path = os.path.abspath(given)
     parent = os.path.dirname(path)
+    if os.path.lexists(path) and not os.path.isdir(path):
+        # a file is never replaced by a directory: say so before any work
+        raise PyetcFileError(f"{given}: exists and is not a directory; choose another output "
+                             f"directory")
     try:
         os.makedirs(parent, exist_ok=True)
         tmp = tempfile.mkdtemp(prefix=f".{os.path.basename(path)}.", dir=parent)

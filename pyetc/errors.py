@@ -37,8 +37,18 @@ class ConfigError(PyetcError, ValueError):
         prefix = ": ".join(parts)
         text = f"{prefix}: {message}" if prefix else message
         if value is not None:
-            text += f" (got {value!r})"
+            text += f" (got {_plain(value)!r})"
         super().__init__(text)
+
+
+def _plain(value):
+    """``value`` with numpy scalars and arrays as Python numbers and lists, so that a
+    message quotes ``-0.0001``, not ``np.float64(-0.0001)``."""
+    if hasattr(value, "tolist") and hasattr(value, "ndim"):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return type(value)(_plain(v) for v in value)
+    return value
 
 
 def one_line(exc):

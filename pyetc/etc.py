@@ -365,13 +365,28 @@ def unwrap_offsets(n, i, j, l, labels):
 
 
 def wrapping_components(n, i, j, l, lengths):
-    """Labels and per-component winding: which components wrap around the periodic cell."""
+    """Labels and per-component winding: which components wrap around the periodic cell.
+
+    Returns
+    -------
+    ncomp : int
+    lab : (n,) int array
+        Component of each node.
+    wraps : (ncomp,) bool array
+        The component winds around the cell along some lattice vector.
+    axes : (ncomp, 3) bool array
+        The component winds along a lattice vector with a nonzero x, y, z part: along
+        an axis no kept component winds in, a mean gradient drives no heat.
+    """
     ncomp, lab = _components(n, i, j)
     u = unwrap_offsets(n, i, j, l, lab)
     w = u[i] + l - u[j]
-    wound = np.any(np.abs(w) > 0.25 * np.asarray(lengths)[None, :], axis=1)
-    wraps = np.bincount(lab[i], weights=wound.astype(float), minlength=ncomp) > 0
-    return ncomp, lab, wraps
+    wound_axis = np.abs(w) > 0.25 * np.asarray(lengths)[None, :]
+    axes = np.zeros((ncomp, 3), bool)
+    for a in range(3):
+        axes[:, a] = np.bincount(lab[i], weights=wound_axis[:, a].astype(float),
+                                 minlength=ncomp) > 0
+    return ncomp, lab, axes.any(axis=1), axes
 
 
 def solve_periodic(packing, net, *, method="auto", rtol=1e-10):
@@ -385,7 +400,7 @@ def solve_periodic(packing, net, *, method="auto", rtol=1e-10):
     V = packing.volume
     res = EtcResult(boundary="periodic", axis="xyz", k_eff=0.0, n_nodes=n,
                     tensor=np.zeros((3, 3)))
-    ncomp, lab, wraps = wrapping_components(n, i, j, l, packing.box_lengths)
+    ncomp, lab, wraps, wound = wrapping_components(n, i, j, l, packing.box_lengths)
     deg = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
     keep = wraps[lab] & (deg > 0)
     res.n_rattlers, res.n_floating = _counts(n, i, j, keep)
@@ -428,6 +443,15 @@ def solve_periodic(packing, net, *, method="auto", rtol=1e-10):
     for b in range(3):
         q = H * (l[:, b] - (t[j, b] - t[i, b]))  # Q_c from i to j for g = e_b, |g| = 1 K/m
         K[:, b] = (q[:, None] * l).sum(axis=0) / V
+    # exactly 0 along an axis no kept cluster winds in (the solve leaves round-off there,
+    # which can be negative)
+    along = wound[np.unique(lab[keep])].any(axis=0)
+    K[~along, :] = 0.0
+    K[:, ~along] = 0.0
+    if not along.all():
+        res.note = (f"the conducting clusters wrap around the cell along "
+                    f"{', '.join('xyz'[a] for a in np.flatnonzero(along))} only: k = 0 along "
+                    f"{', '.join('xyz'[a] for a in np.flatnonzero(~along))}")
     res.tensor = K
     res.k_eff = float(np.trace(K) / 3.0)
     res.temperatures = np.where(keep[:, None], t - packing.positions * 1.0, np.nan)

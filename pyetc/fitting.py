@@ -171,7 +171,8 @@ def least_squares_fit(func, x0, y, *, names, sigma=None, relative=False, bounds=
         try:
             f = np.asarray(func(q), dtype=float)
         except ModelError as exc:
-            raise FitError(f"model failed at parameters {dict(zip(names, q))}: {exc}") from exc
+            raise FitError(f"model failed at parameters {dict(zip(names, np.asarray(q).tolist()))}: "
+                           f"{exc}") from exc
         r = f - y
         return r * w if w is not None else r
 
@@ -228,11 +229,12 @@ def read_results_csv(path):
     if not rows:
         raise ConfigError("results table has no rows", source=path)
     out = []
-    for row in rows:
+    for n, row in enumerate(rows, 1):
         d = {}
         for k, v in row.items():
             if k is None:
-                raise ConfigError("a row has more cells than the header", source=path)
+                raise ConfigError(f"row {n} (after the header) has more cells than the header",
+                                  source=path)
             k = k.strip()
             v = (v or "").strip()
             try:
@@ -340,10 +342,15 @@ def _row_inputs(row, i, conductive=None):
         x = x / x.sum()
     if "solid_fraction" in row and row["solid_fraction"] != "":
         phi = _num(row, "solid_fraction", i)
+        if not 0 < phi <= 1:
+            raise ConfigError("must lie in (0, 1]", field=f"row {i + 1}: solid_fraction",
+                              value=phi)
     else:
-        phi = 1.0 - _num(row, "porosity", i)
-    if not 0 < phi <= 1:
-        raise ConfigError("solid fraction must lie in (0, 1]", field=f"row {i + 1}", value=phi)
+        porosity = _num(row, "porosity", i)
+        if not 0 <= porosity < 1:
+            raise ConfigError("must lie in [0, 1)", field=f"row {i + 1}: porosity",
+                              value=porosity)
+        phi = 1.0 - porosity
     return names, k, r, x, v, phi
 
 
@@ -492,6 +499,18 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     overlap = set(free) & set(fixed)
     if overlap:
         raise ConfigError("parameter both free and fixed", field="free", value=sorted(overlap))
+    # every parameter is a positive scale factor; sphericity is also <= 1
+    for field, given in (("set", fixed), ("initial", initial or {})):
+        for nm, v in given.items():
+            if not (np.isfinite(v) and v > 0) or (nm == "sphericity" and v > 1):
+                raise ConfigError("must be finite and > 0" + (" and <= 1" if nm == "sphericity"
+                                                              else ""),
+                                  field=f"{field}.{nm}", value=v)
+    if model in ("hamilton-crosser", "zehner-schlunder") and free and not any(
+            _finite_or_nan(r, "k_fluid", i) > 0 for i, r in enumerate(rows)):
+        raise ConfigError(f"model {model!r} needs a pore-fluid conductivity: without a k_fluid "
+                          f"column > 0 (W/(m K)) its parameters have no effect on k_eff",
+                          field="k_fluid", value=None)
     # rows without a network result are skipped; with relative residuals so are
     # rows with k_eff = 0 (no spanning cluster: no scale to compare with)
     skipped = []

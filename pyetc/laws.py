@@ -179,6 +179,8 @@ class LawInfo:
     #: contact radius used when the user names none
     default_radius: str
     doc: str
+    #: unit of the conductances' conductivity (and of k_eff)
+    unit: str = "W/(m K)"
 
 
 LAWS = {
@@ -189,7 +191,7 @@ LAWS = {
     "liggghts": LawInfo("liggghts", False, "conductivity", "lens",
                         "LIGGGHTS heat/gran: H = 2 k_h sqrt(pi a_g^2)"),
     "electrical": LawInfo("electrical", False, "electrical_conductivity", "hertz",
-                          "hard-core percolation, direct contacts of conductors only"),
+                          "hard-core percolation, direct contacts of conductors only", "S/m"),
 }
 
 
@@ -227,7 +229,7 @@ def chi_matrix(materials, overrides=None):
         parts = _split_pair(key, names)
         if parts is None:
             raise ConfigError(f"chi pair must be 'a-b' with materials from {names}",
-                              field=f"chi.{key}", value=v)
+                              field=f"chi.{key}", value=key)
         x, y = names.index(parts[0]), names.index(parts[1])
         chi[x, y] = chi[y, x] = v
     return chi

@@ -110,7 +110,7 @@ def _engine_area(packing, i, j):
 
 
 def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPSILON,
-                  chi=None, fluid_conductivity=laws.AIR_CONDUCTIVITY, conductivity=None,
+                  chi=None, fluid_conductivity=None, conductivity=None,
                   insulator_ratio=1e-9):
     """Build the conductance network of ``packing`` with a named law.
 
@@ -124,8 +124,10 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
         Effective-zone cutoff of near-contacts, as a fraction of R_ij (yun-evans).
     chi : dict, optional
         chi overrides by material pair (``{"glass-rubber": 0.5}``, ``{"*": 0.8}``).
-    fluid_conductivity : float
-        Interstitial fluid conductivity k_f, W/(m K); 0 for vacuum (yun-evans).
+    fluid_conductivity : float, optional
+        Interstitial fluid conductivity k_f, W/(m K); 0 for vacuum.  Only yun-evans
+        has a fluid path: its default is air (:data:`pyetc.laws.AIR_CONDUCTIVITY`),
+        and the other laws refuse k_f > 0 (and ``chi``) rather than ignore them.
     conductivity : dict, optional
         Per-material conductivity overrides {name: k}; k = 0 makes a material adiabatic.
     insulator_ratio : float
@@ -144,9 +146,20 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
                           field="radius", value=radius)
     if not (np.isfinite(epsilon) and epsilon >= 0):
         raise ConfigError("epsilon must be >= 0", field="epsilon", value=epsilon)
+    if fluid_conductivity is None:
+        fluid_conductivity = laws.AIR_CONDUCTIVITY if law == "yun-evans" else 0.0
     if not (np.isfinite(fluid_conductivity) and fluid_conductivity >= 0):
         raise ConfigError("fluid conductivity must be >= 0", field="fluid_conductivity",
                           value=fluid_conductivity)
+    if law != "yun-evans":
+        # a setting the law has no term for would be recorded as 0 and silently unused
+        if fluid_conductivity > 0:
+            raise ConfigError(f"law {law!r} has no fluid path (only yun-evans has one); give 0 "
+                              "or leave it out", field="fluid_conductivity",
+                              value=fluid_conductivity)
+        if chi:
+            raise ConfigError(f"law {law!r} has no chi (only yun-evans has one)",
+                              field="chi", value=sorted(chi)[0])
     kmat = material_conductivities(packing, info.property, conductivity)
     if law == "electrical":
         kmat = np.where(kmat >= insulator_ratio * kmat.max(), kmat, 0.0)
@@ -194,6 +207,7 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
                 for y, b_ in enumerate(packing.material_names) if x <= y} if law == "yun-evans" else {},
         "conductivity": {n: float(v) for n, v in zip(packing.material_names, kmat)},
         "conducting_property": info.property,
+        "units": info.unit,
         "n_pairs_found": int(i.size),
         "n_contacts": int(np.sum(overlap > 0)),
         "n_near_contacts": int(np.sum(overlap <= 0)),

@@ -205,9 +205,11 @@ class Packing:
         """Apply the minimum-image convention to separation vectors ``d`` (..., 3)."""
         d = np.array(d, dtype=float, copy=True)
         L = self.box_lengths
-        for ax in range(3):
-            if self.periodic[ax]:
-                d[..., ax] -= L[ax] * np.round(d[..., ax] / L[ax])
+        # a non-finite position stays non-finite (validate() names it), without a warning
+        with np.errstate(invalid="ignore"):
+            for ax in range(3):
+                if self.periodic[ax]:
+                    d[..., ax] -= L[ax] * np.round(d[..., ax] / L[ax])
         return d
 
     # -------------------------------------------------------------- checking
@@ -227,7 +229,7 @@ class Packing:
         bad = np.flatnonzero(~(np.isfinite(self.radii) & (self.radii > 0)))
         if bad.size:
             raise PackingError(f"{where}particle id {self.ids[bad[0]]} has radius "
-                               f"{self.radii[bad[0]]!r}; radii must be finite and > 0")
+                               f"{float(self.radii[bad[0]])!r}; radii must be finite and > 0")
         uniq, counts = np.unique(self.ids, return_counts=True)
         if np.any(counts > 1):
             raise PackingError(f"{where}duplicate particle id {uniq[counts > 1][0]}")
@@ -294,6 +296,8 @@ ATTRIBUTE_UNITS = {
     "pressure_tolerance": "1", "timestep": "s", "steps": "1", "engine_wall_time": "s",
     "wall_time": "s", "max_overlap_fraction": "1", "contact_virial_pressure": "Pa",
     "unbalanced_engine": "1", "n_particles": "1", "n_contacts": "1", "n_requested": "1",
+    "mpi_ranks": "1", "omp_threads": "1", "yade_timestep": "s", "yade_steps": "1",
+    "yade_unbalanced": "1",
 }
 
 

@@ -323,7 +323,9 @@ def test_pressure_not_reached_is_no_equilibrium(tmp_path):
     with pytest.raises(NoEquilibriumError) as info:
         pack(small_scene(max_steps=1000), out)
     assert str(out.with_suffix(".log")) in str(info.value)
-    assert "no_equilibrium" in str(info.value)
+    # one line naming the cause and the setting; the log holds the rest
+    assert "no equilibrium within engine_options.max_steps=1000" in str(info.value)
+    assert "\n" not in str(info.value)
     assert not out.exists()
     # the PYETC_FAIL line is in the kept log
     assert "PYETC_FAIL no_equilibrium" in out.with_suffix(".log").read_text()
@@ -622,6 +624,18 @@ def test_read_recorded_output_without_scene(recorded):
     # ids sorted, contacts are row indices
     assert np.all(np.diff(p.ids) > 0)
     assert p.contacts.i.max() < p.n_particles
+
+
+def test_import_with_scene_records_no_provenance_the_directory_lacks(recorded, tmp_path):
+    # this run's sidecar predates the template hash: the packing must not claim the
+    # installed templates' hash for it (nor the installed engine's version)
+    from pyetc.engines import finalize
+
+    meta = json.loads((recorded / drv.META).read_text())
+    assert "template_hash" not in meta
+    p = finalize(small_scene(seed=7, particles=150), recorded, tmp_path / "p.h5")
+    assert "template_hash" not in p.attrs and "engine_version" not in p.attrs
+    assert p.attrs["deck"] == (recorded / drv.DECK).read_text()
 
 
 def test_truncated_particle_dump(recorded):

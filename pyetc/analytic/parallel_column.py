@@ -806,6 +806,8 @@ def material_conductivities(packing, conductivities=None):
             k = kk.copy()
     bad = [n for n, v in zip(names, k) if not (np.isfinite(v) and v >= 0)]
     if bad:
-        raise ModelError(f"material(s) {bad} have no valid conductivity (need >= 0 W/(m K)); "
-                         f"give --conductivity NAME=VALUE")
+        given = {n: float(v) for n, v in zip(names, k) if n in bad and np.isfinite(v)}
+        raise ModelError(f"material(s) {bad} have no valid conductivity (need >= 0 W/(m K)"
+                         + (f"; got {given}" if given else "; the packing records none")
+                         + "); give --conductivity NAME=VALUE")
     return k

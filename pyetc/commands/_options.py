@@ -2,8 +2,50 @@
 
 from __future__ import annotations
 
+import argparse
+import math
+
 from ..errors import ConfigError
 
+
+def number(low=None, *, strict=True, high=None, integer=False):
+    """An argparse ``type`` for a finite number within bounds.
+
+    Parameters
+    ----------
+    low, high : float, optional
+        Bounds; ``low`` is exclusive when ``strict`` (the default), ``high`` inclusive.
+    integer : bool
+        Parse as an integer.
+
+    Returns
+    -------
+    callable
+        Raises :class:`argparse.ArgumentTypeError` (argparse then names the option,
+        quotes the value and exits with status 2).
+    """
+    def parse(text):
+        try:
+            v = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not {'an integer' if integer else 'a number'}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+        if low is not None and (v <= low if strict else v < low):
+            raise argparse.ArgumentTypeError(
+                f"{text!r} must be {'>' if strict else '>='} {low:g}")
+        if high is not None and v > high:
+            raise argparse.ArgumentTypeError(f"{text!r} must be <= {high:g}")
+        return v
+
+    parse.__name__ = "integer" if integer else "number"
+    return parse
+
+
+POSITIVE = number(0.0)
+NON_NEGATIVE = number(0.0, strict=False)
+COUNT = number(1, strict=False, integer=True)
 
 
 def parse_assignments(items, field):
@@ -20,4 +62,6 @@ def parse_assignments(items, field):
                 out[k.strip()] = float(v)
             except ValueError:
                 raise ConfigError("value is not a number", field=f"{field}.{k.strip()}", value=v) from None
+            if not math.isfinite(out[k.strip()]):
+                raise ConfigError("value is not finite", field=f"{field}.{k.strip()}", value=v)
     return out

@@ -33,7 +33,8 @@ def add_arguments(p):
                    help="comma-separated solver names")
     p.add_argument("--rtols", default="1e-4,1e-6,1e-8,1e-10", help="comma-separated residual tolerances")
     p.add_argument("--ktols", default="1e-4,1e-6,1e-8",
-                   help="comma-separated flux-balance tolerances tried with each CG solver (walls)")
+                   help="comma-separated flux-balance tolerances tried with each CG solver (walls; "
+                        "'' for none)")
 
 
 def study(packing, net, *, solvers, rtols, ktols=(), boundary="walls", axis="z"):
@@ -68,7 +69,7 @@ def study(packing, net, *, solvers, rtols, ktols=(), boundary="walls", axis="z")
             "n_particles": packing.n_particles, "n_edges": net.n_edges, "rows": rows}
 
 
-def _list(text, field, convert=str, choices=None):
+def _list(text, field, convert=str, choices=None, allow_empty=False):
     """A comma-separated option as a list; a bad item is a ConfigError naming the option."""
     items = [t.strip() for t in text.split(",") if t.strip()]
     out = []
@@ -80,13 +81,15 @@ def _list(text, field, convert=str, choices=None):
         if choices is not None and v not in choices:
             raise ConfigError(f"choose from {list(choices)}", field=field, value=t)
         out.append(v)
+    if not out and not allow_empty:
+        raise ConfigError("give at least one comma-separated value", field=field, value=text)
     return out
 
 
 def run(args):
     solvers = _list(args.solvers, "solvers", choices=METHODS)
     rtols = _list(args.rtols, "rtols", float)
-    ktols = _list(args.ktols, "ktols", float)
+    ktols = _list(args.ktols, "ktols", float, allow_empty=True)
     epsilon, chi = split_law_params(parse_assignments(args.param, "param"))
     conductivity = parse_assignments(args.conductivity, "conductivity")
     packing = read_packing(args.packing)

@@ -36,8 +36,9 @@ def add_network_arguments(p):
                    help="law parameter: epsilon=0.5, chi=0.8 (all pairs), chi.glass-rubber=0.5")
     p.add_argument("--radius", choices=RADIUS_CHOICES, default=None,
                    help="contact radius: hertz (sqrt(R* delta)), lens (geometric), engine (reported area)")
-    p.add_argument("--fluid-conductivity", type=float, default=AIR_CONDUCTIVITY,
-                   help="interstitial fluid conductivity, W/(m K); 0 for vacuum (default air 0.026)")
+    p.add_argument("--fluid-conductivity", type=float, default=None,
+                   help="interstitial fluid conductivity, W/(m K); 0 for vacuum (yun-evans only; "
+                        f"default air {AIR_CONDUCTIVITY:g})")
     p.add_argument("--conductivity", action="append", default=[], metavar="MATERIAL=K",
                    help="override a material conductivity, e.g. rubber=0 (adiabatic)")
     p.add_argument("--boundary", choices=("walls", "periodic"), default="walls",
@@ -54,10 +55,11 @@ def add_arguments(p):
                    help="walls: stop an iterative solver once inlet and outlet heat flows agree "
                         "to this relative tolerance (bounds the k_eff error; 0 to disable)")
     p.add_argument("-o", "--output", help="result JSON (arrays go to the companion .h5)")
-    p.add_argument("--vtk", help="write particle temperatures as a VTK point file")
+    p.add_argument("--vtk", help="write particle temperatures as a VTK point file (periodic: "
+                   "the field of a unit mean gradient along --axis)")
 
 
-def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conductivity=AIR_CONDUCTIVITY,
+def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conductivity=None,
             conductivity=None, boundary="walls", axis="z", solver="auto", rtol=1e-10, ktol=1e-8):
     """Network + solve + metrics for one packing; returns (result, network, summary dict)."""
     epsilon, chi = split_law_params(params)
@@ -70,6 +72,8 @@ def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conduct
     res.times["network"] = t_net
     summary = res.summary()
     summary["network"] = net.params
+    # of k_eff, k_planes and the tensor: S/m for the electrical law
+    summary["units"] = net.params["units"]
     summary["solver_settings"] = {"solver": solver, "rtol": rtol, "ktol": ktol or 0.0}
     summary["metrics"] = packing_metrics(packing, epsilon=epsilon)
     summary["provenance"] = {k: packing.attrs.get(k) for k in PROVENANCE_KEYS if k in packing.attrs}
@@ -101,19 +105,27 @@ def write_result(path, summary, res):
     path, h5path = result_paths(path)
     summary = dict(summary)
     summary["arrays"] = os.path.basename(h5path)
+    unit = summary.get("units", "W/(m K)")
     with atomic_write(h5path) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["k_eff"] = res.k_eff
         f.attrs["k_planes"] = res.k_planes
-        f.attrs["units"] = "W/(m K)"
+        f.attrs["units"] = unit
         f.attrs["summary"] = json.dumps(summary, default=_jsonable)
-        for name, arr, unit in (("temperature", res.temperatures,
-                                 "degC (walls) / K (periodic, per unit gradient)"),
-                                ("plane_position", res.plane_positions, "m"),
-                                ("plane_conductivity", res.plane_conductivity, "W/(m K)"),
-                                ("tensor", res.tensor, "W/(m K)")):
+        # a potential: K for heat, V for the electrical law
+        potential = "V" if unit == "S/m" else "K"
+        meaning = ("node values with the hot and cold boundary sets held fixed"
+                   if res.boundary == "walls" else
+                   "node values for a unit mean gradient (1 K/m or 1 V/m) along x, y, z (columns), "
+                   "the mean field included")
+        for name, arr, u, what in (("temperature", res.temperatures, potential, meaning),
+                                   ("plane_position", res.plane_positions, "m", ""),
+                                   ("plane_conductivity", res.plane_conductivity, unit, ""),
+                                   ("tensor", res.tensor, unit, "")):
             if arr is not None:
                 ds = f.create_dataset(name, data=np.asarray(arr, float))
-                ds.attrs["units"] = unit
+                ds.attrs["units"] = u
+                if what:
+                    ds.attrs["description"] = what
     write_json(path, summary)
 
 
@@ -132,15 +144,21 @@ def run(args):
         raise with_source(exc, args.packing) from None
     summary["packing_file"] = os.path.abspath(args.packing)
     if args.vtk:
-        # before the result: a failed VTK write leaves no result files behind
         from ..vtk import write_points
 
-        T = res.temperatures if res.temperatures.ndim == 1 else res.temperatures[:, 2]
-        write_points(args.vtk, packing.positions, {"temperature": T, "radius": packing.radii,
-                                                    "material": packing.material})
-    if args.output:
+        T = (res.temperatures if res.temperatures.ndim == 1
+             else res.temperatures[:, "xyz".index(args.axis)])
+        # the VTK file takes its name only once the result files are written: a failure
+        # of either leaves neither
+        with atomic_write(args.vtk) as tmp:
+            write_points(tmp, packing.positions, {"temperature": T, "radius": packing.radii,
+                                                  "material": packing.material})
+            if args.output:
+                write_result(args.output, summary, res)
+    elif args.output:
         write_result(args.output, summary, res)
-    line = f"k_eff = {res.k_eff:.6g} W/(m K)"
+    unit = summary["units"]
+    line = f"k_eff = {res.k_eff:.6g} {unit}"
     if args.boundary == "walls":
         line += f"  (planes: {res.k_planes:.6g}; flux balance {res.flux_balance:.1e})"
     else:

@@ -11,7 +11,7 @@ import os
 from .. import __version__
 from ..errors import ConfigError, with_source
 from ..fitting import COLUMNS, MODELS, fit_table, read_results_csv
-from ._options import parse_assignments
+from ._options import POSITIVE, parse_assignments
 from .predict import write_json
 
 NAME = "fit"
@@ -34,7 +34,7 @@ def add_arguments(p):
     p.add_argument("--conductive", default=None,
                    help="material that conductive_fraction and size_ratio refer to "
                         "(default: first k_<m> column)")
-    p.add_argument("--threshold", type=float, default=3.0,
+    p.add_argument("--threshold", type=POSITIVE, default=3.0,
                    help="flag points with |residual|/sigma above this (default 3)")
     p.add_argument("--target", default="k_eff",
                    help="column holding the network ETC to fit (default k_eff; e.g. k_eff_solid "
@@ -81,6 +81,11 @@ def run(args):
     if args.output:
         out = res.to_dict()
         out["results"] = os.path.abspath(args.results)
+        # what was fitted to what: the column, the contact model behind the default c
+        # and the material the fractions refer to
+        out["settings"] = {"target": args.target, "free": free, "contact": args.contact,
+                           "conductive": args.conductive, "threshold": args.threshold,
+                           "units": "W/(m K)"}
         out["pyetc_version"] = __version__
         write_json(args.output, out)
     return 0

@@ -45,10 +45,16 @@ def run(args):
     if args.kind == "table" and args.scene:
         raise ConfigError("--scene is for engine runs (liggghts, yade); a table takes "
                           "--material/--materials", field="scene", value=args.scene)
+    if args.kind != "table":
+        for opt, given in (("material", args.material), ("materials", args.materials),
+                           ("box", args.box), ("periodic", args.periodic or None)):
+            if given is not None:
+                raise ConfigError(f"--{opt} is for tables; an engine run takes its materials "
+                                  f"and box from the run (and --scene)", field=opt, value=given)
     if args.kind == "table":
         mats = _materials_file(args.materials) if args.materials else None
         p = read_table(args.source, material=args.material, materials=mats, box=args.box,
-                       periodic=args.periodic)
+                       periodic=args.periodic, materials_source=args.materials)
     elif args.scene:
         from ..engines import finalize
         from ..scene import load_scene

@@ -6,6 +6,7 @@ import json
 
 from ..metrics import packing_metrics
 from ..packing import read_packing
+from ._options import NON_NEGATIVE
 
 NAME = "info"
 HELP = "print a packing's provenance and microstructure metrics (JSON)"
@@ -13,7 +14,7 @@ HELP = "print a packing's provenance and microstructure metrics (JSON)"
 
 def add_arguments(p):
     p.add_argument("packing", help="packing HDF5 file")
-    p.add_argument("--epsilon", type=float, default=0.5,
+    p.add_argument("--epsilon", type=NON_NEGATIVE, default=0.5,
                    help="effective-zone cutoff for the near-contact coordination (fraction of R_ij)")
 
 

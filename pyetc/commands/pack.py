@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..engines import ENGINES, pack
 from ..scene import load_scene
+from ._options import COUNT, POSITIVE
 
 NAME = "pack"
 HELP = "make a compressed packing of a scene with LIGGGHTS or YADE"
@@ -11,13 +12,17 @@ HELP = "make a compressed packing of a scene with LIGGGHTS or YADE"
 
 def add_arguments(p):
     p.add_argument("scene", help="scene YAML file")
-    p.add_argument("-o", "--output", required=True, help="packing HDF5 file to write")
+    p.add_argument("-o", "--output", required=True,
+                   help="packing HDF5 file to write; the engine log goes beside it as "
+                        "OUTPUT.log (on failure no OUTPUT is left, not even an earlier one)")
     p.add_argument("--engine", choices=ENGINES, help="override the scene's engine")
-    p.add_argument("--np", type=int, default=1, dest="np_",
+    p.add_argument("--np", type=COUNT, default=1, dest="np_",
                    help="MPI ranks for LIGGGHTS / OpenMP threads for YADE (default 1)")
-    p.add_argument("--workdir", help="run directory (default: temporary, removed afterwards)")
-    p.add_argument("--keep", action="store_true", help="keep the run directory")
-    p.add_argument("--timeout", type=float, help="engine wall-clock limit in s")
+    p.add_argument("--workdir", help="run directory, kept (default: a temporary one beside "
+                                      "OUTPUT, removed afterwards unless --keep)")
+    p.add_argument("--keep", action="store_true",
+                   help="keep the temporary run directory (its path is printed)")
+    p.add_argument("--timeout", type=POSITIVE, help="engine wall-clock limit in s")
 
 
 def run(args):

@@ -23,7 +23,7 @@ from ..errors import ConfigError, ModelError
 from .. import atomic
 from ..packing import read_packing
 from .etc import PROVENANCE_KEYS
-from ._options import parse_assignments
+from ._options import POSITIVE, parse_assignments
 
 NAME = "predict"
 HELP = "analytic ETC predictions (parallel-column, contact-list, bounds, classic models)"
@@ -48,7 +48,7 @@ def add_arguments(p):
                    help="mean stress in Pa for stress-hertz (default: from the packing's stress)")
     p.add_argument("--fluid-conductivity", type=float, default=0.0,
                    help="pore-fluid conductivity for the classic models, W/(m K) (default 0: solid only)")
-    p.add_argument("--sphericity", type=float, default=1.0, help="Hamilton-Crosser sphericity")
+    p.add_argument("--sphericity", type=POSITIVE, default=1.0, help="Hamilton-Crosser sphericity")
     p.add_argument("-o", "--output", help="write the predictions as JSON (atomically)")
 
 
@@ -203,6 +203,8 @@ def run(args):
                           "pressure": args.pressure, "fluid_conductivity": args.fluid_conductivity,
                           "sphericity": args.sphericity, "conductivity": cond}
     result["provenance"] = {k: packing.attrs.get(k) for k in PROVENANCE_KEYS if k in packing.attrs}
+    # of every conductivity and tensor in the result; strains and fractions are 1
+    result["units"] = {"conductivity": "W/(m K)", "pressure": "Pa", "strain": "1"}
     _print(result, args.packing)
     if args.output:
         write_json(args.output, result)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..engines import run_deck
+from ..engines import ENGINES, run_deck
 from ..scene import load_scene
+from ._options import COUNT, POSITIVE
 
 NAME = "run"
 HELP = "run a deck rendered by 'pyetc render' in its directory (writes pyetc-run.json)"
@@ -14,14 +15,16 @@ HELP = "run a deck rendered by 'pyetc render' in its directory (writes pyetc-run
 def add_arguments(p):
     p.add_argument("scene", help="scene YAML file the deck was rendered from")
     p.add_argument("workdir", help="directory holding the rendered deck")
-    p.add_argument("--np", type=int, default=1, dest="np_",
+    p.add_argument("--engine", choices=ENGINES,
+                   help="override the scene's engine (as given to 'pyetc render')")
+    p.add_argument("--np", type=COUNT, default=1, dest="np_",
                    help="MPI ranks for LIGGGHTS / OpenMP threads for YADE")
-    p.add_argument("--timeout", type=float, help="engine wall-clock limit in s")
+    p.add_argument("--timeout", type=POSITIVE, help="engine wall-clock limit in s")
     p.add_argument("--log", help="engine log file (default WORKDIR/engine.log)")
 
 
 def run(args):
-    scene = load_scene(args.scene)
+    scene = load_scene(args.scene, engine=args.engine)
     log = args.log or str(Path(args.workdir) / "engine.log")
     info = run_deck(scene, args.workdir, np_=args.np_, timeout=args.timeout, log_path=log)
     print(f"{args.workdir}: {scene.engine} finished in {info.get('wall', float('nan')):.1f} s "

@@ -34,7 +34,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ConfigError, NoEquilibriumError, PyetcFileError
-from ..render import read_sidecar, template_hash
+from ..render import read_sidecar
 from ..textfiles import read_json_object
 
 log = logging.getLogger("pyetc.engines")
@@ -161,18 +161,71 @@ def check_packing(packing, scene, *, log_path=None):
 RUN_INFO = "pyetc-run.json"
 
 
+def check_run_directory(engine, workdir, *, scene=None):
+    """The render sidecar of run directory ``workdir``, refusing a directory that is
+    missing or was rendered for another engine or (given ``scene``) another scene.
+
+    Raises
+    ------
+    PyetcFileError
+        ``workdir`` does not exist or is not a directory.
+    ConfigError
+        Its sidecar names another engine, or another scene digest or seed.
+    """
+    workdir = Path(workdir)
+    if not workdir.exists():
+        raise PyetcFileError(f"{workdir}: no such run directory")
+    if not workdir.is_dir():
+        raise PyetcFileError(f"{workdir}: not a directory (expected a {engine} run directory)")
+    drv = driver(engine)
+    meta = read_sidecar(workdir / drv.META)
+    rendered = meta.get("engine")
+    if rendered not in (None, "") and rendered != engine:
+        raise ConfigError(f"{workdir} holds a {rendered} deck ({drv.META}); use the engine "
+                          f"{rendered}", field="engine", value=engine)
+    if scene is not None:
+        for key, mine in (("scene_digest", scene.digest()), ("seed", scene.seed)):
+            if meta.get(key) not in (None, "") and meta[key] != mine:
+                raise ConfigError(f"the run in {workdir} was rendered from another scene "
+                                  f"({key} {meta[key]!r} in {drv.META}, {mine!r} in the scene)",
+                                  source=scene.source, field=key, value=mine)
+    return meta
+
+
+def _check_writable(path, what):
+    """Refuse an unwritable ``path`` before a run touches anything."""
+    path = Path(path)
+    if path.is_dir():
+        raise PyetcFileError(f"{path}: is a directory (the {what} is written here)")
+    try:
+        with open(path, "a"):
+            pass
+    except OSError as exc:
+        raise PyetcFileError(f"{path}: cannot write the {what} ({exc.strerror})") from None
+
+
 def run_deck(scene, workdir, *, np_=1, timeout=None, log_path):
-    """Run an already rendered deck in ``workdir``; record the run facts in ``pyetc-run.json``."""
+    """Run an already rendered deck in ``workdir``; record the run facts in ``pyetc-run.json``.
+
+    The directory, its deck and sidecar (engine, scene digest, seed) and the log path
+    are checked before anything in the directory is touched.
+    """
     drv = driver(scene.engine)
     timeout = float(timeout or scene.engine_options["timeout"])
+    check_run_directory(scene.engine, workdir, scene=scene)
     if not (Path(workdir) / drv.DECK).is_file():
         raise PyetcFileError(f"{Path(workdir) / drv.DECK}: no {scene.engine} deck here; "
                              f"render one with 'pyetc render SCENE -o {workdir}'")
+    _check_writable(log_path, "engine log")
     # a reused directory: the last run's record must not outlive a failed new run
     (Path(workdir) / RUN_INFO).unlink(missing_ok=True)
     info = drv.run(scene, Path(workdir), np=np_, timeout=timeout, log_path=log_path)
     info = {k: v for k, v in info.items() if k != "markers"}
-    info["mpi_ranks"] = int(np_)
+    # --np is MPI ranks for LIGGGHTS and OpenMP threads for YADE (one process)
+    if scene.engine == "yade":
+        info["mpi_ranks"], info["omp_threads"] = 1, int(np_)
+    else:
+        info["mpi_ranks"] = int(np_)
     (Path(workdir) / RUN_INFO).write_text(json.dumps(info, default=str))
     return info
 
@@ -185,12 +238,20 @@ def import_run(engine, workdir):
     engine version that ran, the steps and the wall time.
     """
     workdir = Path(workdir)
-    packing = driver(engine).read_output(workdir)
+    check_run_directory(engine, workdir)
+    drv = driver(engine)
+    packing = drv.read_output(workdir)
     info = read_json_object(workdir / RUN_INFO)
     for key, attr in (("engine_version", "engine_version"), ("steps", "steps"),
-                      ("wall", "engine_wall_time")):
+                      ("wall", "engine_wall_time"), ("mpi_ranks", "mpi_ranks"),
+                      ("timestep", "timestep"), ("omp_threads", "omp_threads")):
         if info.get(key) not in (None, "") and attr not in packing.attrs:
             packing.attrs[attr] = info[key]
+    if info:
+        packing.attrs.setdefault("run_info", json.dumps(info, default=str))
+    deck = workdir / drv.DECK
+    if deck.is_file():
+        packing.attrs.setdefault("deck", deck.read_text())
     return packing
 
 
@@ -206,13 +267,8 @@ def finalize(scene, workdir, output, *, log_path=None, t_start=None):
 
     drv = driver(scene.engine)
     workdir = Path(workdir)
+    meta = check_run_directory(scene.engine, workdir, scene=scene)
     info = read_json_object(workdir / RUN_INFO)
-    meta = read_sidecar(workdir / drv.META)
-    for key, mine in (("scene_digest", scene.digest()), ("seed", scene.seed)):
-        if meta.get(key) not in (None, "") and meta[key] != mine:
-            raise ConfigError(f"the run in {workdir} was rendered from another scene "
-                              f"({key} {meta[key]!r} in {drv.META}, {mine!r} in the scene)",
-                              source=scene.source, field=key, value=mine)
     packing = drv.read_output(workdir, scene=scene)
     if packing.n_particles != int(scene.counts().sum()):
         raise LostParticlesError(
@@ -223,16 +279,12 @@ def finalize(scene, workdir, output, *, log_path=None, t_start=None):
     packing.attrs.update(scene.summary())
     packing.attrs.update({
         "engine": scene.engine,
-        # what ran and what rendered it: the run's own record and the deck's sidecar
-        # first, the installed engine and templates only when those are silent
-        "engine_version": str(info.get("engine_version") or packing.attrs.get("engine_version")
-                              or drv.version()),
-        "template_hash": str(meta.get("template_hash") or template_hash(scene.engine)),
         "deck": deck.read_text() if deck.exists() else "",
         "scene": scene.to_yaml(),
         "scene_digest": scene.digest(),
         "pyetc_version": __version__,
         "mpi_ranks": int(info.get("mpi_ranks", 1)),
+        **({"omp_threads": int(info["omp_threads"])} if "omp_threads" in info else {}),
         # the step the engine really used (a driver may scale masses further)
         "timestep": float(info.get("timestep", scene.timestep())),
         "engine_wall_time": float(info.get("wall", np.nan)),
@@ -241,6 +293,13 @@ def finalize(scene, workdir, output, *, log_path=None, t_start=None):
         "max_overlap_fraction": overlap_fraction(packing),
         "run_info": json.dumps(info, default=str),
     })
+    # what ran and what rendered it: the run's own record and the deck's sidecar,
+    # never the engine and templates installed now (left out when those are silent)
+    version = info.get("engine_version") or packing.attrs.get("engine_version")
+    if version:
+        packing.attrs["engine_version"] = str(version)
+    if meta.get("template_hash"):
+        packing.attrs["template_hash"] = str(meta["template_hash"])
     if t_start is not None:
         packing.attrs["wall_time"] = time.monotonic() - t_start
     else:
@@ -257,7 +316,8 @@ def pack(scene, output, *, np_=1, workdir=None, keep_workdir=False, timeout=None
     Renders the deck, runs the engine and imports the result
     (:func:`run_deck`, :func:`finalize`).  The engine log is kept as
     ``<output stem>.log`` next to the output.  On any failure no output file is
-    written and the error names the log.
+    written and the error names the log; a packing an earlier run left at
+    ``output`` is removed too, so that the log beside it is never another run's.
 
     Parameters
     ----------
@@ -279,7 +339,10 @@ def pack(scene, output, *, np_=1, workdir=None, keep_workdir=False, timeout=None
     drv = driver(scene.engine)
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
+    if output.is_dir():
+        raise PyetcFileError(f"{output}: is a directory (the packing file is written here)")
     log_path = output.with_suffix(".log")
+    _check_writable(log_path, "engine log")
     tmpdir = None
     if workdir is None:
         tmpdir = tempfile.mkdtemp(prefix=f".pyetc-{scene.name}-", dir=output.parent)
@@ -301,6 +364,8 @@ def pack(scene, output, *, np_=1, workdir=None, keep_workdir=False, timeout=None
     finally:
         if tmpdir is not None and not keep_workdir:
             shutil.rmtree(tmpdir, ignore_errors=True)
+    if tmpdir is not None and keep_workdir:
+        log.warning("the run directory is kept: %s", workdir)
     return packing
 
 

@@ -37,7 +37,7 @@ from ..packing import Contacts, Packing
 from ..render import meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from . import mean_masses
-from .runner import run_engine, which
+from .runner import FAIL_RE, run_engine, which
 
 ENGINE = "liggghts"
 EXECUTABLE = "liggghts"
@@ -542,12 +542,19 @@ def run(scene, workdir, *, np=1, timeout, log_path):
         raise
     except EngineError as exc:
         text = Path(log_path).read_text(errors="replace") if Path(log_path).exists() else ""
+        # the deck's own PYETC_FAIL line says what failed; the log holds the rest
+        m = FAIL_RE.search(str(exc))
         if "PYETC_FAIL lost_particles" in text or "Lost atoms" in text:
-            raise LostParticlesError(str(exc).split(" (see log")[0].removeprefix(f"{ENGINE}: "),
-                                     log=log_path, engine=ENGINE) from None
+            # the deck's count, or LIGGGHTS' own "ERROR: Lost atoms: ..." line
+            what = (m.group(2) if m and m.group(1) == "lost_particles" else
+                    str(exc).splitlines()[0].split("engine run failed: ", 1)[-1])
+            raise LostParticlesError(what, log=log_path, engine=ENGINE) from None
         if "PYETC_FAIL no_equilibrium" in text:
-            raise NoEquilibriumError(str(exc).split(" (see log")[0].removeprefix(f"{ENGINE}: "),
-                                     log=log_path, engine=ENGINE) from None
+            what = m.group(2) if m and m.group(1) == "no_equilibrium" else "no equilibrium"
+            raise NoEquilibriumError(
+                f"no equilibrium within engine_options.max_steps="
+                f"{int(scene.engine_options['max_steps'])}: {what}",
+                log=log_path, engine=ENGINE) from None
         raise
     if not (workdir / STATE).exists() or not (workdir / PARTICLE_DUMP).exists():
         raise EngineError("the deck ended without writing its final state and dumps",
@@ -577,6 +584,14 @@ def _trace(a):
 
 
 # --------------------------------------------------------------------------- read
+def _all_numbers(tokens):
+    try:
+        [float(t) for t in tokens]
+    except ValueError:
+        return False
+    return True
+
+
 def _read_dump(path, kind, required):
     """Parse one LAMMPS-style dump snapshot; return (header dict, column names, data)."""
     path = Path(path)
@@ -606,12 +621,15 @@ def _read_dump(path, kind, required):
     rows = [ln.split() for ln in body]
     bad = next((i for i, r in enumerate(rows) if len(r) != len(cols)), None)
     if bad is not None:
-        raise DumpFormatError(f"truncated: row {bad + 1} has {len(rows[bad])} of {len(cols)} "
+        what = "truncated" if len(rows[bad]) < len(cols) else "malformed"
+        raise DumpFormatError(f"{what}: row {bad + 1} has {len(rows[bad])} of {len(cols)} "
                               f"columns", path=path)
     try:
         data = np.array(rows, dtype=float)
     except ValueError:
-        raise DumpFormatError("a row holds a non-number", path=path) from None
+        bad = next(i for i, r in enumerate(rows) if not _all_numbers(r))
+        raise DumpFormatError(f"row {bad + 1} holds a non-number ({' '.join(rows[bad])[:80]})",
+                              path=path) from None
     return {"bounds": bounds}, cols, data
 
 

@@ -1,7 +1,7 @@
 """Plain particle tables: ``x y z r [material]``, whitespace or CSV, from any source.
 
-Lines starting with ``#`` are comments; a first line whose fields are not all
-numbers (besides the material) is a header.  Contacts are derived from the
+Lines starting with ``#`` are comments; a first line none of whose x y z r fields
+is a number is a header (one with some numbers is a bad data row, and refused).  Contacts are derived from the
 geometry (:func:`pyetc.neighbors.contacts_from_geometry`).
 """
 
@@ -11,7 +11,7 @@ import os
 
 import numpy as np
 
-from ..errors import DumpFormatError, SceneError
+from ..errors import DumpFormatError, PackingError, SceneError
 from ..materials import PRESETS, resolve_material
 from ..neighbors import contacts_from_geometry
 from ..packing import Packing
@@ -21,9 +21,9 @@ from ..textfiles import read_text
 ALIASES = {"glass": "glass-bead", "chrome": "chrome-ball", "steel": "chrome-ball"}
 
 
-def _material_record(name, materials, path):
+def _material_record(name, materials, path, materials_source=None):
     if materials and name in materials:
-        return resolve_material(name, materials[name], source=path)
+        return resolve_material(name, materials[name], source=materials_source or path)
     preset = ALIASES.get(name, name)
     if preset in PRESETS:
         return resolve_material(name, {"preset": preset}, source=path)
@@ -31,7 +31,8 @@ def _material_record(name, materials, path):
                      "properties with --materials", source=path, field="material", value=name)
 
 
-def read_table(path, *, material=None, materials=None, box=None, periodic=False):
+def read_table(path, *, material=None, materials=None, box=None, periodic=False,
+               materials_source=None):
     """Read a particle table into a :class:`Packing`.
 
     Parameters
@@ -39,13 +40,16 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False)
     path : path
         Whitespace- or comma-separated file with columns x y z r [material] (m).
     material : str, optional
-        Material of every particle, for a table without a material column.
+        Material of every particle, for a table without a material column (refused
+        for a table with one).
     materials : dict, optional
         Material records {name: {preset: ...} or explicit fields}.
     box : sequence of 6 floats, optional
         xlo xhi ylo yhi zlo zhi in m; default the particles' bounding box.
     periodic : bool
         Treat the box as periodic (needs ``box``).
+    materials_source : path, optional
+        File ``materials`` came from, named in errors about them.
     """
     path = os.fspath(path)
     text = read_text(path, what="particle table", error=lambda msg: DumpFormatError(msg, path=path))
@@ -66,7 +70,7 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False)
         except ValueError:
             return False
 
-    if not all(numeric(t) for t in rows[0][1][:4]):
+    if not any(numeric(t) for t in rows[0][1][:4]):
         rows = rows[1:]  # header
     if not rows:
         raise DumpFormatError("the table has a header but no particle rows", path=path)
@@ -77,21 +81,30 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False)
         if len(parts) != ncol:
             raise DumpFormatError(f"line {lineno}: {len(parts)} columns, expected {ncol} "
                                   "(truncated or ragged table)", path=path)
-    try:
-        xyzr = np.array([[float(t) for t in p[:4]] for _, p in rows])
-    except ValueError as exc:
-        raise DumpFormatError(f"non-numeric coordinate or radius ({exc})", path=path) from None
+    xyzr = np.empty((len(rows), 4))
+    for k, (lineno, parts) in enumerate(rows):
+        for c, (col, tok) in enumerate(zip("xyzr", parts[:4])):
+            if not numeric(tok):
+                raise DumpFormatError(f"line {lineno}: column {c + 1} ({col}) is not a number "
+                                      f"(got {tok!r})", path=path)
+            xyzr[k, c] = float(tok)
+        if not np.all(np.isfinite(xyzr[k])):
+            raise PackingError(f"{path}: line {lineno}: x y z r must be finite "
+                               f"(got {' '.join(parts[:4])})")
+        if xyzr[k, 3] <= 0:
+            raise PackingError(f"{path}: line {lineno}: radius must be > 0 (got {parts[3]})")
     if ncol >= 5:
-        names = [p[4] for _, p in rows]
         if material is not None:
-            names = [material] * len(rows)
+            raise SceneError("the table has a material column (column 5); --material is for "
+                             "tables without one", source=path, field="material", value=material)
+        names = [p[4] for _, p in rows]
     else:
         if material is None:
             raise SceneError("the table has no material column; give --material NAME",
                              source=path, field="material")
         names = [material] * len(rows)
     uniq = list(dict.fromkeys(names))
-    mats = [(u, _material_record(u, materials, path)) for u in uniq]
+    mats = [(u, _material_record(u, materials, path, materials_source)) for u in uniq]
     mat_idx = np.array([uniq.index(n) for n in names])
     pos, r = xyzr[:, :3], xyzr[:, 3]
     if box is None:

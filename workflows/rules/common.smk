@@ -68,8 +68,10 @@ def network_args(variant=None, solve=True):
         params = {k: v for k, v in params.items() if not k.startswith("chi")}
     args = [f"--law {law}", f"--radius {net['radius']}",
             f"--boundary {var.get('boundary', net['boundary'])}",
-            f"--axis {net['axis']}",
-            f"--fluid-conductivity {var.get('fluid_conductivity', net['fluid_conductivity'])}"]
+            f"--axis {net['axis']}"]
+    if law == "yun-evans":
+        # the one law with a fluid path (the others refuse k_f > 0)
+        args.append(f"--fluid-conductivity {var.get('fluid_conductivity', net['fluid_conductivity'])}")
     if solve:
         args += [f"--solver {net['solver']}", f"--rtol {net['rtol']}"]
     args += [f"--param {k}={v}" for k, v in params.items()]

@@ -1,0 +1,240 @@
+"""Bad command-line input: one clear error, the right exit code, nothing touched.
+
+No engine runs here: every refusal below happens before an engine would start.
+"""
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+from pyetc import synthetic
+from pyetc.cli import main
+from pyetc.etc import solve_periodic
+from pyetc.network import build_network
+from pyetc.packing import read_packing
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "glass-rubber-R4-F40.yaml"
+RECORDED_LIGGGHTS = Path(__file__).resolve().parent / "data" / "liggghts"
+
+
+def _one_line_error(capsys, *needles):
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and "Warning" not in err, err
+    assert len(err.splitlines()) == 1, err
+    for n in needles:
+        assert n in err, err
+    return err
+
+
+def _usage_error(capsys, argv, *needles):
+    """argparse refusals: exit 2, the option and the value named on the last line."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    for n in needles:
+        assert n in last, last
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["pack", "s.yaml", "-o", "p.h5", "--np", "0"], ("--np", "'0'")),
+    (["pack", "s.yaml", "-o", "p.h5", "--timeout", "-1"], ("--timeout", "'-1'")),
+    (["pack", "s.yaml", "-o", "p.h5", "--timeout", "nan"], ("--timeout", "not finite")),
+    (["run", "s.yaml", "d", "--np", "-2"], ("--np", "'-2'")),
+    (["info", "p.h5", "--epsilon", "nan"], ("--epsilon", "not finite")),
+    (["info", "p.h5", "--epsilon", "-1"], ("--epsilon", "'-1'")),
+    (["fit", "t.csv", "--threshold", "-1"], ("--threshold", "'-1'")),
+    (["predict", "p.h5", "--sphericity", "nan"], ("--sphericity", "not finite")),
+])
+def test_numeric_options_are_checked_by_the_parser(capsys, argv, needles):
+    _usage_error(capsys, argv, *needles)
+
+
+def test_table_rows_are_checked_line_by_line(tmp_path, capsys):
+    out = tmp_path / "t.h5"
+    cases = {
+        # a bad first row of a headerless table is data, not a header
+        "badfirst.csv": ("1e-3,zz,1e-3,1e-4,glass\n2e-3,0,0,1e-4,glass\n",
+                         ("line 1", "column 2 (y)", "'zz'")),
+        "badcell.csv": ("x,y,z,r,material\n0,0,0,1e-4,glass\n1e-3,0,abc,1e-4,glass\n",
+                        ("line 3", "column 3 (z)", "'abc'")),
+        "nan.csv": ("0 0 0 1e-4 glass\n1e-3 nan 0 1e-4 glass\n", ("line 2", "finite")),
+        "negr.csv": ("0 0 0 1e-4 glass\n1e-3 0 0 -1e-4 glass\n", ("line 2", "radius", "-1e-4")),
+    }
+    for name, (text, needles) in cases.items():
+        table = tmp_path / name
+        table.write_text(text)
+        assert main(["import", "table", str(table), "-o", str(out)]) in (2, 3)
+        _one_line_error(capsys, name, *needles)
+        assert not out.exists()
+    # --material is for tables without a material column; it used to overwrite one
+    table = tmp_path / "two.csv"
+    table.write_text("0 0 0 1e-4 glass\n1e-3 0 0 1e-4 rubber\n")
+    assert main(["import", "table", str(table), "--material", "glass", "-o", str(out)]) == 2
+    _one_line_error(capsys, "material column", "glass")
+    assert main(["import", "table", str(table), "-o", str(out)]) == 0
+    assert read_packing(out).material_names == ["glass", "rubber"]
+    # an error in a materials file names that file, not the table
+    mats = tmp_path / "m.yaml"
+    mats.write_text("glass: {preset: glass-bead, density: -5}\n")
+    assert main(["import", "table", str(table), "--materials", str(mats), "-o",
+                 str(tmp_path / "u.h5")]) == 2
+    err = _one_line_error(capsys, "materials.glass.density")
+    assert err.split("error: ")[1].startswith(str(mats)), err
+
+
+def test_engine_imports_refuse_table_options_and_wrong_directories(tmp_path, capsys):
+    out = tmp_path / "x.h5"
+    run = tmp_path / "run"
+    run.mkdir()
+    for f in RECORDED_LIGGGHTS.iterdir():
+        (run / f.name).write_bytes(f.read_bytes())
+    assert main(["import", "liggghts", str(run), "--material", "glass", "-o", str(out)]) == 2
+    _one_line_error(capsys, "--material is for tables")
+    assert main(["import", "yade", str(run), "-o", str(out)]) == 2
+    _one_line_error(capsys, "holds a liggghts deck")
+    assert main(["import", "liggghts", str(tmp_path / "nowhere"), "-o", str(out)]) == 4
+    _one_line_error(capsys, "nowhere: no such run directory")
+    assert not out.exists()
+    # the plain import keeps what the directory holds: the deck beside the dumps
+    assert main(["import", "liggghts", str(run), "-o", str(out)]) == 0
+    with h5py.File(out) as f:
+        assert f.attrs["deck"] == (run / "in.packing").read_text()
+
+
+def test_run_checks_the_deck_directory_before_touching_it(tmp_path, capsys):
+    deck = tmp_path / "deck"
+    assert main(["render", str(EXAMPLE), "-o", str(deck)]) == 0
+    capsys.readouterr()
+    # what a previous run left must survive every refusal below
+    left = {"particles.dump": "old", "pyetc-run.json": "{}"}
+    for name, text in left.items():
+        (deck / name).write_text(text)
+    other = yaml.safe_load(EXAMPLE.read_text())
+    other["seed"] = 4
+    seed4 = tmp_path / "seed4.yaml"
+    seed4.write_text(yaml.safe_dump(other))
+    assert main(["run", str(seed4), str(deck)]) == 2
+    _one_line_error(capsys, "rendered from another scene")
+    assert main(["run", str(EXAMPLE), str(deck), "--engine", "yade"]) == 2
+    _one_line_error(capsys, "holds a liggghts deck")
+    assert main(["run", str(EXAMPLE), str(deck), "--log", str(tmp_path / "no" / "x.log")]) == 4
+    _one_line_error(capsys, "cannot write the engine log")
+    for name, text in left.items():
+        assert (deck / name).read_text() == text
+    # pack onto a directory: refused before the engine starts, no log left
+    target = tmp_path / "pk"
+    target.mkdir()
+    assert main(["pack", str(EXAMPLE), "-o", str(target)]) == 4
+    _one_line_error(capsys, "is a directory")
+    assert not (tmp_path / "pk.log").exists()
+    # render onto a file names that file, not a temporary
+    assert main(["render", str(EXAMPLE), "-o", str(seed4)]) == 4
+    _one_line_error(capsys, f"{seed4}: exists and is not a directory")
+
+
+def test_law_options_the_law_has_no_term_for_are_refused(tmp_path, capsys):
+    p = synthetic.simple_cubic(3, periodic=False)
+    path = tmp_path / "p.h5"
+    p.write(path)
+    out = tmp_path / "r.json"
+    assert main(["etc", str(path), "--law", "bob", "--fluid-conductivity", "5", "-o", str(out)]) == 2
+    _one_line_error(capsys, "fluid_conductivity", "no fluid path")
+    assert main(["etc", str(path), "--law", "bob", "--param", "chi=0.5", "-o", str(out)]) == 2
+    _one_line_error(capsys, "chi")
+    assert not out.exists()
+    # 0 (vacuum) is what the law assumes anyway
+    assert main(["etc", str(path), "--law", "bob", "--fluid-conductivity", "0", "-o", str(out)]) == 0
+    assert json.loads(out.read_text())["network"]["fluid_conductivity"] == 0.0
+    # yun-evans keeps air as its default
+    assert main(["etc", str(path), "-o", str(out)]) == 0
+    assert json.loads(out.read_text())["network"]["fluid_conductivity"] == pytest.approx(0.026)
+
+
+def test_electrical_results_are_in_siemens_per_metre(tmp_path, capsys):
+    p = synthetic.simple_cubic(3, periodic=False)
+    p.materials[0][1]["electrical_conductivity"] = 5.0e6
+    path = tmp_path / "p.h5"
+    p.write(path)
+    out = tmp_path / "e.json"
+    assert main(["etc", str(path), "--law", "electrical", "-o", str(out)]) == 0
+    assert "S/m" in capsys.readouterr().out
+    assert json.loads(out.read_text())["units"] == "S/m"
+    with h5py.File(tmp_path / "e.h5") as f:
+        assert f.attrs["units"] == "S/m"
+        assert f["plane_conductivity"].attrs["units"] == "S/m"
+        assert f["temperature"].attrs["units"] == "V"
+    assert main(["etc", str(path), "--law", "bob", "-o", str(out)]) == 0
+    assert json.loads(out.read_text())["units"] == "W/(m K)"
+
+
+def test_a_failed_result_write_leaves_no_vtk(tmp_path, capsys):
+    p = synthetic.simple_cubic(3, periodic=False)
+    path = tmp_path / "p.h5"
+    p.write(path)
+    (tmp_path / "r.h5").mkdir()          # the result's arrays cannot be written
+    vtk = tmp_path / "T.vtk"
+    assert main(["etc", str(path), "--vtk", str(vtk), "-o", str(tmp_path / "r.json")]) == 4
+    assert not vtk.exists() and not (tmp_path / "r.json").exists()
+
+
+def test_periodic_vtk_follows_the_axis(tmp_path, capsys):
+    p = synthetic.simple_cubic(4, periodic=True)
+    path = tmp_path / "p.h5"
+    p.write(path)
+    fields = {}
+    for ax in "xz":
+        vtk = tmp_path / f"T{ax}.vtk"
+        assert main(["etc", str(path), "--law", "bob", "--boundary", "periodic", "--axis", ax,
+                     "--vtk", str(vtk)]) == 0
+        text = vtk.read_text().split("SCALARS temperature double 1\nLOOKUP_TABLE default\n")[1]
+        fields[ax] = np.array(text.split("SCALARS")[0].split(), float)
+    # on a simple-cubic cell the node field is minus the coordinate along the gradient
+    np.testing.assert_allclose(fields["x"] - fields["x"].mean(),
+                               -(p.positions[:, 0] - p.positions[:, 0].mean()), atol=1e-12)
+    np.testing.assert_allclose(fields["z"] - fields["z"].mean(),
+                               -(p.positions[:, 2] - p.positions[:, 2].mean()), atol=1e-12)
+
+
+def test_an_axis_no_cluster_wraps_along_conducts_exactly_nothing():
+    # conducting planes normal to z (insulating ones between): wrapped along x and y only
+    p = synthetic.simple_cubic(4, periodic=True, layers=(1.0, 0.0))
+    res = solve_periodic(p, build_network(p, "bob"))
+    assert np.all(res.tensor[2, :] == 0.0) and np.all(res.tensor[:, 2] == 0.0)
+    assert res.tensor[0, 0] > 0 and res.tensor[1, 1] > 0
+    assert "along x, y only" in res.note and "k = 0 along z" in res.note
+    full = solve_periodic(p, build_network(p, "bob", conductivity={"b": 1.0}))
+    assert full.note == "" and full.tensor[2, 2] > 0
+
+
+def test_fit_refuses_unusable_fixed_values_and_records_what_it_fitted(tmp_path, capsys):
+    table = tmp_path / "t.csv"
+    rows = ["packing,k_glass,r_glass,v_glass,porosity,z,strain,k_eff"]
+    for i, (z, k) in enumerate(((4.0, 0.02), (5.0, 0.03), (6.0, 0.041))):
+        rows.append(f"p{i},1.1,1e-4,1.0,0.4,{z},1e-4,{k}")
+    table.write_text("\n".join(rows) + "\n")
+    for bad in ("c=nan", "c=-1"):
+        assert main(["fit", str(table), "--free", "z_scale", "--set", bad]) == 2
+        _one_line_error(capsys, "set.c")
+    assert main(["fit", str(table), "--model", "hamilton-crosser", "--free", "sphericity"]) == 2
+    _one_line_error(capsys, "k_fluid")
+    neg = tmp_path / "neg.csv"
+    neg.write_text(table.read_text().replace("p1,1.1,1e-4,1.0,0.4", "p1,1.1,1e-4,1.0,-0.5"))
+    assert main(["fit", str(neg)]) == 2
+    _one_line_error(capsys, "row 2: porosity", "-0.5")
+    out = tmp_path / "fit.json"
+    assert main(["fit", str(table), "-o", str(out)]) == 0
+    settings = json.loads(out.read_text())["settings"]
+    assert settings["target"] == "k_eff" and settings["contact"] == "hertz"
+
+
+def test_convergence_needs_a_solver(tmp_path, capsys):
+    p = synthetic.simple_cubic(3, periodic=False)
+    path = tmp_path / "p.h5"
+    p.write(path)
+    assert main(["convergence", str(path), "--solvers", ""]) == 2
+    _one_line_error(capsys, "solvers")
