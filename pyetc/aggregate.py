@@ -88,7 +88,12 @@ def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=
         "t_network_build": float(e["times"].get("network", float("nan"))),
         "t_network_solve": float(e["times"].get("total", float("nan"))),
     }
-    row["k_fluid"] = 0.0
+    net = e["network"]
+    # the network's model and parameters, and the fluid a classic-model fit needs
+    row.update({"units": e.get("units", net.get("units", "W/(m K)")),
+                "radius": net.get("radius", ""), "epsilon": net.get("epsilon", float("nan")),
+                "chi": json.dumps(net.get("chi", {}), sort_keys=True),
+                "k_fluid": float(net.get("fluid_conductivity", 0.0))})
     counts = np.bincount(p.material, minlength=len(names))
     vol = np.bincount(p.material, weights=4 / 3 * math.pi * p.radii ** 3, minlength=len(names))
     for a, name in enumerate(names):
@@ -104,6 +109,9 @@ def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=
         row[f"k_eff_{vname}"] = v["k_eff"]
         row[f"k_planes_{vname}"] = v["k_planes"]
         row[f"n_spanning_{vname}"] = v["n_spanning"]
+        row[f"law_{vname}"] = v["network"]["law"]
+        row[f"k_fluid_{vname}"] = float(v["network"].get("fluid_conductivity", 0.0))
+        row[f"units_{vname}"] = v.get("units", v["network"].get("units", "W/(m K)"))
     if predict:
         pr = _load(predict)
         pred, inputs = pr["predictions"], pr["inputs"]
@@ -144,10 +152,42 @@ def write_table(rows, csv_path, h5_path=None):
                     g.create_dataset(c, data=np.array([np.nan if v is None else v for v in vals], float))
                 else:
                     g.create_dataset(c, data=np.array(["" if v is None else str(v) for v in vals], dtype="S"))
-            for c, unit in (("k_eff", "W/(m K)"), ("k_planes", "W/(m K)"), ("mean_stress", "Pa"),
-                            ("t_dem_engine", "s")):
-                if c in g:
+            for c in cols:
+                unit = column_unit(c, rows[0] if rows else {})
+                if unit is not None:
                     g[c].attrs["units"] = unit
+
+
+#: Dimensionless columns (fractions, counts, ratios, flags, solver figures).
+_DIMENSIONLESS_PREFIXES = ("x_", "v_", "z_", "zzone_", "n_", "spanning_", "F_")
+_DIMENSIONLESS = {"porosity", "solid_fraction", "V", "z", "z_zone", "rattlers", "fabric_deviator",
+                  "size_ratio", "conductive_fraction", "max_overlap_fraction", "strain",
+                  "residual", "flux_balance", "steps", "seed", "particles_requested", "epsilon"}
+
+
+def column_unit(name, row):
+    """SI unit of a table column (None for text columns such as ``law``).
+
+    Conductivities of the main network and of a variant take that network's unit
+    (``units``, ``units_<variant>``: W/(m K), or S/m for the electrical law); the
+    analytic predictions (``pc_*``, ``classic_*``) and ``k_fluid*`` are thermal.
+    """
+    if name.startswith(("pc_", "classic_", "k_fluid")):
+        return "W/(m K)"
+    for prefix in ("k_eff_", "k_planes_"):
+        if name.startswith(prefix):
+            return str(row.get(f"units_{name[len(prefix):]}", "W/(m K)"))
+    if name in ("k_eff", "k_planes") or name.startswith("k_"):
+        return str(row.get("units", "W/(m K)"))
+    if name.startswith("r_"):
+        return "m"
+    if name == "mean_stress":
+        return "Pa"
+    if name.startswith("t_"):
+        return "s"
+    if name in _DIMENSIONLESS or name.startswith(_DIMENSIONLESS_PREFIXES):
+        return "1"
+    return None
 
 
 def read_table(csv_path):

@@ -93,16 +93,19 @@ def coordination_panel(rows, path, variant="adiabatic"):
                 if a == b and cond is None and float(r.get(f"k_{a}", 0) or 0) >= max(
                         float(r.get(f"k_{m}", 0) or 0) for m in _materials(r)):
                     cond = a
-    for (case, engine), rs in sorted(_groups(rows).items()):
+    for g, ((case, engine), rs) in enumerate(sorted(_groups(rows).items())):
         key = f"k_eff_{variant}"
+        colour = f"C{g % 10}"                 # one colour per case, in both panels
         if any(_finite(r.get(key)) for r in rs):
             x, m, s = _mean_spread(rs, "F_nominal", key)
-            axs[0].errorbar(x, m, yerr=s, marker="o", capsize=3, label=f"{case} ({engine})")
+            axs[0].errorbar(x, m, yerr=s, marker="o", capsize=3, color=colour,
+                            label=f"{case} ({engine})")
         if cond:
             x, m, s = _mean_spread(rs, "F_nominal", f"zzone_{cond}_{cond}")
-            axs[1].errorbar(x, m, yerr=s, marker="s", capsize=3, label=f"{case} ({engine}) zone")
+            axs[1].errorbar(x, m, yerr=s, marker="s", capsize=3, color=colour,
+                            label=f"{case} ({engine}) zone")
             x, m, s = _mean_spread(rs, "F_nominal", f"z_{cond}_{cond}")
-            axs[1].plot(x, m, ls="--", marker=".", label=f"{case} ({engine}) direct")
+            axs[1].plot(x, m, ls="--", marker=".", color=colour, label=f"{case} ({engine}) direct")
     axs[0].set_xlabel("conductive fraction F")
     axs[0].set_ylabel(f"k_eff, {variant} (W/m K)")
     axs[0].set_title("insulator made adiabatic (Lee et al. Fig. 7a)")
@@ -158,7 +161,8 @@ def percolation_panel(rows, path, kkey="k_eff"):
 
 
 def temperature_profile(packing, etc_h5, path, *, title=""):
-    """Particle temperatures against height and the per-plane conductivity profile (Fig. 6)."""
+    """Particle temperatures and the per-plane conductivity profile along the heat-flow
+    axis of the result (Fig. 6; z unless the network ran along x or y)."""
     import h5py
 
     with h5py.File(etc_h5, "r") as f:
@@ -166,26 +170,32 @@ def temperature_profile(packing, etc_h5, path, *, title=""):
         zs = f["plane_position"][()] if "plane_position" in f else None
         prof = f["plane_conductivity"][()] if "plane_conductivity" in f else None
         k_eff = float(f.attrs["k_eff"])
+        summary = json.loads(f.attrs["summary"]) if "summary" in f.attrs else {}
+        unit = str(f.attrs.get("units", "W/(m K)"))
+    axis = summary.get("axis") if summary.get("axis") in ("x", "y", "z") else "z"
+    a = "xyz".index(axis)
+    across = 0 if a != 0 else 2                      # the horizontal of the projection
     if T.ndim == 2:
-        T = T[:, 2]
-    z = packing.positions[:, 2]
+        T = T[:, a]
+    h = packing.positions[:, a]
     fig, axs = plt.subplots(1, 2, figsize=(10, 4.2))
     ok = np.isfinite(T)
-    sc = axs[0].scatter(packing.positions[ok, 0] * 1e3, z[ok] * 1e3, c=T[ok], s=8, cmap="coolwarm")
-    fig.colorbar(sc, ax=axs[0], label="T (degC)")
-    axs[0].set_xlabel("x (mm)")
-    axs[0].set_ylabel("z (mm)")
+    sc = axs[0].scatter(packing.positions[ok, across] * 1e3, h[ok] * 1e3, c=T[ok], s=8,
+                        cmap="coolwarm")
+    fig.colorbar(sc, ax=axs[0], label="V" if unit == "S/m" else "T (degC)")
+    axs[0].set_xlabel(f"{'xyz'[across]} (mm)")
+    axs[0].set_ylabel(f"{axis} (mm)")
     axs[0].set_title("temperature of conducting particles")
     if zs is not None:
         axs[1].plot(prof, zs * 1e3, marker=".")
         axs[1].axvline(k_eff, ls="--", color="k", label=f"k_eff (flux) {k_eff:.4g}")
         axs[1].legend(fontsize=8)
-    axs[1].set_xlabel("plane conductivity (W/m K)")
-    axs[1].set_ylabel("z (mm)")
-    axs[1].set_title("conductivity profile along the height")
+    axs[1].set_xlabel(f"plane conductivity ({unit})")
+    axs[1].set_ylabel(f"{axis} (mm)")
+    axs[1].set_title(f"conductivity profile along the heat flow ({axis})")
     fig.suptitle(title, fontsize=9)
-    for a in axs:
-        a.grid(alpha=0.3)
+    for ax_ in axs:
+        ax_.grid(alpha=0.3)
     _save(fig, path)
 
 
@@ -204,7 +214,12 @@ def fit_panel(fit_json, path):
     top = max(np.nanmax(obs), np.nanmax(pred)) * 1.05 if obs.size else 1.0
     axs[0].plot([0, top], [0, top], "k--", lw=1)
     axs[0].set_xlabel(f"{fit['model']} (fitted) (W/m K)")
-    axs[0].set_ylabel("network k_eff (W/m K)")
+    target = (fit.get("settings") or {}).get("target", "k_eff")
+    axs[0].set_ylabel(f"network {target} (W/m K)")
+    # a few ticks: small conductivities written out in full run together
+    from matplotlib.ticker import MaxNLocator
+
+    axs[0].xaxis.set_major_locator(MaxNLocator(5))
     pars = ", ".join(f"{k}={v:.3g}+/-{fit['stderr'][k]:.2g}" for k, v in fit["params"].items())
     axs[0].set_title(f"{pars}; R^2={fit['r2']:.3f}", fontsize=9)
     axs[0].legend(fontsize=7)
@@ -244,7 +259,11 @@ def speed_error_panel(conv_jsons, n_rows, path):
     axs[0].set_xlabel("solve time (s)")
     axs[0].set_ylabel("|k_eff - k_ref| / k_ref")
     axs[0].set_title("solvers: speed against error")
-    if n_rows:
+    if len(n_rows or ()) < 2:
+        axs[1].text(0.5, 0.5, "one particle count only: nothing to compare\n"
+                    "(convergence.particles in the config)", ha="center", va="center",
+                    transform=axs[1].transAxes)
+    else:
         n_rows = sorted(n_rows, key=lambda r: float(r["n_particles"]))
         ref = float(n_rows[-1]["k_eff"])
         for stage, key in (("DEM", "t_dem_engine"), ("network", "t_network_solve")):

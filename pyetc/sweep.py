@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import math
 import os
 import re
 from dataclasses import dataclass
@@ -191,16 +192,28 @@ def check_config(config, source="config"):
     for where, params in [("network.params", net.get("params"))] + [
             (f"network.variants.{v}.params", var.get("params")) for v, var in variants.items()]:
         try:
-            _, chi = laws.split_law_params(params)
+            epsilon, chi = laws.split_law_params(params)
             laws.chi_matrix(matlist, chi)
         except ConfigError as exc:
             field = where if exc.field == "param" else f"{where}.{exc.field}"
             raise ConfigError(exc.message, source=source, field=field, value=exc.value) from None
+        if not (math.isfinite(epsilon) and epsilon >= 0):
+            raise ConfigError("must be a finite number >= 0", source=source,
+                              field=f"{where}.epsilon", value=epsilon)
     for v, var in variants.items():
-        for m in var.get("conductivity") or {}:
+        for m, k in (var.get("conductivity") or {}).items():
             if m not in mats:
                 raise ConfigError(f"no such material; the config defines {mats}", source=source,
                                   field=f"network.variants.{v}.conductivity", value=m)
+            if not (math.isfinite(k) and k >= 0):
+                raise ConfigError("must be a finite number >= 0", source=source,
+                                  field=f"network.variants.{v}.conductivity.{m}", value=k)
+        law = var.get("law", net.get("law", "yun-evans"))
+        if law != "yun-evans" and (var.get("fluid_conductivity") or 0) > 0:
+            # the network would refuse it after the DEM runs (only yun-evans has a fluid path)
+            raise ConfigError(f"law {law!r} has no fluid path; give 0 or leave it out",
+                              source=source, field=f"network.variants.{v}.fluid_conductivity",
+                              value=var["fluid_conductivity"])
     fit = config.get("fit") or {}
     model = fit.get("model", "parallel-column")
     if model not in fitting.MODELS:

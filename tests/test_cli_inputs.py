@@ -238,3 +238,12 @@ def test_convergence_needs_a_solver(tmp_path, capsys):
     p.write(path)
     assert main(["convergence", str(path), "--solvers", ""]) == 2
     _one_line_error(capsys, "solvers")
+
+
+@pytest.mark.parametrize("value, ci", [("true", True), ("1", True), ("yes", True),
+                                       ("false", False), ("0", False), ("No", False), ("", False)])
+def test_ci_switch_reads_the_value(monkeypatch, value, ci):
+    from pyetc.engines.runner import under_ci
+
+    monkeypatch.setenv("CI", value)
+    assert under_ci() is ci

@@ -2,11 +2,13 @@
 
 import copy
 import csv
+import json
 import os
 import subprocess
 import sys
 from pathlib import Path
 
+import h5py
 import pytest
 import yaml
 
@@ -73,6 +75,15 @@ def test_demo_is_the_default_config_from_any_directory(tmp_path):
     ({"fit": {"target": "k_eff_hot"}}, "fit.target"),
     ({"cases": {"R_1": {"diameter": {"value": 1.0e-3}}}}, "R_1"),
     ({"conductive": {"material": "glas", "diameter": {"value": 1.0e-3}}}, "conductive.material"),
+    ({"network": {"params": {"epsilon": -0.5}}}, "network.params.epsilon"),
+    ({"network": {"variants": {"solid": {"law": "bob", "fluid_conductivity": 0.5}}}},
+     "network.variants.solid.fluid_conductivity"),
+    ({"network": {"variants": {"adiabatic": {"conductivity": {"rubber": float("nan")}}}}},
+     "network.variants.adiabatic.conductivity.rubber"),
+    ({"fit": {"free": []}}, "free"),
+    ({"fit": {"free": ["c", "c"]}}, "free"),
+    ({"convergence": {"case": "R1", "fraction": 0.5, "particles": [300], "rtols": [-1.0]}},
+     "rtols"),
 ])
 def test_invalid_configs_are_refused_before_any_job(change, key, tmp_path):
     cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
@@ -142,6 +153,16 @@ def test_tiny_sweep_end_to_end(tmp_path):
         if float(row["F_nominal"]) == 1.0:
             assert float(row["k_eff_adiabatic"]) == pytest.approx(float(row["k_eff"]), rel=1e-6)
     assert {row["engine"] for row in rows} == {"liggghts", "yade"}
+    # what made each column: the main network's fluid and parameters, each variant's law
+    assert {(row["law"], row["k_fluid"], row["epsilon"], row["law_solid"], row["k_fluid_solid"])
+            for row in rows} == {("yun-evans", "0.026", "0.5", "bob", "0.0")}
+    with h5py.File(out / "table.h5") as f:
+        units = {c: f["table"][c].attrs.get("units") for c in ("k_eff_solid", "r_glass", "z",
+                                                                 "t_dem", "mean_stress")}
+    assert units == {"k_eff_solid": "W/(m K)", "r_glass": "m", "z": "1", "t_dem": "s",
+                     "mean_stress": "Pa"}
+    fit = json.loads((out / "fit.json").read_text())
+    assert fit["settings"]["target"] == "k_eff_solid" and fit["network"]["law"] == ["bob"]
     # 4. the report names every figure
     r = snakemake("--cores", "1", "--configfile", str(fixed), "--report", str(out / "report.html"))
     assert r.returncode == 0, r.stderr[-3000:]

@@ -55,8 +55,11 @@ def run(args):
         if args.target not in rows[0]:
             raise ConfigError("no such column in the results table", source=args.results,
                               field="target", value=args.target)
-        # the models fit column k_eff: point it at the chosen network result
-        rows = [{**r, "k_eff": r[args.target]} for r in rows]
+        # the models fit column k_eff: point it at the chosen network result, and
+        # at that network's fluid (k_fluid_<variant> of a pipeline table)
+        fluid = "k_fluid_" + args.target.removeprefix("k_eff_")
+        rows = [{**r, "k_eff": r[args.target],
+                 **({"k_fluid": r[fluid]} if fluid in r else {})} for r in rows]
     free = [f for f in args.free.split(",") if f.strip()]
     try:
         res = fit_table(rows, args.model, free, fixed=parse_assignments(args.set, "set"),
@@ -86,6 +89,15 @@ def run(args):
         out["settings"] = {"target": args.target, "free": free, "contact": args.contact,
                            "conductive": args.conductive, "threshold": args.threshold,
                            "units": "W/(m K)"}
+        # the network and packings behind the fitted column, as the table records
+        # them (radius, epsilon and chi columns describe the main network only)
+        suffix = args.target.removeprefix("k_eff")
+        cols = [("law", "law" + suffix), ("k_fluid", "k_fluid"), ("engine", "engine"),
+                ("engine_version", "engine_version"), ("template_hash", "template_hash")]
+        if not suffix:
+            cols += [("radius", "radius"), ("epsilon", "epsilon"), ("chi", "chi")]
+        out["network"] = {key: sorted({str(r[col]) for r in rows if r.get(col) not in (None, "")})
+                          for key, col in cols}
         out["pyetc_version"] = __version__
         write_json(args.output, out)
     return 0

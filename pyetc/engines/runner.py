@@ -36,9 +36,14 @@ PROGRESS_RE = re.compile(r"PYETC_PROGRESS\s+(\S+)\s+(\S+)\s*(.*)")
 FAIL_RE = re.compile(r"PYETC_FAIL\s+(\S+)\s*(.*)")
 
 
+def under_ci():
+    """True when ``CI`` is set to anything but empty, 0, false or no (any case)."""
+    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
+
+
 def progress_enabled():
     """tqdm bars only for interactive, non-CI runs."""
-    return not os.environ.get("CI") and sys.stderr.isatty()
+    return not under_ci() and sys.stderr.isatty()
 
 
 #: Seconds between SIGTERM and SIGKILL when an engine is stopped: enough for mpirun
@@ -167,7 +172,7 @@ def run_engine(cmd, *, cwd, log_path, timeout, engine, error_patterns=(), env=No
                     if bar is not None and frac is not None:
                         bar.n = min(100.0, 100.0 * frac)
                         bar.set_postfix_str(m.group(3)[:60], refresh=True)
-                    elif os.environ.get("CI"):
+                    elif under_ci():
                         log.info("%s: %s", engine, m.group(3) or line.strip())
                     else:
                         print(f"{desc or engine}: {m.group(3) or line.strip()}", file=sys.stderr,

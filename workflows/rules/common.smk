@@ -26,6 +26,18 @@ except ConfigError as exc:
 
 OUT = config["out"]
 VARIANTS = list(config["network"]["variants"])
+# what the sweep runs, for the report's summary: a rows: sweep is not the cross
+# product of the config's lists
+_main = [s for s in SAMPLES.values() if s.variant == "main"]
+REPORT_SUMMARY = {
+    "packings": len(_main),
+    "engines": sorted({s.engine for s in _main}),
+    "cases": sorted({s.case for s in _main}),
+    "fractions": sorted({s.fraction for s in _main}),
+    "seeds": sorted({s.seed for s in _main}),
+    "particles": sorted({s.particles for s in _main}),
+}
+config["_report_summary"] = REPORT_SUMMARY
 
 
 wildcard_constraints:

@@ -10,8 +10,6 @@ rule scene:
         "../envs/pyetc.yaml"
     params:
         scene=lambda wildcards: scene_dict(config, sample(wildcards)),
-    conda:
-        "../envs/pyetc.yaml"
     script:
         "../scripts/scene.py"
 

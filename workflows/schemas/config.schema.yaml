@@ -97,7 +97,7 @@ properties:
       boundary: {enum: [walls, periodic], default: walls}
       axis: {enum: [x, y, z], default: z}
       solver: {enum: [auto, direct, amg, jacobi, gauss-seidel], default: auto}
-      rtol: {type: number, exclusiveMinimum: 0, default: 1.0e-10}
+      rtol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 1.0e-10}
       variants:
         type: object
         default: {}
@@ -131,6 +131,8 @@ properties:
       free:
         type: array
         items: {type: string}
+        minItems: 1
+        uniqueItems: true
         default: [c]
       target: {type: string, default: k_eff}
   convergence:
@@ -144,6 +146,7 @@ properties:
       particles:
         type: array
         items: {type: integer, minimum: 2}
+        minItems: 1
       seeds:
         type: array
         items: {type: integer, minimum: 0}
@@ -153,6 +156,7 @@ properties:
         default: [direct, amg, jacobi, gauss-seidel]
       rtols:
         type: array
-        items: {type: number}
+        items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+        minItems: 1
         default: [1.0e-4, 1.0e-6, 1.0e-8, 1.0e-10]
     required: [case, fraction]
