@@ -1,8 +1,9 @@
 """Plain particle tables: ``x y z r [material]``, whitespace or CSV, from any source.
 
 Lines starting with ``#`` are comments; a first line none of whose x y z r fields
-is a number is a header (one with some numbers is a bad data row, and refused).  Contacts are derived from the
-geometry (:func:`pyetc.neighbors.contacts_from_geometry`).
+is a number is a header (one with some numbers is a bad data row, and refused).
+Contacts are derived from the geometry
+(:func:`pyetc.neighbors.contacts_from_geometry`).
 """
 
 from __future__ import annotations
