@@ -195,6 +195,31 @@ LAWS = {
 }
 
 
+def check_epsilon(epsilon):
+    """Refuse an effective-zone cutoff that is not a finite number >= 0 (ConfigError)."""
+    if not (np.isfinite(epsilon) and epsilon >= 0):
+        raise ConfigError("epsilon must be a finite number >= 0", field="epsilon", value=epsilon)
+    return float(epsilon)
+
+
+def fluid_conductivity_of(law, value=None):
+    """The interstitial fluid conductivity ``law`` runs with, W/(m K).
+
+    ``None`` gives the law's default: air (:data:`AIR_CONDUCTIVITY`) for yun-evans,
+    the one law with a fluid path, vacuum (0) for the others, which refuse a value
+    above 0 rather than record it and leave it unused (ConfigError).
+    """
+    if value is None:
+        return AIR_CONDUCTIVITY if law == "yun-evans" else 0.0
+    if not (np.isfinite(value) and value >= 0):
+        raise ConfigError("fluid conductivity must be >= 0", field="fluid_conductivity",
+                          value=value)
+    if law != "yun-evans" and value > 0:
+        raise ConfigError(f"law {law!r} has no fluid path (only yun-evans has one); give 0 "
+                          "or leave it out", field="fluid_conductivity", value=value)
+    return float(value)
+
+
 def law_info(name):
     if name not in LAWS:
         raise ConfigError(f"unknown conductance law; choose one of {sorted(LAWS)}",

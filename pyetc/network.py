@@ -144,22 +144,12 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
     if radius not in laws.RADIUS_CHOICES:
         raise ConfigError(f"unknown contact radius; choose one of {list(laws.RADIUS_CHOICES)}",
                           field="radius", value=radius)
-    if not (np.isfinite(epsilon) and epsilon >= 0):
-        raise ConfigError("epsilon must be >= 0", field="epsilon", value=epsilon)
-    if fluid_conductivity is None:
-        fluid_conductivity = laws.AIR_CONDUCTIVITY if law == "yun-evans" else 0.0
-    if not (np.isfinite(fluid_conductivity) and fluid_conductivity >= 0):
-        raise ConfigError("fluid conductivity must be >= 0", field="fluid_conductivity",
-                          value=fluid_conductivity)
-    if law != "yun-evans":
-        # a setting the law has no term for would be recorded as 0 and silently unused
-        if fluid_conductivity > 0:
-            raise ConfigError(f"law {law!r} has no fluid path (only yun-evans has one); give 0 "
-                              "or leave it out", field="fluid_conductivity",
-                              value=fluid_conductivity)
-        if chi:
-            raise ConfigError(f"law {law!r} has no chi (only yun-evans has one)",
-                              field="chi", value=sorted(chi)[0])
+    laws.check_epsilon(epsilon)
+    fluid_conductivity = laws.fluid_conductivity_of(law, fluid_conductivity)
+    if law != "yun-evans" and chi:
+        # a setting the law has no term for would be recorded and silently unused
+        raise ConfigError(f"law {law!r} has no chi (only yun-evans has one)",
+                          field="chi", value=sorted(chi)[0])
     kmat = material_conductivities(packing, info.property, conductivity)
     if law == "electrical":
         kmat = np.where(kmat >= insulator_ratio * kmat.max(), kmat, 0.0)

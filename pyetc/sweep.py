@@ -194,12 +194,10 @@ def check_config(config, source="config"):
         try:
             epsilon, chi = laws.split_law_params(params)
             laws.chi_matrix(matlist, chi)
+            laws.check_epsilon(epsilon)
         except ConfigError as exc:
             field = where if exc.field == "param" else f"{where}.{exc.field}"
             raise ConfigError(exc.message, source=source, field=field, value=exc.value) from None
-        if not (math.isfinite(epsilon) and epsilon >= 0):
-            raise ConfigError("must be a finite number >= 0", source=source,
-                              field=f"{where}.epsilon", value=epsilon)
     for v, var in variants.items():
         for m, k in (var.get("conductivity") or {}).items():
             if m not in mats:
@@ -208,12 +206,14 @@ def check_config(config, source="config"):
             if not (math.isfinite(k) and k >= 0):
                 raise ConfigError("must be a finite number >= 0", source=source,
                                   field=f"network.variants.{v}.conductivity.{m}", value=k)
-        law = var.get("law", net.get("law", "yun-evans"))
-        if law != "yun-evans" and (var.get("fluid_conductivity") or 0) > 0:
-            # the network would refuse it after the DEM runs (only yun-evans has a fluid path)
-            raise ConfigError(f"law {law!r} has no fluid path; give 0 or leave it out",
-                              source=source, field=f"network.variants.{v}.fluid_conductivity",
-                              value=var["fluid_conductivity"])
+        try:
+            # the network would refuse it only after the DEM runs
+            laws.fluid_conductivity_of(var.get("law", net.get("law", "yun-evans")),
+                                       var.get("fluid_conductivity"))
+        except ConfigError as exc:
+            raise ConfigError(exc.message, source=source,
+                              field=f"network.variants.{v}.fluid_conductivity",
+                              value=exc.value) from None
     fit = config.get("fit") or {}
     model = fit.get("model", "parallel-column")
     if model not in fitting.MODELS:

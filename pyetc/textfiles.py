@@ -13,6 +13,15 @@ import os
 from .errors import DumpFormatError, PyetcFileError, one_line
 
 
+def is_number(token):
+    """True when ``token`` (text) parses as a float (nan and inf included)."""
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
 def read_text(path, *, what, error):
     """The whole text of ``path``.
 

@@ -51,13 +51,15 @@ def run(args):
     if not args.results:
         raise ConfigError("give the results CSV", field="results")
     rows = read_results_csv(args.results)
+    # "" for the main network, "_<variant>" for a variant's column k_eff_<variant>
+    suffix = args.target.removeprefix("k_eff")
     if args.target != "k_eff":
         if args.target not in rows[0]:
             raise ConfigError("no such column in the results table", source=args.results,
                               field="target", value=args.target)
         # the models fit column k_eff: point it at the chosen network result, and
         # at that network's fluid (k_fluid_<variant> of a pipeline table)
-        fluid = "k_fluid_" + args.target.removeprefix("k_eff_")
+        fluid = "k_fluid" + suffix
         rows = [{**r, "k_eff": r[args.target],
                  **({"k_fluid": r[fluid]} if fluid in r else {})} for r in rows]
     free = [f for f in args.free.split(",") if f.strip()]
@@ -91,7 +93,6 @@ def run(args):
                            "units": "W/(m K)"}
         # the network and packings behind the fitted column, as the table records
         # them (radius, epsilon and chi columns describe the main network only)
-        suffix = args.target.removeprefix("k_eff")
         cols = [("law", "law" + suffix), ("k_fluid", "k_fluid"), ("engine", "engine"),
                 ("engine_version", "engine_version"), ("template_hash", "template_hash")]
         if not suffix:

@@ -36,6 +36,7 @@ from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostPart
 from ..packing import Contacts, Packing
 from ..render import meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
+from ..textfiles import is_number
 from . import mean_masses
 from .runner import FAIL_RE, run_engine, which
 
@@ -584,14 +585,6 @@ def _trace(a):
 
 
 # --------------------------------------------------------------------------- read
-def _all_numbers(tokens):
-    try:
-        [float(t) for t in tokens]
-    except ValueError:
-        return False
-    return True
-
-
 def _read_dump(path, kind, required):
     """Parse one LAMMPS-style dump snapshot; return (header dict, column names, data)."""
     path = Path(path)
@@ -627,7 +620,7 @@ def _read_dump(path, kind, required):
     try:
         data = np.array(rows, dtype=float)
     except ValueError:
-        bad = next(i for i, r in enumerate(rows) if not _all_numbers(r))
+        bad = next(i for i, r in enumerate(rows) if not all(map(is_number, r)))
         raise DumpFormatError(f"row {bad + 1} holds a non-number ({' '.join(rows[bad])[:80]})",
                               path=path) from None
     return {"bounds": bounds}, cols, data

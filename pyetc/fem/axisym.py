@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ModelError, SolverError
+from ._checks import require_positive
 from .richardson import richardson
 
 #: Level names of the CLI and tests mapped to the refinement factor f.
@@ -226,18 +227,6 @@ def _mesh_pair(a, ra, rb, factor):
     return _meshed(build, "sphere-pair")
 
 
-def _positive(**values):
-    """Refuse a value that is not a finite number > 0 before gmsh sees it (gmsh
-    aborts the whole process on an infinite size, and raises bare exceptions on 0)."""
-    for name, v in values.items():
-        try:
-            ok = math.isfinite(float(v)) and float(v) > 0
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise ModelError(f"{name} must be a finite number > 0, got {v!r}")
-
-
 def chain_conductance(a_over_r, *, factor=1.0, radius=1.0, conductivity=1.0):
     """Link conductance of a periodic chain of overlapping spheres (axisymmetric P2 FEM).
 
@@ -258,7 +247,7 @@ def chain_conductance(a_over_r, *, factor=1.0, radius=1.0, conductivity=1.0):
     -------
     ChainResult
     """
-    _positive(factor=factor, radius=radius, conductivity=conductivity)
+    require_positive(factor=factor, radius=radius, conductivity=conductivity)
     if not 0.0 < a_over_r < 1.0:
         raise ModelError(f"a/r must lie in (0, 1), got {a_over_r!r}")
     t0 = time.perf_counter()
@@ -380,7 +369,7 @@ def pair_conductance(a, radii, conductivities, *, factor=1.0):
     if len(radii) != 2 or len(conductivities) != 2:
         raise ModelError(f"a pair needs two radii and two conductivities, got radii={radii!r}, "
                          f"conductivities={conductivities!r}")
-    _positive(a=a, r_A=radii[0], r_B=radii[1], k_A=conductivities[0], k_B=conductivities[1],
+    require_positive(a=a, r_A=radii[0], r_B=radii[1], k_A=conductivities[0], k_B=conductivities[1],
               factor=factor)
     ra, rb = (float(x) for x in radii)
     ka, kb = (float(x) for x in conductivities)

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ModelError
+from ._checks import require_positive
 from .voxel import SphereGeometry
 
 #: Sites of the conventional cubic cell (units of the edge s).
@@ -138,8 +139,7 @@ def lattice_geometry(kind, a_over_r, *, radius=1.0, chain_width=1.2, chain_perio
         raise ModelError(f"unknown lattice {kind!r}; choose sc, bcc, fcc or chain")
     if not 0.0 < a_over_r < 1.0:
         raise ModelError(f"a/r must lie in (0, 1), got {a_over_r!r}")
-    if not (math.isfinite(radius) and radius > 0):
-        raise ModelError(f"radius must be a finite number > 0, got {radius!r}")
+    require_positive(radius=radius)
     # the parallel-column rows need a nominal solid fraction (lenses counted twice)
     # below 1; it reaches 1 before contact discs meet or BCC's second neighbours touch
     if a_over_r >= LATTICE_MAX_A_OVER_R.get(kind, 1.0):

@@ -17,6 +17,7 @@ import numpy as np
 from .. import laws
 from ..errors import ModelError
 from . import compare
+from ._checks import require_positive
 from .axisym import chain_study, pair_study
 from .lattice import lattice_geometry
 from .voxel import SphereGeometry, voxel_study
@@ -127,8 +128,7 @@ def lattice_case(kind, a_over_r, *, level="fine", radius=1.0, conductivity=1.0,
                  chis=compare.CHI_VALUES):
     """Cubic lattice (reduced cell, voxel FV) ETC vs the network with each law."""
     r, k = float(radius), float(conductivity)
-    if not (np.isfinite(k) and k > 0):
-        raise ModelError(f"conductivity must be a finite number > 0, got {conductivity!r}")
+    require_positive(conductivity=conductivity)
     case = lattice_geometry(kind, a_over_r, radius=r)
     study, t_ref = _timed(voxel_study, case.geometry, _levels(LATTICE_LEVELS, level),
                           conductivity=k)
@@ -234,8 +234,7 @@ def two_material_copy(packing, name="glass", conductivity=1.1, every=2):
     if name in packing.material_names:
         raise ModelError(f"the packing already has a material {name!r}; name the new one "
                          f"otherwise")
-    if not (np.isfinite(conductivity) and conductivity > 0):
-        raise ModelError(f"conductivity must be a finite number > 0, got {conductivity!r}")
+    require_positive(conductivity=conductivity)
     material = np.asarray(packing.material).copy()
     material[::int(every)] = len(packing.materials)
     materials = list(packing.materials) + [(name, {"conductivity": float(conductivity)})]

@@ -312,11 +312,11 @@ def bridge_cells(geom, n_z):
     L = geom.lengths
     reach = 0.5 * float(np.linalg.norm(dx))
     x = geom.centres - geom.lo
+    box = L if geom.periodic else None
     if geom.periodic:
         x = np.mod(x, L)
     r = geom.radii
-    pairs, sep = _pairs_within(x, L if geom.periodic else None,
-                               2.0 * float(r.max()) + 2.0 * float(dx.max()))
+    pairs, sep = _pairs_within(x, box, 2.0 * float(r.max()) + 2.0 * float(dx.max()))
     mask = np.zeros(tuple(n), bool)
     if pairs.size == 0:
         return mask
@@ -342,7 +342,7 @@ def bridge_cells(geom, n_z):
             inside = np.all([(c >= 0) & (c < n[e]) for e, c in enumerate(cells)], axis=0)
             cells = [c[inside] for c in cells]
         mask[tuple(cells)] = True
-    return _solid_cells_kept(mask, x, r, dx, L if geom.periodic else None, reach)
+    return _solid_cells_kept(mask, x, r, dx, box, reach)
 
 
 def _solid_cells_kept(mask, x, r, dx, L, reach):

@@ -16,7 +16,7 @@ from ..errors import DumpFormatError, PackingError, SceneError
 from ..materials import PRESETS, resolve_material
 from ..neighbors import contacts_from_geometry
 from ..packing import Packing
-from ..textfiles import read_text
+from ..textfiles import is_number, read_text
 
 #: Short names accepted for presets in a material column.
 ALIASES = {"glass": "glass-bead", "chrome": "chrome-ball", "steel": "chrome-ball"}
@@ -64,14 +64,7 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
     if not rows:
         raise DumpFormatError("the table has no particle rows", path=path)
 
-    def numeric(tok):
-        try:
-            float(tok)
-            return True
-        except ValueError:
-            return False
-
-    if not any(numeric(t) for t in rows[0][1][:4]):
+    if not any(is_number(t) for t in rows[0][1][:4]):
         rows = rows[1:]  # header
     if not rows:
         raise DumpFormatError("the table has a header but no particle rows", path=path)
@@ -85,7 +78,7 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
     xyzr = np.empty((len(rows), 4))
     for k, (lineno, parts) in enumerate(rows):
         for c, (col, tok) in enumerate(zip("xyzr", parts[:4])):
-            if not numeric(tok):
+            if not is_number(tok):
                 raise DumpFormatError(f"line {lineno}: column {c + 1} ({col}) is not a number "
                                       f"(got {tok!r})", path=path)
             xyzr[k, c] = float(tok)
