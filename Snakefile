@@ -33,6 +33,7 @@ localrules:
     scene,
     aggregate,
     fit,
+    share_packing,
 
 
 rule all:

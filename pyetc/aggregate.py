@@ -50,7 +50,8 @@ def _pred_mean(pred, key):
     return float("nan")
 
 
-def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=None):
+def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=None,
+               packing_id=None):
     """One table row for one packing.
 
     Parameters
@@ -61,13 +62,16 @@ def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=
     predict : path of the ``pyetc predict`` JSON, optional
     variants : dict name -> path of a variant network result JSON
     benchmarks : dict stage -> path of a Snakemake benchmark TSV
+    packing_id : id of the sample that made the packing, optional
+        Another sample's where the sweep shares one packing between samples of the
+        same scene (``pyetc.sweep.shared_packings``); the sample's own by default.
     """
     p = read_packing(packing)
     e = _load(etc)
     m = e["metrics"]
     names = p.material_names
     row = {
-        "sample": sample.id, "packing": sample.id, "engine": sample.engine, "case": sample.case,
+        "sample": sample.id, "packing": packing_id or sample.id, "engine": sample.engine, "case": sample.case,
         "F_nominal": sample.fraction, "seed": sample.seed, "particles_requested": sample.particles,
         "n_particles": p.n_particles, "size_ratio": float(p.attrs.get("size_ratio", float("nan"))),
         "conductive_fraction": m["conductive_fraction"], "porosity": m["porosity"],

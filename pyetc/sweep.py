@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import json
 import math
 import os
 import re
@@ -168,6 +169,42 @@ def scene_dict(config, sample):
     for key, val in (case.get("compression") or {}).items():
         scene["compression"][key] = val
     return scene
+
+
+def packing_key(config, sample):
+    """What a sample's packing depends on: its scene without the name, as sorted JSON.
+
+    Two samples with the same key describe one physical system (the name enters the
+    rendered deck only as a comment), so one packing serves both.
+    """
+    scene = scene_dict(config, sample)
+    scene.pop("name")
+    return json.dumps(scene, sort_keys=True)
+
+
+def shared_packings(config, samples):
+    """Map every sample id to the id of the sample whose packing it uses.
+
+    The first sample (in the given order) of each :func:`packing_key` makes the
+    packing; later samples with the same key use it (themselves for the first).
+    In a size-ratio sweep the conductive material alone (F = 1) is the same scene in
+    every case: one packing per seed and engine instead of one per case.
+
+    Parameters
+    ----------
+    config : dict
+        The validated sweep config.
+    samples : iterable of Sample
+
+    Returns
+    -------
+    dict
+        sample id -> id of the sample that makes its packing.
+    """
+    first, out = {}, {}
+    for s in samples:
+        out[s.id] = first.setdefault(packing_key(config, s), s.id)
+    return out
 
 
 def check_config(config, source="config"):

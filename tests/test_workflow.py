@@ -1,6 +1,5 @@
 """The Snakemake pipeline: lint, dry runs, config refusal, a tiny end-to-end sweep on both engines."""
 
-import copy
 import csv
 import json
 import os
@@ -100,8 +99,9 @@ def test_invalid_configs_are_refused_before_any_job(change, key, tmp_path):
 def _tiny(tmp_path, trap):
     cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
     cfg["out"] = str(tmp_path / "out")
-    # one extra case that fails when trapped: far too few steps to reach 10 kPa
-    cfg["cases"]["Rtrap"] = copy.deepcopy(cfg["cases"]["R1"])
+    # one extra case that fails when trapped: far too few steps to reach 10 kPa (its own
+    # diameter: a scene equal to R1's but in name would share R1's packing)
+    cfg["cases"]["Rtrap"] = {"diameter": {"value": 2.8e-4}}
     if trap:
         cfg["cases"]["Rtrap"]["engine_options"] = {"max_steps": 1000}
     rows = [{"case": c, "fraction": f, "engine": e} for e in cfg["engines"]
@@ -136,10 +136,19 @@ def test_tiny_sweep_end_to_end(tmp_path):
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     # finished packings were not made again: only the fixed sample's DEM job ran
     assert job_counts(r.stdout + r.stderr).get("dem") == 1
-    # 3. the aggregated table: one row per packing, the documented columns, sane values
+    # 3. the aggregated table: one row per sample, the documented columns, sane values
     with open(out / "table.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == len(good) + 1
+    # glass alone (F = 1) is one scene in both cases: R0.5 copies R1's packing
+    for e in cfg["engines"]:
+        made, copied = (f"{e}_{c}_F1.00_N300_s1" for c in ("R1", "R0.5"))
+        assert not (out / "runs" / copied / "dem").exists()
+        assert ((out / "runs" / copied / "packing.h5").read_bytes()
+                == (out / "runs" / made / "packing.h5").read_bytes())
+        byid = {row["sample"]: row for row in rows}
+        assert byid[copied]["packing"] == made and byid[made]["packing"] == made
+        assert byid[copied]["t_dem"] == byid[made]["t_dem"]
     need = ["sample", "engine", "case", "F_nominal", "seed", "porosity", "V", "z", "k_eff",
             "k_planes", "k_eff_adiabatic", "pc_contact_list", "pc_closed_form", "residual",
             "flux_balance", "t_dem", "t_network", "z_glass_glass", "size_ratio"]
@@ -187,6 +196,33 @@ def test_profiles_parse_and_plan(profile, tmp_path):
                   "--config", f"out={tmp_path}")
     assert r.returncode == 0, r.stdout + r.stderr
     assert job_counts(r.stdout + r.stderr).get("dem", 0) > 0
+
+
+def test_identical_scenes_share_one_packing(tmp_path):
+    from pyetc.sweep import samples, shared_packings
+
+    cfg = yaml.safe_load((ROOT / "workflows/config/lee2015.yaml").read_text())
+    got = shared_packings(cfg, samples(cfg))
+    # glass alone is one scene per seed in all three cases; everything else is its own
+    for seed in (1, 2, 3):
+        made = f"liggghts_R1_F1.00_N3000_s{seed}"
+        for case in ("R1", "R4", "R0.25"):
+            assert got[f"liggghts_{case}_F1.00_N3000_s{seed}"] == made
+    shared = {k for k, v in got.items() if k != v}
+    assert len(shared) == 6 and all("_F1.00_" in k for k in shared)
+    # a case setting differs -> its own packing; another engine -> its own packing
+    cfg["cases"]["R4"]["engine_options"] = {"max_steps": 123456}
+    cfg["engines"] = ["liggghts", "yade"]
+    got = shared_packings(cfg, samples(cfg))
+    assert got["liggghts_R4_F1.00_N3000_s1"] == "liggghts_R4_F1.00_N3000_s1"
+    assert got["liggghts_R0.25_F1.00_N3000_s1"] == "liggghts_R1_F1.00_N3000_s1"
+    assert got["yade_R0.25_F1.00_N3000_s1"] == "yade_R1_F1.00_N3000_s1"
+    # the plan: 56 samples, 50 DEM runs, 6 copies
+    r = snakemake("-n", "--configfile", str(ROOT / "workflows/config/lee2015.yaml"),
+                  "--config", f"out={tmp_path}")
+    assert r.returncode == 0, r.stdout + r.stderr
+    counts = job_counts(r.stdout + r.stderr)
+    assert (counts["dem"], counts["share_packing"], counts["network"]) == (50, 6, 56)
 
 
 def test_sample_ids_keep_the_fraction_and_never_collide():

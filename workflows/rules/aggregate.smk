@@ -8,8 +8,7 @@ rule aggregate:
         etc=sample_files("etc.json"),
         predict=sample_files("predict.json"),
         variants=[os.path.join(OUT, "runs", s, f"etc_{v}.json") for s in SAMPLES for v in VARIANTS],
-        benchmarks=[os.path.join(OUT, "benchmarks", st, f"{s}.tsv")
-                    for s in SAMPLES for st in ("dem", "import", "network", "analytic")],
+        benchmarks=[made_benchmark(st, s) for s in SAMPLES for st in ("dem", "import", "network", "analytic")],
     output:
         csv=os.path.join(OUT, "table.csv"),
         h5=os.path.join(OUT, "table.h5"),
@@ -17,6 +16,7 @@ rule aggregate:
         os.path.join(OUT, "logs", "aggregate.log"),
     params:
         samples=sample_records(),
+        packing_of=[PACKING_OF[s] for s in SAMPLES],
         variants=VARIANTS,
         stages=["dem", "import", "network", "analytic"],
     conda:

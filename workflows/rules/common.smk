@@ -8,7 +8,8 @@ import sys
 from snakemake.utils import validate
 
 from pyetc.errors import ConfigError
-from pyetc.sweep import check_config, convergence_samples as sweep_convergence_samples, samples, scene_dict
+from pyetc.sweep import (check_config, convergence_samples as sweep_convergence_samples, samples,
+                         scene_dict, shared_packings)
 from pyetc.yamlio import coerce_numbers
 
 report: "../report/workflow.rst"
@@ -26,11 +27,24 @@ except ConfigError as exc:
 
 OUT = config["out"]
 VARIANTS = list(config["network"]["variants"])
+# samples whose scenes differ only in name (glass alone, F = 1, in every size-ratio
+# case) share one packing: the first makes it, the others copy it (rule share_packing)
+PACKING_OF = shared_packings(config, SAMPLES.values())
+MADE = [s for s in SAMPLES if PACKING_OF[s] == s]
+SHARED = [s for s in SAMPLES if PACKING_OF[s] != s]
+
+
+def _alternatives(ids):
+    # a pattern that matches no sample when the list is empty
+    return "|".join(map(re.escape, ids)) if ids else "(?!)"
+
+
 # what the sweep runs, for the report's summary: a rows: sweep is not the cross
 # product of the config's lists
 _main = [s for s in SAMPLES.values() if s.variant == "main"]
 REPORT_SUMMARY = {
-    "packings": len(_main),
+    "packings": len({PACKING_OF[s.id] for s in _main}),
+    "samples": len(_main),
     "engines": sorted({s.engine for s in _main}),
     "cases": sorted({s.case for s in _main}),
     "fractions": sorted({s.fraction for s in _main}),
@@ -60,6 +74,17 @@ PYETC = config.get("pyetc_command") or (
 
 def sample(wildcards):
     return SAMPLES[wildcards.sample]
+
+
+def source_packing(wildcards):
+    """The packing file a sharing sample copies (see PACKING_OF)."""
+    return os.path.join(OUT, "runs", PACKING_OF[wildcards.sample], "packing.h5")
+
+
+def made_benchmark(stage, s):
+    """Benchmark file of the job that made sample s's packing (its own for later stages)."""
+    who = PACKING_OF[s] if stage in ("dem", "import") else s
+    return os.path.join(OUT, "benchmarks", stage, f"{who}.tsv")
 
 
 def run_dir(*parts):

@@ -16,6 +16,7 @@ with open(sm.log[0], "w") as log:
             s = Sample(**fields)
             rows.append(sample_row(
                 s,
+                packing_id=sm.params.packing_of[k],
                 packing=sm.input.packings[k],
                 etc=sm.input.etc[k],
                 predict=sm.input.predict[k],
