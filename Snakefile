@@ -33,7 +33,6 @@ localrules:
     scene,
     aggregate,
     fit,
-    share_packing,
 
 
 rule all:

@@ -125,7 +125,9 @@ def test_tiny_sweep_end_to_end(tmp_path):
     assert "no_equilibrium" in log or "equilibrium" in log.lower()
     good = [f"{e}_{c}_F{f:.2f}_N300_s1" for e in cfg["engines"] for c in ("R1", "R0.5")
             for f in cfg["fractions"]]
-    for s in good:
+    # glass alone is R1's scene in R0.5 too (shared_packings): packed once
+    made = [s for s in good if "_R0.5_F1.00_" not in s]
+    for s in made:
         assert (out / "runs" / s / "packing.h5").exists(), s
         assert (out / "runs" / s / "etc.json").exists(), s
     assert not (out / "runs" / bad / "packing.h5").exists()
@@ -140,15 +142,17 @@ def test_tiny_sweep_end_to_end(tmp_path):
     with open(out / "table.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == len(good) + 1
-    # glass alone (F = 1) is one scene in both cases: R0.5 copies R1's packing
+    # glass alone (F = 1) is one scene in both cases: R0.5's row reads R1's packing
+    # and results, and nothing runs for it
+    byid = {row["sample"]: row for row in rows}
     for e in cfg["engines"]:
-        made, copied = (f"{e}_{c}_F1.00_N300_s1" for c in ("R1", "R0.5"))
-        assert not (out / "runs" / copied / "dem").exists()
-        assert ((out / "runs" / copied / "packing.h5").read_bytes()
-                == (out / "runs" / made / "packing.h5").read_bytes())
-        byid = {row["sample"]: row for row in rows}
-        assert byid[copied]["packing"] == made and byid[made]["packing"] == made
-        assert byid[copied]["t_dem"] == byid[made]["t_dem"]
+        made, shared = (f"{e}_{c}_F1.00_N300_s1" for c in ("R1", "R0.5"))
+        assert (out / "runs" / made / "packing.h5").exists()
+        assert not (out / "runs" / shared).exists()
+        assert byid[shared]["packing"] == made and byid[made]["packing"] == made
+        for col in ("k_eff", "k_eff_solid", "porosity", "t_dem", "pc_contact_list"):
+            assert byid[shared][col] == byid[made][col], col
+        assert byid[shared]["case"] == "R0.5" and byid[made]["case"] == "R1"
     need = ["sample", "engine", "case", "F_nominal", "seed", "porosity", "V", "z", "k_eff",
             "k_planes", "k_eff_adiabatic", "pc_contact_list", "pc_closed_form", "residual",
             "flux_balance", "t_dem", "t_network", "z_glass_glass", "size_ratio"]
@@ -217,12 +221,12 @@ def test_identical_scenes_share_one_packing(tmp_path):
     assert got["liggghts_R4_F1.00_N3000_s1"] == "liggghts_R4_F1.00_N3000_s1"
     assert got["liggghts_R0.25_F1.00_N3000_s1"] == "liggghts_R1_F1.00_N3000_s1"
     assert got["yade_R0.25_F1.00_N3000_s1"] == "yade_R1_F1.00_N3000_s1"
-    # the plan: 56 samples, 50 DEM runs, 6 copies
+    # the plan: 56 samples, 50 packings and the networks of each
     r = snakemake("-n", "--configfile", str(ROOT / "workflows/config/lee2015.yaml"),
                   "--config", f"out={tmp_path}")
     assert r.returncode == 0, r.stdout + r.stderr
     counts = job_counts(r.stdout + r.stderr)
-    assert (counts["dem"], counts["share_packing"], counts["network"]) == (50, 6, 56)
+    assert (counts["dem"], counts["network"], counts["figure_sample"]) == (50, 50, 50)
 
 
 def test_sample_ids_keep_the_fraction_and_never_collide():

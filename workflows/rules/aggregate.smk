@@ -7,8 +7,9 @@ rule aggregate:
         packings=sample_files("packing.h5"),
         etc=sample_files("etc.json"),
         predict=sample_files("predict.json"),
-        variants=[os.path.join(OUT, "runs", s, f"etc_{v}.json") for s in SAMPLES for v in VARIANTS],
-        benchmarks=[made_benchmark(st, s) for s in SAMPLES for st in ("dem", "import", "network", "analytic")],
+        variants=[f for s in zip(*(sample_files(f"etc_{v}.json") for v in VARIANTS)) for f in s],
+        benchmarks=[f for s in zip(*(sample_benchmarks(st) for st in ("dem", "import", "network", "analytic")))
+                    for f in s],
     output:
         csv=os.path.join(OUT, "table.csv"),
         h5=os.path.join(OUT, "table.h5"),

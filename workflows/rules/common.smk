@@ -28,16 +28,10 @@ except ConfigError as exc:
 OUT = config["out"]
 VARIANTS = list(config["network"]["variants"])
 # samples whose scenes differ only in name (glass alone, F = 1, in every size-ratio
-# case) share one packing: the first makes it, the others copy it (rule share_packing)
+# case) share one packing and the results computed from it: the first sample makes
+# them under runs/<its id>/, the others' table rows read them from there
 PACKING_OF = shared_packings(config, SAMPLES.values())
 MADE = [s for s in SAMPLES if PACKING_OF[s] == s]
-SHARED = [s for s in SAMPLES if PACKING_OF[s] != s]
-
-
-def _alternatives(ids):
-    # a pattern that matches no sample when the list is empty
-    return "|".join(map(re.escape, ids)) if ids else "(?!)"
-
 
 # what the sweep runs, for the report's summary: a rows: sweep is not the cross
 # product of the config's lists
@@ -55,7 +49,7 @@ config["_report_summary"] = REPORT_SUMMARY
 
 
 wildcard_constraints:
-    sample="|".join(map(re.escape, SAMPLES)),
+    sample="|".join(map(re.escape, MADE)),
 
 def _conda_deployment():
     try:
@@ -74,17 +68,6 @@ PYETC = config.get("pyetc_command") or (
 
 def sample(wildcards):
     return SAMPLES[wildcards.sample]
-
-
-def source_packing(wildcards):
-    """The packing file a sharing sample copies (see PACKING_OF)."""
-    return os.path.join(OUT, "runs", PACKING_OF[wildcards.sample], "packing.h5")
-
-
-def made_benchmark(stage, s):
-    """Benchmark file of the job that made sample s's packing (its own for later stages)."""
-    who = PACKING_OF[s] if stage in ("dem", "import") else s
-    return os.path.join(OUT, "benchmarks", stage, f"{who}.tsv")
 
 
 def run_dir(*parts):
@@ -136,7 +119,13 @@ def sample_records():
 
 
 def sample_files(name):
-    return [os.path.join(OUT, "runs", s, name) for s in SAMPLES]
+    """One file per sample, in SAMPLES order: that of the sample making its packing."""
+    return [os.path.join(OUT, "runs", PACKING_OF[s], name) for s in SAMPLES]
+
+
+def sample_benchmarks(stage):
+    """Benchmark file of each sample's stage, in SAMPLES order (as sample_files)."""
+    return [os.path.join(OUT, "benchmarks", stage, f"{PACKING_OF[s]}.tsv") for s in SAMPLES]
 
 
 FIG = os.path.join(OUT, "figures")

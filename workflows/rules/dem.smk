@@ -2,9 +2,6 @@
 
 
 rule dem:
-    # only samples that make their own packing (the others copy it: share_packing)
-    wildcard_constraints:
-        sample=_alternatives(MADE),
     input:
         scene=run_dir("scene.yaml"),
         deck=run_dir("deck"),

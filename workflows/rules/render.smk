@@ -2,9 +2,6 @@
 
 
 rule scene:
-    # only samples that make their own packing (the others copy it: share_packing)
-    wildcard_constraints:
-        sample=_alternatives(MADE),
     output:
         run_dir("scene.yaml"),
     log:
@@ -18,9 +15,6 @@ rule scene:
 
 
 rule render:
-    # only samples that make their own packing (the others copy it: share_packing)
-    wildcard_constraints:
-        sample=_alternatives(MADE),
     input:
         run_dir("scene.yaml"),
     output:

@@ -7,8 +7,8 @@ rule figures:
         table=os.path.join(OUT, "table.csv"),
         fit=os.path.join(OUT, "fit.json"),
         convergence=[os.path.join(OUT, "runs", s.id, "convergence.json") for s in convergence_samples()],
-        temperature=[os.path.join(FIG, f"temperature_{s}.png") for s in SAMPLES],
-        rose=[os.path.join(FIG, f"rose_{s}.png") for s in SAMPLES],
+        temperature=[os.path.join(FIG, f"temperature_{s}.png") for s in MADE],
+        rose=[os.path.join(FIG, f"rose_{s}.png") for s in MADE],
     output:
         k_F=report(os.path.join(FIG, "k_vs_F.png"), caption="../report/k_vs_F.rst",
                    category="1 ETC", labels={"figure": "k against F", **ALL_LABELS}),
