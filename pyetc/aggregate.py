@@ -71,7 +71,8 @@ def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=
     m = e["metrics"]
     names = p.material_names
     row = {
-        "sample": sample.id, "packing": packing_id or sample.id, "engine": sample.engine, "case": sample.case,
+        "sample": sample.id, "packing": packing_id or sample.id, "engine": sample.engine,
+        "case": sample.case,
         "F_nominal": sample.fraction, "seed": sample.seed, "particles_requested": sample.particles,
         "n_particles": p.n_particles, "size_ratio": float(p.attrs.get("size_ratio", float("nan"))),
         "conductive_fraction": m["conductive_fraction"], "porosity": m["porosity"],

@@ -227,6 +227,15 @@ def test_identical_scenes_share_one_packing(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     counts = job_counts(r.stdout + r.stderr)
     assert (counts["dem"], counts["network"], counts["figure_sample"]) == (50, 50, 50)
+    # a convergence study on a shared scene uses the maker's packing
+    cfg = yaml.safe_load((ROOT / "workflows/config/lee2015.yaml").read_text())
+    cfg["convergence"].update(case="R4", fraction=1.0, particles=[3000])
+    path = tmp_path / "conv.yaml"
+    path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    r = snakemake("-n", "--configfile", str(path), "--config", f"out={tmp_path}")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert job_counts(r.stdout + r.stderr)["convergence"] == 1
+    assert "runs/liggghts_R1_F1.00_N3000_s1/convergence.json" in r.stdout + r.stderr
 
 
 def test_sample_ids_keep_the_fraction_and_never_collide():

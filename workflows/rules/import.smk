@@ -18,4 +18,3 @@ rule import_packing:
         "../envs/pyetc.yaml"
     shell:
         "{params.pyetc} import {params.engine} {input.dem} --scene {input.scene} -o {output} > {log} 2>&1"
-

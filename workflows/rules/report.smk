@@ -6,7 +6,8 @@ rule figures:
     input:
         table=os.path.join(OUT, "table.csv"),
         fit=os.path.join(OUT, "fit.json"),
-        convergence=[os.path.join(OUT, "runs", s.id, "convergence.json") for s in convergence_samples()],
+        convergence=[os.path.join(OUT, "runs", PACKING_OF[s.id], "convergence.json")
+                     for s in convergence_samples()],
         temperature=[os.path.join(FIG, f"temperature_{s}.png") for s in MADE],
         rose=[os.path.join(FIG, f"rose_{s}.png") for s in MADE],
     output:
