@@ -9,8 +9,9 @@ For every class (case x fraction) of the 3000-particle study packings it prints 
 mean steps of both runs, the speed-up in steps, the shift of porosity, Z and k_eff
 in pooled seed standard deviations, the smallest two-sample t-test p-value of
 porosity and Z (:func:`summarize_packing.two_sample_p`), and the mean packing wall
-time (the rules' ``benchmark:`` files); then the fitted parallel-column constant of both runs and how
-many packings took at most 60 s. Used for docs/benchmarks.md, "A longer step at
+time (the table's ``t_dem``, from the rules' ``benchmark:`` files); then how many
+rows agree in every result column, the fitted parallel-column constant of both runs
+and how many of the packings each run made took at most 60 s. Used for docs/benchmarks.md, "A longer step at
 N 3000" and "The longer step adopted".
 """
 
@@ -59,8 +60,8 @@ def main(argv=None):
     print("|---|---|---|---|---|---|---|---|---|---|")
     for (case, frac), g in m.groupby(["case_r", "F_nominal_r"]):
         sr, so = g.steps_r.mean(), g.steps_o.mean()
-        wr = np.mean([walls_r.get(s, np.nan) for s in g["sample"]])
-        wo = np.mean([walls_o.get(s, np.nan) for s in g["sample"]])
+        # the table's t_dem: a sample sharing another's packing carries that packing's time
+        wr, wo = g.t_dem_r.mean(), g.t_dem_o.mean()
         dk = (g.k_eff_o.mean() / g.k_eff_r.mean() - 1.0) * 100.0
         low = lowest_p({q: two_sample_p(g[f"{q}_r"], g[f"{q}_o"]) for q in ("porosity", "z")})
         print(f"| {case} | {frac:.1f} | {sr:.0f} / {so:.0f} | {sr / so:.2f} "
@@ -68,11 +69,22 @@ def main(argv=None):
               f"| {_shift(g.z_r, g.z_o):+.1f} "
               f"| {_shift(g.k_eff_r, g.k_eff_o):+.1f} | {dk:+.1f} | {low} "
               f"| {wr:.0f} / {wo:.0f} |")
+    # every result of both runs, the stage times (and who made the packing) aside
+    cols = [c for c in ref.columns if c in oth.columns and c != "packing"
+            and not c.startswith("t_")]
+    both = ref[cols].merge(oth[cols], on=["sample", "law"], suffixes=("_r", "_o"))
+    same = np.ones(len(both), dtype=bool)
+    for c in cols:
+        if c not in ("sample", "law"):
+            a, b = both[f"{c}_r"], both[f"{c}_o"]
+            same &= (a == b) | (a.isna() & b.isna())
+    print(f"rows identical in every column but the times and `packing`: {int(same.sum())} of "
+          f"{len(both)} (reference {len(ref)} rows, other {len(oth)})")
     for name, checkout, walls in (("reference", args.reference, walls_r),
                                   ("other", args.other, walls_o)):
         fit = json.loads((Path(checkout) / STUDY / "fit.json").read_text())
         se = np.sqrt(np.diag(fit["covariance"]))
-        print(f"{name}: fit {fit['params']} (standard error {se}); packings <= 60 s: "
+        print(f"{name}: fit {fit['params']} (standard error {se}); packings made <= 60 s: "
               f"{sum(w <= 60.0 for w in walls.values())} of {len(walls)}")
 
 
