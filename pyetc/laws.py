@@ -103,7 +103,7 @@ def _safe_series(*cs):
 
 
 def yun_evans_core(rij, kh, a, gap, kf, chi):
-    """Contact/gap core conductance C_c of the Yun-Evans law (eqs. N6-N7).
+    """Contact/gap core conductance C_c of the Yun-Evans law (eq. N7).
 
     Parameters
     ----------
@@ -155,7 +155,7 @@ def yun_evans_core(rij, kh, a, gap, kf, chi):
 
 
 def yun_evans(ri, rj, ki, kj, a, gap, *, chi, kf=AIR_CONDUCTIVITY):
-    """Yun & Evans (2010) three-resistor law H = (1/C_i + 1/C_c + 1/C_j)^-1 (eq. N8).
+    """Yun & Evans (2010) three-resistor law H = (1/C_i + 1/C_c + 1/C_j)^-1 (eqs. N6-N8).
 
     In-particle cylinders C_n = pi k_n (chi R_ij)^2 / r_n in series with the
     contact/gap core :func:`yun_evans_core`.
@@ -232,7 +232,8 @@ def chi_matrix(materials, overrides=None):
 
     Defaults follow Lee et al. (2015) by preset (:data:`LEE_CHI`), else
     :data:`DEFAULT_CHI`.  ``overrides`` maps ``"a-b"`` material-name pairs (or
-    ``"*"`` for all pairs) to chi.
+    ``"*"`` for all pairs) to chi; the all-pairs value applies first, so a pair's own
+    value wins whatever the order the overrides were given in.
     """
     names = [n for n, _ in materials]
     presets = [p.get("preset", "") or n for n, p in materials]
@@ -244,7 +245,9 @@ def chi_matrix(materials, overrides=None):
             for (pa, pb), v in LEE_CHI.items():
                 if tuple(sorted((pa, pb))) == key:
                     chi[x, y] = v
-    for key, v in (overrides or {}).items():
+    # "*" first: a pair value given before it on the command line would otherwise be lost
+    items = sorted((overrides or {}).items(), key=lambda kv: kv[0] != "*")
+    for key, v in items:
         v = float(v)
         if not v > 0:
             raise ConfigError("chi must be positive", field=f"chi.{key}", value=v)

@@ -230,6 +230,19 @@ def test_fit_refuses_unusable_fixed_values_and_records_what_it_fitted(tmp_path, 
     assert main(["fit", str(table), "-o", str(out)]) == 0
     settings = json.loads(out.read_text())["settings"]
     assert settings["target"] == "k_eff" and settings["contact"] == "hertz"
+    assert settings["units"] == "W/(m K)"
+    # an electrical table fits in its own unit; mixed units are refused
+    el = tmp_path / "el.csv"
+    lines = table.read_text().splitlines()
+    el.write_text("\n".join([lines[0] + ",units"] + [r + ",S/m" for r in lines[1:]]) + "\n")
+    assert main(["fit", str(el), "-o", str(out)]) == 0
+    assert "S/m" in capsys.readouterr().out
+    assert json.loads(out.read_text())["settings"]["units"] == "S/m"
+    mixed = tmp_path / "mixed.csv"
+    mixed.write_text(el.read_text().replace("p0,1.1,1e-4,1.0,0.4,4.0,1e-4,0.02,S/m",
+                                            "p0,1.1,1e-4,1.0,0.4,4.0,1e-4,0.02,W/(m K)"))
+    assert main(["fit", str(mixed)]) == 2
+    _one_line_error(capsys, "units", "S/m")
 
 
 def test_convergence_needs_a_solver(tmp_path, capsys):

@@ -745,6 +745,23 @@ def test_overlap_limit_accepts_soft_indentation_and_refuses_crushing(recorded):
         check_packing(p, scene)
 
 
+def test_target_check_holds_every_axis_with_walls_too(recorded):
+    """check_packing: each diagonal stress within the tolerance, periodic or walls (a
+    mean on target with one axis 8 % off is no isotropic packing)."""
+    from pyetc.engines import check_packing
+
+    p = drv.read_output(recorded)
+    raw = small_scene().as_dict()
+    raw["compression"].update(pressure=1e4, tolerance=0.01)
+    p.stress = np.diag([1.08e4, 0.92e4, 1.0e4])
+    for boundary in ("periodic", "walls"):
+        raw["boundary"] = boundary
+        with pytest.raises(NoEquilibriumError, match="misses the target"):
+            check_packing(p, scene_from_dict(raw))
+    p.stress = np.diag([1.005e4, 0.995e4, 1.0e4])
+    check_packing(p, scene_from_dict(raw))
+
+
 def test_run_without_a_deck_says_so(tmp_path):
     from pyetc.engines import run_deck
     from pyetc.errors import PyetcFileError

@@ -340,3 +340,13 @@ def test_planes_unmeasurable_in_a_short_chain_are_nan_not_zero():
     res = measure(p, build_network(p, "bob"))
     assert res.k_eff > 0
     assert res.n_planes == 0 and np.isnan(res.k_planes)
+
+
+def test_chi_pair_value_wins_over_the_all_pairs_value_in_either_order():
+    from pyetc.laws import chi_matrix
+
+    mats = [("glass", {"preset": "glass-bead"}), ("rubber", {"preset": "rubber"})]
+    for order in (("chi.glass-rubber", "*"), ("*", "chi.glass-rubber")):
+        over = {k.removeprefix("chi."): {"*": 0.8, "chi.glass-rubber": 0.4}[k] for k in order}
+        chi = chi_matrix(mats, over)
+        assert chi[0, 1] == chi[1, 0] == 0.4 and chi[0, 0] == chi[1, 1] == 0.8

@@ -63,6 +63,13 @@ def run(args):
         rows = [{**r, "k_eff": r[args.target],
                  **({"k_fluid": r[fluid]} if fluid in r else {})} for r in rows]
     free = [f for f in args.free.split(",") if f.strip()]
+    # the fitted column's unit, as the table records it (S/m for the electrical law);
+    # a table without unit columns is thermal
+    units = sorted({str(r.get("units" + suffix) or "W/(m K)") for r in rows})
+    if len(units) > 1:
+        raise ConfigError(f"the rows mix units {units}; fit one law at a time",
+                          source=args.results, field="units" + suffix, value=units[0])
+    units = units[0]
     try:
         res = fit_table(rows, args.model, free, fixed=parse_assignments(args.set, "set"),
                         initial=parse_assignments(args.initial, "initial"), contact=args.contact,
@@ -74,7 +81,7 @@ def run(args):
         print(f"  {nm:16s} {v:.6g} +/- {res.stderr[nm]:.2g}")
     for nm, v in res.fixed.items():
         print(f"  {nm:16s} {v:.6g} (fixed)")
-    print(f"  R^2 {res.r2:.5f}   rms residual {res.rms:.4g} W/(m K)")
+    print(f"  R^2 {res.r2:.5f}   rms residual {res.rms:.4g} {units}")
     for lab, why in res.skipped:
         print(f"  skipped {lab}: {why}")
     nflag = int(res.flagged.sum())
@@ -90,7 +97,7 @@ def run(args):
         # and the material the fractions refer to
         out["settings"] = {"target": args.target, "free": free, "contact": args.contact,
                            "conductive": args.conductive, "threshold": args.threshold,
-                           "units": "W/(m K)"}
+                           "units": units}
         # the network and packings behind the fitted column, as the table records
         # them (radius, epsilon and chi columns describe the main network only)
         cols = [("law", "law" + suffix), ("k_fluid", "k_fluid"), ("engine", "engine"),

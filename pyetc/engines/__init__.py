@@ -137,10 +137,8 @@ def check_packing(packing, scene, *, log_path=None):
     if not np.all(np.isfinite(stress)):
         raise NoEquilibriumError("the run reported no final stress", log=log_path, engine=scene.engine)
     diag = np.diag(stress)
-    if scene.boundary == "periodic":
-        bad = np.abs(diag - p_target) > tol * p_target
-    else:
-        bad = np.abs(diag.mean() - p_target) > tol * p_target
+    # every axis, with walls too (their stresses): the decks' servos hold each one
+    bad = np.abs(diag - p_target) > tol * p_target
     if np.any(bad):
         raise NoEquilibriumError(
             f"final stress diagonal {np.array2string(diag, precision=4)} Pa misses the target "
