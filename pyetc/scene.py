@@ -76,7 +76,8 @@ def hertz_overlap(force, estar, rstar):
     """Hertz overlap (m) of a contact carrying ``force`` (N).
 
     delta = (3 f / (4 E* sqrt(R*)))^(2/3), with the effective modulus ``estar`` (Pa)
-    and radius ``rstar`` (m) of the pair (docs/parallel-column.md eq. 17a).  Arrays broadcast.
+    and radius ``rstar`` (m) of the pair: delta = a^2 / R* with the Hertz contact radius
+    a = (3 f R* / (4 E*))^(1/3) of docs/parallel-column.md eq. 17.  Arrays broadcast.
     """
     return (3.0 * np.asarray(force) / (4.0 * estar * np.sqrt(rstar))) ** (2.0 / 3.0)
 
@@ -237,8 +238,8 @@ class Scene:
         """Particle count per component.
 
         Counts are proportional to volume_fraction / <d^3>; the total is the
-        smallest that reaches ``particles`` with every non-zero component
-        holding at least one particle.
+        rounded counts topped up to reach ``particles`` (rounding may exceed it by
+        a particle or two), every non-zero component holding at least one.
         """
         w = np.array([c.volume_fraction / c.diameter.moment(3) for c in self.components])
         w = w / w.sum()

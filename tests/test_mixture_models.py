@@ -99,7 +99,7 @@ def test_zehner_schlunder_limits():
 
 
 def _zs_reference(ks, kf, e, C="1.25"):
-    """Eq. M7 evaluated directly in 60-digit decimal arithmetic."""
+    """Eq. C7 evaluated directly in 60-digit decimal arithmetic."""
     from decimal import Decimal as D, localcontext
     with localcontext() as ctx:
         ctx.prec = 60
@@ -114,7 +114,7 @@ def _zs_reference(ks, kf, e, C="1.25"):
 
 @pytest.mark.parametrize("e", [0.3, 0.4, 0.6])
 def test_zehner_schlunder_stable_through_its_removable_singularity(e):
-    # at k_s = B k_f (lam B = 1) the direct form of M7 cancels terms in 1/u^3; on both
+    # at k_s = B k_f (lam B = 1) the direct form of C7 cancels terms in 1/u^3; on both
     # sides of the series/direct switch at |u| = 0.05 the result keeps 1e-12
     B = 1.25 * ((1 - e) / e) ** (10 / 9)
     for u in (0.3, 0.06, 0.051, 0.049, 1e-2, 1e-4, 3e-6, 1.5e-6, 1e-9,

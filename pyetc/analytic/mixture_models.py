@@ -1,7 +1,7 @@
 """Classic mixture models of the effective thermal conductivity.
 
 Formulas, references and the choices made here are in ``docs/mixture-models.md``
-(equation numbers "M1".. are cited below).  Conductivities in W/(m K), volume
+(equation numbers "C1".. are cited below).  Conductivities in W/(m K), volume
 fractions in [0, 1].  Multiphase functions take ``k`` and ``v`` as sequences over
 phases (last axis); two-phase functions take scalars or broadcastable arrays.
 A phase with k = 0 is allowed everywhere and never produces NaN.
@@ -70,13 +70,13 @@ def _safe_div(a, b):
 
 # ------------------------------------------------------------------ bounds
 def wiener_parallel(k, v):
-    """Wiener upper bound, arithmetic mean sum v_i k_i (eq. M1)."""
+    """Wiener upper bound, arithmetic mean sum v_i k_i (eq. C1)."""
     k, v = _phases(k, v)
     return np.sum(v * k, axis=-1)
 
 
 def wiener_series(k, v):
-    """Wiener lower bound, harmonic mean [sum v_i/k_i]^-1 (eq. M2); 0 if a k = 0 phase is present."""
+    """Wiener lower bound, harmonic mean [sum v_i/k_i]^-1 (eq. C2); 0 if a k = 0 phase is present."""
     k, v = _phases(k, v)
     with np.errstate(divide="ignore", invalid="ignore"):
         terms = np.where(v > 0, v / np.where(k > 0, k, 0.0), 0.0)
@@ -85,7 +85,7 @@ def wiener_series(k, v):
 
 
 def _hs(k, v, k0):
-    # [sum v_i/(k_i + 2 k0)]^-1 - 2 k0   (eq. M3)
+    # [sum v_i/(k_i + 2 k0)]^-1 - 2 k0   (eq. C3)
     with np.errstate(divide="ignore", invalid="ignore"):
         terms = np.where(v > 0, v / (k + 2 * k0[..., None]), 0.0)
     s = np.sum(np.nan_to_num(terms, nan=np.inf, posinf=np.inf), axis=-1)
@@ -93,7 +93,7 @@ def _hs(k, v, k0):
 
 
 def hashin_shtrikman(k, v):
-    """Hashin-Shtrikman bounds (lower, upper) for an isotropic multiphase mixture (eq. M3).
+    """Hashin-Shtrikman bounds (lower, upper) for an isotropic multiphase mixture (eq. C3).
 
     k_HS(k0) = [sum_i v_i/(k_i + 2 k0)]^-1 - 2 k0 with k0 = min k (lower) and
     max k (upper) over the phases present.
@@ -110,7 +110,7 @@ def hashin_shtrikman(k, v):
 
 
 def maxwell_eucken(k_continuous, k_dispersed, v_dispersed):
-    """Maxwell-Eucken: spheres of k_d dispersed in a continuous k_c (eq. M4).
+    """Maxwell-Eucken: spheres of k_d dispersed in a continuous k_c (eq. C4).
 
     k = k_c [2 k_c + k_d - 2 (k_c - k_d) v_d]/[2 k_c + k_d + (k_c - k_d) v_d].
     With the more conductive phase continuous this is the HS upper bound, with
@@ -125,7 +125,7 @@ def maxwell_eucken(k_continuous, k_dispersed, v_dispersed):
 
 
 def hamilton_crosser(k_continuous, k_dispersed, v_dispersed, sphericity=1.0):
-    """Hamilton-Crosser (1962) with shape factor n = 3/sphericity (eq. M5).
+    """Hamilton-Crosser (1962) with shape factor n = 3/sphericity (eq. C5).
 
     k = k_c [k_d + (n-1) k_c - (n-1) v_d (k_c - k_d)]/[k_d + (n-1) k_c + v_d (k_c - k_d)];
     n = 3 (spheres) is Maxwell-Eucken.
@@ -142,7 +142,7 @@ def hamilton_crosser(k_continuous, k_dispersed, v_dispersed, sphericity=1.0):
 
 
 def bruggeman(k1, k2, v2):
-    """Bruggeman symmetric effective-medium theory, two phases, closed form (eq. M6).
+    """Bruggeman symmetric effective-medium theory, two phases, closed form (eq. C6).
 
     Root of v1 (k1 - k)/(k1 + 2k) + v2 (k2 - k)/(k2 + 2k) = 0:
     k = [b + sqrt(b^2 + 8 k1 k2)]/4, b = (3 v1 - 1) k1 + (3 v2 - 1) k2.
@@ -156,7 +156,7 @@ def bruggeman(k1, k2, v2):
 
 
 def bruggeman_multiphase(k, v):
-    """Bruggeman EMT for any number of phases: root of sum v_i (k_i - k)/(k_i + 2k) = 0 (eq. M6).
+    """Bruggeman EMT for any number of phases: root of sum v_i (k_i - k)/(k_i + 2k) = 0 (eq. C6).
 
     Scalar phases only (k, v 1-D).  The root is bracketed in [0, max k] and found
     by Brent's method; 0 when the conducting phases are below percolation.
@@ -184,11 +184,11 @@ def bruggeman_multiphase(k, v):
 
 
 def _zs_bracket(lam, B):
-    """The bracket of eq. M7 with its prefactor 2/(1 - lam B), stable near lam B = 1.
+    """The bracket of eq. C7 with its prefactor 2/(1 - lam B), stable near lam B = 1.
 
     With u = 1 - lam B the direct form cancels terms in 1/u^3 and loses all its digits
     as u -> 0 (the singularity is removable). There the series
-    2 sum_{n>=1} u^(n-1) [(B-1)/(n+2) + 1/(n+1)] (docs/mixture-models.md, M7) is used;
+    2 sum_{n>=1} u^(n-1) [(B-1)/(n+2) + 1/(n+1)] (docs/mixture-models.md, C7) is used;
     it equals (2B+1)/3 at u = 0.
     """
     lam, B = np.broadcast_arrays(np.asarray(lam, float), np.asarray(B, float))
@@ -207,14 +207,14 @@ def _zs_bracket(lam, B):
     return np.where(near, series, direct)
 
 
-# |1 - lam B| below which eq. M7's bracket is summed as a series: the direct form is
+# |1 - lam B| below which eq. C7's bracket is summed as a series: the direct form is
 # good to about 1e-12 there and the series' next term is below 0.05^40
 _ZS_SERIES_U = 0.05
 _ZS_SERIES_TERMS = 40
 
 
 def zehner_schlunder(k_solid, k_fluid, porosity, shape_factor=1.25):
-    """Zehner-Schlunder (1970) packed-bed model without radiation or flattening (eq. M7).
+    """Zehner-Schlunder (1970) packed-bed model without radiation or flattening (eq. C7).
 
     k/k_f = 1 - sqrt(1-e) + 2 sqrt(1-e)/(1 - lam B) [ (1-lam) B/(1 - lam B)^2 ln(1/(lam B))
             - (B+1)/2 - (B-1)/(1 - lam B) ],
@@ -240,7 +240,7 @@ def zehner_schlunder(k_solid, k_fluid, porosity, shape_factor=1.25):
 
 # ---------------------------------------------------------- Chan & Tien 1973
 def chan_tien(k_solid, contact_radius, radius, lattice="sc"):
-    """Chan & Tien (1973) solid-phase ETC of a regular packing in vacuum (eq. M8).
+    """Chan & Tien (1973) solid-phase ETC of a regular packing in vacuum (eq. C8).
 
     k_e = k_s a (N_A/N_L)/(0.531 S), heat flow along a cube axis.
 
@@ -263,7 +263,7 @@ def chan_tien(k_solid, contact_radius, radius, lattice="sc"):
 
 
 def chan_tien_contact_radius(radius, pressure, young, poisson, lattice="sc"):
-    """Hertz contact radius in a regular packing under isotropic pressure (eq. M9).
+    """Hertz contact radius in a regular packing under isotropic pressure (eq. C9).
 
     F = S_F p/N_A, a = (3 F (1 - nu^2) r/(4 E))^(1/3) for identical spheres.
     """

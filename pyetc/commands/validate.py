@@ -42,8 +42,8 @@ def add_arguments(parser):
                    help="sphere radii, m (default: %(default)s, the size ratio R_D 4)")
     p.add_argument("--conductivities", type=float, nargs=2, default=[1.1, 0.25],
                    metavar=("K_A", "K_B"),
-                   help="sphere conductivities, W/(m K) (default: %(default)s, glass bead "
-                        "and rubber of Lee et al. Table 3)")
+                   help="sphere conductivities, W/(m K) (default: %(default)s, about the "
+                        "glass bead (1.124) and the rubber of Lee et al. Table 3)")
     common.append(p)
     p = sub.add_parser("lattice", help="SC / BCC / FCC lattice (voxel FV on 1/8 of the cell)")
     p.add_argument("kind", choices=["sc", "bcc", "fcc", "chain"])
