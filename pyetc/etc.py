@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
-from .errors import ConfigError, PackingError
+from .errors import ConfigError, PackingError, SolverError
 from .neighbors import spatial_order
 from .solvers import Balance, solve
 
@@ -468,14 +468,55 @@ def solve_periodic(packing, net, *, method="auto", rtol=1e-10):
     return res
 
 
-def measure(packing, net, *, boundary="walls", axis="z", method="auto", rtol=1e-10, ktol=None, **kw):
-    """Dispatch to :func:`solve_walls` or :func:`solve_periodic`."""
-    if ktol is not None and not (np.isfinite(ktol) and 0 <= ktol < 1):
-        raise ConfigError("the flux-balance tolerance must be a number in [0, 1) (0: off)",
-                          field="ktol", value=ktol)
+#: Largest heat imbalance of a solution :func:`measure` accepts: walls, |q_in - q_out|
+#: over the larger; periodic, the free nodes' net inflow over the total edge heat
+#: (docs/network.md, "Solvers").  A small residual does not bound it: at conductivity
+#: contrasts of 1e10 and more, conductor clusters joined only through weak links make
+#: the scaled system nearly singular, and iterative solvers stop far from the solution.
+FLUX_BALANCE_LIMIT = 1e-2
+
+
+def _solve(packing, net, boundary, axis, method, rtol, ktol, kw):
     if boundary == "walls":
         return solve_walls(packing, net, axis=axis, method=method, rtol=rtol, ktol=ktol, **kw)
     if boundary == "periodic":
         # the flux-balance monitor needs walls; periodic solves stop on the residual
         return solve_periodic(packing, net, method=method, rtol=rtol)
     raise ConfigError("boundary must be 'walls' or 'periodic'", field="boundary", value=boundary)
+
+
+def measure(packing, net, *, boundary="walls", axis="z", method="auto", rtol=1e-10, ktol=None,
+            check_balance=True, **kw):
+    """Dispatch to :func:`solve_walls` or :func:`solve_periodic`, and check the heat balance.
+
+    With ``check_balance`` a solution whose heat balance misses
+    :data:`FLUX_BALANCE_LIMIT` (or ten times ``ktol`` when the flux monitor is on) is
+    solved again directly under ``method="auto"``, and raises :class:`SolverError`
+    otherwise, rather than returning a wrong k_eff.
+    """
+    if ktol is not None and not (np.isfinite(ktol) and 0 <= ktol < 1):
+        raise ConfigError("the flux-balance tolerance must be a number in [0, 1) (0: off)",
+                          field="ktol", value=ktol)
+    res = _solve(packing, net, boundary, axis, method, rtol, ktol, kw)
+    if not check_balance or res.k_eff == 0.0:
+        return res
+
+    def limit(r):
+        # the flux monitor promised ktol; a direct solve or a residual stop did not
+        monitored = ktol and boundary == "walls" and r.solver in ("jacobi", "amg", "amg-sa")
+        return min(FLUX_BALANCE_LIMIT, 10.0 * ktol) if monitored else FLUX_BALANCE_LIMIT
+
+    if res.flux_balance <= limit(res):
+        return res
+    first = res.solver
+    if method == "auto" and first != "direct":
+        res = _solve(packing, net, boundary, axis, "direct", rtol, None, kw)
+        if res.flux_balance <= limit(res):
+            note = (f"{first} missed the heat balance; solved directly "
+                    f"(balance {res.flux_balance:.2g})")
+            res.note = f"{res.note}; {note}" if res.note else note
+            return res
+    raise SolverError(f"{res.solver}: heat in and out differ by {res.flux_balance:.2g} of the "
+                      f"flux (limit {limit(res):g}); the solution is not converged: the "
+                      f"conductivity contrast is too high for this solver"
+                      + ("" if res.solver == "direct" else " (try --solver direct)"))

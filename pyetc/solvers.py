@@ -7,7 +7,9 @@ with a named, swappable method:
     sparse LU (SuperLU, minimum-degree ordering on A + A^T); exact, for small systems;
 ``amg``
     conjugate gradients preconditioned by classical (Ruge-Stueben) algebraic
-    multigrid from pyamg; robust to conductivity contrasts of 1e6 and more;
+    multigrid from pyamg; robust to conductivity contrasts of 1e6 and more while
+    the good conductor percolates (:func:`pyetc.etc.measure` checks the heat
+    balance of every solution);
 ``amg-sa``
     conjugate gradients preconditioned by smoothed-aggregation AMG (pyamg) with one
     forward and one backward Gauss-Seidel sweep: lower operator complexity than

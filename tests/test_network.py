@@ -350,3 +350,36 @@ def test_chi_pair_value_wins_over_the_all_pairs_value_in_either_order():
         over = {k.removeprefix("chi."): {"*": 0.8, "chi.glass-rubber": 0.4}[k] for k in order}
         chi = chi_matrix(mats, over)
         assert chi[0, 1] == chi[1, 0] == 0.4 and chi[0, 0] == chi[1, 1] == 0.8
+
+
+def _near_percolation(n=17, k_rubber=1e-12):
+    """A walls cube of jittered spheres, 70 % rubber by number: glass clusters joined
+    only through rubber links (the solvers' hard case)."""
+    from pyetc.neighbors import contacts_from_geometry
+    from pyetc.packing import Packing
+
+    p = synthetic.jittered_packing(n, seed=8, periodic=False)
+    mat = (np.random.default_rng(1).random(p.n_particles) < 0.7).astype(int)
+    mats = [synthetic._material("glass", 1.0), synthetic._material("rubber", k_rubber, "rubber")]
+    q = Packing(p.positions, p.radii, mat, mats, p.box_lo, p.box_hi, p.periodic)
+    q.contacts = contacts_from_geometry(q.positions, q.radii, q.box_lo, q.box_hi, q.periodic)
+    return q
+
+
+def test_a_solution_that_misses_the_heat_balance_is_refused_or_solved_directly():
+    from pyetc.errors import SolverError
+    from pyetc.etc import measure
+
+    p = _near_percolation()
+    net = build_network(p, "bob")
+    direct = measure(p, net, method="direct")
+    # below percolation k_eff is proportional to the rubber's conductivity
+    ref = measure(p, build_network(_near_percolation(k_rubber=1e-8), "bob"), method="direct")
+    assert direct.k_eff == pytest.approx(ref.k_eff * 1e-4, rel=1e-3)
+    raw = measure(p, net, method="jacobi", ktol=1e-8, check_balance=False)
+    assert raw.flux_balance > 1e-2 and abs(raw.k_eff / direct.k_eff - 1) > 0.1
+    with pytest.raises(SolverError, match="heat in and out"):
+        measure(p, net, method="jacobi", ktol=1e-8)
+    auto = measure(p, net, method="auto", ktol=1e-8)
+    assert auto.solver == "direct" and "solved directly" in auto.note
+    assert auto.k_eff == pytest.approx(direct.k_eff, rel=1e-12)

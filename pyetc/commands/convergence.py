@@ -53,8 +53,9 @@ def study(packing, net, *, solvers, rtols, ktols=(), boundary="walls", axis="z")
     for solver, rtol, ktol in settings:
         t0 = time.perf_counter()
         try:
+            # the error against the reference is what the study measures: no balance check
             r = measure(packing, net, boundary=boundary, axis=axis, method=solver,
-                        rtol=rtol or 1e-10, ktol=ktol or None)
+                        rtol=rtol or 1e-10, ktol=ktol or None, check_balance=False)
             err = abs(r.k_eff - ref.k_eff) / abs(ref.k_eff) if ref.k_eff else abs(r.k_eff)
             row = {"solver": solver, "rtol": rtol, "ktol": ktol, "time": time.perf_counter() - t0,
                    "k_eff": r.k_eff, "rel_error": err, "iterations": r.iterations,
