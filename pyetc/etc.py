@@ -189,9 +189,11 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     t0 = time.perf_counter()
     ax = AXES[axis]
     n = packing.n_particles
-    x = packing.positions
     lo, hi = packing.box_lo, packing.box_hi
     L = hi - lo
+    # centres into the cell along periodic axes: the boundary bands and the wrap test
+    # below read coordinates (an engine may dump unwrapped positions)
+    x = np.where(packing.periodic, lo + np.mod(packing.positions - lo, L), packing.positions)
     i, j, H, l = net.i, net.j, net.H, net.branch
     # an edge that wraps across the heat axis would short-circuit the walls
     wraps = np.abs((x[j, ax] - x[i, ax]) - l[:, ax]) > 0.5 * L[ax]
@@ -214,6 +216,11 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     res.n_spanning = int(keep.sum())
     temps = np.full(n, np.nan)
     res.times["prune"] = time.perf_counter() - t0
+    if not (bottom.any() and top.any()):
+        side = " and ".join(s for s, b in (("bottom", bottom), ("top", top)) if not b.any())
+        return _nothing_conducts(res, temps, f"no particle lies within {band:g} radii of the "
+                                 f"{side} face of the box along {axis} (a box larger than the "
+                                 f"bed?); k_eff = 0")
     if not keep.any():
         return _nothing_conducts(res, temps, "no spanning cluster: no conducting path joins "
                                  "the two boundaries; k_eff = 0")

@@ -44,7 +44,9 @@ def harmonic_mean(ki, kj):
     kj = np.asarray(kj, float)
     s = ki + kj
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(s > 0, 2.0 * ki * kj / np.where(s > 0, s, 1.0), 0.0)
+        # ki (kj / s), not (ki kj) / s: the product under- or overflows for
+        # conductivities beyond 1e+-154 that the mean itself can hold
+        return np.where(s > 0, 2.0 * ki * (kj / np.where(s > 0, s, 1.0)), 0.0)
 
 
 def hertz_radius(ri, rj, overlap):

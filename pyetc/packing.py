@@ -238,6 +238,8 @@ class Packing:
             raise PackingError(f"{where}material index outside 0..{nm - 1}")
         if not (np.shape(self.box_lo) == np.shape(self.box_hi) == np.shape(self.periodic) == (3,)):
             raise PackingError(f"{where}box_lo, box_hi and periodic need 3 values each")
+        if not (np.all(np.isfinite(self.box_lo)) and np.all(np.isfinite(self.box_hi))):
+            raise PackingError(f"{where}box is not finite: box_lo {self.box_lo}, box_hi {self.box_hi}")
         if not np.all(self.box_hi > self.box_lo):
             raise PackingError(f"{where}box has non-positive extent {self.box_lengths}")
         c = self.contacts
@@ -251,6 +253,11 @@ class Packing:
                 raise PackingError(f"{where}a contact joins a particle to itself")
             if not np.all(np.isfinite(c.overlap)) or not np.all(np.isfinite(c.branch)):
                 raise PackingError(f"{where}a contact has a non-finite overlap or branch vector")
+            # NaN marks an area the engine did not report; anything else is an area
+            bad = np.flatnonzero(~np.isnan(c.area) & ~(np.isfinite(c.area) & (c.area >= 0)))
+            if bad.size:
+                raise PackingError(f"{where}contact {int(bad[0])} has the engine contact area "
+                                   f"{float(c.area[bad[0]])!r} m^2; areas must be finite and >= 0")
         return self
 
     # ------------------------------------------------------------- file I/O

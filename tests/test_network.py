@@ -383,3 +383,27 @@ def test_a_solution_that_misses_the_heat_balance_is_refused_or_solved_directly()
     auto = measure(p, net, method="auto", ktol=1e-8)
     assert auto.solver == "direct" and "solved directly" in auto.note
     assert auto.k_eff == pytest.approx(direct.k_eff, rel=1e-12)
+
+
+def test_walls_on_a_periodic_packing_with_unwrapped_centres():
+    p = synthetic.jittered_packing(8, seed=5, jitter=0.15)
+    ref = measure(p, build_network(p, "bob"))
+    shift = np.random.default_rng(3).integers(-2, 3, size=p.positions.shape) * p.box_lengths
+    q = Packing(p.positions + shift, p.radii, p.material, p.materials, p.box_lo, p.box_hi,
+                p.periodic, contacts=p.contacts)
+    got = measure(q, build_network(q, "bob"))
+    assert ref.k_eff > 0 and got.k_eff == pytest.approx(ref.k_eff, rel=1e-10)
+    assert got.n_spanning == ref.n_spanning
+
+
+def test_an_empty_boundary_band_is_named_and_extreme_conductivities_survive():
+    from pyetc.laws import harmonic_mean
+
+    p = synthetic.simple_cubic((3, 3, 5), periodic=False)
+    q = Packing(p.positions, p.radii, p.material, p.materials, p.box_lo,
+                p.box_hi + np.array([0, 0, 10 * p.radii.max()]), p.periodic, contacts=p.contacts)
+    res = measure(q, build_network(q, "bob"))
+    assert res.k_eff == 0 and "top face" in res.note
+    assert harmonic_mean(1e-170, 1e-170) == pytest.approx(1e-170)
+    assert harmonic_mean(1e160, 1e160) == pytest.approx(1e160)
+    assert harmonic_mean(0.0, 0.0) == 0.0 and harmonic_mean(0.0, 1.0) == 0.0

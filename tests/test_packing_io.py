@@ -56,6 +56,24 @@ def test_invalid_packing_is_not_written(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_non_finite_box_and_bad_engine_areas_are_refused(tmp_path):
+    p = synthetic.simple_cubic(3)
+    hi = p.box_hi.copy()
+    hi[2] = np.inf
+    bad = Packing(p.positions, p.radii, p.material, p.materials, p.box_lo, hi, p.periodic)
+    with pytest.raises(PackingError, match="box is not finite"):
+        bad.validate()
+    for area in (-1.0, np.inf):
+        q = synthetic.simple_cubic(3)
+        q.contacts.area[:] = 1e-9
+        q.contacts.area[0] = area
+        with pytest.raises(PackingError, match="engine contact area"):
+            q.write(tmp_path / "q.h5")
+    q.contacts.area[0] = np.nan  # not reported: allowed
+    q.validate()
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_not_a_packing_file(tmp_path):
     f = tmp_path / "x.h5"
     f.write_text("hello")
