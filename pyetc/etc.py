@@ -287,7 +287,9 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     zk, tk = zk[sort_k], tk[sort_k]
     for m, zm in enumerate(zs):  # 50 planes: a loop over planes, not over edges
         a_, b_ = np.searchsorted(zk, [zm - halfw, zm + halfw])
-        if b_ - a_ < 3:
+        # a gradient needs centres spread along the axis: a window holding one layer
+        # of a lattice has none (the fit is singular)
+        if b_ - a_ < 3 or zk[b_ - 1] - zk[a_] < 0.5 * halfw:
             continue
         slope = np.polyfit(zk[a_:b_], tk[a_:b_], 1)[0]
         if slope > 0:

@@ -407,3 +407,13 @@ def test_an_empty_boundary_band_is_named_and_extreme_conductivities_survive():
     assert harmonic_mean(1e-170, 1e-170) == pytest.approx(1e-170)
     assert harmonic_mean(1e160, 1e160) == pytest.approx(1e160)
     assert harmonic_mean(0.0, 0.0) == 0.0 and harmonic_mean(0.0, 1.0) == 0.0
+
+
+def test_planes_skip_windows_with_one_lattice_layer():
+    import warnings
+
+    p = synthetic.simple_cubic((3, 3, 8), overlap=-0.1 * 1e-3, periodic=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a singular fit warns (RankWarning)
+        r = measure(p, build_network(p, "yun-evans"))
+    assert r.k_planes == pytest.approx(r.k_eff, rel=1e-9)
