@@ -17,6 +17,12 @@ from .errors import ConfigError
 from .neighbors import find_pairs
 
 
+#: Smallest particle-to-fluid conductivity ratio for which the yun-evans law is used
+#: without a note (its core assumes k_h/k_f >> 1; at 2 it gave k_eff below the Wiener
+#: lower bound of the mixture).
+YUN_EVANS_MIN_ALPHA = 3.0
+
+
 @dataclass
 class Network:
     """A conductance network.
@@ -187,6 +193,16 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
     else:
         H = laws.yun_evans(ri, rj, ki, kj, a, -overlap, chi=chim[mi, mj], kf=fluid_conductivity)
     keep = H > 0
+    note = ""
+    if law == "yun-evans" and fluid_conductivity > 0:
+        # its core is Batchelor & O'Brien's asymptote for alpha = k_h/k_f >> 1
+        present = np.unique(packing.material)
+        low = [packing.material_names[m] for m in present
+               if 0 < kmat[m] < YUN_EVANS_MIN_ALPHA * fluid_conductivity]
+        if low:
+            note = (f"{', '.join(low)}: conductivity below {YUN_EVANS_MIN_ALPHA:g} x the fluid's "
+                    f"{fluid_conductivity:g} W/(m K); the yun-evans law assumes particles much "
+                    f"better than the fluid and is not reliable there (docs/network.md)")
     params = {
         "law": law,
         "radius": radius,
@@ -202,6 +218,7 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
         "n_contacts": int(np.sum(overlap > 0)),
         "n_near_contacts": int(np.sum(overlap <= 0)),
         "n_zero_edges": int(np.sum(~keep)),
+        "note": note,
     }
     return Network(packing.n_particles, i[keep], j[keep], H[keep], branch[keep], overlap[keep],
                    a[keep], params)

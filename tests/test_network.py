@@ -417,3 +417,23 @@ def test_planes_skip_windows_with_one_lattice_layer():
         warnings.simplefilter("error")  # a singular fit warns (RankWarning)
         r = measure(p, build_network(p, "yun-evans"))
     assert r.k_planes == pytest.approx(r.k_eff, rel=1e-9)
+
+
+def test_yun_evans_notes_particles_no_better_than_the_fluid(tmp_path, capsys):
+    from pyetc.cli import main
+
+    p = synthetic.jittered_packing(5, seed=2, periodic=False)
+    assert build_network(p, "yun-evans").params["note"] == ""
+    low = build_network(p, "yun-evans", conductivity={"glass": 0.05})
+    assert "glass" in low.params["note"] and "not reliable" in low.params["note"]
+    # vacuum, another law or an adiabatic (k = 0) material: nothing to note
+    assert build_network(p, "yun-evans", conductivity={"glass": 0.05},
+                         fluid_conductivity=0.0).params["note"] == ""
+    assert build_network(p, "yun-evans", conductivity={"glass": 0.0}).params["note"] == ""
+    path = tmp_path / "p.h5"
+    p.write(path)
+    out = tmp_path / "etc.json"
+    assert main(["etc", str(path), "--conductivity", "glass=0.05", "-o", str(out)]) == 0
+    assert "not reliable" in capsys.readouterr().out
+    import json
+    assert "not reliable" in json.loads(out.read_text())["note"]
