@@ -65,6 +65,11 @@ class EtcResult:
     note: str = ""
     times: dict = field(default_factory=dict)
 
+    def add_note(self, text):
+        """Append ``text`` to the note ("; " between notes); nothing for an empty text."""
+        if text:
+            self.note = f"{self.note}; {text}" if self.note else text
+
     def summary(self):
         """Scalars of the result (JSON-friendly)."""
         out = {k: v for k, v in self.__dict__.items()
@@ -191,9 +196,9 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     n = packing.n_particles
     lo, hi = packing.box_lo, packing.box_hi
     L = hi - lo
-    # centres into the cell along periodic axes: the boundary bands and the wrap test
-    # below read coordinates (an engine may dump unwrapped positions)
-    x = np.where(packing.periodic, lo + np.mod(packing.positions - lo, L), packing.positions)
+    # the boundary bands and the wrap test below read coordinates (an engine may dump
+    # unwrapped positions)
+    x = packing.wrapped_positions()
     i, j, H, l = net.i, net.j, net.H, net.branch
     # an edge that wraps across the heat axis would short-circuit the walls
     wraps = np.abs((x[j, ax] - x[i, ax]) - l[:, ax]) > 0.5 * L[ax]
@@ -487,11 +492,16 @@ FLUX_BALANCE_LIMIT = 1e-2
 
 def _solve(packing, net, boundary, axis, method, rtol, ktol, kw):
     if boundary == "walls":
-        return solve_walls(packing, net, axis=axis, method=method, rtol=rtol, ktol=ktol, **kw)
-    if boundary == "periodic":
+        res = solve_walls(packing, net, axis=axis, method=method, rtol=rtol, ktol=ktol, **kw)
+    elif boundary == "periodic":
         # the flux-balance monitor needs walls; periodic solves stop on the residual
-        return solve_periodic(packing, net, method=method, rtol=rtol)
-    raise ConfigError("boundary must be 'walls' or 'periodic'", field="boundary", value=boundary)
+        res = solve_periodic(packing, net, method=method, rtol=rtol)
+    else:
+        raise ConfigError("boundary must be 'walls' or 'periodic'", field="boundary",
+                          value=boundary)
+    # what the network itself has to say (yun-evans outside its range)
+    res.add_note(net.params.get("note", ""))
+    return res
 
 
 def measure(packing, net, *, boundary="walls", axis="z", method="auto", rtol=1e-10, ktol=None,
@@ -521,9 +531,8 @@ def measure(packing, net, *, boundary="walls", axis="z", method="auto", rtol=1e-
     if method == "auto" and first != "direct":
         res = _solve(packing, net, boundary, axis, "direct", rtol, None, kw)
         if res.flux_balance <= limit(res):
-            note = (f"{first} missed the heat balance; solved directly "
-                    f"(balance {res.flux_balance:.2g})")
-            res.note = f"{res.note}; {note}" if res.note else note
+            res.add_note(f"{first} missed the heat balance; solved directly "
+                         f"(balance {res.flux_balance:.2g})")
             return res
     raise SolverError(f"{res.solver}: heat in and out differ by {res.flux_balance:.2g} of the "
                       f"flux (limit {limit(res):g}); the solution is not converged: the "

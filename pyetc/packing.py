@@ -201,6 +201,11 @@ class Packing:
             return 0.0
         return 2.0 * int(np.sum(self.contacts.overlap > 0)) / self.n_particles
 
+    def wrapped_positions(self):
+        """Centres moved into the box along periodic axes (unchanged along the others)."""
+        lo, L = self.box_lo, self.box_lengths
+        return np.where(self.periodic, lo + np.mod(self.positions - lo, L), self.positions)
+
     def minimum_image(self, d):
         """Apply the minimum-image convention to separation vectors ``d`` (..., 3)."""
         d = np.array(d, dtype=float, copy=True)

@@ -70,8 +70,6 @@ def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conduct
     res = measure(packing, net, boundary=boundary, axis=axis, method=solver, rtol=rtol,
                   ktol=ktol or None)
     res.times["network"] = t_net
-    if net.params.get("note"):
-        res.note = f"{res.note}; {net.params['note']}" if res.note else net.params["note"]
     summary = res.summary()
     summary["network"] = net.params
     # of k_eff, k_planes and the tensor: S/m for the electrical law
