@@ -52,7 +52,7 @@ def _pred_mean(pred, key):
 
 def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=None,
                packing_id=None):
-    """One table row for one packing.
+    """One table row for one sample (its packing may be shared with other samples).
 
     Parameters
     ----------
