@@ -252,7 +252,11 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
         if ktol:
             monitor = _flux_monitor(n, rank[i], rank[j], H, free[order], top[order],
                                     bottom[order], t_hot, t_cold, ktol)
-        info = solve(A, rhs, method=method, rtol=rtol, monitor=monitor)
+        # an iterative solve starts with the whole bed at T_cold: the inlet and outlet heat
+        # flows cannot then agree before heat has crossed it (from zero, the mean of walls
+        # at +1 / -1, a near-symmetric network balanced at iteration 2)
+        info = solve(A, rhs, method=method, rtol=rtol, monitor=monitor,
+                     x0=np.full(nf, float(t_cold)))
         temps[order[free[order]]] = info.x
         res.residual, res.solver, res.iterations = info.residual, info.method, info.iterations
         res.times["setup"] = info.setup_time

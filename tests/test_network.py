@@ -263,6 +263,28 @@ def test_flux_monitor_bounds_the_k_error(method, contrast):
         assert fast.solver == "jacobi" and full.solver == "amg"
 
 
+@pytest.mark.parametrize("method", ["jacobi", "amg-sa"])
+def test_flux_monitor_holds_for_walls_symmetric_about_zero(method):
+    # a near-uniform lattice between walls at +1 and -1 degC: solved from the mean
+    # temperature, its two wall heat flows agreed by symmetry at iteration 2 and Jacobi
+    # stopped there (residual 0.49, a SolverError); the unknowns now start at T_cold
+    from pyetc.network import Network
+
+    p = synthetic.simple_cubic((8, 8, 30), periodic=False)
+    net0 = build_network(p, "bob")
+    H = net0.H * (1 + 1e-6 * np.random.default_rng(0).standard_normal(net0.H.size))
+    net = Network(net0.n, net0.i, net0.j, H, net0.branch, net0.overlap, net0.a, net0.params)
+    ref = solve_walls(p, net, method="direct", t_hot=1.0, t_cold=-1.0)
+    fast = solve_walls(p, net, method=method, t_hot=1.0, t_cold=-1.0, ktol=1e-6)
+    assert abs(fast.k_eff / ref.k_eff - 1) <= 1e-6
+    assert fast.flux_balance <= 1e-6
+    # k_eff does not depend on an offset added to both wall temperatures
+    shifted = solve_walls(p, net, method=method, t_hot=5.0, t_cold=3.0, ktol=1e-6)
+    assert shifted.iterations == fast.iterations
+    assert shifted.k_eff == pytest.approx(fast.k_eff, rel=1e-12)
+    assert np.nanmax(np.abs(shifted.temperatures - 4.0 - fast.temperatures)) < 1e-9
+
+
 @pytest.mark.parametrize("engine", ["liggghts", "yade"])
 def test_real_dem_packing_network_below_affine(engine):
     from pathlib import Path
