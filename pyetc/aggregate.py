@@ -26,6 +26,11 @@ def _load(path):
         return json.load(fh)
 
 
+def _num(v):
+    """A numeric field of a result JSON as a float: ``null`` (not measured) is NaN."""
+    return float("nan") if v is None else float(v)
+
+
 def _benchmark_seconds(path):
     """Wall time from a Snakemake benchmark TSV (column ``s``), NaN when absent."""
     if not path or not os.path.exists(path):
@@ -42,11 +47,11 @@ def _pred_mean(pred, key):
     """Mean of the diagonal of a prediction (its scalar value for isotropic models)."""
     p = pred.get(key) or {}
     if "mean" in p:
-        return float(p["mean"])
+        return _num(p["mean"])
     if "diagonal" in p:
-        return float(np.mean(p["diagonal"]))
+        return float(np.mean([_num(v) for v in p["diagonal"]]))
     if "value" in p:
-        return float(p["value"])
+        return _num(p["value"])
     return float("nan")
 
 
@@ -75,59 +80,59 @@ def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=
         "case": sample.case,
         "F_nominal": sample.fraction, "seed": sample.seed, "particles_requested": sample.particles,
         "n_particles": p.n_particles, "size_ratio": float(p.attrs.get("size_ratio", float("nan"))),
-        "conductive_fraction": m["conductive_fraction"], "porosity": m["porosity"],
-        "solid_fraction": m["solid_fraction"], "V": m["conductive_volume_fraction"],
-        "z": m["coordination"], "z_zone": m["coordination_zone"], "rattlers": m["rattlers"],
-        "fabric_deviator": m["fabric_deviator"],
+        "conductive_fraction": _num(m["conductive_fraction"]), "porosity": _num(m["porosity"]),
+        "solid_fraction": _num(m["solid_fraction"]), "V": _num(m["conductive_volume_fraction"]),
+        "z": _num(m["coordination"]), "z_zone": _num(m["coordination_zone"]), "rattlers": m["rattlers"],
+        "fabric_deviator": _num(m["fabric_deviator"]),
         "spanning_conductive": int(m["spanning_cluster"]["spanning"]),
         "spanning_conductive_size": m["spanning_cluster"]["spanning_size"],
         "mean_stress": float(np.trace(p.stress) / 3),
         "max_overlap_fraction": float(p.attrs.get("max_overlap_fraction", float("nan"))),
-        "k_eff": e["k_eff"], "k_planes": e["k_planes"], "law": e["network"]["law"],
-        "solver": e["solver"], "residual": e["residual"], "flux_balance": e["flux_balance"],
+        "k_eff": _num(e["k_eff"]), "k_planes": _num(e["k_planes"]), "law": e["network"]["law"],
+        "solver": e["solver"], "residual": _num(e["residual"]), "flux_balance": _num(e["flux_balance"]),
         "n_spanning": e["n_spanning"], "n_rattlers_network": e["n_rattlers"],
         "engine_version": str(p.attrs.get("engine_version", "")),
         "template_hash": str(p.attrs.get("template_hash", "")),
         "steps": int(p.attrs.get("steps", -1)),
         "t_dem_engine": float(p.attrs.get("engine_wall_time", float("nan"))),
-        "t_network_build": float(e["times"].get("network", float("nan"))),
-        "t_network_solve": float(e["times"].get("total", float("nan"))),
+        "t_network_build": _num(e["times"].get("network")),
+        "t_network_solve": _num(e["times"].get("total")),
     }
     net = e["network"]
     # the network's model and parameters, and the fluid a classic-model fit needs
     row.update({"units": e.get("units", net.get("units", "W/(m K)")),
-                "radius": net.get("radius", ""), "epsilon": net.get("epsilon", float("nan")),
+                "radius": net.get("radius", ""), "epsilon": _num(net.get("epsilon")),
                 "chi": json.dumps(net.get("chi", {}), sort_keys=True),
-                "k_fluid": float(net.get("fluid_conductivity", 0.0))})
+                "k_fluid": _num(net.get("fluid_conductivity", 0.0))})
     counts = np.bincount(p.material, minlength=len(names))
     vol = np.bincount(p.material, weights=4 / 3 * math.pi * p.radii ** 3, minlength=len(names))
     for a, name in enumerate(names):
-        row[f"k_{name}"] = float(e["network"]["conductivity"].get(name, float("nan")))
+        row[f"k_{name}"] = _num(e["network"]["conductivity"].get(name))
         row[f"x_{name}"] = float(counts[a] / counts.sum())
         row[f"v_{name}"] = float(vol[a] / vol.sum())
         row[f"r_{name}"] = float(p.radii[p.material == a].mean()) if counts[a] else float("nan")
         for b, other in enumerate(names):
-            row[f"z_{name}_{other}"] = m.get(f"Z_{name}_{other}", float("nan"))
-            row[f"zzone_{name}_{other}"] = m.get(f"Zzone_{name}_{other}", float("nan"))
+            row[f"z_{name}_{other}"] = _num(m.get(f"Z_{name}_{other}"))
+            row[f"zzone_{name}_{other}"] = _num(m.get(f"Zzone_{name}_{other}"))
     for vname, path in (variants or {}).items():
         v = _load(path)
-        row[f"k_eff_{vname}"] = v["k_eff"]
-        row[f"k_planes_{vname}"] = v["k_planes"]
+        row[f"k_eff_{vname}"] = _num(v["k_eff"])
+        row[f"k_planes_{vname}"] = _num(v["k_planes"])
         row[f"n_spanning_{vname}"] = v["n_spanning"]
         row[f"law_{vname}"] = v["network"]["law"]
-        row[f"k_fluid_{vname}"] = float(v["network"].get("fluid_conductivity", 0.0))
+        row[f"k_fluid_{vname}"] = _num(v["network"].get("fluid_conductivity", 0.0))
         row[f"units_{vname}"] = v.get("units", v["network"].get("units", "W/(m K)"))
     if predict:
         pr = _load(predict)
         pred, inputs = pr["predictions"], pr["inputs"]
-        row["strain"] = float(inputs.get("strain", float("nan")))
+        row["strain"] = _num(inputs.get("strain"))
         row["pc_closed_form"] = _pred_mean(pred, "parallel_column")
         row["pc_contact_list"] = _pred_mean(pred, "contact_list")
         row["pc_series_parallel"] = _pred_mean(pred, "series_parallel_contact_list")
         row["pc_stress_hertz"] = _pred_mean(pred, "stress_hertz")
         for key, val in (pred.get("classic") or {}).items():
-            if isinstance(val, (int, float)):
-                row[f"classic_{key}"] = float(val)
+            if isinstance(val, (int, float)) or val is None:
+                row[f"classic_{key}"] = _num(val)
     for stage, path in (benchmarks or {}).items():
         row[f"t_{stage}"] = _benchmark_seconds(path)
     return row

@@ -99,21 +99,43 @@ def atomic_directory(path):
         raise
 
 
-def _jsonable(o):
-    """JSON fallback for numpy arrays and scalars."""
+def strict_json(obj):
+    """A copy of ``obj`` that standard JSON can carry.
+
+    numpy arrays and scalars become lists and Python numbers, tuples lists, and
+    non-finite floats ``null``: RFC 8259 has no NaN or Infinity, and strict parsers
+    (``jq``, JavaScript, most other languages) refuse the tokens Python's ``json``
+    writes for them.  Readers take ``null`` in a numeric field as "not measured"
+    (NaN).  Objects JSON has no type for are written as their ``str``.
+    """
+    import math
+
     import numpy as np
 
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    return str(o)
+    if isinstance(obj, dict):
+        return {k if isinstance(k, str) else str(k): strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict_json(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return strict_json(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, bool) or obj is None or isinstance(obj, (int, str)):
+        return obj
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    return str(obj)
+
+
+def json_text(obj, **kwargs):
+    """``obj`` as standard JSON text (see :func:`strict_json`); ``kwargs`` go to ``json.dumps``."""
+    import json
+
+    return json.dumps(strict_json(obj), allow_nan=False, **kwargs)
 
 
 def write_json(path, obj, *, sort_keys=False):
-    """Write ``obj`` as indented JSON, atomically; numpy values are converted."""
-    import json
-
+    """Write ``obj`` as indented standard JSON, atomically (see :func:`strict_json`)."""
+    text = json_text(obj, indent=2, sort_keys=sort_keys)
     with atomic_write(path) as tmp, open(tmp, "w") as fh:
-        json.dump(obj, fh, indent=2, sort_keys=sort_keys, default=_jsonable)
-        fh.write("\n")
+        fh.write(text + "\n")

@@ -220,8 +220,14 @@ def fit_panel(fit_json, path):
     from matplotlib.ticker import MaxNLocator
 
     axs[0].xaxis.set_major_locator(MaxNLocator(5))
-    pars = ", ".join(f"{k}={v:.3g}+/-{fit['stderr'][k]:.2g}" for k, v in fit["params"].items())
-    axs[0].set_title(f"{pars}; R^2={fit['r2']:.3f}", fontsize=9)
+    # a quantity the fit could not estimate is null in the JSON (NaN)
+    def num(v):
+        return float("nan") if v is None else v
+
+    r2 = num(fit["r2"])
+    pars = ", ".join(f"{k}={num(v):.3g}+/-{num(fit['stderr'][k]):.2g}"
+                     for k, v in fit["params"].items())
+    axs[0].set_title(f"{pars}; R^2={r2:.3f}", fontsize=9)
     axs[0].legend(fontsize=7)
     axs[1].bar(np.arange(z.size), z, color=np.where(flag, "r", "C0"))
     axs[1].axhline(0, color="k", lw=1)

@@ -380,3 +380,38 @@ def test_command_reference_is_current():
 
     doc = Path(__file__).resolve().parent.parent / "docs" / "cli.md"
     assert doc.read_text() == reference_markdown(), "run `make docs`"
+
+
+def test_outputs_are_standard_json_and_null_reads_back_as_nan(tmp_path, capsys):
+    """RFC 8259 has no NaN or Infinity: a quantity not measured is written as null
+    (the tokens Python writes for them are refused by jq, JavaScript and most other
+    parsers), numpy values as plain numbers, and the sweep's table reads null as NaN."""
+    from pyetc.aggregate import _num
+    from pyetc.atomic import write_json
+
+    def strict(text):
+        def refuse(token):
+            raise ValueError(f"non-standard token {token}")
+
+        return json.loads(text, parse_constant=refuse)
+
+    path = tmp_path / "r.json"
+    write_json(path, {"k_planes": float("nan"), "inf": [np.inf, -np.inf, np.float32(1.5)],
+                      "arr": np.array([1.0, np.nan]), "flag": np.bool_(True), "n": np.int64(3),
+                      "nested": ({"x": np.float64("nan")},), "text": "NaN"})
+    got = strict(path.read_text())
+    assert got == {"k_planes": None, "inf": [None, None, 1.5], "arr": [1.0, None], "flag": True,
+                   "n": 3, "nested": [{"x": None}], "text": "NaN"}
+    assert np.isnan(_num(got["k_planes"])) and _num(got["n"]) == 3.0
+    # a packing without a size ratio (one material): `pyetc info` prints null for it
+    p = tmp_path / "mono.h5"
+    synthetic.simple_cubic(3).write(p)
+    assert main(["info", str(p)]) == 0
+    assert strict(capsys.readouterr().out)["metrics"]["coordination"] == pytest.approx(6.0)
+    # and `pyetc etc`'s result and the summary in its arrays file
+    assert main(["etc", str(p), "--law", "bob", "-o", str(tmp_path / "e.json")]) == 0
+    res = strict((tmp_path / "e.json").read_text())
+    import h5py
+
+    with h5py.File(tmp_path / "e.h5") as f:
+        assert strict(f.attrs["summary"])["k_eff"] == res["k_eff"]

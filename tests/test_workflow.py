@@ -174,6 +174,19 @@ def test_tiny_sweep_end_to_end(tmp_path):
                                                                  "t_dem", "mean_stress")}
     assert units == {"k_eff_solid": "W/(m K)", "r_glass": "m", "z": "1", "t_dem": "s",
                      "mean_stress": "Pa"}
+    # every JSON the pipeline wrote is standard JSON: a quantity not measured (k_planes
+    # of a solid network with too few planes, the size ratio of glass alone) is null,
+    # not the NaN token strict parsers refuse
+    def no_constants(token):
+        raise ValueError(token)
+
+    written = sorted(out.rglob("*.json"))
+    assert any(p.name == "etc_solid.json" for p in written)
+    for path in written:
+        try:
+            json.loads(path.read_text(), parse_constant=no_constants)
+        except ValueError as exc:
+            raise AssertionError(f"{path}: {exc}") from None
     fit = json.loads((out / "fit.json").read_text())
     assert fit["settings"]["target"] == "k_eff_solid" and fit["network"]["law"] == ["bob"]
     # 4. the report names every figure

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import time
 
@@ -14,7 +13,7 @@ from ..errors import ConfigError, PackingError, with_source
 from ..laws import AIR_CONDUCTIVITY, LAWS, RADIUS_CHOICES, split_law_params
 from ..metrics import packing_metrics
 from ..network import build_network
-from ..atomic import _jsonable, atomic_write, write_json
+from ..atomic import atomic_write, json_text, write_json
 from ..packing import read_packing
 from ..solvers import METHODS
 from ._options import parse_assignments
@@ -110,7 +109,7 @@ def write_result(path, summary, res):
         f.attrs["k_eff"] = res.k_eff
         f.attrs["k_planes"] = res.k_planes
         f.attrs["units"] = unit
-        f.attrs["summary"] = json.dumps(summary, default=_jsonable)
+        f.attrs["summary"] = json_text(summary)
         # a potential: K for heat, V for the electrical law
         potential = "V" if unit == "S/m" else "K"
         meaning = ("node values with the hot and cold boundary sets held fixed"

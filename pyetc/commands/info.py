@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import json
-
+from ..atomic import json_text
 from ..metrics import packing_metrics
 from ..packing import read_packing
 from ._options import NON_NEGATIVE
@@ -24,5 +23,5 @@ def run(args):
     out["materials"] = {n: m for n, m in p.materials}
     out["stress"] = p.stress.tolist()
     out["metrics"] = packing_metrics(p, epsilon=args.epsilon)
-    print(json.dumps(out, indent=2, default=str))
+    print(json_text(out, indent=2))
     return 0
