@@ -95,6 +95,23 @@ def _threadlimit():
         return contextlib.nullcontext()
 
 
+class _seeded_global_rng:
+    """numpy's global generator seeded for a block, and restored after it.
+
+    pyamg's smoothed aggregation estimates spectral radii from random vectors of the
+    global generator, so without a seed its preconditioner, and k_eff in the 11th
+    digit, changed from run to run; seeded, ``amg-sa`` repeats bit for bit.
+    """
+
+    def __enter__(self):
+        self.state = np.random.get_state()
+        np.random.seed(0)
+
+    def __exit__(self, *exc):
+        np.random.set_state(self.state)
+        return False
+
+
 def _relres(A, x, b):
     r = b - A @ x
     nb = np.linalg.norm(b, axis=0)
@@ -244,9 +261,10 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
             import pyamg
 
             # forward then backward sweeps keep the V-cycle symmetric, as CG needs
-            ml = pyamg.smoothed_aggregation_solver(
-                As, max_coarse=500, presmoother=("gauss_seidel", {"sweep": "forward"}),
-                postsmoother=("gauss_seidel", {"sweep": "backward"}))
+            with _seeded_global_rng():
+                ml = pyamg.smoothed_aggregation_solver(
+                    As, max_coarse=500, presmoother=("gauss_seidel", {"sweep": "forward"}),
+                    postsmoother=("gauss_seidel", {"sweep": "backward"}))
             M = ml.aspreconditioner(cycle="V")
         else:
             M = None  # the symmetric scaling already is the Jacobi preconditioner

@@ -263,6 +263,22 @@ def test_flux_monitor_bounds_the_k_error(method, contrast):
         assert fast.solver == "jacobi" and full.solver == "amg"
 
 
+def test_amg_sa_repeats_bit_for_bit_and_leaves_the_global_rng_alone():
+    # pyamg draws its spectral-radius estimates from numpy's global generator; k_eff
+    # changed in the 11th digit with the generator's state before the setup was seeded
+    p = synthetic.jittered_packing(10, seed=2, periodic=False)
+    net = build_network(p, "bob")
+    got = []
+    for seed in (1, 2):
+        np.random.seed(seed)
+        got.append(solve_walls(p, net, method="amg-sa", rtol=1e-8).temperatures)
+        # the caller's random stream is where it would have been without the solve
+        after = np.random.random()
+        np.random.seed(seed)
+        assert after == np.random.random()
+    np.testing.assert_array_equal(got[0], got[1])
+
+
 @pytest.mark.parametrize("method", ["jacobi", "amg-sa"])
 def test_flux_monitor_holds_for_walls_symmetric_about_zero(method):
     # a near-uniform lattice between walls at +1 and -1 degC: solved from the mean
