@@ -164,3 +164,46 @@ def test_bad_fractions_raise():
         mm.bruggeman(1, 2, 1.5)
     with pytest.raises(ModelError):
         mm.maxwell_eucken(-1, 2, 0.5)
+
+
+def _bruggeman_root(k, v):
+    """Independent Bruggeman root by bisection in log k, in exact rational steps of
+    Python floats (no closed form): sum v_i (k_i - x)/(k_i + 2x) = 0."""
+    import math
+
+    def g(x):
+        return sum(vi * (ki - x) / (ki + 2 * x) for ki, vi in zip(k, v))
+
+    lo, hi = math.log(min(k)), math.log(max(k))
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if g(math.exp(mid)) > 0 else (lo, mid)
+    return math.exp(0.5 * (lo + hi))
+
+
+@pytest.mark.parametrize("contrast", [1e4, 1e8, 1e12, 1e16])
+def test_bruggeman_keeps_its_digits_at_high_contrast(contrast):
+    # 10 % of a phase `contrast` times better: the closed form's b + sqrt(b^2 + 8 k1 k2)
+    # cancelled for b < 0 (1.25 instead of 1.4286 at 1e16)
+    ref = _bruggeman_root([contrast, 1.0], [0.1, 0.9])
+    assert mm.bruggeman(contrast, 1.0, 0.9) == pytest.approx(ref, rel=1e-13)
+    assert mm.bruggeman(1.0, 1e-12, 1.0) == pytest.approx(1e-12, rel=1e-14)
+    # several phases: a root decades below max k is found to a relative 1e-13 (an
+    # absolute tolerance of 1e-15 max k gave 612 instead of 2.08 at 1e18)
+    k, v = [contrast * 100, 1.0, 2.0], [0.1, 0.45, 0.45]
+    assert mm.bruggeman_multiphase(k, v) == pytest.approx(_bruggeman_root(k, v), rel=1e-13)
+
+
+def test_limits_of_a_single_phase_and_bad_shape_parameters():
+    # all dispersed phase: k_d, also when the (absent) continuous phase is an insulator
+    assert mm.maxwell_eucken(0.0, 1.0, 1.0) == pytest.approx(1.0)
+    assert mm.hamilton_crosser(0.0, 1.0, 1.0, 0.5) == pytest.approx(1.0)
+    # no solid at all: the fluid
+    assert mm.zehner_schlunder(1.0, 0.1, 1.0) == pytest.approx(0.1)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ModelError, match="shape factor"):
+            mm.zehner_schlunder(1.0, 0.1, 0.4, shape_factor=bad)
+    with pytest.raises(ModelError, match="sphericity"):
+        mm.hamilton_crosser(1.0, 2.0, 0.3, float("nan"))
+    with pytest.raises(ModelError, match="too small"):
+        mm.zehner_schlunder(1.0, 0.1, 1e-300)

@@ -9,6 +9,8 @@ A phase with k = 0 is allowed everywhere and never produces NaN.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.optimize import brentq
 
@@ -121,7 +123,8 @@ def maxwell_eucken(k_continuous, k_dispersed, v_dispersed):
     vd = _frac(v_dispersed)
     num = 2 * kc + kd - 2 * (kc - kd) * vd
     den = 2 * kc + kd + (kc - kd) * vd
-    return kc * _safe_div(num, den)
+    # all dispersed phase: k_d (the formula's limit, 0/0 for an insulating k_c)
+    return np.where(vd == 1, kd, kc * _safe_div(num, den))
 
 
 def hamilton_crosser(k_continuous, k_dispersed, v_dispersed, sphericity=1.0):
@@ -133,12 +136,13 @@ def hamilton_crosser(k_continuous, k_dispersed, v_dispersed, sphericity=1.0):
     kc, kd = _cond(k_continuous, k_dispersed)
     vd = _frac(v_dispersed)
     psi = np.asarray(sphericity, dtype=float)
-    if np.any(psi <= 0) or np.any(psi > 1):
+    if not np.all(np.isfinite(psi)) or np.any(psi <= 0) or np.any(psi > 1):
         raise ModelError(f"sphericity must lie in (0, 1] (got {psi.tolist()})")
     n = 3.0 / psi
     num = kd + (n - 1) * kc - (n - 1) * vd * (kc - kd)
     den = kd + (n - 1) * kc + vd * (kc - kd)
-    return kc * _safe_div(num, den)
+    # all dispersed phase: k_d (the formula's limit, 0/0 for an insulating k_c)
+    return np.where(vd == 1, kd, kc * _safe_div(num, den))
 
 
 def bruggeman(k1, k2, v2):
@@ -152,7 +156,13 @@ def bruggeman(k1, k2, v2):
     v2 = _frac(v2)
     v1 = 1.0 - v2
     b = (3 * v1 - 1) * k1 + (3 * v2 - 1) * k2
-    return 0.25 * (b + np.sqrt(b * b + 8 * k1 * k2))
+    root = np.sqrt(b * b + 8 * k1 * k2)
+    # for b < 0 the sum b + root cancels (a 1e16 contrast lost every digit): there
+    # the same root is 2 k1 k2/(root - b), which has no cancellation
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.where(b >= 0, 0.25 * (b + root),
+                       _safe_div(2 * k1 * k2, root - b))
+    return out if out.ndim else float(out)
 
 
 def bruggeman_multiphase(k, v):
@@ -180,7 +190,11 @@ def bruggeman_multiphase(k, v):
     lo = 1e-300 * kmax
     if g(lo) <= 0:             # even a vanishing medium balances: below percolation
         return 0.0
-    return float(brentq(g, lo, kmax, xtol=1e-15 * kmax, rtol=1e-13))
+    # the root may lie many decades below max k (a poor continuous phase with one
+    # very good dispersed one), where a tolerance in units of max k would be no
+    # tolerance at all: search in log k (an absolute 1e-14 there is relative in k)
+    t = brentq(lambda s: g(math.exp(s)), math.log(lo), math.log(kmax), xtol=1e-14, rtol=1e-15)
+    return float(math.exp(t))
 
 
 def _zs_bracket(lam, B):
@@ -225,16 +239,25 @@ def zehner_schlunder(k_solid, k_fluid, porosity, shape_factor=1.25):
     e = _frac(porosity, "porosity")
     if np.any(e <= 0):
         raise ModelError("Zehner-Schlunder needs porosity > 0")
-    ks, kf, e = np.broadcast_arrays(ks, kf, e)
-    B = shape_factor * ((1 - e) / e) ** (10.0 / 9.0)
+    C = np.asarray(shape_factor, dtype=float)
+    if not np.all(np.isfinite(C)) or np.any(C <= 0):
+        raise ModelError(f"Zehner-Schlunder needs a shape factor > 0 (got {C.tolist()})")
+    ks, kf, e, C = np.broadcast_arrays(ks, kf, e, C)
+    with np.errstate(over="ignore"):
+        B = C * ((1 - e) / e) ** (10.0 / 9.0)
+    if not np.all(np.isfinite(B)):
+        raise ModelError(f"Zehner-Schlunder: porosity {np.min(e):.3g} is too small for eq. C7 "
+                         "(its deformation factor B overflows)")
     out = np.zeros(ks.shape)
     ok = (kf > 0) & (ks > 0)
     lam = np.where(ok, kf / np.where(ks > 0, ks, 1.0), 1.0)
-    br = _zs_bracket(lam, B)
+    br = _zs_bracket(lam, np.where(e == 1, 1.0, B))   # e = 1 is set to k_f below
     val = kf * (1 - np.sqrt(1 - e) + np.sqrt(1 - e) * br)
     out = np.where(ok, val, 0.0)
     # solid as conductive as nothing: only the fluid conducts, through its own fraction
     out = np.where((ks == 0) & (kf > 0), kf * (1 - np.sqrt(1 - e)), out)
+    # no solid at all (B = 0, where the bracket is 0 x log 0): the fluid
+    out = np.where(e == 1, kf, out)
     return out if out.ndim else float(out)
 
 
