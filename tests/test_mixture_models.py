@@ -167,8 +167,8 @@ def test_bad_fractions_raise():
 
 
 def _bruggeman_root(k, v):
-    """Independent Bruggeman root by bisection in log k, in exact rational steps of
-    Python floats (no closed form): sum v_i (k_i - x)/(k_i + 2x) = 0."""
+    """Independent Bruggeman root, 200 bisections in log k (no closed form, no
+    library root finder): sum v_i (k_i - x)/(k_i + 2x) = 0."""
     import math
 
     def g(x):
