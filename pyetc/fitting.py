@@ -63,7 +63,11 @@ class FitResult:
     Attributes
     ----------
     params, stderr : dict
-        Fitted free parameters and their standard errors.
+        Fitted free parameters and their standard errors (NaN for a parameter
+        on a bound).
+    at_bound : dict
+        name -> ("lower" | "upper", bound) for each free parameter the data push
+        onto a bound of its range: its value is that bound, not an estimate.
     fixed : dict
         Parameters held fixed.
     covariance : ndarray (p, p)
@@ -96,6 +100,7 @@ class FitResult:
     labels: list = field(default_factory=list)
     message: str = ""
     skipped: list = field(default_factory=list)
+    at_bound: dict = field(default_factory=dict)
 
     def to_dict(self):
         """JSON-friendly dict."""
@@ -104,6 +109,7 @@ class FitResult:
             "fixed": self.fixed, "covariance": self.covariance.tolist(),
             "r2": self.r2, "rms": self.rms, "dof": self.dof, "threshold": self.threshold,
             "message": self.message,
+            "at_bound": {nm: {"side": side, "bound": b} for nm, (side, b) in self.at_bound.items()},
             "skipped": [{"label": lab, "reason": why} for lab, why in self.skipped],
             "points": [{"label": lab, "observed": float(o), "predicted": float(p),
                         "residual": float(r), "standardized": float(z), "flagged": bool(f)}
@@ -184,17 +190,34 @@ def least_squares_fit(func, x0, y, *, names, sigma=None, relative=False, bounds=
     sol = least_squares(resid, x0, x_scale="jac", **kw)
     if not sol.success:
         raise FitError(f"least squares did not converge: {sol.message}")
-    J = sol.jac
+    # a parameter the data push beyond its bound ends on it: its value is the bound,
+    # not an estimate, and a Jacobian standard error would read as a measured one
+    at_bound = {}
+    if bounds is not None:
+        blo, bhi = (np.broadcast_to(np.asarray(b, float), (p,)) for b in bounds)
+        near = 1e-6 * np.maximum(np.abs(x0), 1.0)
+        for a, nm in enumerate(names):
+            if sol.active_mask[a] < 0 or sol.x[a] - blo[a] <= near[a]:
+                at_bound[nm] = ("lower", float(blo[a]))
+            elif sol.active_mask[a] > 0 or bhi[a] - sol.x[a] <= near[a]:
+                at_bound[nm] = ("upper", float(bhi[a]))
+    inner = np.array([nm not in at_bound for nm in names])
+    if not inner.any():
+        raise FitError(f"every free parameter ended on a bound ({', '.join(names)}): the data "
+                       f"do not determine them; fix some with --set or change the model")
+    J = sol.jac[:, inner]
     # identifiability: a (near) null direction of J means the data fix only a
     # combination of the parameters
     U, s, Vt = np.linalg.svd(J, full_matrices=False)
     # (the Jacobian is a finite-difference one, accurate to ~1e-8 relative)
     if s.size == 0 or s[0] == 0 or s[-1] <= 1e-6 * s[0]:
         v = Vt[-1]
-        involved = [nm for nm, c in zip(names, v) if abs(c) > 0.1]
+        involved = [nm for nm, c in zip(np.asarray(names)[inner], v) if abs(c) > 0.1]
         raise FitError(f"parameters {involved} are not separately identifiable from these data "
                        f"(Jacobian singular); fix some with --set or vary the inputs more")
-    cov = (Vt.T / s ** 2) @ Vt
+    # the covariance of the parameters inside their bounds; a bound one has none (NaN)
+    cov = np.full((p, p), np.nan)
+    cov[np.ix_(inner, inner)] = (Vt.T / s ** 2) @ Vt
     pred = np.asarray(func(sol.x), dtype=float)
     res = y - pred
     dof = n - p
@@ -211,13 +234,17 @@ def least_squares_fit(func, x0, y, *, names, sigma=None, relative=False, bounds=
     sst = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(np.sum(res ** 2)) / sst if sst > 0 else float("nan")
     se = np.sqrt(np.clip(np.diag(cov), 0, None))
+    message = str(sol.message)
+    if at_bound:
+        message += "; on a bound: " + ", ".join(f"{nm} ({side} bound {b:g})"
+                                                for nm, (side, b) in at_bound.items())
     return FitResult(model=model, params=dict(zip(names, sol.x.tolist())),
                      stderr=dict(zip(names, se.tolist())), fixed=dict(fixed or {}),
                      covariance=cov, observed=y, predicted=pred, residuals=res, standardized=z,
                      flagged=np.abs(z) > threshold, sigma=sig, r2=r2,
                      rms=float(np.sqrt(np.mean(res ** 2))), dof=dof, threshold=threshold,
                      labels=list(labels) if labels is not None else [str(i) for i in range(n)],
-                     message=str(sol.message))
+                     message=message, at_bound=at_bound)
 
 
 # ------------------------------------------------------------------ tables

@@ -238,6 +238,22 @@ def test_fit_refuses_unusable_fixed_values_and_records_what_it_fitted(tmp_path, 
     assert main(["fit", str(el), "-o", str(out)]) == 0
     assert "S/m" in capsys.readouterr().out
     assert json.loads(out.read_text())["settings"]["units"] == "S/m"
+    # k_planes is the same network's result: its unit too (it was taken for W/(m K))
+    elp = tmp_path / "elp.csv"
+    elp.write_text("\n".join([lines[0] + ",k_planes,units"]
+                             + [r + f",{r.split(',')[-1]},S/m" for r in lines[1:]]) + "\n")
+    assert main(["fit", str(elp), "--target", "k_planes", "-o", str(out)]) == 0
+    assert "S/m" in capsys.readouterr().out
+    assert json.loads(out.read_text())["settings"]["units"] == "S/m"
+    # a variant's k_planes_<variant> takes the variant's fluid, as k_eff_<variant> does
+    var = tmp_path / "var.csv"
+    var.write_text("\n".join([lines[0] + ",k_fluid,k_planes_solid,k_fluid_solid"]
+                              + [r + f",0.026,{r.split(',')[-1]},0.0" for r in lines[1:]]) + "\n")
+    # (the solid variant has no fluid, which Zehner-Schlunder refuses; with the main
+    # network's 0.026 it ran)
+    assert main(["fit", str(var), "--target", "k_planes_solid", "--model", "zehner-schlunder",
+                 "--free", "shape_factor"]) == 2
+    _one_line_error(capsys, "k_fluid")
     mixed = tmp_path / "mixed.csv"
     mixed.write_text(el.read_text().replace("p0,1.1,1e-4,1.0,0.4,4.0,1e-4,0.02,S/m",
                                             "p0,1.1,1e-4,1.0,0.4,4.0,1e-4,0.02,W/(m K)"))

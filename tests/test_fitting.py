@@ -54,6 +54,30 @@ def test_parallel_column_fit_recovers_pair_factors():
     assert not res.flagged.any() or res.flagged.sum() <= 1
 
 
+def test_a_parameter_pushed_onto_its_bound_is_reported_as_such():
+    # the data have no glass-rubber conduction at all and 0.8 x the rest: f_glass_rubber
+    # ends on its lower bound; it was reported as 1.07e-9 +/- 0.016, like an estimate
+    rng = np.random.default_rng(3)
+    rows = []
+    for i in range(30):
+        rows.append({"packing": f"p{i}", "k_glass": 1.124, "k_rubber": 0.25,
+                     "conductive_fraction": rng.uniform(0.2, 0.9), "size_ratio": 1.0,
+                     "porosity": 0.4, "strain": rng.uniform(1e-5, 1e-3),
+                     "z_glass_glass": rng.uniform(2, 5), "z_glass_rubber": rng.uniform(0.5, 2),
+                     "z_rubber_rubber": rng.uniform(1, 4)})
+    k = fitting.predict_table(rows, "parallel-column", {"f_glass_rubber": 1e-12})
+    for row, kk in zip(rows, k):
+        row["k_eff"] = kk * 0.8 * (1 + 0.01 * rng.normal())
+    res = fitting.fit_table(rows, "parallel-column", ["c", "f_glass_rubber"])
+    assert res.at_bound == {"f_glass_rubber": ("lower", 1e-9)}
+    assert np.isnan(res.stderr["f_glass_rubber"]) and "on a bound" in res.message
+    # c is still estimated, with the bound parameter held where it ended
+    assert np.isfinite(res.stderr["c"]) and 0 < res.stderr["c"] < 0.05 * res.params["c"]
+    assert res.to_dict()["at_bound"] == {"f_glass_rubber": {"side": "lower", "bound": 1e-9}}
+    # a fit inside its range has no such entry
+    assert fitting.fit_table(synthetic_rows(rng, {"c": 1.0}), "parallel-column", ["c"]).at_bound == {}
+
+
 def test_outlier_is_flagged():
     rng = np.random.default_rng(2)
     rows = synthetic_rows(rng, {"c": 1.0}, noise=0.005)

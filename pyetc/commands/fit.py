@@ -51,8 +51,13 @@ def run(args):
     if not args.results:
         raise ConfigError("give the results CSV", field="results")
     rows = read_results_csv(args.results)
-    # "" for the main network, "_<variant>" for a variant's column k_eff_<variant>
-    suffix = args.target.removeprefix("k_eff")
+    # "" for the main network, "_<variant>" for a variant's column k_eff_<variant> or
+    # k_planes_<variant>: the suffix names the network (its unit, law and fluid)
+    suffix = ""
+    for prefix in ("k_eff", "k_planes"):
+        if args.target == prefix or args.target.startswith(prefix + "_"):
+            suffix = args.target[len(prefix):]
+            break
     if args.target != "k_eff":
         if args.target not in rows[0]:
             raise ConfigError("no such column in the results table", source=args.results,
@@ -78,7 +83,12 @@ def run(args):
         raise with_source(exc, args.results) from None
     print(f"# {args.results}: model {res.model}, {len(res.observed)} points, dof {res.dof}")
     for nm, v in res.params.items():
-        print(f"  {nm:16s} {v:.6g} +/- {res.stderr[nm]:.2g}")
+        if nm in res.at_bound:
+            side, b = res.at_bound[nm]
+            print(f"  {nm:16s} {v:.6g} on its {side} bound {b:g}: the data push it beyond "
+                  f"its range; not an estimate (no standard error)")
+        else:
+            print(f"  {nm:16s} {v:.6g} +/- {res.stderr[nm]:.2g}")
     for nm, v in res.fixed.items():
         print(f"  {nm:16s} {v:.6g} (fixed)")
     print(f"  R^2 {res.r2:.5f}   rms residual {res.rms:.4g} {units}")
