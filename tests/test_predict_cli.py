@@ -93,3 +93,22 @@ def test_fit_cli(tmp_path, capsys):
     rc = main(["fit", str(f), "--model", "zehner-schlunder", "--free", "nope"])
     assert rc == 2
     assert "nope" in capsys.readouterr().err
+
+
+def test_a_tensile_packing_loses_only_the_stress_prediction(tmp_path, capsys):
+    # stress-hertz needs compression; the other predictions do not (a tensile mean
+    # stress stopped the whole command)
+    p = sc_lattice(n=4, delta=2e-5, layered=True)
+    p.stress = -np.eye(3) * 1e3
+    f = tmp_path / "tensile.h5"
+    write_packing(p, f)
+    out = tmp_path / "pred.json"
+    assert main(["predict", str(f), "-o", str(out)]) == 0
+    pr = json.loads(out.read_text())["predictions"]
+    assert "tensile" in pr["stress_hertz"]["error"]
+    assert len(pr["contact_list"]["diagonal"]) == 3
+    # an explicit negative pressure is a bad option: refused before any work
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["predict", str(f), "--pressure", "-1"])
+    assert exc.value.code == 2 and "--pressure" in capsys.readouterr().err

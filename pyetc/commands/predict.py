@@ -23,7 +23,7 @@ from ..errors import ConfigError, ModelError
 from .. import atomic
 from ..packing import read_packing
 from .etc import PROVENANCE_KEYS
-from ._options import POSITIVE, parse_assignments
+from ._options import NON_NEGATIVE, POSITIVE, parse_assignments
 
 NAME = "predict"
 HELP = "analytic ETC predictions (parallel-column, contact-list, bounds, classic models)"
@@ -44,9 +44,9 @@ def add_arguments(p):
                    help="isotropic compressive strain (default: estimated from the overlaps)")
     p.add_argument("--strain-method", choices=("mean", "sqrt-mean"), default="mean",
                    help="overlap-based strain estimate (docs/parallel-column.md eq. 22)")
-    p.add_argument("--pressure", type=float, default=None,
+    p.add_argument("--pressure", type=NON_NEGATIVE, default=None,
                    help="mean stress in Pa for stress-hertz (default: from the packing's stress)")
-    p.add_argument("--fluid-conductivity", type=float, default=0.0,
+    p.add_argument("--fluid-conductivity", type=NON_NEGATIVE, default=0.0,
                    help="pore-fluid conductivity for the classic models, W/(m K) (default 0: solid only)")
     p.add_argument("--sphericity", type=POSITIVE, default=1.0, help="Hamilton-Crosser sphericity")
     p.add_argument("-o", "--output", help="write the predictions as JSON (atomically)")
@@ -128,6 +128,10 @@ def predict(packing, *, models=("all",), conductivities=None, radius="hertz", st
         E, nu = _elastic(packing)
         if p is None:
             pred["stress_hertz"] = {"error": "no pressure: the packing has no stress; give --pressure"}
+        elif pressure is None and p < 0:
+            # a packing under tension (not the one other predictions need to refuse)
+            pred["stress_hertz"] = {"error": f"the packing's mean stress is tensile ({p:.4g} Pa); "
+                                             "Hertz contacts need compression; give --pressure"}
         elif not np.all(np.isfinite(E[present]) & np.isfinite(nu[present])):
             pred["stress_hertz"] = {"error": "materials lack young/shear_modulus/poisson"}
         elif meas["coordination"] <= 0:
