@@ -424,3 +424,41 @@ def test_contact_angle_histogram_isotropic_and_rose(tmp_path):
     f = tmp_path / "rose.png"
     inp.rose_figure(h, f)
     assert f.stat().st_size > 1000
+
+
+def test_uniform_moments_keep_their_digits_for_a_narrow_range():
+    # r_max^(n+1) - r_min^(n+1) cancelled: 1.3e-8 error in M_4.5 at a relative width
+    # of 1e-9, 9e-7 at 1e-11; the reference sums the binomial series of the difference
+    r = 1e-4
+    for width in (1e-6, 1e-9, 1e-11, 1e-13):
+        for n in (4.5, 2.5, 2.0, -1.0):
+            # M_n = r_max^n <(1 - u s)^n> over s uniform on [0, 1], u = width:
+            # sum_k binom(n, k) (-u)^k/(k + 1), converging fast for small u
+            ref = 0.0
+            term_binom = 1.0
+            for k in range(8):
+                ref += term_binom * (-width) ** k / (k + 1)
+                term_binom *= (n - k) / (k + 1)
+            ref *= r ** n
+            got = pc.moment_uniform(n, r * (1 - width), r)
+            assert got == pytest.approx(ref, rel=1e-14), (width, n)
+
+
+def test_parameters_outside_their_range_are_refused_not_computed():
+    bad = [lambda: pc.etc_monodisperse(1e-3, 0.6, 6, -1.0),        # was -0.036
+           lambda: pc.etc_monodisperse(1e-3, 0.6, -6, 1.0),
+           lambda: pc.harmonic_conductivity(np.nan, 1.0),           # was 0: adiabatic
+           lambda: pc.effective_modulus(1e9, 1.5, 1e9, 1.5),        # was -4e8
+           lambda: pc.effective_modulus(np.nan, 0.3, 1e9, 0.3),
+           lambda: pc.uniform(0.0, 1e-4).moment(-1),                # ZeroDivisionError
+           lambda: pc.pair_average_surface(pc.lognormal(np.log(1e-4), 10.0))]  # OverflowError
+    for f in bad:
+        with pytest.raises(ModelError):
+            f()
+    from pyetc.analytic import mixture_models as mm
+
+    with pytest.raises(ModelError, match="Poisson"):
+        mm.chan_tien_contact_radius(1e-3, 1e5, 1e9, 1.5)            # was complex
+    # the limits that are valid stay valid
+    assert pc.effective_modulus(1e9, 0.5, 1e9, 0.5) == pytest.approx(1e9 / 1.5)
+    assert pc.uniform(0.0, 1e-4).moment(-0.5) == pytest.approx(2 / np.sqrt(1e-4))

@@ -291,8 +291,11 @@ def chan_tien_contact_radius(radius, pressure, young, poisson, lattice="sc"):
     F = S_F p/N_A, a = (3 F (1 - nu^2) r/(4 E))^(1/3) for identical spheres.
     """
     L = _lattice(lattice)
-    if pressure < 0 or young <= 0 or radius <= 0:
-        raise ModelError("need pressure >= 0, Young's modulus > 0, radius > 0")
+    if not all(np.isfinite(v) for v in (pressure, young, poisson, radius)) or \
+            pressure < 0 or young <= 0 or radius <= 0:
+        raise ModelError("need finite pressure >= 0, Young's modulus > 0, radius > 0")
+    if not -1 < poisson <= 0.5:
+        raise ModelError(f"Poisson ratio must lie in (-1, 0.5] (got {poisson!r})")
     F = L["SF"] * pressure * radius ** 2 / L["NA_r2"]
     return (3.0 * F * (1 - poisson ** 2) * radius / (4.0 * young)) ** (1.0 / 3.0)
 

@@ -74,8 +74,9 @@ def harmonic_conductivity(k_i, k_j):
     """
     k_i = np.asarray(k_i, dtype=float)
     k_j = np.asarray(k_j, dtype=float)
-    if np.any(k_i < 0) or np.any(k_j < 0):
-        raise ModelError("conductivities must be >= 0")
+    # NaN would pass a sign test and come out as 0, an adiabatic contact
+    if not (np.all(np.isfinite(k_i)) and np.all(np.isfinite(k_j))) or np.any(k_i < 0) or np.any(k_j < 0):
+        raise ModelError(f"conductivities must be finite and >= 0 (got {k_i.tolist()}, {k_j.tolist()})")
     s = k_i + k_j
     with np.errstate(invalid="ignore", divide="ignore"):
         out = np.where(s > 0, 2.0 * k_i * k_j / np.where(s > 0, s, 1.0), 0.0)
@@ -139,8 +140,13 @@ def contact_radius(r_i, r_j, overlap, model="hertz", *, d=None, area=None):
 def effective_modulus(E_i, nu_i, E_j, nu_j):
     """Contact modulus E* = [(1 - nu_i^2)/E_i + (1 - nu_j^2)/E_j]^-1 in Pa (eq. 17)."""
     E_i, nu_i, E_j, nu_j = (np.asarray(x, dtype=float) for x in (E_i, nu_i, E_j, nu_j))
-    if np.any(E_i <= 0) or np.any(E_j <= 0):
-        raise ModelError("Young's moduli must be > 0")
+    for E in (E_i, E_j):
+        if not np.all(np.isfinite(E)) or np.any(E <= 0):
+            raise ModelError(f"Young's moduli must be finite and > 0 (got {E.tolist()})")
+    for nu in (nu_i, nu_j):
+        # beyond 0.5 an isotropic solid is unstable, and 1 - nu^2 < 0 gave E* < 0
+        if not np.all(np.isfinite(nu)) or np.any(nu <= -1) or np.any(nu > 0.5):
+            raise ModelError(f"Poisson ratios must lie in (-1, 0.5] (got {nu.tolist()})")
     return 1.0 / ((1 - nu_i ** 2) / E_i + (1 - nu_j ** 2) / E_j)
 
 
@@ -319,16 +325,25 @@ def moment_discrete(n, radii, fractions):
 def moment_uniform(n, r_min, r_max):
     """M_n of a radius uniform on [r_min, r_max] (number density) (eq. 13b)."""
     r_min, r_max = float(r_min), float(r_max)
-    if r_max - r_min <= 1e-12 * r_max:
+    u = (r_max - r_min) / r_max          # relative width, 1 for r_min = 0
+    if u == 0:
         return r_max ** n
+    if r_min == 0 and n <= -1:
+        raise ModelError(f"the moment M_{n:g} of a radius uniform on [0, {r_max:g}] diverges")
+    # M_n = r_max^n [1 - (1 - u)^(n+1)]/((n + 1) u): the difference of powers in
+    # expm1/log1p form keeps its digits for a narrow range (r_max^(n+1) - r_min^(n+1)
+    # cancelled: 1e-8 error in M_4.5 at a relative width of 1e-9)
+    with np.errstate(divide="ignore"):      # r_min = 0: log1p(-1) = -inf, as it should
+        lg = np.log1p(-u)
     if abs(n + 1) < 1e-14:
-        return np.log(r_max / r_min) / (r_max - r_min)
-    return (r_max ** (n + 1) - r_min ** (n + 1)) / ((n + 1) * (r_max - r_min))
+        return r_max ** n * float(-lg / u)
+    return r_max ** n * float(-np.expm1((n + 1) * lg) / ((n + 1) * u))
 
 
 def moment_lognormal(n, mu, sigma):
     """M_n = exp(n mu + n^2 sigma^2/2) for ln r ~ N(mu, sigma^2) (eq. 13a)."""
-    return float(np.exp(n * mu + 0.5 * n * n * sigma * sigma))
+    with np.errstate(over="ignore"):        # inf for a distribution too wide for floats
+        return float(np.exp(n * mu + 0.5 * n * n * sigma * sigma))
 
 
 @dataclass(frozen=True)
@@ -467,7 +482,15 @@ def pair_average_surface(moment):
         n -> M_n (number-weighted moment).
     """
     M = moment.moment if isinstance(moment, SizeDistribution) else moment
-    return (2 * M(4.5) * M(2.5) + 2 * M(3.5) ** 2) / M(2) ** 2
+    # numpy floats: an overflow becomes inf, refused below (Python's float ** raised
+    # OverflowError for a very wide lognormal)
+    m45, m35, m25, m2 = (np.float64(M(n)) for n in (4.5, 3.5, 2.5, 2))
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = (2 * m45 * m25 + 2 * m35 ** 2) / m2 ** 2
+    if not np.isfinite(out):
+        raise ModelError("the size distribution is too wide for eq. 12: its radius moments "
+                         "overflow a float")
+    return float(out)
 
 
 def surface_pair_probabilities(fractions, distributions):
@@ -602,6 +625,12 @@ def etc_monodisperse(strain, phi, coordination, conductivity, contact="hertz"):
         eps = float(strain)
         if not np.isfinite(eps) or eps < 0:
             raise ModelError(f"compressive strain must be finite and >= 0 (got {eps!r})")
+    if not (np.isfinite(coordination) and coordination >= 0):
+        raise ModelError(f"coordination number must be finite and >= 0 (got {coordination!r})")
+    conductivity = float(conductivity)
+    if not (np.isfinite(conductivity) and conductivity >= 0):
+        raise ModelError(f"conductivity must be finite and >= 0 (got {conductivity!r})")
+    if np.ndim(strain) == 0:
         return np.sqrt(c) * phi * coordination * conductivity * np.sqrt(eps) / np.pi
     return 3.0 * np.sqrt(c) * phi * coordination * conductivity * j_tensor(strain) / np.pi
 
@@ -681,8 +710,6 @@ def etc_stress_hertz(pressure, phi, coordination, *, conductivity, radius, young
     m = kab.shape[0]
     E = np.broadcast_to(np.asarray(young, dtype=float), (m,))
     nu = np.broadcast_to(np.asarray(poisson, dtype=float), (m,))
-    if np.any(nu < -1) or np.any(nu >= 1):
-        raise ModelError(f"Poisson ratio must lie in (-1, 1) (got {nu.tolist()})")
     Es = effective_modulus(E[:, None], nu[:, None], E[None, :], nu[None, :])
     M2 = float(sum(xa * d.moment(2) for xa, d in zip(x, dists)))
     f = mean_contact_force(pressure, phi, Z, M2)
