@@ -163,9 +163,13 @@ def write_table(rows, csv_path, h5_path=None):
                 else:
                     g.create_dataset(c, data=np.array(["" if v is None else str(v) for v in vals], dtype="S"))
             for c in cols:
-                unit = column_unit(c, rows[0] if rows else {})
-                if unit is not None:
-                    g[c].attrs["units"] = unit
+                units = {column_unit(c, r) for r in rows} - {None}
+                if len(units) == 1:
+                    g[c].attrs["units"] = units.pop()
+                elif units:
+                    # rows of different laws (W/(m K) and S/m): each row's own unit
+                    # column says which; one attribute cannot
+                    g[c].attrs["units"] = "per row: " + ", ".join(sorted(units))
 
 
 #: Dimensionless columns (fractions, counts, ratios, flags, solver figures).
@@ -200,18 +204,29 @@ def column_unit(name, row):
     return None
 
 
+#: Text columns: identifiers and model names that can look like numbers (a template
+#: hash of 16 decimal digits, an engine version "2.10") and must stay as written.
+TEXT_COLUMNS = {"sample", "packing", "engine", "case", "law", "solver", "engine_version",
+                "template_hash", "units", "radius", "chi"}
+_TEXT_PREFIXES = ("law_", "units_")
+
+
+def parse_cell(name, text):
+    """A table cell as a float where the column is numeric, else the text as written."""
+    if name in TEXT_COLUMNS or name.startswith(_TEXT_PREFIXES):
+        return text
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return text
+
+
 def read_table(csv_path):
     """Read an aggregated CSV back as a list of dicts with floats where possible."""
     out = []
     with open(csv_path, newline="") as fh:
         for r in csv.DictReader(fh):
-            row = {}
-            for k, v in r.items():
-                try:
-                    row[k] = float(v)
-                except (TypeError, ValueError):
-                    row[k] = v
-            out.append(row)
+            out.append({k: parse_cell(k, v) for k, v in r.items()})
     return out
 
 

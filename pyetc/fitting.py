@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
+from .aggregate import parse_cell
 from .analytic import mixture_models as mm
 from .analytic import parallel_column as pc
 from .errors import ConfigError, FitError, ModelError
@@ -263,11 +264,7 @@ def read_results_csv(path):
                 raise ConfigError(f"row {n} (after the header) has more cells than the header",
                                   source=path)
             k = k.strip()
-            v = (v or "").strip()
-            try:
-                d[k] = float(v)
-            except ValueError:
-                d[k] = v
+            d[k] = parse_cell(k, (v or "").strip())
         out.append(d)
     return out
 
@@ -547,7 +544,11 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
         has_err = "k_eff_err" in r and r["k_eff_err"] not in ("", None)
         if not np.isfinite(v):
             skipped.append((str(r.get("packing", i)), "k_eff missing or not finite"))
-        elif v <= 0 and relative and not has_err:
+        elif v < 0:
+            # no network gives a negative conductivity: a damaged table, not a sample
+            raise ConfigError("a conductivity cannot be negative", field=f"row {i + 1}: k_eff",
+                              value=v)
+        elif v == 0 and relative and not has_err:
             skipped.append((str(r.get("packing", i)), "k_eff = 0 (no spanning cluster)"))
         else:
             keep.append(r)

@@ -98,6 +98,11 @@ def test_degenerate_parameters_raise():
         fitting.fit_table(rows[:1], "parallel-column", ["c"])
     with pytest.raises(ConfigError, match="f_glass_sand"):
         fitting.fit_table(rows, "parallel-column", ["f_glass_sand"])
+    # a negative k_eff is a damaged table (it was skipped as "no spanning cluster")
+    bad = [dict(r) for r in rows]
+    bad[3]["k_eff"] = -0.01
+    with pytest.raises(ConfigError, match="row 4: k_eff"):
+        fitting.fit_table(bad, "parallel-column", ["c"])
     with pytest.raises(ConfigError, match="no parameter"):
         fitting.fit_table(rows, "parallel-column", ["chi"])
 
@@ -155,3 +160,24 @@ def test_pipeline_like_table():
     assert res.params["c"] == pytest.approx(1.5, rel=1e-6)
     assert [lab for lab, _ in res.skipped] == ["dead", "failed"]
     assert "pure" in res.labels
+
+
+def test_tables_keep_identifiers_as_text_and_units_per_row(tmp_path):
+    import h5py
+
+    from pyetc.aggregate import read_table, write_table
+
+    # identifiers that look like numbers: a 16-digit template hash became 1.23e15,
+    # "12e4567890123456" inf, and engine version 2.10 became 2.1
+    rows = [{"sample": "a", "template_hash": "1234567890123456", "engine_version": "2.10",
+             "law": "electrical", "units": "S/m", "k_eff": 0.5, "case": "1"},
+            {"sample": "b", "template_hash": "12e4567890123456", "engine_version": "2.10",
+             "law": "bob", "units": "W/(m K)", "k_eff": 0.25, "case": "1"}]
+    write_table(rows, tmp_path / "t.csv", tmp_path / "t.h5")
+    for back in (read_table(tmp_path / "t.csv"), fitting.read_results_csv(tmp_path / "t.csv")):
+        assert [r["template_hash"] for r in back] == ["1234567890123456", "12e4567890123456"]
+        assert back[0]["engine_version"] == "2.10" and back[0]["case"] == "1"
+        assert back[1]["k_eff"] == 0.25
+    # one HDF5 attribute cannot hold two units: it says they differ per row
+    with h5py.File(tmp_path / "t.h5") as f:
+        assert f["table"]["k_eff"].attrs["units"] == "per row: S/m, W/(m K)"
