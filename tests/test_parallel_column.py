@@ -182,6 +182,22 @@ def test_inverse_j():
     assert np.all(np.isinf(pc.inverse_j_diagonal([eps, eps, -eps])))
 
 
+@pytest.mark.parametrize("e", [1e-2, 1e-6, 1e-8, 1e-10, 1e-11])
+def test_inverse_j_close_to_uniaxial(e):
+    # strain (1, e, e): with u = n_x uniform on [0, 1] over the sphere, n.eps.n =
+    # e + b u^2 (b = 1 - e), and both integrals have closed forms; the octant
+    # quadrature was 8 % off at e = 1e-8 and K_yy != K_zz (below _ZERO_TOL = 1e-12 of the
+    # largest an eigenvalue counts as zero: uniaxial, K_yy = K_zz = inf)
+    b = 1.0 - e
+    g = np.arcsinh(np.sqrt(b / e))
+    i0 = g / np.sqrt(b)                                    # int du/sqrt(e + b u^2)
+    i2 = np.sqrt(e + b) / (2 * b) - e * g / (2 * b ** 1.5)  # int u^2 du/sqrt(...)
+    K = pc.inverse_j_diagonal([1.0, e, e])
+    assert K[0] == pytest.approx(i2, rel=1e-12)
+    assert K[1] == pytest.approx(0.5 * (i0 - i2), rel=1e-12)
+    assert K[2] == K[1]
+
+
 # ------------------------------------------------------------ moments
 def test_radius_moments_vs_monte_carlo():
     rng = np.random.default_rng(3)

@@ -254,7 +254,10 @@ def j_tensor(strain, n_nodes=48):
     Closed forms are used for isotropic (eq. 9) and uniaxial (eq. 10) strain;
     any other symmetric tensor (biaxial, triaxial, with extension) goes through
     the eigenframe octant quadrature (eq. 11), accurate to ~1e-12 relative with
-    the default 48 x 48 Gauss nodes for definite and ~1e-8 for indefinite strains.
+    the default 48 x 48 Gauss nodes for definite strains whose eigenvalues are
+    within a factor 1e3 of each other, ~1e-10 at (1, 1e-4, 1e-4) and ~1e-7 at
+    (1, 1e-6, 1e-6) (checked against adaptive quadrature), and ~1e-8 for
+    indefinite strains.
 
     Parameters
     ----------
@@ -286,7 +289,9 @@ def inverse_j_diagonal(strain, n_nodes=64):
     This orientation integral enters the series-parallel estimate: contacts
     with a small affine contact radius weigh in series.  It is infinite when
     any contacts open (an eigenvalue < 0) and, for uniaxial strain, across the
-    compression axis (log divergence at the equator).
+    compression axis (log divergence at the equator).  Definite strains use the
+    closed form in Carlson's elliptic integrals, semidefinite ones the octant
+    quadrature (eq. 11).
 
     Returns
     -------
@@ -301,6 +306,15 @@ def inverse_j_diagonal(strain, n_nodes=64):
     w = np.where(zero, 0.0, w)
     if zero[0] and zero[1]:
         Kp = np.array([np.inf, np.inf, 0.5 / np.sqrt(w[2])])   # <|u|>/sqrt(e) = 1/(2 sqrt e)
+    elif np.all(w > 0):
+        # definite strain: K_aa = 2 dR_G/de_a = R_F(e)/2 - e_a R_D(e_b, e_c, e_a)/6 with
+        # Carlson's symmetric integrals (R_G(e) = <sqrt(n.e.n)>, DLMF 19.16.3 and
+        # 19.18.1), to 1e-15 however close to uniaxial the strain is; the quadrature's
+        # peak at the equator of a (1, e, e) strain cost 8 % at e = 1e-8
+        from scipy.special import elliprd, elliprf
+
+        Kp = np.array([0.5 * elliprf(*w) - w[a] * elliprd(w[(a + 1) % 3], w[(a + 2) % 3], w[a]) / 6.0
+                       for a in range(3)])
     else:
         d = _octant_diagonal((w[2], w[1], w[0]), -0.5, n_nodes)
         Kp = np.array([d[2], d[1], d[0]])
