@@ -308,8 +308,8 @@ def inverse_j_diagonal(strain, n_nodes=64):
         Kp = np.array([np.inf, np.inf, 0.5 / np.sqrt(w[2])])   # <|u|>/sqrt(e) = 1/(2 sqrt e)
     elif np.all(w > 0):
         # definite strain: K_aa = 2 dR_G/de_a = R_F(e)/2 - e_a R_D(e_b, e_c, e_a)/6 with
-        # Carlson's symmetric integrals (R_G(e) = <sqrt(n.e.n)>, DLMF 19.16.3 and
-        # 19.18.1), to 1e-15 however close to uniaxial the strain is; the quadrature's
+        # Carlson's symmetric integrals (R_G(e) = <sqrt(n.e.n)>; DLMF sections 19.16 and
+        # 19.18), to 1e-15 however close to uniaxial the strain is; the quadrature's
         # peak at the equator of a (1, e, e) strain cost 8 % at e = 1e-8
         from scipy.special import elliprd, elliprf
 
