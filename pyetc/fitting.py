@@ -362,9 +362,16 @@ def _row_inputs(row, i, conductive=None):
         if np.any(v < 0) or np.any(v > 1):
             raise ConfigError("volume fractions must lie in [0, 1]", field=f"row {i + 1}",
                               value=v.tolist())
+        # shares of the solid volume: a row whose shares do not add up is damaged (it
+        # was renormalised without a word; the mixture models refuse it)
+        if abs(v.sum() - 1) > 1e-6:
+            raise ConfigError("the materials' volume fractions v_<m> must sum to 1",
+                              field=f"row {i + 1}", value=v.tolist())
         x = v / r ** 3
         x = x / x.sum()
-    if "solid_fraction" in row and row["solid_fraction"] != "":
+    # a NaN solid fraction beside a valid porosity: use the porosity
+    if "solid_fraction" in row and row["solid_fraction"] != "" and \
+            np.isfinite(_finite_or_nan(row, "solid_fraction", i)):
         phi = _num(row, "solid_fraction", i)
         if not 0 < phi <= 1:
             raise ConfigError("must lie in (0, 1]", field=f"row {i + 1}: solid_fraction",
@@ -455,8 +462,15 @@ def predict_table(table, model="parallel-column", params=None, *, contact="hertz
                   conductive=None):
     """Model k_eff for every row of a results table (W/(m K))."""
     params = dict(params or {})
-    return np.array([_predict_row(model, row, i, params, contact, conductive)
-                     for i, row in enumerate(_rows(table))])
+    out = []
+    for i, row in enumerate(_rows(table)):
+        try:
+            out.append(_predict_row(model, row, i, params, contact, conductive))
+        except ModelError as exc:
+            # which row the model could not take, as the table's own errors say
+            raise ModelError(f"row {i + 1} ({row.get('packing', row.get('sample', i))}): "
+                             f"{exc}") from None
+    return np.array(out)
 
 
 def check_parameter_name(model, name, *, field="free"):

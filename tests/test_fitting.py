@@ -181,3 +181,24 @@ def test_tables_keep_identifiers_as_text_and_units_per_row(tmp_path):
     # one HDF5 attribute cannot hold two units: it says they differ per row
     with h5py.File(tmp_path / "t.h5") as f:
         assert f["table"]["k_eff"].attrs["units"] == "per row: S/m, W/(m K)"
+
+
+def test_row_inputs_are_checked_row_by_row():
+    rng = np.random.default_rng(4)
+    rows = synthetic_rows(rng, {"c": 1.0})
+    # shares of the solid volume that do not add up: refused (were renormalised)
+    bad = [dict(r) for r in rows]
+    bad[2].update({"v_glass": 0.3, "v_rubber": 0.3})
+    with pytest.raises(ConfigError, match="row 3"):
+        fitting.fit_table(bad, "parallel-column", ["c"])
+    # a NaN solid fraction beside a valid porosity: the porosity is used
+    nan_phi = [dict(r, solid_fraction=float("nan")) for r in rows]
+    ref = fitting.predict_table(rows, "parallel-column", {"c": 1.0})
+    assert fitting.predict_table(nan_phi, "parallel-column", {"c": 1.0}) == pytest.approx(ref)
+    # a model error names the row it came from
+    from pyetc.errors import ModelError
+
+    neg = [dict(r) for r in rows]
+    neg[5]["strain"] = -1e-4
+    with pytest.raises(ModelError, match=r"row 6 \(p5\)"):
+        fitting.predict_table(neg, "parallel-column", {"c": 1.0})
