@@ -83,7 +83,8 @@ def main(argv=None):
     for name, checkout, walls in (("reference", args.reference, walls_r),
                                   ("other", args.other, walls_o)):
         fit = json.loads((Path(checkout) / STUDY / "fit.json").read_text())
-        se = np.sqrt(np.diag(fit["covariance"]))
+        # standard errors as the fit reports them (null for a parameter on a bound)
+        se = fit.get("stderr", {})
         print(f"{name}: fit {fit['params']} (standard error {se}); packings made <= 60 s: "
               f"{sum(w <= 60.0 for w in walls.values())} of {len(walls)}")
 

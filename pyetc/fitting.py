@@ -203,22 +203,21 @@ def least_squares_fit(func, x0, y, *, names, sigma=None, relative=False, bounds=
             elif sol.active_mask[a] > 0 or bhi[a] - sol.x[a] <= near[a]:
                 at_bound[nm] = ("upper", float(bhi[a]))
     inner = np.array([nm not in at_bound for nm in names])
-    if not inner.any():
-        raise FitError(f"every free parameter ended on a bound ({', '.join(names)}): the data "
-                       f"do not determine them; fix some with --set or change the model")
-    J = sol.jac[:, inner]
-    # identifiability: a (near) null direction of J means the data fix only a
-    # combination of the parameters
-    U, s, Vt = np.linalg.svd(J, full_matrices=False)
-    # (the Jacobian is a finite-difference one, accurate to ~1e-8 relative)
-    if s.size == 0 or s[0] == 0 or s[-1] <= 1e-6 * s[0]:
-        v = Vt[-1]
-        involved = [nm for nm, c in zip(np.asarray(names)[inner], v) if abs(c) > 0.1]
-        raise FitError(f"parameters {involved} are not separately identifiable from these data "
-                       f"(Jacobian singular); fix some with --set or vary the inputs more")
-    # the covariance of the parameters inside their bounds; a bound one has none (NaN)
+    # the covariance of the parameters inside their bounds; a bound one has none (NaN),
+    # and when all are on bounds (sphericity 1: spheres) there is nothing to estimate
     cov = np.full((p, p), np.nan)
-    cov[np.ix_(inner, inner)] = (Vt.T / s ** 2) @ Vt
+    if inner.any():
+        J = sol.jac[:, inner]
+        # identifiability: a (near) null direction of J means the data fix only a
+        # combination of the parameters
+        U, s, Vt = np.linalg.svd(J, full_matrices=False)
+        # (the Jacobian is a finite-difference one, accurate to ~1e-8 relative)
+        if s.size == 0 or s[0] == 0 or s[-1] <= 1e-6 * s[0]:
+            v = Vt[-1]
+            involved = [nm for nm, c in zip(np.asarray(names)[inner], v) if abs(c) > 0.1]
+            raise FitError(f"parameters {involved} are not separately identifiable from these "
+                           f"data (Jacobian singular); fix some with --set or vary the inputs more")
+        cov[np.ix_(inner, inner)] = (Vt.T / s ** 2) @ Vt
     pred = np.asarray(func(sol.x), dtype=float)
     res = y - pred
     dof = n - p

@@ -76,6 +76,16 @@ def test_a_parameter_pushed_onto_its_bound_is_reported_as_such():
     assert res.to_dict()["at_bound"] == {"f_glass_rubber": {"side": "lower", "bound": 1e-9}}
     # a fit inside its range has no such entry
     assert fitting.fit_table(synthetic_rows(rng, {"c": 1.0}), "parallel-column", ["c"]).at_bound == {}
+    # the only free parameter on its bound: spheres (sphericity 1) under a network below
+    # Hamilton-Crosser's value for them; reported, not refused
+    hc = [{"packing": f"q{i}", "k_glass": 1.1, "k_fluid": 0.026, "porosity": e,
+           "conductive_fraction": 1.0}
+          for i, e in enumerate(np.linspace(0.3, 0.5, 12))]
+    k = fitting.predict_table(hc, "hamilton-crosser", {"sphericity": 1.0})
+    for row, kk in zip(hc, k):
+        row["k_eff"] = 0.97 * kk
+    res = fitting.fit_table(hc, "hamilton-crosser", ["sphericity"])
+    assert res.at_bound == {"sphericity": ("upper", 1.0)} and np.isnan(res.stderr["sphericity"])
 
 
 def test_outlier_is_flagged():

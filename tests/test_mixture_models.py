@@ -192,11 +192,19 @@ def test_bruggeman_keeps_its_digits_at_high_contrast(contrast):
     # absolute tolerance of 1e-15 max k gave 612 instead of 2.08 at 1e18)
     k, v = [contrast * 100, 1.0, 2.0], [0.1, 0.45, 0.45]
     assert mm.bruggeman_multiphase(k, v) == pytest.approx(_bruggeman_root(k, v), rel=1e-13)
+    # the root scales with the conductivities, down to any scale (1e-25 underflowed)
+    tiny = [1e-25, 2e-25, 3e-25]
+    assert mm.bruggeman_multiphase(tiny, [0.2, 0.3, 0.5]) == pytest.approx(
+        1e-25 * mm.bruggeman_multiphase([1, 2, 3], [0.2, 0.3, 0.5]), rel=1e-13)
 
 
 def test_limits_of_a_single_phase_and_bad_shape_parameters():
     # all dispersed phase: k_d, also when the (absent) continuous phase is an insulator
     assert mm.maxwell_eucken(0.0, 1.0, 1.0) == pytest.approx(1.0)
+    # scalars in, a float out (as the other models); arrays broadcast
+    assert type(mm.maxwell_eucken(1.0, 2.0, 0.3)) is float
+    assert type(mm.hamilton_crosser(1.0, 2.0, 0.3)) is float
+    assert mm.maxwell_eucken([1.0, 1.0], [2.0, 2.0], [0.3, 1.0])[1] == 2.0
     assert mm.hamilton_crosser(0.0, 1.0, 1.0, 0.5) == pytest.approx(1.0)
     # no solid at all: the fluid
     assert mm.zehner_schlunder(1.0, 0.1, 1.0) == pytest.approx(0.1)

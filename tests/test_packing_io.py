@@ -408,9 +408,12 @@ def test_outputs_are_standard_json_and_null_reads_back_as_nan(tmp_path, capsys):
     synthetic.simple_cubic(3).write(p)
     assert main(["info", str(p)]) == 0
     assert strict(capsys.readouterr().out)["metrics"]["coordination"] == pytest.approx(6.0)
-    # and `pyetc etc`'s result and the summary in its arrays file
-    assert main(["etc", str(p), "--law", "bob", "-o", str(tmp_path / "e.json")]) == 0
+    # and `pyetc etc`'s result and the summary in its arrays file: a periodic cell has
+    # no planes, so k_planes is not measured
+    assert main(["etc", str(p), "--law", "bob", "--boundary", "periodic",
+                 "-o", str(tmp_path / "e.json")]) == 0
     res = strict((tmp_path / "e.json").read_text())
+    assert res["k_planes"] is None and res["k_eff"] > 0
     import h5py
 
     with h5py.File(tmp_path / "e.h5") as f:

@@ -467,7 +467,10 @@ def test_parameters_outside_their_range_are_refused_not_computed():
            lambda: pc.effective_modulus(1e9, 1.5, 1e9, 1.5),        # was -4e8
            lambda: pc.effective_modulus(np.nan, 0.3, 1e9, 0.3),
            lambda: pc.uniform(0.0, 1e-4).moment(-1),                # ZeroDivisionError
-           lambda: pc.pair_average_surface(pc.lognormal(np.log(1e-4), 10.0))]  # OverflowError
+           lambda: pc.pair_average_surface(pc.lognormal(np.log(1e-4), 10.0)),  # OverflowError
+           # (and where the moments enter without a product: inf and NaN before)
+           lambda: pc.etc_tensor(1e-3, 0.6, 6.0, conductivity=[1.0],
+                                 radius=[pc.lognormal(np.log(1e-4), 10.0)])]
     for f in bad:
         with pytest.raises(ModelError):
             f()
@@ -475,6 +478,8 @@ def test_parameters_outside_their_range_are_refused_not_computed():
 
     with pytest.raises(ModelError, match="Poisson"):
         mm.chan_tien_contact_radius(1e-3, 1e5, 1e9, 1.5)            # was complex
-    # the limits that are valid stay valid
+    # the limits that are valid stay valid, and arrays of Z broadcast as before
+    assert pc.etc_monodisperse(1e-3, 0.6, np.array([6.0, 4.0]), 1.0)[1] == pytest.approx(
+        pc.etc_monodisperse(1e-3, 0.6, 4.0, 1.0))
     assert pc.effective_modulus(1e9, 0.5, 1e9, 0.5) == pytest.approx(1e9 / 1.5)
     assert pc.uniform(0.0, 1e-4).moment(-0.5) == pytest.approx(2 / np.sqrt(1e-4))

@@ -107,6 +107,15 @@ def test_a_tensile_packing_loses_only_the_stress_prediction(tmp_path, capsys):
     pr = json.loads(out.read_text())["predictions"]
     assert "tensile" in pr["stress_hertz"]["error"]
     assert len(pr["contact_list"]["diagonal"]) == 3
+    # materials outside the Hertz model's range (Poisson 0.6) cost that prediction only
+    q = sc_lattice(n=4, delta=2e-5, layered=True)
+    q.stress = np.eye(3) * 1e4
+    q.materials = [(n, dict(m, poisson=0.6)) for n, m in q.materials]
+    g = tmp_path / "nu.h5"
+    write_packing(q, g)
+    assert main(["predict", str(g), "-o", str(out)]) == 0
+    pr = json.loads(out.read_text())["predictions"]
+    assert "Poisson" in pr["stress_hertz"]["error"] and "contact_list" in pr
     # an explicit negative pressure is a bad option: refused before any work
     capsys.readouterr()
     with pytest.raises(SystemExit) as exc:

@@ -124,7 +124,8 @@ def maxwell_eucken(k_continuous, k_dispersed, v_dispersed):
     num = 2 * kc + kd - 2 * (kc - kd) * vd
     den = 2 * kc + kd + (kc - kd) * vd
     # all dispersed phase: k_d (the formula's limit, 0/0 for an insulating k_c)
-    return np.where(vd == 1, kd, kc * _safe_div(num, den))
+    out = np.where(vd == 1, kd, kc * _safe_div(num, den))
+    return out if out.ndim else float(out)
 
 
 def hamilton_crosser(k_continuous, k_dispersed, v_dispersed, sphericity=1.0):
@@ -142,7 +143,8 @@ def hamilton_crosser(k_continuous, k_dispersed, v_dispersed, sphericity=1.0):
     num = kd + (n - 1) * kc - (n - 1) * vd * (kc - kd)
     den = kd + (n - 1) * kc + vd * (kc - kd)
     # all dispersed phase: k_d (the formula's limit, 0/0 for an insulating k_c)
-    return np.where(vd == 1, kd, kc * _safe_div(num, den))
+    out = np.where(vd == 1, kd, kc * _safe_div(num, den))
+    return out if out.ndim else float(out)
 
 
 def bruggeman(k1, k2, v2):
@@ -183,18 +185,21 @@ def bruggeman_multiphase(k, v):
     kmax = k.max()
     if kmax == 0:
         return 0.0
+    # the root scales with the conductivities: solve for k / max k (a max k of 1e-25
+    # made the lower end of the bracket underflow to 0)
+    ks = k / kmax
 
     def g(x):
-        return float(np.sum(v * (k - x) / (k + 2 * x)))
+        return float(np.sum(v * (ks - x) / (ks + 2 * x)))
 
-    lo = 1e-300 * kmax
+    lo = 1e-300
     if g(lo) <= 0:             # even a vanishing medium balances: below percolation
         return 0.0
     # the root may lie many decades below max k (a poor continuous phase with one
     # very good dispersed one), where a tolerance in units of max k would be no
     # tolerance at all: search in log k (an absolute 1e-14 there is relative in k)
-    t = brentq(lambda s: g(math.exp(s)), math.log(lo), math.log(kmax), xtol=1e-14, rtol=1e-15)
-    return float(math.exp(t))
+    t = brentq(lambda s: g(math.exp(s)), math.log(lo), 0.0, xtol=1e-14, rtol=1e-15)
+    return float(kmax * math.exp(t))
 
 
 def _zs_bracket(lam, B):

@@ -356,8 +356,11 @@ def moment_uniform(n, r_min, r_max):
 
 def moment_lognormal(n, mu, sigma):
     """M_n = exp(n mu + n^2 sigma^2/2) for ln r ~ N(mu, sigma^2) (eq. 13a)."""
-    with np.errstate(over="ignore"):        # inf for a distribution too wide for floats
-        return float(np.exp(n * mu + 0.5 * n * n * sigma * sigma))
+    log_m = n * mu + 0.5 * n * n * sigma * sigma
+    if log_m > 709.0:          # exp overflows a float
+        raise ModelError(f"the lognormal moment M_{n:g} (mu {mu:g}, sigma {sigma:g}) overflows "
+                         "a float: the distribution is too wide")
+    return float(np.exp(log_m))
 
 
 @dataclass(frozen=True)
@@ -639,11 +642,10 @@ def etc_monodisperse(strain, phi, coordination, conductivity, contact="hertz"):
         eps = float(strain)
         if not np.isfinite(eps) or eps < 0:
             raise ModelError(f"compressive strain must be finite and >= 0 (got {eps!r})")
-    if not (np.isfinite(coordination) and coordination >= 0):
-        raise ModelError(f"coordination number must be finite and >= 0 (got {coordination!r})")
-    conductivity = float(conductivity)
-    if not (np.isfinite(conductivity) and conductivity >= 0):
-        raise ModelError(f"conductivity must be finite and >= 0 (got {conductivity!r})")
+    for what, val in (("coordination number", coordination), ("conductivity", conductivity)):
+        arr = np.asarray(val, dtype=float)
+        if not (np.all(np.isfinite(arr)) and np.all(arr >= 0)):
+            raise ModelError(f"{what} must be finite and >= 0 (got {arr.tolist()})")
     if np.ndim(strain) == 0:
         return np.sqrt(c) * phi * coordination * conductivity * np.sqrt(eps) / np.pi
     return 3.0 * np.sqrt(c) * phi * coordination * conductivity * j_tensor(strain) / np.pi

@@ -139,9 +139,15 @@ def predict(packing, *, models=("all",), conductivities=None, radius="hertz", st
         else:
             E = np.where(present, E, 1.0)
             nu = np.where(present, nu, 0.0)
-            T = pc.etc_stress_hertz(p, phi, Zab, conductivity=k, radius=dists, fractions=x,
-                                    young=E, poisson=nu)
-            pred["stress_hertz"] = {"value": float(T[0, 0]), "pressure": p, "equation": "17"}
+            try:
+                T = pc.etc_stress_hertz(p, phi, Zab, conductivity=k, radius=dists,
+                                        fractions=x, young=E, poisson=nu)
+                pred["stress_hertz"] = {"value": float(T[0, 0]), "pressure": p,
+                                        "equation": "17"}
+            except ModelError as exc:
+                # materials outside the Hertz model's range (a Poisson ratio above 0.5)
+                # cost this prediction only
+                pred["stress_hertz"] = {"error": str(exc)}
     if want("classic"):
         vs = np.asarray(meas["volume_fractions"]) * phi
         kk = np.append(k, fluid_conductivity)
