@@ -246,18 +246,20 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
         order = spatial_order(x, 2 * float(np.mean(packing.radii)))
         rank = np.empty(n, np.int64)
         rank[order] = np.arange(n)
-        fixed_T = np.where(fixed, temps, 0.0)
+        # unknowns are temperatures above the cold wall, and an iterative solve starts at
+        # zero, the whole bed at T_cold: the inlet and outlet heat flows cannot agree before
+        # heat has crossed it (from the mean temperature, as with walls at +1 / -1, a
+        # near-symmetric network balanced at iteration 2), and neither that test nor the
+        # residual's (relative to the right-hand side, which an offset of 300 K on both
+        # walls inflated 300 times) depends on where the temperature scale starts
+        fixed_T = np.where(fixed, temps - t_cold, 0.0)
         A, rhs, index = reduced_system(n, rank[i], rank[j], H, free[order], fixed_T[order])
         monitor = None
         if ktol:
             monitor = _flux_monitor(n, rank[i], rank[j], H, free[order], top[order],
-                                    bottom[order], t_hot, t_cold, ktol)
-        # an iterative solve starts with the whole bed at T_cold: the inlet and outlet heat
-        # flows cannot then agree before heat has crossed it (from zero, the mean of walls
-        # at +1 / -1, a near-symmetric network balanced at iteration 2)
-        info = solve(A, rhs, method=method, rtol=rtol, monitor=monitor,
-                     x0=np.full(nf, float(t_cold)))
-        temps[order[free[order]]] = info.x
+                                    bottom[order], t_hot - t_cold, 0.0, ktol)
+        info = solve(A, rhs, method=method, rtol=rtol, monitor=monitor)
+        temps[order[free[order]]] = info.x + t_cold
         res.residual, res.solver, res.iterations = info.residual, info.method, info.iterations
         res.times["setup"] = info.setup_time
         res.times["solve"] = info.solve_time

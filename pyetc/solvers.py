@@ -112,6 +112,17 @@ class _seeded_global_rng:
         return False
 
 
+def _backward_error(A, x, b):
+    """Normwise backward error max_col ||b - A x|| / (||A|| ||x|| + ||b||), infinity norms."""
+    r = np.atleast_2d((b - A @ x).T).T
+    x = np.atleast_2d(x.T).T
+    b = np.atleast_2d(b.T).T
+    normA = float(abs(A).sum(axis=1).max()) if A.shape[0] else 0.0
+    den = normA * np.abs(x).max(axis=0) + np.abs(b).max(axis=0)
+    den = np.where(den > 0, den, 1.0)
+    return float(np.max(np.abs(r).max(axis=0) / den))
+
+
 def _relres(A, x, b):
     r = b - A @ x
     nb = np.linalg.norm(b, axis=0)
@@ -288,6 +299,12 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
     limit = max(DIRECT_RESIDUAL_LIMIT, 100 * rtol) if method == "direct" else max(1e3 * rtol, 1e-6)
     if monitor is not None and method in ("amg", "amg-sa", "jacobi"):
         limit = 1e-2  # the monitor, not the residual, decided convergence
-    if not np.all(np.isfinite(X)) or res > limit:
+    test = res
+    if method == "direct":
+        # a factorisation is judged by its backward error ||r||/(||A|| ||x|| + ||b||):
+        # relative to ||b|| alone, a right-hand side that a 1e-8 contrast makes small
+        # (the hot wall against a weak layer) failed an exact solve
+        test = min(res, _backward_error(As, Y, Bs))
+    if not np.all(np.isfinite(X)) or test > limit:
         raise SolverError(f"{method} solve failed: relative residual {res:.3g}")
     return SolveInfo(X[:, 0] if single else X, method, res, iters, t1 - t0, t2 - t1)

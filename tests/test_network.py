@@ -283,7 +283,8 @@ def test_amg_sa_repeats_bit_for_bit_and_leaves_the_global_rng_alone():
 def test_flux_monitor_holds_for_walls_symmetric_about_zero(method):
     # a near-uniform lattice between walls at +1 and -1 degC: solved from the mean
     # temperature, its two wall heat flows agreed by symmetry at iteration 2 and Jacobi
-    # stopped there (residual 0.49, a SolverError); the unknowns now start at T_cold
+    # stopped there (residual 0.49, a SolverError); the unknowns are now temperatures
+    # above the cold wall, starting at 0
     from pyetc.network import Network
 
     p = synthetic.simple_cubic((8, 8, 30), periodic=False)
@@ -299,6 +300,13 @@ def test_flux_monitor_holds_for_walls_symmetric_about_zero(method):
     assert shifted.iterations == fast.iterations
     assert shifted.k_eff == pytest.approx(fast.k_eff, rel=1e-12)
     assert np.nanmax(np.abs(shifted.temperatures - 4.0 - fast.temperatures)) < 1e-9
+    # so does a residual-stopped solve: walls at 301 / 300 K made the right-hand side
+    # 300 times larger and the same rtol 300 times looser (error 4.8e-6 against 5e-9)
+    kelvin = solve_walls(p, net, method=method, t_hot=301.0, t_cold=300.0, rtol=1e-8)
+    unit = solve_walls(p, net, method=method, t_hot=1.0, t_cold=0.0, rtol=1e-8)
+    assert kelvin.iterations == unit.iterations
+    assert kelvin.k_eff == pytest.approx(unit.k_eff, rel=1e-12)
+    assert abs(kelvin.k_eff / ref.k_eff - 1) < 1e-7
 
 
 @pytest.mark.parametrize("engine", ["liggghts", "yade"])
