@@ -85,9 +85,12 @@ def spanning_cluster(packing, conducting, axis=2, i=None, j=None):
         i, j = c.i[c.overlap > 0], c.j[c.overlap > 0]
     n = packing.n_particles
     m = conducting[i] & conducting[j]
-    x = packing.positions[:, axis]
+    # the wrap test and the boundary bands read coordinates in the cell (an engine or
+    # a hand-made file may give unwrapped centres, which found no spanning cluster)
+    pos = packing.wrapped_positions()
+    x = pos[:, axis]
     L = packing.box_lengths[axis]
-    bvec = packing.minimum_image(packing.positions[j[m]] - packing.positions[i[m]])
+    bvec = packing.minimum_image(pos[j[m]] - pos[i[m]])
     # do not let contacts wrapping across the test axis join the boundaries
     wrap = np.abs((x[j[m]] - x[i[m]]) - bvec[:, axis]) > 0.5 * L
     ii, jj = i[m][~wrap], j[m][~wrap]

@@ -76,7 +76,7 @@ def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_g
 
     Pair (i, j) is kept when its surface gap h = d - r_i - r_j satisfies
     h < max(rel_gap * R_ij, abs_gap) with R_ij = 2 r_i r_j / (r_i + r_j);
-    touching pairs (h <= 0) are always kept.
+    overlapping pairs (h < 0) are always kept.
 
     Parameters
     ----------
@@ -102,17 +102,21 @@ def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_g
     per = np.asarray(periodic, bool)
     L = hi - lo
     n = r.size
-    if n < 2:
+    if n == 0:
         z = np.zeros(0, np.int64)
         return z, z, np.zeros((0, 3)), np.zeros(0)
     rmax = r.max()
     # largest possible cutoff between two particles of radius rmax
     cut_max = 2 * rmax + max(rel_gap * rmax, abs_gap)
+    # (a single particle too: in a cell this small it would touch its own images)
     if np.any(per & (L <= 2 * cut_max)):
         ax = int(np.flatnonzero(per & (L <= 2 * cut_max))[0])
         raise PackingError(
             f"periodic box length {L[ax]:.4g} m along axis {'xyz'[ax]} is not more than twice the "
             f"largest pair cutoff {cut_max:.4g} m; the minimum-image convention fails")
+    if n < 2:
+        z = np.zeros(0, np.int64)
+        return z, z, np.zeros((0, 3)), np.zeros(0)
     # shift into [0, L) on periodic axes; pad non-periodic axes so they never wrap
     y = x - lo
     span = np.ptp(x, axis=0) + 1.0
@@ -154,10 +158,29 @@ def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_g
     return i[order], j[order], branch[order], overlap[order]
 
 
+#: Overlap, relative to r_i + r_j, below which two spheres touch without contact:
+#: round-off in the centres of a lattice at spacing r_i + r_j (a few 1e-16) made
+#: contacts of a random half of its pairs. DEM overlaps are 1e-5 and more.
+TOUCH_TOLERANCE = 1e-12
+
+
 def contacts_from_geometry(positions, radii, box_lo, box_hi, periodic):
-    """Touching pairs (overlap > 0) as a :class:`~pyetc.packing.Contacts` list."""
+    """Overlapping pairs as a :class:`~pyetc.packing.Contacts` list.
+
+    A pair is a contact when its overlap exceeds ``TOUCH_TOLERANCE`` (r_i + r_j).
+    Two coincident centres, or one sphere inside another, are refused.
+    """
     from .packing import Contacts
 
-    i, j, b, ov = find_pairs(positions, radii, box_lo, box_hi, periodic)
-    m = ov > 0
+    r = np.asarray(radii, float)
+    i, j, b, ov = find_pairs(positions, r, box_lo, box_hi, periodic)
+    d = r[i] + r[j] - ov
+    inside = np.flatnonzero(d <= np.abs(r[i] - r[j]))
+    if inside.size:
+        k = int(inside[0])
+        raise PackingError(f"particles {int(i[k])} and {int(j[k])} (0-based, in input order) "
+                           f"{'share a centre' if d[k] == 0 else 'lie one inside the other'}: "
+                           f"centre distance {float(d[k]):.4g} m, radii {float(r[i[k]]):.4g} "
+                           f"and {float(r[j[k]]):.4g} m")
+    m = ov > TOUCH_TOLERANCE * (r[i] + r[j])
     return Contacts(i[m], j[m], ov[m], b[m])

@@ -202,9 +202,11 @@ class Packing:
         return 2.0 * int(np.sum(self.contacts.overlap > 0)) / self.n_particles
 
     def wrapped_positions(self):
-        """Centres moved into the box along periodic axes (unchanged along the others)."""
+        """Centres moved into [lo, hi) along periodic axes (unchanged along the others)."""
         lo, L = self.box_lo, self.box_lengths
-        return np.where(self.periodic, lo + np.mod(self.positions - lo, L), self.positions)
+        u = np.mod(self.positions - lo, L)
+        u = np.where(u >= L, 0.0, u)     # mod rounds a tiny negative offset up to exactly L
+        return np.where(self.periodic, lo + u, self.positions)
 
     def minimum_image(self, d):
         """Apply the minimum-image convention to separation vectors ``d`` (..., 3)."""
@@ -241,6 +243,11 @@ class Packing:
         nm = len(self.materials)
         if np.any((self.material < 0) | (self.material >= nm)):
             raise PackingError(f"{where}material index outside 0..{nm - 1}")
+        for name, _ in self.materials:
+            # names are HDF5 groups of the packing file: a '/' would nest them
+            if not isinstance(name, str) or not name.strip() or "/" in name or name in (".", ".."):
+                raise PackingError(f"{where}material name {name!r} cannot be used: it must be "
+                                   "non-empty text without '/' (and not '.' or '..')")
         if not (np.shape(self.box_lo) == np.shape(self.box_hi) == np.shape(self.periodic) == (3,)):
             raise PackingError(f"{where}box_lo, box_hi and periodic need 3 values each")
         if not (np.all(np.isfinite(self.box_lo)) and np.all(np.isfinite(self.box_hi))):
@@ -263,6 +270,30 @@ class Packing:
             if bad.size:
                 raise PackingError(f"{where}contact {int(bad[0])} has the engine contact area "
                                    f"{float(c.area[bad[0]])!r} m^2; areas must be finite and >= 0")
+            # one pair listed twice (also as (j, i)) would count its contact twice
+            lo_, hi_ = np.minimum(c.i, c.j), np.maximum(c.i, c.j)
+            key = lo_.astype(np.int64) * np.int64(n) + hi_
+            uniq, first, counts = np.unique(key, return_index=True, return_counts=True)
+            if np.any(counts > 1):
+                k = int(first[np.flatnonzero(counts > 1)[0]])
+                raise PackingError(f"{where}particles {self.ids[lo_[k]]} and {self.ids[hi_[k]]} "
+                                   "are in the contact list more than once")
+            # an overlap of 2 min(r_i, r_j) or more puts one sphere inside the other
+            # (coincident centres included): no contact geometry, and a lens volume
+            # outside its formula's range
+            rmin = np.minimum(self.radii[c.i], self.radii[c.j])
+            inside = np.flatnonzero(c.overlap >= 2 * rmin)
+            if inside.size:
+                k = int(inside[0])
+                raise PackingError(f"{where}particle {self.ids[c.i[k]]} and particle "
+                                   f"{self.ids[c.j[k]]} overlap by {float(c.overlap[k]):.4g} m: "
+                                   "one lies inside the other")
+        if not np.all(self.periodic):
+            por = self.porosity()
+            if por < 0:
+                raise PackingError(f"{where}the particles' volume exceeds the box's (porosity "
+                                   f"{por:.4g}): spheres reach beyond a box that is not "
+                                   "periodic; give a box that holds them")
         return self
 
     # ------------------------------------------------------------- file I/O

@@ -36,16 +36,23 @@ def read_text(path, *, what, error):
     """
     path = os.fspath(path)
     try:
-        with open(path, encoding="utf-8") as fh:
-            return fh.read()
+        with open(path, "rb") as fh:
+            data = fh.read()
     except FileNotFoundError:
         raise PyetcFileError(f"{path}: no such {what}") from None
     except IsADirectoryError:
         raise PyetcFileError(f"{path}: the {what} is a directory") from None
-    except UnicodeDecodeError:
-        raise error(f"the {what} is not a text file (binary content)") from None
     except OSError as exc:
         raise PyetcFileError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
+    # a NUL byte is binary (an HDF5 packing given as a scene); text is UTF-8, with or
+    # without the byte-order mark spreadsheet programs write, or else Latin-1 (a
+    # degree sign in a comment is still text)
+    if b"\x00" in data:
+        raise error(f"the {what} is not a text file (binary content)")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
 
 
 def read_yaml(path, *, what, error):

@@ -418,3 +418,104 @@ def test_outputs_are_standard_json_and_null_reads_back_as_nan(tmp_path, capsys):
 
     with h5py.File(tmp_path / "e.h5") as f:
         assert strict(f.attrs["summary"])["k_eff"] == res["k_eff"]
+
+
+def _lattice_rows(n, r, spacing):
+    g = np.arange(n) * spacing
+    return np.array([(x, y, z, r) for x in g for y in g for z in g])
+
+
+def test_table_headers_name_their_columns(tmp_path):
+    rows = _lattice_rows(3, 1e-3, 1.9e-3)
+    want = read_table(_write(tmp_path / "plain.txt", rows), material="glass")
+    # pandas' header for unnamed columns is not a particle (it was one, of radius 3 m)
+    pd_csv = tmp_path / "pandas.csv"
+    pd_csv.write_text("0,1,2,3\n" + "\n".join(",".join(f"{v:.17g}" for v in row)
+                                              for row in rows) + "\n")
+    assert read_table(pd_csv, material="glass").n_particles == 27
+    # a header of names says which column is which: diameters, another order, extra
+    # columns, quotes and a byte-order mark
+    named = tmp_path / "named.csv"
+    named.write_text("\ufeffid,\"D\",x,y,z\n" + "\n".join(
+        f"{k},\"{2 * r:.17g}\",{x:.17g},{y:.17g},{z:.17g}" for k, (x, y, z, r) in
+        enumerate(rows)) + "\n", encoding="utf-8")
+    got = read_table(named, material="glass")
+    np.testing.assert_allclose(got.positions, want.positions, rtol=1e-15)
+    np.testing.assert_allclose(got.radii, want.radii, rtol=1e-15)
+    assert len(got.contacts) == len(want.contacts) == 54
+    # a Latin-1 degree sign in a comment is still text
+    latin = tmp_path / "latin.txt"
+    latin.write_bytes("# 20 \xb0C\n".encode("latin-1") + (tmp_path / "plain.txt").read_bytes())
+    assert read_table(latin, material="glass").n_particles == 27
+    with pytest.raises(DumpFormatError, match="no column z"):
+        read_table(_write(tmp_path / "noz.txt", rows[:, [0, 1, 3]], header="x y r"),
+                   material="glass")
+
+
+def _write(path, rows, header=None):
+    path.write_text(((header + "\n") if header else "")
+                    + "\n".join(" ".join(f"{v:.17g}" for v in row) for row in rows) + "\n")
+    return path
+
+
+def test_table_geometry_that_has_no_packing_is_refused(tmp_path):
+    # spheres exactly touching (spacing 2r): not contacts, whatever round-off the centres
+    # carry (a random share of them were, coordination 0 to 3 depending on r)
+    for r in (0.05, 0.5, 0.0015):
+        p = read_table(_write(tmp_path / "touch.txt", _lattice_rows(10, r, 2 * r)),
+                       material="glass")
+        assert len(p.contacts) == 0, r
+    # two particles at one centre, and a sphere inside another: no packing (porosity
+    # NaN or wrong before)
+    for rows, what in (([(0, 0, 0, 0.5), (0, 0, 0, 0.5), (1, 0, 0, 0.5)], "share a centre"),
+                       ([(0, 0, 0, 1.0), (0.5, 0, 0, 0.1)], "inside")):
+        with pytest.raises(PackingError, match=what):
+            read_table(_write(tmp_path / "bad.txt", np.array(rows, float)), material="glass")
+    # a box cutting through the spheres: porosity below zero (-0.24 before)
+    rows = _lattice_rows(4, 1e-3, 2e-3)
+    with pytest.raises(PackingError, match="porosity"):
+        read_table(_write(tmp_path / "cut.txt", rows), material="glass",
+                   box=[0, 6e-3, 0, 6e-3, 0, 6e-3])
+    # one particle in a periodic cell too small for it (porosity -3.19 before)
+    with pytest.raises(PackingError, match="minimum-image"):
+        read_table(_write(tmp_path / "one.txt", np.array([[0.5, 0.5, 0.5, 1.0]])),
+                   material="glass", box=[0, 1, 0, 1, 0, 1], periodic=True)
+
+
+def test_packing_files_that_would_miscount_are_refused(tmp_path, capsys):
+    from pyetc.metrics import spanning_cluster
+    from pyetc.packing import Contacts, replace, write_packing
+
+    p = synthetic.simple_cubic(6, overlap=1e-5, periodic=True)
+    # unwrapped centres (whole box lengths away): the same spanning cluster
+    shift = np.zeros_like(p.positions)
+    shift[::3, 2] = 2 * p.box_lengths[2]
+    shift[1::3, 0] = -p.box_lengths[0]
+    moved = replace(p, positions=p.positions + shift)
+    want = spanning_cluster(p, np.ones(p.n_particles, bool))
+    assert spanning_cluster(moved, np.ones(p.n_particles, bool)) == want and want["spanning"]
+    # a pair listed twice counts its contact twice
+    c = p.contacts
+    dup = replace(p, contacts=Contacts(np.append(c.i, c.j[0]), np.append(c.j, c.i[0]),
+                                       np.append(c.overlap, c.overlap[0]),
+                                       np.vstack([c.branch, -c.branch[0]])))
+    with pytest.raises(PackingError, match="more than once"):
+        dup.validate()
+    # a material name that would be an HDF5 path
+    bad = replace(p, materials=[("a/b", p.materials[0][1])])
+    with pytest.raises(PackingError, match="material name"):
+        write_packing(bad, tmp_path / "x.h5")
+    assert not (tmp_path / "x.h5").exists()
+    # `pyetc import table T -o T` would replace the table with the packing
+    t = _write(tmp_path / "t.txt", _lattice_rows(3, 1e-3, 1.9e-3))
+    before = t.read_text()
+    assert main(["import", "table", str(t), "--material", "glass", "-o", str(t)]) == 2
+    assert "output" in capsys.readouterr().err and t.read_text() == before
+    # a materials file whose keys YAML reads as numbers names the table's text column
+    mats = tmp_path / "m.yaml"
+    mats.write_text("1: {preset: glass-bead}\n")
+    t5 = tmp_path / "t5.txt"
+    t5.write_text("".join(f"{x:.17g} {y:.17g} {z:.17g} {r:.17g} 1\n"
+                          for x, y, z, r in _lattice_rows(3, 1e-3, 1.9e-3)))
+    assert main(["import", "table", str(t5), "--materials", str(mats),
+                 "-o", str(tmp_path / "t5.h5")]) == 0

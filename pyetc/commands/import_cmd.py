@@ -38,10 +38,18 @@ def _materials_file(path):
         if not isinstance(rec, dict):
             raise ConfigError("a material record must be a mapping", source=path,
                               field=f"materials.{name}", value=rec)
-    return data
+    # a table's material column is text: YAML reads the key 1 as a number
+    return {str(name): rec for name, rec in data.items()}
 
 
 def run(args):
+    import os
+
+    if os.path.exists(args.output) and os.path.exists(args.source) and \
+            os.path.samefile(args.output, args.source):
+        # the packing would replace the table or dump it is made from
+        raise ConfigError("the output is the input; choose another name", field="output",
+                          value=args.output)
     if args.kind == "table" and args.scene:
         raise ConfigError("--scene is for engine runs (liggghts, yade); a table takes "
                           "--material/--materials", field="scene", value=args.scene)

@@ -1,9 +1,14 @@
 """Plain particle tables: ``x y z r [material]``, whitespace or CSV, from any source.
 
-Lines starting with ``#`` are comments; a first line none of whose x y z r fields
-is a number is a header (one with some numbers is a bad data row, and refused).
-Contacts are derived from the geometry
-(:func:`pyetc.neighbors.contacts_from_geometry`).
+Lines starting with ``#`` are comments; a first line none of whose first four
+fields is a number is a header (one with some numbers is a bad data row, and
+refused), and so is the line ``0 1 2 3 [4]`` pandas writes for unnamed columns.
+A header of names says which column is which: ``x``, ``y``, ``z``, the radius
+``r`` (or ``radius``) or the diameter ``d`` (``diameter``), and ``material``
+(or ``type``), in any order and case; columns of other names are ignored.
+Without a header, or with one naming none of these, the columns are
+x y z r [material].  Quotes around a field are dropped.  Contacts are derived
+from the geometry (:func:`pyetc.neighbors.contacts_from_geometry`).
 """
 
 from __future__ import annotations
@@ -30,6 +35,52 @@ def _material_record(name, materials, path, materials_source=None):
         return resolve_material(name, {"preset": preset}, source=path)
     raise SceneError(f"unknown material; use a preset name {sorted(PRESETS)} or give its "
                      "properties with --materials", source=path, field="material", value=name)
+
+
+#: Header names of each column role (lower case).
+HEADER_NAMES = {"x": ("x",), "y": ("y",), "z": ("z",), "r": ("r", "radius"),
+                "d": ("d", "diameter"), "material": ("material", "type", "mat")}
+
+
+def _columns(header, ncol, path):
+    """Column index of each role, and whether sizes are radii ("r") or diameters ("d")."""
+    role_of = {n: role for role, ns in HEADER_NAMES.items() for n in ns}
+    if header is not None and not any(n.lower() in role_of for n in header[1]):
+        header = None            # names pyetc does not read (px py pz rad): positional
+    if header is None:
+        if ncol < 4:
+            raise DumpFormatError(f"{ncol} columns, need x y z r [material]", path=path)
+        if ncol > 5:
+            raise DumpFormatError(f"{ncol} columns without a header; the layout is "
+                                  "x y z r [material] (or name the columns in a header)",
+                                  path=path)
+        cols = {"x": 0, "y": 1, "z": 2, "r": 3}
+        if ncol == 5:
+            cols["material"] = 4
+        return cols, "r"
+    lineno, names = header
+    if len(names) != ncol:
+        raise DumpFormatError(f"line {lineno}: the header names {len(names)} columns, the rows "
+                              f"have {ncol}", path=path)
+    cols = {}
+    for c, name in enumerate(names):
+        role = role_of.get(name.lower())
+        if role is None:
+            continue             # a named column pyetc has no use for (id, vx, ...)
+        if role in cols:
+            raise DumpFormatError(f"line {lineno}: the header names the {role} column twice "
+                                  f"(got {name!r})", path=path)
+        cols[role] = c
+    if "r" in cols and "d" in cols:
+        raise DumpFormatError(f"line {lineno}: the header names both a radius and a diameter",
+                              path=path)
+    missing = [r for r in ("x", "y", "z") if r not in cols] + (
+        [] if "r" in cols or "d" in cols else ["r (or d)"])
+    if missing:
+        raise DumpFormatError(f"line {lineno}: the header has no column {', '.join(missing)} "
+                              "(known names: x y z, r or radius, d or diameter, material or "
+                              "type)", path=path)
+    return cols, "r" if "r" in cols else "d"
 
 
 def read_table(path, *, material=None, materials=None, box=None, periodic=False,
@@ -59,39 +110,48 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
         s = line.split("#", 1)[0].strip()
         if not s:
             continue
-        parts = [p for p in s.replace(",", " ").replace(";", " ").split()]
+        parts = [p.strip("\"'") for p in s.replace(",", " ").replace(";", " ").split()]
         rows.append((lineno, parts))
     if not rows:
         raise DumpFormatError("the table has no particle rows", path=path)
 
-    if not any(is_number(t) for t in rows[0][1][:4]):
-        rows = rows[1:]  # header
+    first = rows[0][1]
+    header = None
+    if first == [str(c) for c in range(len(first))]:
+        rows = rows[1:]  # pandas' names for unnamed columns: the positional layout
+    elif not any(is_number(t) for t in first[:4]):
+        header = (rows[0][0], first)
+        rows = rows[1:]
     if not rows:
         raise DumpFormatError("the table has a header but no particle rows", path=path)
     ncol = len(rows[0][1])
-    if ncol < 4:
-        raise DumpFormatError(f"line {rows[0][0]}: {ncol} columns, need x y z r [material]", path=path)
     for lineno, parts in rows:
         if len(parts) != ncol:
             raise DumpFormatError(f"line {lineno}: {len(parts)} columns, expected {ncol} "
                                   "(truncated or ragged table)", path=path)
+    cols, size = _columns(header, ncol, path)
     xyzr = np.empty((len(rows), 4))
     for k, (lineno, parts) in enumerate(rows):
-        for c, (col, tok) in enumerate(zip("xyzr", parts[:4])):
+        for c, role in enumerate(("x", "y", "z", size)):
+            tok = parts[cols[role]]
             if not is_number(tok):
-                raise DumpFormatError(f"line {lineno}: column {c + 1} ({col}) is not a number "
-                                      f"(got {tok!r})", path=path)
+                raise DumpFormatError(f"line {lineno}: column {cols[role] + 1} ({role}) is not "
+                                      f"a number (got {tok!r})", path=path)
             xyzr[k, c] = float(tok)
         if not np.all(np.isfinite(xyzr[k])):
-            raise PackingError(f"{path}: line {lineno}: x y z r must be finite "
-                               f"(got {' '.join(parts[:4])})")
+            raise PackingError(f"{path}: line {lineno}: x y z {size} must be finite "
+                               f"(got {' '.join(parts[cols[r]] for r in ('x', 'y', 'z', size))})")
         if xyzr[k, 3] <= 0:
-            raise PackingError(f"{path}: line {lineno}: radius must be > 0 (got {parts[3]})")
-    if ncol >= 5:
+            raise PackingError(f"{path}: line {lineno}: {'radius' if size == 'r' else 'diameter'} "
+                               f"must be > 0 (got {parts[cols[size]]})")
+    if size == "d":
+        xyzr[:, 3] *= 0.5
+    if "material" in cols:
         if material is not None:
-            raise SceneError("the table has a material column (column 5); --material is for "
-                             "tables without one", source=path, field="material", value=material)
-        names = [p[4] for _, p in rows]
+            raise SceneError(f"the table has a material column (column {cols['material'] + 1}); "
+                             "--material is for tables without one", source=path,
+                             field="material", value=material)
+        names = [p[cols["material"]] for _, p in rows]
     else:
         if material is None:
             raise SceneError("the table has no material column; give --material NAME",
@@ -120,7 +180,11 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
                              value=list(map(float, box)))
     p = Packing(pos, r, mat_idx, mats, lo, hi, [periodic] * 3)
     p.validate(source=path)
-    p.contacts = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)
+    try:
+        p.contacts = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)
+    except PackingError as exc:
+        raise PackingError(f"{path}: {exc}") from None
+    p.validate(source=path)      # again, with the contacts (porosity, overlaps)
     p.attrs.update({"engine": "table", "engine_version": "", "source_file": os.path.abspath(path),
                     "template_hash": "", "seed": -1})
     return p
