@@ -121,7 +121,8 @@ def packing_metrics(packing, *, epsilon=0.5, conductive=None):
     epsilon : float
         Effective-zone cutoff (fraction of R_ij) for the near-contact coordination.
     conductive : str, optional
-        Name of the conducting material (default: highest ``conductivity``).
+        Name of the conducting material (default: the highest ``conductivity`` among
+        the materials present).
 
     Notes
     -----
@@ -132,7 +133,11 @@ def packing_metrics(packing, *, epsilon=0.5, conductive=None):
     names = packing.material_names
     nm = len(names)
     k = packing.material_property("conductivity")
-    cmat = names.index(conductive) if conductive else int(np.nanargmax(k))
+    # among the materials the packing holds: a listed but unused better conductor
+    # made V = 0 and "no spanning cluster" of a glass packing
+    present = np.bincount(packing.material, minlength=nm) > 0
+    cmat = names.index(conductive) if conductive else int(
+        np.nanargmax(np.where(present & np.isfinite(k), k, -np.inf)))
     c = packing.contacts
     touch = c.overlap > 0
     ci, cj = c.i[touch], c.j[touch]

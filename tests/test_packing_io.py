@@ -519,3 +519,16 @@ def test_packing_files_that_would_miscount_are_refused(tmp_path, capsys):
                           for x, y, z, r in _lattice_rows(3, 1e-3, 1.9e-3)))
     assert main(["import", "table", str(t5), "--materials", str(mats),
                  "-o", str(tmp_path / "t5.h5")]) == 0
+
+
+def test_the_conducting_material_is_one_the_packing_holds():
+    from pyetc.metrics import packing_metrics
+    from pyetc.packing import replace
+
+    p = synthetic.simple_cubic(4, overlap=1e-5, periodic=True)
+    # an unused material that conducts better (chrome) is listed after glass
+    chrome = dict(p.materials[0][1], conductivity=40.0)
+    q = replace(p, materials=p.materials + [("chrome", chrome)])
+    m = packing_metrics(q)
+    assert m["conductive_material"] == "glass" and m["conductive_fraction"] == 1.0
+    assert m["spanning_cluster"]["spanning"]
