@@ -112,17 +112,6 @@ class _seeded_global_rng:
         return False
 
 
-def _backward_error(A, x, b):
-    """Normwise backward error max_col ||b - A x|| / (||A|| ||x|| + ||b||), infinity norms."""
-    r = np.atleast_2d((b - A @ x).T).T
-    x = np.atleast_2d(x.T).T
-    b = np.atleast_2d(b.T).T
-    normA = float(abs(A).sum(axis=1).max()) if A.shape[0] else 0.0
-    den = normA * np.abs(x).max(axis=0) + np.abs(b).max(axis=0)
-    den = np.where(den > 0, den, 1.0)
-    return float(np.max(np.abs(r).max(axis=0) / den))
-
-
 def _relres(A, x, b):
     r = b - A @ x
     nb = np.linalg.norm(b, axis=0)
@@ -235,8 +224,12 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
         t1 = time.perf_counter()
         Y = lu.solve(Bs)
         # one step of iterative refinement recovers the digits lost to
-        # conductivity contrasts of 1e8 without pivoting
-        Y += lu.solve(Bs - As @ Y)
+        # conductivity contrasts of 1e8 without pivoting; the size of its correction
+        # estimates the first solution's error (for the acceptance test below)
+        dY = lu.solve(Bs - As @ Y)
+        Y += dY
+        scale = np.abs(Y).max(axis=0)
+        correction = float(np.max(np.abs(dY).max(axis=0) / np.where(scale > 0, scale, 1.0)))
     elif method == "gauss-seidel":
         from pyamg.relaxation.relaxation import gauss_seidel
 
@@ -301,10 +294,12 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
         limit = 1e-2  # the monitor, not the residual, decided convergence
     test = res
     if method == "direct":
-        # a factorisation is judged by its backward error ||r||/(||A|| ||x|| + ||b||):
-        # relative to ||b|| alone, a right-hand side that a 1e-8 contrast makes small
-        # (the hot wall against a weak layer) failed an exact solve
-        test = min(res, _backward_error(As, Y, Bs))
+        # a right-hand side that a 1e-8 contrast makes small (the hot wall against a weak
+        # layer) gives an exact solution a relative residual above the limit; accept it
+        # when refinement barely moved the solution. An ill-conditioned one (a cluster
+        # hanging on a 1e-14 link) moves, and is still refused: its small backward error
+        # hid temperatures 1e-2 off
+        test = min(res, correction)
     if not np.all(np.isfinite(X)) or test > limit:
         raise SolverError(f"{method} solve failed: relative residual {res:.3g}")
     return SolveInfo(X[:, 0] if single else X, method, res, iters, t1 - t0, t2 - t1)

@@ -263,6 +263,24 @@ def test_flux_monitor_bounds_the_k_error(method, contrast):
         assert fast.solver == "jacobi" and full.solver == "amg"
 
 
+def test_direct_refuses_a_cluster_hanging_on_a_vanishing_link():
+    # three strongly coupled nodes tied to the hot wall by one link of 1e-14: the exact
+    # answer is every node at T_hot, and no factorisation gets within 1e-2 of it; the
+    # solve must say so, whatever its backward error (a small one accepted it)
+    from pyetc.etc import reduced_system
+
+    i, j = np.array([0, 1, 0]), np.array([1, 2, 3])
+    free = np.array([True, True, True, False])
+    for w in (1e-10, 1e-14):
+        A, b, _ = reduced_system(4, i, j, np.array([1.0, 1.0, w]), free, np.array([0, 0, 0, 1.0]))
+        with pytest.raises(SolverError, match="relative residual"):
+            solve(A, b, method="direct")
+    # while an exact solve whose right-hand side a 1e-8 contrast makes small is accepted
+    pw = synthetic.simple_cubic((4, 4, 6), periodic=False, layers=(1.0, 1e-8))
+    rw = solve_walls(pw, build_network(pw, "bob"), method="direct")
+    assert rw.residual > 1e-8 and rw.flux_balance < 1e-6
+
+
 def test_amg_sa_repeats_bit_for_bit_and_leaves_the_global_rng_alone():
     # pyamg draws its spectral-radius estimates from numpy's global generator; k_eff
     # changed in the 11th digit with the generator's state before the setup was seeded
