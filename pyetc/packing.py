@@ -220,8 +220,13 @@ class Packing:
         return d
 
     # -------------------------------------------------------------- checking
-    def validate(self, *, source=None):
-        """Check the packing for consistency; raise PackingError naming the problem."""
+    def validate(self, *, source=None, volumes=True):
+        """Check the packing for consistency; raise PackingError naming the problem.
+
+        ``volumes=False`` skips the check that a box which is not periodic holds the
+        spheres' volume (for a packing whose contacts, and so lens volumes, are not
+        known yet).
+        """
         where = f"{source}: " if source else ""
         n = self.n_particles
         if n == 0:
@@ -288,7 +293,7 @@ class Packing:
                 raise PackingError(f"{where}particle {self.ids[c.i[k]]} and particle "
                                    f"{self.ids[c.j[k]]} overlap by {float(c.overlap[k]):.4g} m: "
                                    "one lies inside the other")
-        if not np.all(self.periodic):
+        if volumes and not np.all(self.periodic):
             por = self.porosity()
             if por < 0:
                 raise PackingError(f"{where}the particles' volume exceeds the box's (porosity "

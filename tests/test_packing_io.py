@@ -447,9 +447,21 @@ def test_table_headers_name_their_columns(tmp_path):
     latin = tmp_path / "latin.txt"
     latin.write_bytes("# 20 \xb0C\n".encode("latin-1") + (tmp_path / "plain.txt").read_bytes())
     assert read_table(latin, material="glass").n_particles == 27
-    with pytest.raises(DumpFormatError, match="no column z"):
-        read_table(_write(tmp_path / "noz.txt", rows[:, [0, 1, 3]], header="x y r"),
-                   material="glass")
+    # headers that do not name every column, as before names were read: the plain
+    # layout (x y z rad, four names over a material column, six columns)
+    for header, extra in (("x y z rad", ""), ("x y z r", " glass"), (None, " glass 7")):
+        t = tmp_path / "plain_layout.txt"
+        t.write_text(((header + "\n") if header else "") + "".join(
+            " ".join(f"{v:.17g}" for v in row) + extra + "\n" for row in rows))
+        got = read_table(t, material=None if extra else "glass")
+        np.testing.assert_allclose(got.radii, want.radii, rtol=1e-15)
+    # pandas' index column (to_csv without index=False) is dropped, named or not
+    for head in (",0,1,2,3", ",x,y,z,r"):
+        t = tmp_path / "pd_index.csv"
+        t.write_text(head + "\n" + "".join(f"{k}," + ",".join(f"{v:.17g}" for v in row) + "\n"
+                                           for k, row in enumerate(rows)))
+        got = read_table(t, material="glass")
+        np.testing.assert_allclose(got.positions, want.positions, rtol=1e-15)
 
 
 def _write(path, rows, header=None):
@@ -471,6 +483,11 @@ def test_table_geometry_that_has_no_packing_is_refused(tmp_path):
                        ([(0, 0, 0, 1.0), (0.5, 0, 0, 0.1)], "inside")):
         with pytest.raises(PackingError, match=what):
             read_table(_write(tmp_path / "bad.txt", np.array(rows, float)), material="glass")
+    # large overlaps are no reason to refuse: the volume check counts their lenses
+    big = synthetic.simple_cubic(6, overlap=0.4e-3, periodic=False)
+    ok = read_table(_write(tmp_path / "big.txt", np.column_stack([big.positions, big.radii])),
+                    material="glass", box=np.column_stack([big.box_lo, big.box_hi]).ravel())
+    assert ok.porosity() == pytest.approx(big.porosity(), rel=1e-12) and ok.porosity() > 0
     # a box cutting through the spheres: porosity below zero (-0.24 before)
     rows = _lattice_rows(4, 1e-3, 2e-3)
     with pytest.raises(PackingError, match="porosity"):
@@ -506,6 +523,17 @@ def test_packing_files_that_would_miscount_are_refused(tmp_path, capsys):
     with pytest.raises(PackingError, match="material name"):
         write_packing(bad, tmp_path / "x.h5")
     assert not (tmp_path / "x.h5").exists()
+    # `pyetc import liggghts RUN -o RUN/particles.dump` would replace a dump of the run
+    import shutil
+    from pathlib import Path
+
+    run = tmp_path / "run"
+    shutil.copytree(Path(__file__).parent / "data" / "liggghts", run)
+    dump = (run / "particles.dump").read_bytes()
+    assert main(["import", "liggghts", str(run), "-o", str(run / "particles.dump")]) == 2
+    assert "output" in capsys.readouterr().err and (run / "particles.dump").read_bytes() == dump
+    assert main(["import", "liggghts", str(run), "-o", str(run / "packing.h5")]) == 0
+    assert main(["import", "liggghts", str(run), "-o", str(run / "packing.h5")]) == 0
     # `pyetc import table T -o T` would replace the table with the packing
     t = _write(tmp_path / "t.txt", _lattice_rows(3, 1e-3, 1.9e-3))
     before = t.read_text()

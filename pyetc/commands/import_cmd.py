@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from ..engines import import_run
 from ..errors import ConfigError
 from ..readers.table import read_table
@@ -42,14 +44,28 @@ def _materials_file(path):
     return {str(name): rec for name, rec in data.items()}
 
 
-def run(args):
-    import os
+def _inside(path, directory):
+    return os.path.commonpath([os.path.realpath(path), os.path.realpath(directory)]) == \
+        os.path.realpath(directory)
 
-    if os.path.exists(args.output) and os.path.exists(args.source) and \
-            os.path.samefile(args.output, args.source):
-        # the packing would replace the table or dump it is made from
-        raise ConfigError("the output is the input; choose another name", field="output",
-                          value=args.output)
+
+def _is_hdf5(path):
+    import h5py
+
+    try:
+        return bool(h5py.is_hdf5(path))
+    except OSError:
+        return False
+
+
+def run(args):
+    out, src = os.path.abspath(args.output), os.path.abspath(args.source)
+    if os.path.exists(out) and os.path.exists(src) and (
+            os.path.samefile(out, src) or (os.path.isdir(src) and _inside(out, src)
+                                           and not _is_hdf5(out))):
+        # the packing would replace the table, or a dump of the run, it is made from
+        raise ConfigError("the output would replace an input file; choose another name",
+                          field="output", value=args.output)
     if args.kind == "table" and args.scene:
         raise ConfigError("--scene is for engine runs (liggghts, yade); a table takes "
                           "--material/--materials", field="scene", value=args.scene)

@@ -3,11 +3,13 @@
 Lines starting with ``#`` are comments; a first line none of whose first four
 fields is a number is a header (one with some numbers is a bad data row, and
 refused), and so is the line ``0 1 2 3 [4]`` pandas writes for unnamed columns.
-A header of names says which column is which: ``x``, ``y``, ``z``, the radius
-``r`` (or ``radius``) or the diameter ``d`` (``diameter``), and ``material``
-(or ``type``), in any order and case; columns of other names are ignored.
-Without a header, or with one naming none of these, the columns are
-x y z r [material].  Quotes around a field are dropped.  Contacts are derived
+A header that names every column and among them ``x``, ``y``, ``z`` and the
+radius ``r`` (or ``radius``) or the diameter ``d`` (``diameter``), and
+optionally ``material`` (``type``, ``mat``), in any order and case, says which
+column is which (columns of other names are ignored); any other header is
+skipped and the columns are x y z r [material], further ones ignored.  A header
+starting with an empty field over one more column marks pandas' index column,
+which is dropped.  Quotes around a field are dropped.  Contacts are derived
 from the geometry (:func:`pyetc.neighbors.contacts_from_geometry`).
 """
 
@@ -44,24 +46,28 @@ HEADER_NAMES = {"x": ("x",), "y": ("y",), "z": ("z",), "r": ("r", "radius"),
 
 def _columns(header, ncol, path):
     """Column index of each role, and whether sizes are radii ("r") or diameters ("d")."""
+    named = _named_columns(header, ncol, path) if header is not None else None
+    if named is not None:
+        return named
+    # the plain layout: x y z r [material], further columns ignored
+    if ncol < 4:
+        raise DumpFormatError(f"{ncol} columns, need x y z r [material]", path=path)
+    cols = {"x": 0, "y": 1, "z": 2, "r": 3}
+    if ncol >= 5:
+        cols["material"] = 4
+    return cols, "r"
+
+
+def _named_columns(header, ncol, path):
+    """The columns a header names, when it names one per column and x, y, z and a size.
+
+    A header that names fewer (``x y z rad``, or four names over a fifth, material
+    column) is only skipped, as before names were read: the plain layout applies.
+    """
     role_of = {n: role for role, ns in HEADER_NAMES.items() for n in ns}
-    if header is not None and not any(n.lower() in role_of for n in header[1]):
-        header = None            # names pyetc does not read (px py pz rad): positional
-    if header is None:
-        if ncol < 4:
-            raise DumpFormatError(f"{ncol} columns, need x y z r [material]", path=path)
-        if ncol > 5:
-            raise DumpFormatError(f"{ncol} columns without a header; the layout is "
-                                  "x y z r [material] (or name the columns in a header)",
-                                  path=path)
-        cols = {"x": 0, "y": 1, "z": 2, "r": 3}
-        if ncol == 5:
-            cols["material"] = 4
-        return cols, "r"
     lineno, names = header
     if len(names) != ncol:
-        raise DumpFormatError(f"line {lineno}: the header names {len(names)} columns, the rows "
-                              f"have {ncol}", path=path)
+        return None
     cols = {}
     for c, name in enumerate(names):
         role = role_of.get(name.lower())
@@ -74,12 +80,8 @@ def _columns(header, ncol, path):
     if "r" in cols and "d" in cols:
         raise DumpFormatError(f"line {lineno}: the header names both a radius and a diameter",
                               path=path)
-    missing = [r for r in ("x", "y", "z") if r not in cols] + (
-        [] if "r" in cols or "d" in cols else ["r (or d)"])
-    if missing:
-        raise DumpFormatError(f"line {lineno}: the header has no column {', '.join(missing)} "
-                              "(known names: x y z, r or radius, d or diameter, material or "
-                              "type)", path=path)
+    if not all(r in cols for r in ("x", "y", "z")) or not ("r" in cols or "d" in cols):
+        return None
     return cols, "r" if "r" in cols else "d"
 
 
@@ -106,10 +108,13 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
     path = os.fspath(path)
     text = read_text(path, what="particle table", error=lambda msg: DumpFormatError(msg, path=path))
     rows = []
+    first_line = None
     for lineno, line in enumerate(text.splitlines(), 1):
         s = line.split("#", 1)[0].strip()
         if not s:
             continue
+        if first_line is None:
+            first_line = s
         parts = [p.strip("\"'") for p in s.replace(",", " ").replace(";", " ").split()]
         rows.append((lineno, parts))
     if not rows:
@@ -117,10 +122,8 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
 
     first = rows[0][1]
     header = None
-    if first == [str(c) for c in range(len(first))]:
-        rows = rows[1:]  # pandas' names for unnamed columns: the positional layout
-    elif not any(is_number(t) for t in first[:4]):
-        header = (rows[0][0], first)
+    if first == [str(c) for c in range(len(first))] or not any(is_number(t) for t in first[:4]):
+        header = (rows[0][0], first)   # names, or pandas' 0 1 2 3 for unnamed columns
         rows = rows[1:]
     if not rows:
         raise DumpFormatError("the table has a header but no particle rows", path=path)
@@ -129,6 +132,11 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
         if len(parts) != ncol:
             raise DumpFormatError(f"line {lineno}: {len(parts)} columns, expected {ncol} "
                                   "(truncated or ragged table)", path=path)
+    if header is not None and first_line[0] in ",;" and len(header[1]) == ncol - 1:
+        # a header that starts with an empty field over one more column: pandas' index
+        # column (to_csv without index=False), which is no coordinate
+        rows = [(lineno, parts[1:]) for lineno, parts in rows]
+        ncol -= 1
     cols, size = _columns(header, ncol, path)
     xyzr = np.empty((len(rows), 4))
     for k, (lineno, parts) in enumerate(rows):
@@ -179,7 +187,8 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
                              f"line {rows[k][0]} at {pos[k].tolist()}", source=path, field="box",
                              value=list(map(float, box)))
     p = Packing(pos, r, mat_idx, mats, lo, hi, [periodic] * 3)
-    p.validate(source=path)
+    # the volume check waits for the contacts (their lenses)
+    p.validate(source=path, volumes=False)
     try:
         p.contacts = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)
     except PackingError as exc:
