@@ -158,17 +158,31 @@ def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_g
     return i[order], j[order], branch[order], overlap[order]
 
 
-#: Overlap, relative to r_i + r_j, below which two spheres touch without contact:
-#: round-off in the centres of a lattice at spacing r_i + r_j (a few 1e-16) made
-#: contacts of a random half of its pairs. DEM overlaps are 1e-5 and more.
-TOUCH_TOLERANCE = 1e-12
+#: Overlaps up to this many units of round-off of the centre distance are touching,
+#: not contact: the centres of a lattice at spacing r_i + r_j carry round-off that
+#: made contacts of a random share of its pairs.
+TOUCH_ULPS = 16
+
+
+def round_off_overlap(positions, radii, i, j):
+    """Round-off of r_i + r_j - d for pairs (i, j): TOUCH_ULPS machine epsilons of the
+    largest of |x_i|, |x_j| (infinity norm) and r_i + r_j, in m.
+
+    An overlap at or below it is indistinguishable from zero: the spheres touch.
+    DEM overlaps (1e-5 of the radius and more) are far above it.
+    """
+    x = np.abs(np.asarray(positions, float))
+    r = np.asarray(radii, float)
+    scale = np.maximum(np.maximum(x[i].max(axis=1), x[j].max(axis=1)), r[i] + r[j])
+    return TOUCH_ULPS * np.finfo(float).eps * scale
 
 
 def contacts_from_geometry(positions, radii, box_lo, box_hi, periodic):
     """Overlapping pairs as a :class:`~pyetc.packing.Contacts` list.
 
-    A pair is a contact when its overlap exceeds ``TOUCH_TOLERANCE`` (r_i + r_j).
-    Two coincident centres, or one sphere inside another, are refused.
+    A pair is a contact when its overlap exceeds its round-off
+    (:func:`round_off_overlap`).  Two coincident centres, or one sphere inside
+    another, are refused.
     """
     from .packing import Contacts
 
@@ -182,5 +196,5 @@ def contacts_from_geometry(positions, radii, box_lo, box_hi, periodic):
                            f"{'share a centre' if d[k] == 0 else 'lie one inside the other'}: "
                            f"centre distance {float(d[k]):.4g} m, radii {float(r[i[k]]):.4g} "
                            f"and {float(r[j[k]]):.4g} m")
-    m = ov > TOUCH_TOLERANCE * (r[i] + r[j])
+    m = ov > round_off_overlap(positions, r, i, j)
     return Contacts(i[m], j[m], ov[m], b[m])

@@ -14,7 +14,7 @@ import scipy.sparse as sp
 
 from . import laws
 from .errors import ConfigError
-from .neighbors import find_pairs
+from .neighbors import find_pairs, round_off_overlap
 
 
 #: Smallest particle-to-fluid conductivity ratio for which the yun-evans law is used
@@ -163,13 +163,17 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
     i, j, branch, overlap = find_pairs(packing.positions, packing.radii, packing.box_lo,
                                        packing.box_hi, packing.periodic, rel_gap=rel_gap)
     ri, rj = packing.radii[i], packing.radii[j]
+    # an overlap within round-off of zero is touching, not a contact, as in the packing's
+    # own contact list (pyetc.neighbors.round_off_overlap)
+    touching = overlap <= round_off_overlap(packing.positions, packing.radii, i, j)
+    overlap = np.where(touching, np.minimum(overlap, 0.0), overlap)
     mi, mj = packing.material[i], packing.material[j]
     ki, kj = kmat[mi], kmat[mj]
     d = np.linalg.norm(branch, axis=1)
     if radius == "hertz":
         a = laws.hertz_radius(ri, rj, overlap)
     elif radius == "lens":
-        a = laws.lens_radius(ri, rj, d)
+        a = np.where(overlap > 0, laws.lens_radius(ri, rj, d), 0.0)
     else:
         area = _engine_area(packing, i, j)
         missing = (overlap > 0) & ~np.isfinite(area)

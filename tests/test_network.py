@@ -501,3 +501,16 @@ def test_yun_evans_notes_particles_no_better_than_the_fluid(tmp_path, capsys):
     assert "not reliable" in capsys.readouterr().out
     import json
     assert "not reliable" in json.loads(out.read_text())["note"]
+
+
+def test_spheres_touching_within_round_off_are_not_contacts_in_the_network_either():
+    # the packing's contact list drops overlaps within round-off of zero; the
+    # network made 224 edges of them (k_eff 7e-8 against none)
+    p = synthetic.simple_cubic((4, 4, 6), overlap=1e-17, periodic=False)
+    assert len(p.contacts) == 0
+    for radius in ("hertz", "lens"):
+        net = build_network(p, "bob", radius=radius)
+        assert net.i.size == 0, radius
+    assert solve_walls(p, build_network(p, "bob")).k_eff == 0.0
+    # the fluid still conducts across the touching gaps
+    assert build_network(p, "yun-evans").i.size > 0
