@@ -62,6 +62,9 @@ class EtcResult:
     n_components_dropped: int = 0
     length: float = float("nan")
     area: float = float("nan")
+    #: walls: the temperatures the two boundary sets were held at (degC or K, as given)
+    t_hot: float = float("nan")
+    t_cold: float = float("nan")
     note: str = ""
     times: dict = field(default_factory=dict)
 
@@ -206,7 +209,8 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     bottom, top = boundary_sets(x, packing.radii, lo, hi, ax, band)
     if np.any(bottom & top):
         raise PackingError(f"the box is too thin along {axis}: a particle touches both boundaries")
-    res = EtcResult(boundary="walls", axis=axis, k_eff=0.0, n_nodes=n)
+    res = EtcResult(boundary="walls", axis=axis, k_eff=0.0, n_nodes=n, t_hot=float(t_hot),
+                    t_cold=float(t_cold))
     area = float(np.prod(np.delete(L, ax)))
     res.area = area
     res.length = _band_distance(x[:, ax], bottom, top)
@@ -277,7 +281,10 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     res.k_eff = float(Q * length / (area * dT))
     res.temperatures = temps
     # cross-sectional planes (Lee et al.): flux through the plane over the local gradient
-    zb, zt = x[keep & bottom, ax].mean(), x[keep & top, ax].mean()
+    # between the innermost held particles: a plane with held particles on its far side
+    # misses the heat they take up from its near side (the planes between the centroid
+    # planes did: Q_m/Q 0.42 at the first, k_planes 3 % low on a glass packing)
+    zb, zt = x[keep & bottom, ax].max(), x[keep & top, ax].min()
     zs = zb + (np.arange(n_planes) + 0.5) / n_planes * (zt - zb)
     zi = x[i, ax]
     zj = zi + l[:, ax]
@@ -293,7 +300,9 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
                 - c_hi[np.searchsorted(hi_z[o_hi], zs, side="left")])
     prof = np.full(n_planes, np.nan)
     halfw = max(float(np.mean(2 * packing.radii[keep])), (zt - zb) / n_planes)
-    zk, tk = x[keep, ax], temps[keep]
+    # the gradient from the solved temperatures: held particles, all at one temperature,
+    # would flatten the fit of a window reaching into a boundary set
+    zk, tk = x[free, ax], temps[free]
     sort_k = np.argsort(zk)
     zk, tk = zk[sort_k], tk[sort_k]
     for m, zm in enumerate(zs):  # 50 planes: a loop over planes, not over edges
@@ -475,13 +484,16 @@ def solve_periodic(packing, net, *, method="auto", rtol=1e-10):
     res.tensor = K
     res.k_eff = float(np.trace(K) / 3.0)
     res.temperatures = np.where(keep[:, None], t - packing.positions * 1.0, np.nan)
-    # the heat balance of every node: net inflow must vanish (a free check of the solve)
-    inflow = np.zeros(n)
-    q = H * (l[:, 2] - (t[j, 2] - t[i, 2]))
-    inflow -= np.bincount(i, weights=q, minlength=n)
-    inflow += np.bincount(j, weights=q, minlength=n)
-    scale = np.sum(np.abs(q)) + 1e-300
-    res.flux_balance = float(np.sum(np.abs(inflow[free])) / scale)
+    # the heat balance of every node: net inflow must vanish (a free check of the solve),
+    # for each gradient along which a cluster winds (the z column alone passed bad x and
+    # y solves, and refused a cell that conducts along x and y only, whose z column is
+    # round-off)
+    balances = []
+    for b in np.flatnonzero(along):
+        q = H * (l[:, b] - (t[j, b] - t[i, b]))
+        inflow = np.bincount(j, weights=q, minlength=n) - np.bincount(i, weights=q, minlength=n)
+        balances.append(float(np.sum(np.abs(inflow[free])) / (np.sum(np.abs(q)) + 1e-300)))
+    res.flux_balance = max(balances)
     res.q_in = res.q_out = float(K[2, 2] * V / packing.box_lengths[2])
     res.length, res.area = float(packing.box_lengths[2]), float(np.prod(packing.box_lengths[:2]))
     res.times["total"] = time.perf_counter() - t0

@@ -132,8 +132,11 @@ def yun_evans_core(rij, kh, a, gap, kf, chi):
         # vacuum: only the solid spot conducts; B&O's large-b limit 2 k_h a
         return np.where(touching, 2.0 * kh * a, 0.0)
     alpha = kh / kf
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lna2 = np.where(alpha > 0, np.log(np.where(alpha > 0, alpha, 1.0) ** 2), -np.inf)
+    # (each branch is evaluated everywhere and used where it applies: the small-b form
+    # may overflow where b is large)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        # ln(alpha^2) as 2 ln(alpha): alpha^2 overflowed beyond alpha ~ 1e154
+        lna2 = np.where(alpha > 0, 2.0 * np.log(np.where(alpha > 0, alpha, 1.0)), -np.inf)
         b = alpha * a / rij
 
         def small(bb):

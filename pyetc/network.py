@@ -137,8 +137,8 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
     conductivity : dict, optional
         Per-material conductivity overrides {name: k}; k = 0 makes a material adiabatic.
     insulator_ratio : float
-        ``electrical`` only: materials below this fraction of the best conductor are
-        insulators and carry nothing.
+        ``electrical`` only: materials below this fraction of the best conductor the
+        packing holds are insulators and carry nothing.
 
     Returns
     -------
@@ -158,7 +158,11 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
                           field="chi", value=sorted(chi)[0])
     kmat = material_conductivities(packing, info.property, conductivity)
     if law == "electrical":
-        kmat = np.where(kmat >= insulator_ratio * kmat.max(), kmat, 0.0)
+        # the threshold follows the best conductor the packing holds: a listed but
+        # unused one made insulators of every material present
+        present = np.bincount(packing.material, minlength=kmat.size) > 0
+        kmax = kmat[present].max() if present.any() else 0.0
+        kmat = np.where(kmat >= insulator_ratio * kmax, kmat, 0.0)
     rel_gap = epsilon if info.near_contacts else 0.0
     i, j, branch, overlap = find_pairs(packing.positions, packing.radii, packing.box_lo,
                                        packing.box_hi, packing.periodic, rel_gap=rel_gap)
@@ -189,7 +193,7 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
         if radius == "hertz":
             # eq. N5 is defined on the lens radius, as LIGGGHTS computes it; record and
             # store the radius the conductances were built from, not the one asked for
-            a = laws.lens_radius(ri, rj, d)
+            a = np.where(overlap > 0, laws.lens_radius(ri, rj, d), 0.0)
             requested, radius = radius, "lens"
         H = laws.liggghts(a, ki, kj)
     elif law == "electrical":

@@ -514,3 +514,86 @@ def test_spheres_touching_within_round_off_are_not_contacts_in_the_network_eithe
     assert solve_walls(p, build_network(p, "bob")).k_eff == 0.0
     # the fluid still conducts across the touching gaps
     assert build_network(p, "yun-evans").i.size > 0
+
+
+def test_liggghts_law_on_a_round_off_overlap_and_an_unused_conductor():
+    from pyetc.materials import PRESETS
+    from pyetc.packing import replace
+
+    # a chain whose second gap overlaps by round-off only: no contact for any radius
+    # choice (the liggghts law's hertz-to-lens switch conducted through it)
+    z = np.array([R, 3 * R - 1e-6, 5 * R - 1e-6 - 5e-18])
+    c = synthetic.chain([R, R, R])
+    p = Packing(np.column_stack([np.zeros(3), np.zeros(3), z]), np.full(3, R), np.zeros(3, int),
+                c.materials, [-R, -R, 0], [R, R, z[-1] + R], [False] * 3)
+    for radius in ("hertz", "lens"):
+        assert solve_walls(p, build_network(p, "liggghts", radius=radius)).k_eff == 0.0
+    # electrical: a listed but unused better conductor does not make insulators of the
+    # materials present (both were cut, the tensor all 0)
+    q = synthetic.simple_cubic(4, overlap=1e-6, periodic=True, layers=(1.0, 0.25))
+    ref = solve_periodic(q, build_network(q, "electrical")).tensor
+    more = replace(q, materials=list(q.materials) + [("chrome", dict(PRESETS["chrome-ball"]))])
+    more.contacts = q.contacts
+    net = build_network(more, "electrical")
+    np.testing.assert_allclose(solve_periodic(more, net).tensor, ref, rtol=1e-12)
+    assert net.params["conductivity"]["a"] > 0
+
+
+def test_periodic_heat_balance_is_checked_on_every_conducting_column():
+    # glass prisms along z in rubber 1e-13 times poorer: the x and y solves are nearly
+    # singular; Gauss-Seidel returned K_xx 64 x the direct value, accepted because only
+    # the z column's balance was checked
+    p0 = synthetic.tile(read_packing_data("mono-glass-liggghts.h5"), (2, 2, 1))
+    L = p0.box_lengths
+    x = np.mod(p0.positions - p0.box_lo, L)
+    prism = (np.mod(x[:, 0], L[0] / 2) < 0.3 * L[0]) & (np.mod(x[:, 1], L[1] / 2) < 0.3 * L[1])
+    from pyetc.packing import replace
+
+    p = replace(p0, material=np.where(prism, 0, 1))
+    net = build_network(p, "bob", conductivity={"glass": 1.0, "rubber": 1e-13})
+    with pytest.raises(SolverError, match="heat in and out"):
+        measure(p, net, boundary="periodic", method="gauss-seidel")
+    # a cell that conducts along x and y only (a glass slab, adiabatic rubber): its z
+    # column is round-off and must not be checked (it was, and refused a right tensor)
+    slab = replace(p0, material=np.where(x[:, 2] < 0.35 * L[2], 0, 1))
+    res = measure(slab, build_network(slab, "bob", conductivity={"rubber": 0.0}),
+                  boundary="periodic")
+    assert res.tensor[0, 0] > 0 and res.tensor[2, 2] == 0.0 and res.flux_balance < 1e-8
+
+
+def read_packing_data(name):
+    from pathlib import Path
+
+    from pyetc.packing import read_packing
+
+    return read_packing(Path(__file__).parent / "data" / "packings" / name)
+
+
+def test_yun_evans_at_extreme_conductivity_ratios():
+    # ln(alpha^2) overflowed beyond alpha ~ 1e154 and dropped every edge
+    p = synthetic.simple_cubic(3, periodic=True)
+    k = [solve_periodic(p, build_network(p, "yun-evans", fluid_conductivity=kf)).k_eff
+         for kf in (1e-60, 1e-160)]
+    assert k[1] > 0 and k[1] == pytest.approx(k[0], rel=1e-3)
+
+
+def test_every_plane_carries_the_whole_heat_flow():
+    # M2: a plane with held boundary particles on its far side missed the heat they take
+    # up (Q_m/Q 0.42 at the first plane of this packing, k_planes 3 % low)
+    p = read_packing_data("mono-glass-liggghts.h5")
+    net = build_network(p, "bob")
+    r = solve_walls(p, net)
+    x = p.wrapped_positions()
+    T = r.temperatures
+    ok = np.isfinite(T[net.i]) & np.isfinite(T[net.j])
+    i, j, H, l = net.i[ok], net.j[ok], net.H[ok], net.branch[ok]
+    q = H * (T[i] - T[j])
+    zi = x[i, 2]
+    zj = zi + l[:, 2]
+    wrap = np.abs((x[j, 2] - x[i, 2]) - l[:, 2]) > 0.5 * p.box_lengths[2]
+    down = np.where(zj > zi, -q, q)
+    Q = 0.5 * (r.q_in + r.q_out)
+    for z in r.plane_positions:
+        cross = ~wrap & (np.minimum(zi, zj) < z) & (np.maximum(zi, zj) >= z)
+        assert np.sum(down[cross]) == pytest.approx(Q, rel=1e-9)
+    assert r.n_planes == 50 and abs(r.k_planes / r.k_eff - 1) < 0.06

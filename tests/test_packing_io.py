@@ -204,6 +204,11 @@ def test_etc_output_names_that_would_overwrite_inputs_are_refused(tmp_path, caps
     _one_line_error(capsys, "overwrite the input packing")
     assert main(["etc", str(path), "-o", str(tmp_path / "res.h5")]) == 2
     _one_line_error(capsys, "RESULT.json")
+    # nor may --vtk replace the packing or the result's own files (it did)
+    for vtk, out in (("p.h5", None), ("s.h5", "s.json"), ("t.json", "t.json")):
+        argv = ["etc", str(path), "--vtk", str(tmp_path / vtk)]
+        assert main(argv + (["-o", str(tmp_path / out)] if out else [])) == 2
+        _one_line_error(capsys, "VTK file would overwrite")
     assert path.read_bytes() == before and sorted(x.name for x in tmp_path.iterdir()) == ["p.h5"]
     read_packing(path)
 
@@ -560,3 +565,22 @@ def test_the_conducting_material_is_one_the_packing_holds():
     m = packing_metrics(q)
     assert m["conductive_material"] == "glass" and m["conductive_fraction"] == 1.0
     assert m["spanning_cluster"]["spanning"]
+
+
+def test_etc_records_its_wall_temperatures_and_what_the_vtk_file_holds(tmp_path):
+    import h5py
+
+    p = synthetic.simple_cubic(4, periodic=True)
+    path = tmp_path / "p.h5"
+    p.write(path)
+    assert main(["etc", str(path), "--law", "bob", "-o", str(tmp_path / "w.json")]) == 0
+    w = json.loads((tmp_path / "w.json").read_text())
+    assert (w["t_hot"], w["t_cold"]) == (5.0, 1.0)
+    with h5py.File(tmp_path / "w.h5") as f:
+        # held at 5 and 1 degC: temperatures, not kelvins (they were labelled K)
+        assert f["temperature"].attrs["units"] == "degC"
+        assert np.nanmax(f["temperature"][()]) == 5.0
+    assert main(["etc", str(path), "--law", "bob", "--boundary", "periodic", "--axis", "x",
+                 "--vtk", str(tmp_path / "t.vtk"), "-o", str(tmp_path / "q.json")]) == 0
+    q = json.loads((tmp_path / "q.json").read_text())
+    assert q["vtk"]["gradient_axis"] == "x" and q["axis"] == "xyz"

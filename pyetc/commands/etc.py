@@ -110,8 +110,9 @@ def write_result(path, summary, res):
         f.attrs["k_planes"] = res.k_planes
         f.attrs["units"] = unit
         f.attrs["summary"] = json_text(summary)
-        # a potential: K for heat, V for the electrical law
-        potential = "V" if unit == "S/m" else "K"
+        # a potential: V for the electrical law; for heat, walls held at t_hot / t_cold in
+        # degC (the command's 5 / 1), a periodic field in K per unit gradient
+        potential = "V" if unit == "S/m" else ("degC" if res.boundary == "walls" else "K")
         meaning = ("node values with the hot and cold boundary sets held fixed"
                    if res.boundary == "walls" else
                    "node values for a unit mean gradient (1 K/m or 1 V/m) along x, y, z (columns), "
@@ -133,6 +134,17 @@ def run(args):
     params = parse_assignments(args.param, "param")
     if args.output:
         result_paths(args.output, args.packing)      # before any work: refuse a bad name
+    if args.vtk:
+        # the VTK file may replace neither the packing nor the result's own two files
+        taken = {os.path.abspath(args.packing): "the input packing"}
+        if args.output:
+            json_path, h5path = result_paths(args.output)
+            taken[os.path.abspath(json_path)] = "the result JSON"
+            taken[os.path.abspath(h5path)] = "the result's arrays file"
+        what = taken.get(os.path.abspath(args.vtk))
+        if what:
+            raise ConfigError(f"the VTK file would overwrite {what}; choose another name",
+                              field="vtk", value=args.vtk)
     packing = read_packing(args.packing)
     try:
         res, net, summary = compute(packing, law=args.law, params=params, radius=args.radius,
@@ -147,6 +159,9 @@ def run(args):
 
         T = (res.temperatures if res.temperatures.ndim == 1
              else res.temperatures[:, "xyz".index(args.axis)])
+        # which field the VTK file holds: a periodic result has one per gradient
+        summary["vtk"] = {"file": os.path.abspath(args.vtk), "field": "temperature",
+                          "gradient_axis": args.axis if res.temperatures.ndim == 2 else None}
         # the VTK file takes its name only once the result files are written: a failure
         # of either leaves neither
         with atomic_write(args.vtk) as tmp:
