@@ -164,6 +164,9 @@ def packing_metrics(packing, *, epsilon=0.5, conductive=None):
         "solid_fraction": 1 - n,
         "coordination": packing.coordination(),
         "coordination_zone": zone_mean,
+        # the effective zone's cutoff (docs/network.md), recorded with the count it gave:
+        # a law without near contacts still passes its epsilon to the metrics
+        "coordination_zone_epsilon": float(epsilon),
         "conductive_material": names[cmat],
         "conductive_fraction": frac,
         "conductive_volume_fraction": (1 - n) * frac,

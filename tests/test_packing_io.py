@@ -163,6 +163,8 @@ def test_metrics_of_a_cell_too_small_for_the_effective_zone(tmp_path, capsys):
     # half a radius fits, and a simple-cubic lattice has no second neighbour within it
     ok = packing_metrics(simple_cubic(3), epsilon=0.5)
     assert ok["coordination_zone"] == pytest.approx(6.0) and "coordination_zone_note" not in ok
+    # the cutoff is recorded with the count (a bob network records epsilon 0 for itself)
+    assert ok["coordination_zone_epsilon"] == 0.5
     path = tmp_path / "small.h5"
     simple_cubic(3).write(path)
     assert main(["info", str(path), "--epsilon", "1.0"]) == 0
