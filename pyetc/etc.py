@@ -194,6 +194,12 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
         raise ConfigError("axis must be x, y or z", field="axis", value=axis)
     if not t_hot > t_cold:
         raise ConfigError("the hot temperature must exceed the cold one", field="t_hot", value=t_hot)
+    # a NaN or negative band selected no boundary particle and read as "k_eff = 0"
+    if not (np.isfinite(band) and band > 0):
+        raise ConfigError("the boundary band must be a positive number of radii", field="band",
+                          value=band)
+    if not (isinstance(n_planes, (int, np.integer)) and n_planes >= 1):
+        raise ConfigError("need at least one plane", field="n_planes", value=n_planes)
     t0 = time.perf_counter()
     ax = AXES[axis]
     n = packing.n_particles

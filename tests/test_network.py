@@ -597,3 +597,11 @@ def test_every_plane_carries_the_whole_heat_flow():
         cross = ~wrap & (np.minimum(zi, zj) < z) & (np.maximum(zi, zj) >= z)
         assert np.sum(down[cross]) == pytest.approx(Q, rel=1e-9)
     assert r.n_planes == 50 and abs(r.k_planes / r.k_eff - 1) < 0.06
+
+
+def test_walls_refuse_a_band_or_plane_count_that_selects_nothing():
+    p = synthetic.simple_cubic(3, periodic=False)
+    net = build_network(p, "bob")
+    for kw in ({"band": float("nan")}, {"band": -1.0}, {"n_planes": 0}):
+        with pytest.raises(ConfigError):
+            solve_walls(p, net, **kw)
