@@ -306,16 +306,23 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
                 - c_hi[np.searchsorted(hi_z[o_hi], zs, side="left")])
     prof = np.full(n_planes, np.nan)
     halfw = max(float(np.mean(2 * packing.radii[keep])), (zt - zb) / n_planes)
-    # the gradient from the solved temperatures: held particles, all at one temperature,
-    # would flatten the fit of a window reaching into a boundary set
-    zk, tk = x[free, ax], temps[free]
-    sort_k = np.argsort(zk)
-    zk, tk = zk[sort_k], tk[sort_k]
+    # the gradient from the solved temperatures where a window holds enough of them:
+    # held particles, all at one temperature, flatten the fit of a window reaching into
+    # a boundary set; a bed two or three layers thick has too few, and there the fit
+    # takes the held particles as well
+    windows = []
+    for mask in (free, keep):
+        zk, tk = x[mask, ax], temps[mask]
+        sort_k = np.argsort(zk)
+        windows.append((zk[sort_k], tk[sort_k]))
     for m, zm in enumerate(zs):  # 50 planes: a loop over planes, not over edges
-        a_, b_ = np.searchsorted(zk, [zm - halfw, zm + halfw])
-        # a gradient needs centres spread along the axis: a window holding one layer
-        # of a lattice has none (the fit is singular)
-        if b_ - a_ < 3 or zk[b_ - 1] - zk[a_] < 0.5 * halfw:
+        for zk, tk in windows:
+            a_, b_ = np.searchsorted(zk, [zm - halfw, zm + halfw])
+            # a gradient needs centres spread along the axis: a window holding one layer
+            # of a lattice has none (the fit is singular)
+            if b_ - a_ >= 3 and zk[b_ - 1] - zk[a_] >= 0.5 * halfw:
+                break
+        else:
             continue
         slope = np.polyfit(zk[a_:b_], tk[a_:b_], 1)[0]
         if slope > 0:

@@ -605,3 +605,13 @@ def test_walls_refuse_a_band_or_plane_count_that_selects_nothing():
     for kw in ({"band": float("nan")}, {"band": -1.0}, {"n_planes": 0}):
         with pytest.raises(ConfigError):
             solve_walls(p, net, **kw)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4])
+@pytest.mark.parametrize("axis", ["x", "z"])
+def test_planes_of_a_bed_a_few_layers_thick(n, axis):
+    # two to four lattice layers: too few free particles for a window's gradient, so
+    # the fit takes the held ones too (k_planes came out NaN when it did not)
+    p = synthetic.simple_cubic(n, periodic=False)
+    r = solve_walls(p, build_network(p, "bob"), axis=axis)
+    assert r.n_planes == 50 and r.k_planes == pytest.approx(r.k_eff, rel=1e-12)
