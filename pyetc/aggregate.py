@@ -17,18 +17,13 @@ import os
 
 import numpy as np
 
-from .atomic import atomic_write
+from .atomic import atomic_write, json_number as _num
 from .packing import read_packing
 
 
 def _load(path):
     with open(path) as fh:
         return json.load(fh)
-
-
-def _num(v):
-    """A numeric field of a result JSON as a float: ``null`` (not measured) is NaN."""
-    return float("nan") if v is None else float(v)
 
 
 def _benchmark_seconds(path):

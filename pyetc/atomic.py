@@ -127,6 +127,11 @@ def strict_json(obj):
     return str(obj)
 
 
+def json_number(v):
+    """A number read back from JSON written by :func:`strict_json`: ``null`` is NaN."""
+    return float("nan") if v is None else float(v)
+
+
 def json_text(obj, **kwargs):
     """``obj`` as standard JSON text (see :func:`strict_json`); ``kwargs`` go to ``json.dumps``."""
     import json

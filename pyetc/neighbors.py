@@ -181,20 +181,12 @@ def contacts_from_geometry(positions, radii, box_lo, box_hi, periodic):
     """Overlapping pairs as a :class:`~pyetc.packing.Contacts` list.
 
     A pair is a contact when its overlap exceeds its round-off
-    (:func:`round_off_overlap`).  Two coincident centres, or one sphere inside
-    another, are refused.
+    (:func:`round_off_overlap`).  (Coincident centres, or one sphere inside
+    another, are listed too; :meth:`pyetc.packing.Packing.validate` refuses them.)
     """
     from .packing import Contacts
 
     r = np.asarray(radii, float)
     i, j, b, ov = find_pairs(positions, r, box_lo, box_hi, periodic)
-    d = r[i] + r[j] - ov
-    inside = np.flatnonzero(d <= np.abs(r[i] - r[j]))
-    if inside.size:
-        k = int(inside[0])
-        raise PackingError(f"particles {int(i[k])} and {int(j[k])} (0-based, in input order) "
-                           f"{'share a centre' if d[k] == 0 else 'lie one inside the other'}: "
-                           f"centre distance {float(d[k]):.4g} m, radii {float(r[i[k]]):.4g} "
-                           f"and {float(r[j[k]]):.4g} m")
     m = ov > round_off_overlap(positions, r, i, j)
     return Contacts(i[m], j[m], ov[m], b[m])

@@ -174,6 +174,10 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
     mi, mj = packing.material[i], packing.material[j]
     ki, kj = kmat[mi], kmat[mj]
     d = np.linalg.norm(branch, axis=1)
+    if law == "liggghts" and radius == "hertz":
+        # eq. N5 is defined on the lens radius, as LIGGGHTS computes it; record and
+        # store the radius the conductances were built from, not the one asked for
+        radius = "lens"
     if radius == "hertz":
         a = laws.hertz_radius(ri, rj, overlap)
     elif radius == "lens":
@@ -190,11 +194,6 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
     if law == "bob":
         H = laws.bob(a, ki, kj)
     elif law == "liggghts":
-        if radius == "hertz":
-            # eq. N5 is defined on the lens radius, as LIGGGHTS computes it; record and
-            # store the radius the conductances were built from, not the one asked for
-            a = np.where(overlap > 0, laws.lens_radius(ri, rj, d), 0.0)
-            requested, radius = radius, "lens"
         H = laws.liggghts(a, ki, kj)
     elif law == "electrical":
         H = laws.electrical(a, ki, kj)

@@ -290,9 +290,12 @@ class Packing:
             inside = np.flatnonzero(c.overlap >= 2 * rmin)
             if inside.size:
                 k = int(inside[0])
-                raise PackingError(f"{where}particle {self.ids[c.i[k]]} and particle "
-                                   f"{self.ids[c.j[k]]} overlap by {float(c.overlap[k]):.4g} m: "
-                                   "one lies inside the other")
+                d = float(np.linalg.norm(c.branch[k]))
+                raise PackingError(f"{where}particles {self.ids[c.i[k]]} and {self.ids[c.j[k]]} "
+                                   f"{'share a centre' if d == 0 else 'lie one inside the other'}: "
+                                   f"overlap {float(c.overlap[k]):.4g} m, radii "
+                                   f"{float(self.radii[c.i[k]]):.4g} and "
+                                   f"{float(self.radii[c.j[k]]):.4g} m")
         if volumes and not np.all(self.periodic):
             por = self.porosity()
             if por < 0:

@@ -221,8 +221,7 @@ def fit_panel(fit_json, path):
 
     axs[0].xaxis.set_major_locator(MaxNLocator(5))
     # a quantity the fit could not estimate is null in the JSON (NaN)
-    def num(v):
-        return float("nan") if v is None else v
+    from .atomic import json_number as num
 
     r2 = num(fit["r2"])
     pars = ", ".join(f"{k}={num(v):.3g}+/-{num(fit['stderr'][k]):.2g}"

@@ -32,6 +32,7 @@ which makes the conditioning independent of the overall conductivity scale.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass
 
@@ -90,26 +91,23 @@ def _threadlimit():
         # BLAS threads fight over 2 cores inside iterative solvers (docs/network.md, "Solvers")
         return threadpool_limits(limits=1, user_api="blas")
     except Exception:  # pragma: no cover - threadpoolctl missing
-        import contextlib
-
         return contextlib.nullcontext()
 
 
-class _seeded_global_rng:
+@contextlib.contextmanager
+def _seeded_global_rng():
     """numpy's global generator seeded for a block, and restored after it.
 
     pyamg's smoothed aggregation estimates spectral radii from random vectors of the
     global generator, so without a seed its preconditioner, and k_eff in the 11th
     digit, changed from run to run; seeded, ``amg-sa`` repeats bit for bit.
     """
-
-    def __enter__(self):
-        self.state = np.random.get_state()
-        np.random.seed(0)
-
-    def __exit__(self, *exc):
-        np.random.set_state(self.state)
-        return False
+    state = np.random.get_state()
+    np.random.seed(0)
+    try:
+        yield
+    finally:
+        np.random.set_state(state)
 
 
 def _relres(A, x, b):

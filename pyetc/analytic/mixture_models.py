@@ -117,15 +117,9 @@ def maxwell_eucken(k_continuous, k_dispersed, v_dispersed):
     k = k_c [2 k_c + k_d - 2 (k_c - k_d) v_d]/[2 k_c + k_d + (k_c - k_d) v_d].
     With the more conductive phase continuous this is the HS upper bound, with
     the less conductive phase continuous the HS lower bound ("both phase choices":
-    call it with the phases swapped).
+    call it with the phases swapped).  It is Hamilton-Crosser with n = 3.
     """
-    kc, kd = _cond(k_continuous, k_dispersed)
-    vd = _frac(v_dispersed)
-    num = 2 * kc + kd - 2 * (kc - kd) * vd
-    den = 2 * kc + kd + (kc - kd) * vd
-    # all dispersed phase: k_d (the formula's limit, 0/0 for an insulating k_c)
-    out = np.where(vd == 1, kd, kc * _safe_div(num, den))
-    return out if out.ndim else float(out)
+    return hamilton_crosser(k_continuous, k_dispersed, v_dispersed, 1.0)
 
 
 def hamilton_crosser(k_continuous, k_dispersed, v_dispersed, sphericity=1.0):
