@@ -105,15 +105,27 @@ def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_g
     if n == 0:
         z = np.zeros(0, np.int64)
         return z, z, np.zeros((0, 3)), np.zeros(0)
-    rmax = r.max()
-    # largest possible cutoff between two particles of radius rmax
-    cut_max = 2 * rmax + max(rel_gap * rmax, abs_gap)
-    # (a single particle too: in a cell this small it would touch its own images)
-    if np.any(per & (L <= 2 * cut_max)):
-        ax = int(np.flatnonzero(per & (L <= 2 * cut_max))[0])
+    # the minimum-image convention holds when every pair cutoff is below half the cell:
+    # the largest is that of the two largest spheres, not twice the largest (one big
+    # sphere among small ones fits a cell under four of its radii)
+    r1, r2 = np.sort(r)[-2:] if n > 1 else (r[0], r[0])
+    cut_max = r1 + r2 + max(rel_gap * 2 * r1 * r2 / (r1 + r2), abs_gap)
+    bad = per & (L <= 2 * cut_max) if n > 1 else np.zeros(3, bool)
+    if np.any(bad):
+        ax = int(np.flatnonzero(bad)[0])
         raise PackingError(
             f"periodic box length {L[ax]:.4g} m along axis {'xyz'[ax]} is not more than twice the "
             f"largest pair cutoff {cut_max:.4g} m; the minimum-image convention fails")
+    # a sphere within its cutoff of its own image would contact itself, which a contact
+    # list cannot hold
+    self_cut = 2 * r1 + max(rel_gap * r1, abs_gap)
+    bad = per & (L <= self_cut)
+    if np.any(bad):
+        ax = int(np.flatnonzero(bad)[0])
+        raise PackingError(
+            f"periodic box length {L[ax]:.4g} m along axis {'xyz'[ax]} is not more than the "
+            f"largest sphere's diameter and cutoff {self_cut:.4g} m: it reaches its own "
+            f"image and the minimum-image convention fails")
     if n < 2:
         z = np.zeros(0, np.int64)
         return z, z, np.zeros((0, 3)), np.zeros(0)

@@ -185,6 +185,32 @@ def test_spatial_order_interleaves_the_axes():
     assert hop < 0.2 * np.linalg.norm(np.diff(x, axis=0), axis=1).mean()
 
 
+def test_one_large_sphere_fits_a_cell_under_four_of_its_radii():
+    """The minimum-image convention needs every pair cutoff below half the cell: that
+    of the two largest spheres.  A cell 2.5 radii of its one large sphere wide, with
+    small spheres around it, was refused as if two large spheres could meet."""
+    from pyetc.neighbors import minimum_image
+    rng = np.random.default_rng(3)
+    L = 2.5
+    per = np.array([True, True, True])
+    for r_small in (0.05, 0.1):
+        x = rng.uniform(0, L, (80, 3))
+        r = rng.uniform(0.5, 1.0, 80) * r_small
+        r[0] = 1.0
+        i, j, _, _ = find_pairs(x, r, [0] * 3, [L] * 3, per, rel_gap=0.3)
+        a, c = np.triu_indices(80, 1)
+        d = np.linalg.norm(minimum_image(x[c] - x[a], np.full(3, L), per), axis=1)
+        near = d - r[a] - r[c] < 0.3 * 2 * r[a] * r[c] / (r[a] + r[c])
+        assert (i.size == near.sum() and i.size > 0
+                and set(zip(i.tolist(), j.tolist())) == set(zip(a[near].tolist(), c[near].tolist())))
+    # two large spheres in that cell, or one reaching its own image, are refused
+    r[1] = 1.0
+    with pytest.raises(PackingError, match="twice the largest pair cutoff"):
+        find_pairs(x, r, [0] * 3, [L] * 3, per)
+    with pytest.raises(PackingError, match="its own image"):
+        find_pairs(x[:1], [1.3], [0] * 3, [L] * 3, per)
+
+
 EXAMPLE = __import__("pathlib").Path(__file__).resolve().parent.parent / "examples" / "glass-rubber-R4-F40.yaml"
 
 
