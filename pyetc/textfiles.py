@@ -55,16 +55,17 @@ def read_text(path, *, what, error):
         return data.decode("latin-1")
 
 
-def read_yaml(path, *, what, error):
-    """Parse ``path`` as YAML (:func:`pyetc.yamlio.load_yaml`); a syntax error is
-    ``error("not valid YAML (...)")`` on one line, file problems as :func:`read_text`."""
+def read_yaml(path, *, what, error, text_keys=False):
+    """Parse ``path`` as YAML (:func:`pyetc.yamlio.load_yaml`, keys kept as written
+    when ``text_keys``); a syntax error is ``error("not valid YAML (...)")`` on one
+    line, file problems as :func:`read_text`."""
     import yaml
 
     from .yamlio import load_yaml
 
     text = read_text(path, what=what, error=error)
     try:
-        return load_yaml(text)
+        return load_yaml(text, text_keys=text_keys)
     except yaml.YAMLError as exc:
         raise error(f"not valid YAML ({one_line(exc)})") from None
 

@@ -36,9 +36,22 @@ SciLoader.add_implicit_resolver(
 )
 
 
-def load_yaml(stream):
-    """Parse YAML text or a file object with :class:`SciLoader`."""
-    return yaml.load(stream, Loader=SciLoader)
+class TextKeyLoader(SciLoader):
+    """:class:`SciLoader` that keeps every scalar mapping key as the text it was
+    written as: ``01:`` is the name "01", not the number 1 (which would then fail to
+    match a particle table's material column "01")."""
+
+    def construct_mapping(self, node, deep=False):
+        for key_node, _ in node.value:
+            if isinstance(key_node, yaml.ScalarNode):
+                key_node.tag = "tag:yaml.org,2002:str"
+        return super().construct_mapping(node, deep=deep)
+
+
+def load_yaml(stream, *, text_keys=False):
+    """Parse YAML text or a file object with :class:`SciLoader`, or with
+    :class:`TextKeyLoader` when ``text_keys`` (mapping keys that are names)."""
+    return yaml.load(stream, Loader=TextKeyLoader if text_keys else SciLoader)
 
 
 _FLOAT_RE = re.compile(r"^[-+]?(?:[0-9][0-9_]*\.?[0-9_]*|\.[0-9_]+)(?:[eE][-+]?[0-9]+)?$")

@@ -320,6 +320,14 @@ def test_table_import_materials_file_and_scene_option(tmp_path, capsys):
     mats.write_text("glass: {preset: glass-bead}\n")
     assert main(["import", "table", str(table), "--materials", str(mats), "-o", str(out)]) == 0
     assert read_packing(out).n_particles == 3
+    # material names are kept as written: YAML reads the key 01 as the number 1, which
+    # did not match the table's text "01" ("no material '01'")
+    table.write_text("".join(f"{x * 2e-3} 0 0 1e-3 {m}\n" for x, m in ((0, "01"), (1, "1.50"), (2, "01"))))
+    mats.write_text("01: {preset: glass-bead}\n1.50: {preset: rubber}\n")
+    assert main(["import", "table", str(table), "--materials", str(mats), "-o", str(out)]) == 0
+    got = read_packing(out)
+    assert sorted(got.material_names) == ["01", "1.50"]
+    assert [got.material_names[m] for m in got.material] == ["01", "1.50", "01"]
 
 
 def test_table_particles_outside_the_given_box_are_refused(tmp_path, capsys):

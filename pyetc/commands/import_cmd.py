@@ -31,7 +31,9 @@ def _materials_file(path):
     def error(msg):
         return ConfigError(msg, source=path, field="materials")
 
-    data = read_yaml(path, what="materials file", error=error)
+    # names as written: YAML would read the key 01 as the number 1, which does not
+    # match a table's material column "01"
+    data = read_yaml(path, what="materials file", error=error, text_keys=True)
     if isinstance(data, dict) and isinstance(data.get("materials"), dict):
         data = data["materials"]
     if not isinstance(data, dict) or not data:
@@ -40,8 +42,7 @@ def _materials_file(path):
         if not isinstance(rec, dict):
             raise ConfigError("a material record must be a mapping", source=path,
                               field=f"materials.{name}", value=rec)
-    # a table's material column is text: YAML reads the key 1 as a number
-    return {str(name): rec for name, rec in data.items()}
+    return data
 
 
 def _inside(path, directory):
