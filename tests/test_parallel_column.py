@@ -481,5 +481,13 @@ def test_parameters_outside_their_range_are_refused_not_computed():
     # the limits that are valid stay valid, and arrays of Z broadcast as before
     assert pc.etc_monodisperse(1e-3, 0.6, np.array([6.0, 4.0]), 1.0)[1] == pytest.approx(
         pc.etc_monodisperse(1e-3, 0.6, 4.0, 1.0))
+    # a list of Z is an array (TypeError before), and with a tensor strain each Z has
+    # its own tensor (a broadcast error before)
+    assert pc.etc_monodisperse(1e-3, 0.6, [6.0, 4.0], 1.0).tolist() == pytest.approx(
+        [pc.etc_monodisperse(1e-3, 0.6, z, 1.0) for z in (6.0, 4.0)], rel=1e-15)
+    tens = pc.etc_monodisperse([1e-3, 2e-3, 1e-3], 0.6, [6.0, 4.0], [1.0, 2.0])
+    assert tens.shape == (2, 3, 3)
+    np.testing.assert_allclose(tens[1], pc.etc_monodisperse([1e-3, 2e-3, 1e-3], 0.6, 4.0, 2.0),
+                               rtol=1e-15)
     assert pc.effective_modulus(1e9, 0.5, 1e9, 0.5) == pytest.approx(1e9 / 1.5)
     assert pc.uniform(0.0, 1e-4).moment(-0.5) == pytest.approx(2 / np.sqrt(1e-4))

@@ -642,13 +642,19 @@ def etc_monodisperse(strain, phi, coordination, conductivity, contact="hertz"):
         eps = float(strain)
         if not np.isfinite(eps) or eps < 0:
             raise ModelError(f"compressive strain must be finite and >= 0 (got {eps!r})")
+    # arrays (lists too) of Z or k broadcast against each other
+    Zk = []
     for what, val in (("coordination number", coordination), ("conductivity", conductivity)):
         arr = np.asarray(val, dtype=float)
         if not (np.all(np.isfinite(arr)) and np.all(arr >= 0)):
             raise ModelError(f"{what} must be finite and >= 0 (got {arr.tolist()})")
+        Zk.append(arr)
+    scale = np.sqrt(c) * phi * Zk[0] * Zk[1] / np.pi
     if np.ndim(strain) == 0:
-        return np.sqrt(c) * phi * coordination * conductivity * np.sqrt(eps) / np.pi
-    return 3.0 * np.sqrt(c) * phi * coordination * conductivity * j_tensor(strain) / np.pi
+        out = scale * np.sqrt(eps)
+        return float(out) if out.ndim == 0 else out
+    J = 3.0 * j_tensor(strain)
+    return float(scale) * J if scale.ndim == 0 else scale[..., None, None] * J
 
 
 def etc_uniform_contacts(phi, coordination, conductance, radius):
