@@ -501,6 +501,12 @@ def test_yun_evans_notes_particles_no_better_than_the_fluid(tmp_path, capsys):
     assert "not reliable" in capsys.readouterr().out
     import json
     assert "not reliable" in json.loads(out.read_text())["note"]
+    # nothing conducts: no system was solved, and the line names no solver
+    # (it read "solver , residual nan")
+    assert main(["etc", str(path), "--law", "bob", "--fluid-conductivity", "0",
+                 "--conductivity", "glass=0"]) == 0
+    line = capsys.readouterr().out.splitlines()[0]
+    assert line.endswith("0 of 125 particles conduct") and "solver" not in line
 
 
 def test_spheres_touching_within_round_off_are_not_contacts_in_the_network_either():

@@ -177,7 +177,10 @@ def run(args):
         line += f"  (planes: {res.k_planes:.6g}; flux balance {res.flux_balance:.1e})"
     else:
         line += "  tensor diag " + " ".join(f"{v:.6g}" for v in np.diag(res.tensor))
-    line += f"; {res.n_spanning} of {res.n_nodes} particles conduct; solver {res.solver}, residual {res.residual:.1e}"
+    line += f"; {res.n_spanning} of {res.n_nodes} particles conduct"
+    # with nothing conducting no system was solved ("solver , residual nan" before)
+    if res.solver:
+        line += f"; solver {res.solver}, residual {res.residual:.1e}"
     print(line)
     if res.note:
         print("note:", res.note)
