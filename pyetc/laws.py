@@ -151,7 +151,8 @@ def yun_evans_core(rij, kh, a, gap, kf, chi):
         c_mid = (1 - w) * small(np.ones_like(b)) + w * large(np.full_like(b, 100.0))
         c_touch = np.where(b <= 1.0, c_small, np.where(b >= 100.0, c_large, c_mid))
         hsafe = np.where(gap > 0, gap, 1.0)
-        c_gap = np.pi * kf * rij * np.minimum(lna2, np.log1p(chi ** 2 * rij / hsafe))
+        chi2 = np.square(np.asarray(chi, float))  # (scalar floats raise OverflowError)
+        c_gap = np.pi * kf * rij * np.minimum(lna2, np.log1p(chi2 * rij / hsafe))
     out = np.where(touching, c_touch, c_gap)
     # B&O asymptotics assume alpha >> 1; a particle less conductive than the
     # fluid would give a negative log term: such a pair conducts nothing here
@@ -166,8 +167,12 @@ def yun_evans(ri, rj, ki, kj, a, gap, *, chi, kf=AIR_CONDUCTIVITY):
     contact/gap core :func:`yun_evans_core`.
     """
     rij = 2.0 * reduced_radius(ri, rj)
-    ci = np.pi * np.asarray(ki, float) * (chi * rij) ** 2 / ri
-    cj = np.pi * np.asarray(kj, float) * (chi * rij) ** 2 / rj
+    # a huge chi overflows to an infinite cylinder conductance, which is its limit
+    # (the series sum drops it); no warning for that
+    with np.errstate(over="ignore"):
+        area = np.square(np.asarray(chi, float) * rij)
+        ci = np.pi * np.asarray(ki, float) * area / ri
+        cj = np.pi * np.asarray(kj, float) * area / rj
     cc = yun_evans_core(rij, harmonic_mean(ki, kj), a, gap, kf, chi)
     return _safe_series(ci, cc, cj)
 

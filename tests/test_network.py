@@ -581,6 +581,15 @@ def test_yun_evans_at_extreme_conductivity_ratios():
     k = [solve_periodic(p, build_network(p, "yun-evans", fluid_conductivity=kf)).k_eff
          for kf in (1e-60, 1e-160)]
     assert k[1] > 0 and k[1] == pytest.approx(k[0], rel=1e-3)
+    # a huge chi: infinitely conductive cylinders, the core alone, without an overflow
+    # warning (one was printed for chi 1e300)
+    import warnings
+
+    from pyetc.laws import yun_evans, yun_evans_core
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        H = yun_evans(1e-3, 1e-3, 1.0, 1.0, 1e-5, -1e-9, chi=1e300)
+    assert H == pytest.approx(yun_evans_core(1e-3, 1.0, 1e-5, -1e-9, 0.026, 1e300), rel=1e-15)
 
 
 def test_every_plane_carries_the_whole_heat_flow():
