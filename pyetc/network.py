@@ -223,7 +223,9 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
         "units": info.unit,
         "n_pairs_found": int(i.size),
         "n_contacts": int(np.sum(overlap > 0)),
-        "n_near_contacts": int(np.sum(overlap <= 0)),
+        # a law without near contacts has none, even where round-off made a touching
+        # pair look like an overlap to the search
+        "n_near_contacts": int(np.sum(overlap <= 0)) if info.near_contacts else 0,
         "n_zero_edges": int(np.sum(~keep)),
         "note": note,
     }

@@ -517,6 +517,8 @@ def test_spheres_touching_within_round_off_are_not_contacts_in_the_network_eithe
     for radius in ("hertz", "lens"):
         net = build_network(p, "bob", radius=radius)
         assert net.i.size == 0, radius
+        # and a law without near contacts counts none (it counted the touching pairs)
+        assert net.params["n_near_contacts"] == 0 and net.params["n_contacts"] == 0
     assert solve_walls(p, build_network(p, "bob")).k_eff == 0.0
     # the fluid still conducts across the touching gaps
     assert build_network(p, "yun-evans").i.size > 0
