@@ -16,6 +16,7 @@ from pyetc.cli import main
 from pyetc.etc import solve_periodic
 from pyetc.network import build_network
 from pyetc.packing import read_packing
+from pyetc.vtk import read_points
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "glass-rubber-R4-F40.yaml"
 RECORDED_LIGGGHTS = Path(__file__).resolve().parent / "data" / "liggghts"
@@ -182,6 +183,31 @@ def test_a_failed_result_write_leaves_no_vtk(tmp_path, capsys):
     assert not vtk.exists() and not (tmp_path / "r.json").exists()
 
 
+def test_vtk_file_holds_every_field_where_a_default_reader_finds_it(tmp_path):
+    """VTK's legacy reader loads only the first SCALARS section unless told to read all
+    of them, so radius and material were lost to it; they are a FIELD block now.
+    (Checked with VTK 9.7.1's readers at their defaults; NaN reads back as NaN.)"""
+    from pyetc.vtk import write_points
+
+    rng = np.random.default_rng(0)
+    x = rng.random((5, 3))
+    f = {"temperature": [1.0, np.nan, 2.0, 3.0, 4.0], "radius": rng.random(5),
+         "material": [0, 1, 0, 1, 1]}
+    path = tmp_path / "p.vtk"
+    write_points(path, x, f)
+    text = path.read_text()
+    assert text.count("SCALARS") == 1 and "POINT_DATA 5\nSCALARS temperature double 1\n" in text
+    assert "FIELD FieldData 2\nradius 1 5 double\n" in text and "\nmaterial 1 5 double\n" in text
+    pos, got = read_points(path)
+    np.testing.assert_allclose(pos, x, rtol=1e-10)
+    assert list(got) == list(f)
+    for k in f:
+        np.testing.assert_allclose(got[k], f[k], rtol=1e-10)
+    with pytest.raises(ValueError, match="one word"):
+        write_points(tmp_path / "q.vtk", x, {"two words": np.zeros(5)})
+    assert not (tmp_path / "q.vtk").exists()
+
+
 def test_periodic_vtk_follows_the_axis(tmp_path, capsys):
     p = synthetic.simple_cubic(4, periodic=True)
     path = tmp_path / "p.h5"
@@ -191,8 +217,7 @@ def test_periodic_vtk_follows_the_axis(tmp_path, capsys):
         vtk = tmp_path / f"T{ax}.vtk"
         assert main(["etc", str(path), "--law", "bob", "--boundary", "periodic", "--axis", ax,
                      "--vtk", str(vtk)]) == 0
-        text = vtk.read_text().split("SCALARS temperature double 1\nLOOKUP_TABLE default\n")[1]
-        fields[ax] = np.array(text.split("SCALARS")[0].split(), float)
+        fields[ax] = read_points(vtk)[1]["temperature"]
     # on a simple-cubic cell the node field is minus the coordinate along the gradient
     np.testing.assert_allclose(fields["x"] - fields["x"].mean(),
                                -(p.positions[:, 0] - p.positions[:, 0].mean()), atol=1e-12)
