@@ -51,6 +51,9 @@ def render_template(engine, name, context):
     return env.get_template(name).render(**context)
 
 
+#: A deck's sidecar: materials, run settings and provenance, beside the deck.
+SIDECAR = "pyetc-meta.json"
+
 #: Provenance a deck's sidecar (``pyetc-meta.json``) records at render time.
 META_PROVENANCE = ("scene_name", "scene_digest", "template_hash", "seed")
 

@@ -290,11 +290,43 @@ def test_failed_render_and_non_finite_scene_values_leave_nothing(tmp_path, capsy
     assert main(["render", str(f), "-o", str(tmp_path / "deck")]) == 2
     _one_line_error(capsys, "initial_solid_fraction")
     assert sorted(x.name for x in tmp_path.iterdir()) == ["nan.yaml"]
-    # a good render replaces an existing deck directory whole
-    (tmp_path / "deck").mkdir()
-    (tmp_path / "deck" / "stale.txt").write_text("old")
-    assert main(["render", str(EXAMPLE), "-o", str(tmp_path / "deck")]) == 0
-    assert not (tmp_path / "deck" / "stale.txt").exists() and (tmp_path / "deck" / "in.packing").exists()
+    # a good render replaces an earlier deck directory whole
+    deck = tmp_path / "deck"
+    assert main(["render", str(EXAMPLE), "-o", str(deck)]) == 0
+    (deck / "stale.txt").write_text("old")
+    assert main(["render", str(EXAMPLE), "-o", str(deck)]) == 0
+    assert not (deck / "stale.txt").exists() and (deck / "in.packing").exists()
+    capsys.readouterr()
+    # but not a directory that is no deck, nor one holding the scene: it deleted them,
+    # the scene and the user's other files with it (-o . or -o ..)
+    other = tmp_path / "work"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    scene_copy = other / "scene.yaml"
+    scene_copy.write_text(EXAMPLE.read_text())
+    for out, needle in ((other, "holds the scene"), (tmp_path, "holds the scene")):
+        assert main(["render", str(scene_copy), "-o", str(out)]) == 2
+        _one_line_error(capsys, needle)
+    assert main(["render", str(EXAMPLE), "-o", str(other)]) == 2
+    _one_line_error(capsys, "not an earlier deck")
+    assert sorted(x.name for x in other.iterdir()) == ["notes.txt", "scene.yaml"]
+    # an empty directory is fine
+    (tmp_path / "empty").mkdir()
+    assert main(["render", str(EXAMPLE), "-o", str(tmp_path / "empty")]) == 0
+    # pack: the packing or its log may not be the scene, nor the log the packing
+    # (-o scene.yaml overwrote the scene, or deleted it when the run failed)
+    capsys.readouterr()
+    for out, needle in ((scene_copy, "replace the scene"), (other / "scene.log", "suffix .log"),
+                        (other / "scene.h5", None)):
+        if needle is None:
+            log_scene = other / "scene.log"
+            log_scene.write_text(EXAMPLE.read_text())
+            assert main(["pack", str(log_scene), "-o", str(out)]) == 2
+            _one_line_error(capsys, "engine log would replace the scene")
+        else:
+            assert main(["pack", str(scene_copy), "-o", str(out)]) == 2
+            _one_line_error(capsys, needle)
+    assert scene_copy.read_text() == EXAMPLE.read_text()
 
 
 def test_table_import_materials_file_and_scene_option(tmp_path, capsys):

@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostParticlesError,
                       NoEquilibriumError, PyetcFileError, SceneError)
 from ..packing import Contacts, Packing
-from ..render import meta_provenance, read_sidecar, render_template, template_hash
+from ..render import SIDECAR, meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from ..textfiles import is_number
 from . import mean_masses
@@ -44,7 +44,7 @@ ENGINE = "liggghts"
 EXECUTABLE = "liggghts"
 DECK = "in.packing"
 DATA = "particles.data"
-META = "pyetc-meta.json"
+META = SIDECAR
 PARTICLE_DUMP = "particles.dump"
 CONTACT_DUMP = "contacts.dump"
 STATE = "state.txt"

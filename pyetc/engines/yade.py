@@ -41,7 +41,7 @@ from ..errors import (ConfigError, DumpFormatError, EngineError, LostParticlesEr
                       NoEquilibriumError)
 from ..neighbors import spatial_order
 from ..packing import Contacts, Packing
-from ..render import meta_provenance, read_sidecar, render_template, template_hash
+from ..render import SIDECAR, meta_provenance, read_sidecar, render_template, template_hash
 from ..textfiles import read_json_object
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from . import mean_masses, runner
@@ -50,7 +50,7 @@ ENGINE = "yade"
 EXECUTABLE = "yade"
 DECK = "packing.py"
 PARTICLES_IN = "particles-in.npy"
-META = "pyetc-meta.json"
+META = SIDECAR
 OUT_PREFIX = "yade-"
 PARTICLES_OUT = OUT_PREFIX + "particles.npy"
 CONTACTS_OUT = OUT_PREFIX + "contacts.npy"
