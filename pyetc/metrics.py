@@ -12,7 +12,7 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 import scipy.sparse as sp
 
-from .errors import PackingError
+from .errors import ConfigError, PackingError
 from .neighbors import find_pairs
 
 
@@ -136,6 +136,11 @@ def packing_metrics(packing, *, epsilon=0.5, conductive=None):
     # among the materials the packing holds: a listed but unused better conductor
     # made V = 0 and "no spanning cluster" of a glass packing
     present = np.bincount(packing.material, minlength=nm) > 0
+    if conductive and conductive not in names:
+        raise ConfigError(f"not a material of the packing ({', '.join(names)})",
+                          field="conductive", value=conductive)
+    # named: a sweep's conductive material, absent at F = 0 (the best conductor present
+    # was then rubber, and F and V came out as those of rubber)
     cmat = names.index(conductive) if conductive else int(
         np.nanargmax(np.where(present & np.isfinite(k), k, -np.inf)))
     c = packing.contacts

@@ -183,6 +183,36 @@ def test_a_failed_result_write_leaves_no_vtk(tmp_path, capsys):
     assert not vtk.exists() and not (tmp_path / "r.json").exists()
 
 
+def test_metrics_of_a_named_conductive_material_absent_from_the_packing(tmp_path, capsys):
+    """At F = 0 a sweep's packing holds no glass: the metrics took the best conductor
+    present (rubber) as conductive, so F was 1 and V the solid fraction.  Named, the
+    conductive material gives F = V = 0 and no spanning cluster."""
+    from pyetc.packing import replace
+
+    p = synthetic.simple_cubic(4, periodic=False, layers=(1.0, 0.1))
+    p = replace(p, material=np.ones(p.n_particles, int))      # only "b" (rubber) present
+    path = tmp_path / "p.h5"
+    p.write(path)
+    out = tmp_path / "r.json"
+    assert main(["etc", str(path), "--law", "bob", "--fluid-conductivity", "0", "-o", str(out)]) == 0
+    m = json.loads(out.read_text())["metrics"]
+    assert m["conductive_material"] == "b" and m["conductive_fraction"] == 1.0
+    assert main(["etc", str(path), "--law", "bob", "--fluid-conductivity", "0", "--conductive", "a",
+                 "-o", str(out)]) == 0
+    m = json.loads(out.read_text())["metrics"]
+    assert (m["conductive_material"], m["conductive_fraction"], m["conductive_volume_fraction"],
+            m["spanning_cluster"]["spanning"]) == ("a", 0.0, 0.0, False)
+    capsys.readouterr()
+    assert main(["info", str(path), "--conductive", "a"]) == 0
+    assert json.loads(capsys.readouterr().out)["metrics"]["conductive_fraction"] == 0.0
+    for argv in (["etc", str(path), "--conductive", "glas", "-o", str(tmp_path / "x.json")],
+                 ["info", str(path), "--conductive", "glas"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "conductive" in err and "glas" in err and str(path) in err
+    assert not (tmp_path / "x.json").exists()
+
+
 def test_vtk_file_holds_every_field_where_a_default_reader_finds_it(tmp_path):
     """VTK's legacy reader loads only the first SCALARS section unless told to read all
     of them, so radius and material were lost to it; they are a FIELD block now.

@@ -48,9 +48,14 @@ def test_lint_is_clean():
 
 @pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])
 def test_dry_run_of_every_shipped_config(config, tmp_path):
-    r = snakemake("-n", "--configfile", str(config), "--config", f"out={tmp_path}")
+    r = snakemake("-n", "-p", "--configfile", str(config), "--config", f"out={tmp_path}")
     assert r.returncode == 0, r.stdout + r.stderr
     assert job_counts(r.stdout + r.stderr).get("dem", 0) > 0
+    # every network names the sweep's conductive material for its metrics: at F = 0 the
+    # best conductor present is the insulator (F and V were those of rubber)
+    material = yaml.safe_load(config.read_text())["conductive"]["material"]
+    etc = [line for line in (r.stdout + r.stderr).splitlines() if " -m pyetc.cli etc " in line]
+    assert etc and all(f"--conductive {material}" in line for line in etc)
 
 
 def test_demo_is_the_default_config_from_any_directory(tmp_path):

@@ -53,13 +53,17 @@ def add_arguments(p):
     p.add_argument("--ktol", type=float, default=1e-8,
                    help="walls: stop an iterative solver once inlet and outlet heat flows agree "
                         "to this relative tolerance (bounds the k_eff error; 0 to disable)")
+    p.add_argument("--conductive", metavar="MATERIAL",
+                   help="material the metrics count as conductive (F, V, spanning cluster); "
+                        "default the best conductor the packing holds")
     p.add_argument("-o", "--output", help="result JSON (arrays go to the companion .h5)")
     p.add_argument("--vtk", help="write particle temperatures as a VTK point file (periodic: "
                    "the field of a unit mean gradient along --axis)")
 
 
 def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conductivity=None,
-            conductivity=None, boundary="walls", axis="z", solver="auto", rtol=1e-10, ktol=1e-8):
+            conductivity=None, boundary="walls", axis="z", solver="auto", rtol=1e-10, ktol=1e-8,
+            conductive=None):
     """Network + solve + metrics for one packing; returns (result, network, summary dict)."""
     epsilon, chi = split_law_params(params)
     t0 = time.perf_counter()
@@ -74,7 +78,7 @@ def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conduct
     # of k_eff, k_planes and the tensor: S/m for the electrical law
     summary["units"] = net.params["units"]
     summary["solver_settings"] = {"solver": solver, "rtol": rtol, "ktol": ktol or 0.0}
-    summary["metrics"] = packing_metrics(packing, epsilon=epsilon)
+    summary["metrics"] = packing_metrics(packing, epsilon=epsilon, conductive=conductive)
     summary["provenance"] = {k: packing.attrs.get(k) for k in PROVENANCE_KEYS if k in packing.attrs}
     summary["provenance"]["etc_pyetc_version"] = __version__
     return res, net, summary
@@ -150,7 +154,7 @@ def run(args):
         res, net, summary = compute(packing, law=args.law, params=params, radius=args.radius,
                                     fluid_conductivity=args.fluid_conductivity, conductivity=cond,
                                     boundary=args.boundary, axis=args.axis, solver=args.solver,
-                                    rtol=args.rtol, ktol=args.ktol)
+                                    rtol=args.rtol, ktol=args.ktol, conductive=args.conductive)
     except (ConfigError, PackingError) as exc:
         raise with_source(exc, args.packing) from None
     summary["packing_file"] = os.path.abspath(args.packing)

@@ -94,6 +94,9 @@ def network_args(variant=None, solve=True):
         args.append(f"--fluid-conductivity {var.get('fluid_conductivity', net['fluid_conductivity'])}")
     if solve:
         args += [f"--solver {net['solver']}", f"--rtol {net['rtol']}"]
+        # F, V and the spanning cluster of the sweep's conductive material, also where
+        # a sample holds none of it (F = 0: the best conductor present was rubber)
+        args.append(f"--conductive {config['conductive']['material']}")
     args += [f"--param {k}={v}" for k, v in params.items()]
     args += [f"--conductivity {m}={k}" for m, k in var.get("conductivity", {}).items()]
     return " ".join(args)
