@@ -72,7 +72,7 @@ def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=
     names = p.material_names
     row = {
         "sample": sample.id, "packing": packing_id or sample.id, "engine": sample.engine,
-        "case": sample.case,
+        "case": sample.case, "study": sample.variant,
         "F_nominal": sample.fraction, "seed": sample.seed, "particles_requested": sample.particles,
         "n_particles": p.n_particles, "size_ratio": float(p.attrs.get("size_ratio", float("nan"))),
         "conductive_fraction": _num(m["conductive_fraction"]), "porosity": _num(m["porosity"]),
@@ -201,7 +201,7 @@ def column_unit(name, row):
 
 #: Text columns: identifiers and model names that can look like numbers (a template
 #: hash of 16 decimal digits, an engine version "2.10") and must stay as written.
-TEXT_COLUMNS = {"sample", "packing", "engine", "case", "law", "solver", "engine_version",
+TEXT_COLUMNS = {"sample", "packing", "study", "engine", "case", "law", "solver", "engine_version",
                 "template_hash", "units", "radius", "chi"}
 _TEXT_PREFIXES = ("law_", "units_")
 

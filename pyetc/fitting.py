@@ -44,7 +44,8 @@ COLUMNS = {
     "z": "mean coordination number Z",
     "z_<a>_<b>": "mean number of b-neighbours of an a particle (coordination per pair)",
     "k_fluid": "pore-fluid conductivity, W/(m K) (classic models; default 0)",
-    "packing": "identifier of the packing (optional, echoed in the output)",
+    "packing": "identifier of the packing (optional, echoed in the output); rows naming "
+               "one packing are one point (a sweep's samples may share a packing)",
 }
 
 #: Default value of every parameter a model knows (pair factors f_<a>_<b> default 1).
@@ -552,9 +553,23 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     # rows with k_eff = 0 (no spanning cluster: no scale to compare with)
     skipped = []
     keep = []
+    seen = {}
     for i, r in enumerate(rows):
         v = _finite_or_nan(r, "k_eff", i)
         has_err = "k_eff_err" in r and r["k_eff_err"] not in ("", None)
+        packing = r.get("packing")
+        if packing not in (None, "") and packing in seen:
+            first, v0 = seen[packing]
+            if not (v == v0 or (np.isnan(v) and np.isnan(v0))):
+                raise ConfigError(f"names the packing of row {first + 1} with another k_eff "
+                                  f"({v0!r}); one packing is one point",
+                                  field=f"row {i + 1}: k_eff", value=v)
+            # a packing shared by several samples (glass alone in every size-ratio case)
+            # is one measurement: counted once per row, it weighed two or three times
+            skipped.append((str(packing), "the packing of an earlier row"))
+            continue
+        if packing not in (None, ""):
+            seen[packing] = (i, v)
         if not np.isfinite(v):
             skipped.append((str(r.get("packing", i)), "k_eff missing or not finite"))
         elif v < 0:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -37,6 +38,7 @@ class Sample:
     fraction: float
     particles: int
     seed: int
+    #: "main" for the sweep's samples, "convergence" for the convergence study's others
     variant: str = "main"
 
     @property
@@ -102,7 +104,11 @@ def samples(config):
             raise ConfigError(f"unknown case; the config defines {sorted(config['cases'])}",
                               field=f"{where}.case", value=s.case)
         _fractions_ok([s.fraction], f"{where}.fraction")
-    out += convergence_samples(config)
+    # the convergence study's extra particle counts are not the sweep's samples: the
+    # figures and the fit leave them out (table.csv column ``study``)
+    main_ids = {s.id for s in out}
+    out += [dataclasses.replace(s, variant="convergence") for s in convergence_samples(config)
+            if s.id not in main_ids]
     seen, uniq = {}, []
     for s in out:
         if s.id not in seen:

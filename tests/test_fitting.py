@@ -212,3 +212,44 @@ def test_row_inputs_are_checked_row_by_row():
     neg[5]["strain"] = -1e-4
     with pytest.raises(ModelError, match=r"row 6 \(p5\)"):
         fitting.predict_table(neg, "parallel-column", {"c": 1.0})
+
+
+def test_a_packing_is_one_point_and_rows_can_be_selected(tmp_path, capsys):
+    """A sweep shares one packing between samples (glass alone in every case) and adds a
+    convergence study's samples: the fit counted the shared packing once per sample
+    and fitted the study's rows too, so its standard errors were too small."""
+    from pyetc.cli import main
+
+    rng = np.random.default_rng(7)
+    rows = synthetic_rows(rng, {"c": 1.0}, noise=0.02)
+    for r in rows:
+        r["study"] = "main"
+    once = fitting.fit_table(rows, "parallel-column", ["c"])
+    # the first row again under two other samples, and three rows of another study
+    extra = [dict(rows[0], sample=f"s{k}") for k in range(2)]
+    study = [dict(r, packing=f"conv{k}", study="convergence", k_eff=3 * r["k_eff"])
+             for k, r in enumerate(rows[:3])]
+    both = fitting.fit_table(rows + extra, "parallel-column", ["c"])
+    assert both.params == once.params and both.stderr == once.stderr and both.dof == once.dof
+    assert [why for _, why in both.skipped] == ["the packing of an earlier row"] * 2
+    # one packing with two different results is a damaged table
+    with pytest.raises(ConfigError, match="row 1 with another k_eff"):
+        fitting.fit_table(rows + [dict(rows[0], k_eff=2 * rows[0]["k_eff"])], "parallel-column", ["c"])
+    path = tmp_path / "t.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]) + ["sample"])
+        w.writeheader()
+        w.writerows(rows + extra + study)
+    out = tmp_path / "fit.json"
+    assert main(["fit", str(path), "--where", "study=main", "-o", str(out)]) == 0
+    import json
+    got = json.loads(out.read_text())
+    assert got["params"]["c"] == pytest.approx(once.params["c"], rel=1e-6)
+    assert len(got["points"]) == len(rows) and got["settings"]["where"] == ["study=main"]
+    assert main(["fit", str(path), "-o", str(out)]) == 0          # all studies: moved
+    assert len(json.loads(out.read_text())["points"]) == len(rows) + 3
+    capsys.readouterr()
+    for where, needle in (("studies=main", "no such column"), ("study=other", "no row"),
+                          ("study", "COLUMN=VALUE")):
+        assert main(["fit", str(path), "--where", where]) == 2
+        assert needle in capsys.readouterr().err

@@ -194,6 +194,10 @@ def test_tiny_sweep_end_to_end(tmp_path):
             raise AssertionError(f"{path}: {exc}") from None
     fit = json.loads((out / "fit.json").read_text())
     assert fit["settings"]["target"] == "k_eff_solid" and fit["network"]["law"] == ["bob"]
+    # each packing is one point: glass alone, shared by both cases, was fitted twice
+    labels = [pt["label"] for pt in fit["points"]]
+    assert len(labels) == len(set(labels)) == len({r["packing"] for r in rows})
+    assert fit["settings"]["where"] == ["study=main"] and {r["study"] for r in rows} == {"main"}
     # 4. the report names every figure
     r = snakemake("--cores", "1", "--configfile", str(fixed), "--report", str(out / "report.html"))
     assert r.returncode == 0, r.stderr[-3000:]
@@ -283,3 +287,9 @@ def test_convergence_samples_follow_the_configs_engine_and_seeds():
     assert {(s.engine, s.particles, s.seed) for s in got} == {("liggghts", 300, 1), ("liggghts", 600, 1)}
     cfg["convergence"]["seeds"] = [2, 3]
     assert len(convergence_samples(cfg)) == 4
+    # the study's samples at another particle count are not the sweep's (the figures and
+    # the fit take study "main" only); the one at the sweep's count is a sweep sample
+    from pyetc.sweep import samples
+    got = {s.id: s.variant for s in samples(cfg)}
+    assert got["liggghts_R1_F0.50_N600_s2"] == "convergence"
+    assert got["liggghts_R1_F0.50_N300_s1"] == "main" and got["yade_R1_F0.50_N300_s2"] == "main"

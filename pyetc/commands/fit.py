@@ -10,6 +10,7 @@ import os
 
 from .. import __version__
 from ..errors import ConfigError, with_source
+from ..aggregate import parse_cell
 from ..fitting import COLUMNS, MODELS, fit_table, read_results_csv
 from ._options import POSITIVE, parse_assignments
 from .predict import write_json
@@ -39,8 +40,33 @@ def add_arguments(p):
     p.add_argument("--target", default="k_eff",
                    help="column holding the network ETC to fit (default k_eff; e.g. k_eff_solid "
                         "for a solid-only network variant)")
+    p.add_argument("--where", action="append", default=[], metavar="COLUMN=VALUE",
+                   help="fit only the rows whose COLUMN holds VALUE (repeat for several; "
+                        "the pipeline fits study=main, not the convergence study's rows)")
     p.add_argument("--columns", action="store_true", help="list the CSV columns and exit")
     p.add_argument("-o", "--output", help="write the fit as JSON (atomically)")
+
+
+def select_rows(rows, where, source):
+    """The rows whose columns hold the values of ``where`` (``COLUMN=VALUE`` texts).
+
+    Values compare as the table reads them: numbers as numbers (``particles_requested=300``
+    matches 300.0), text as text.
+    """
+    for item in where:
+        col, sep, text = item.partition("=")
+        col = col.strip()
+        if not sep or not col:
+            raise ConfigError("expected COLUMN=VALUE", field="where", value=item)
+        if col not in rows[0]:
+            raise ConfigError("no such column in the results table", source=source,
+                              field="where", value=col)
+        want = parse_cell(col, text.strip())
+        rows = [r for r in rows if r[col] == want]
+        if not rows:
+            raise ConfigError("no row of the results table matches", source=source,
+                              field="where", value=item)
+    return rows
 
 
 def run(args):
@@ -50,7 +76,7 @@ def run(args):
         return 0
     if not args.results:
         raise ConfigError("give the results CSV", field="results")
-    rows = read_results_csv(args.results)
+    rows = select_rows(read_results_csv(args.results), args.where, args.results)
     # "" for the main network, "_<variant>" for a variant's column k_eff_<variant> or
     # k_planes_<variant>: the suffix names the network (its unit, law and fluid)
     suffix = ""
@@ -105,7 +131,8 @@ def run(args):
         out["results"] = os.path.abspath(args.results)
         # what was fitted to what: the column, the contact model behind the default c
         # and the material the fractions refer to
-        out["settings"] = {"target": args.target, "free": free, "contact": args.contact,
+        out["settings"] = {"target": args.target, "where": list(args.where), "free": free,
+                           "contact": args.contact,
                            "conductive": args.conductive, "threshold": args.threshold,
                            "units": units}
         # the network and packings behind the fitted column, as the table records

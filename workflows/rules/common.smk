@@ -35,7 +35,7 @@ MADE = [s for s in SAMPLES if PACKING_OF[s] == s]
 
 # what the sweep runs, for the report's summary: a rows: sweep is not the cross
 # product of the config's lists
-_main = [s for s in SAMPLES.values() if s.variant == "main"]
+_main = list(SAMPLES.values())   # the convergence study's samples too: all of table.csv
 REPORT_SUMMARY = {
     "packings": len({PACKING_OF[s.id] for s in _main}),
     "samples": len(_main),

@@ -13,8 +13,13 @@ rule fit:
         model=config["fit"]["model"],
         free=",".join(config["fit"]["free"]),
         target=config["fit"]["target"],
+        # the contact model behind the default c, as the analytic stage's
+        contact=config["analytic"]["radius"],
+        conductive=config["conductive"]["material"],
     conda:
         "../envs/pyetc.yaml"
     shell:
+        # the sweep's samples only (not the convergence study's), each packing once
         "{params.pyetc} fit {input} --model {params.model} --free {params.free} "
-        "--target {params.target} -o {output} > {log} 2>&1"
+        "--target {params.target} --contact {params.contact} --conductive {params.conductive} "
+        "--where study=main -o {output} > {log} 2>&1"

@@ -14,13 +14,9 @@ sm = snakemake  # noqa: F821
 def main(log):
     rows = read_table(sm.input.table)
     conv_ids = set(sm.params.convergence_ids)
-    # the main sweep: drop the extra particle counts of the convergence study
-    counts = {}
-    for r in rows:
-        counts.setdefault(int(r["particles_requested"]), 0)
-        counts[int(r["particles_requested"])] += 1
-    main_n = max(counts, key=counts.get)
-    main = [r for r in rows if int(r["particles_requested"]) == main_n]
+    # the main sweep: drop the convergence study's extra samples (the most frequent
+    # particle count was taken for the sweep's, which could be the study's)
+    main = [r for r in rows if r.get("study", "main") == "main"]
     chf = plotting.k_vs_fraction(main, sm.output.k_F, title="network ETC against F (Lee et al. Figs. 4-5)")
     plotting.k_vs_fraction(main, sm.output.k_V, xkey="V", xlabel="conductive volume fraction V = (1-n) F",
                            title="network ETC against V")
@@ -30,7 +26,8 @@ def main(log):
         w.writerows(chf)
     variants = list(sm.params.variants)
     variant = "adiabatic" if "adiabatic" in variants else (variants[0] if variants else "none")
-    plotting.coordination_panel(main, sm.output.coord, variant=variant)
+    plotting.coordination_panel(main, sm.output.coord, variant=variant,
+                                conductive=sm.config["conductive"]["material"])
     kkey = f"k_eff_{variant}" if sm.params.variants else "k_eff"
     plotting.percolation_panel(main, sm.output.perc, kkey=kkey)
     plotting.fit_panel(sm.input.fit, sm.output.fit)
