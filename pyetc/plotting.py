@@ -36,14 +36,26 @@ def _groups(rows, key="case"):
 
 
 def _mean_spread(rows, xkey, ykey):
-    """Mean and standard deviation of ykey over replicates sharing xkey."""
+    """Mean and sample standard deviation (n - 1) of ykey over replicates sharing xkey."""
     xs = sorted({round(float(r[xkey]), 6) for r in rows if _finite(r.get(ykey))})
     mean, std = [], []
     for x in xs:
         ys = [float(r[ykey]) for r in rows if round(float(r[xkey]), 6) == x and _finite(r.get(ykey))]
         mean.append(np.mean(ys))
-        std.append(np.std(ys) if len(ys) > 1 else 0.0)
+        std.append(np.std(ys, ddof=1) if len(ys) > 1 else 0.0)
     return np.array(xs), np.array(mean), np.array(std)
+
+
+def unit_of(rows, key):
+    """The unit of conductivity column ``key`` as the table records it: ``units`` for
+    k_eff and k_planes, ``units_<variant>`` for a variant's (S/m for the electrical law).
+    """
+    suffix = ""
+    for prefix in ("k_eff", "k_planes"):
+        if key.startswith(prefix + "_"):
+            suffix = key[len(prefix):]
+    units = sorted({str(r.get("units" + suffix) or "W/(m K)") for r in rows})
+    return units[0] if len(units) == 1 else " or ".join(units)
 
 
 def _finite(v):
@@ -59,8 +71,12 @@ def main_rows(rows, convergence_ids=()):
 
 
 def k_vs_fraction(rows, path, *, xkey="F_nominal", ykey="k_eff", xlabel="conductive fraction F",
-                  title="network ETC", ylabel="k_eff (W/m K)"):
-    """k against F (or V) per size-ratio case, mean and replicate spread (Lee et al. Figs. 4-5)."""
+                  title="network ETC", ylabel=None):
+    """k against F (or V) per size-ratio case, mean and replicate spread (Lee et al. Figs. 4-5).
+
+    The y label names the column's unit as the table records it, unless ``ylabel``.
+    """
+    ylabel = ylabel or f"{ykey} ({unit_of(rows, ykey)})"
     fig, ax = plt.subplots(figsize=(6, 4.2))
     table = []
     for (case, engine), rs in sorted(_groups(rows).items()):
@@ -82,17 +98,16 @@ def k_vs_fraction(rows, path, *, xkey="F_nominal", ykey="k_eff", xlabel="conduct
     return table
 
 
-def coordination_panel(rows, path, variant="adiabatic"):
-    """Adiabatic-insulator k and glass-glass coordination within the effective zone (Fig. 7)."""
+def coordination_panel(rows, path, variant="adiabatic", conductive=None):
+    """Adiabatic-insulator k and the conductive phase's coordination within the effective
+    zone (Fig. 7); ``conductive`` names its material (default: the best conductor)."""
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
-    cond = None
-    for r in rows:
-        for k in r:
-            if k.startswith("zzone_"):
-                a, b = k[6:].split("_", 1)
-                if a == b and cond is None and float(r.get(f"k_{a}", 0) or 0) >= max(
-                        float(r.get(f"k_{m}", 0) or 0) for m in _materials(r)):
-                    cond = a
+    cond = conductive
+    if cond is None and rows:
+        # from the material columns: a name with "_" made zzone_<a>_<b> ambiguous
+        mats = [m for m in _materials(rows[0]) if f"zzone_{m}_{m}" in rows[0]]
+        best = {m: max(float(r.get(f"k_{m}") or 0) for r in rows) for m in mats}
+        cond = max(best, key=best.get) if best else None
     for g, ((case, engine), rs) in enumerate(sorted(_groups(rows).items())):
         key = f"k_eff_{variant}"
         colour = f"C{g % 10}"                 # one colour per case, in both panels
@@ -107,7 +122,7 @@ def coordination_panel(rows, path, variant="adiabatic"):
             x, m, s = _mean_spread(rs, "F_nominal", f"z_{cond}_{cond}")
             axs[1].plot(x, m, ls="--", marker=".", color=colour, label=f"{case} ({engine}) direct")
     axs[0].set_xlabel("conductive fraction F")
-    axs[0].set_ylabel(f"k_eff, {variant} (W/m K)")
+    axs[0].set_ylabel(f"k_eff, {variant} ({unit_of(rows, f'k_eff_{variant}')})")
     axs[0].set_title("insulator made adiabatic (Lee et al. Fig. 7a)")
     if not axs[0].lines:
         # say why the panel is empty rather than leave a blank axis under the caption
@@ -148,7 +163,7 @@ def percolation_panel(rows, path, kkey="k_eff"):
         if np.isfinite(thr):
             axs[0].axvline(thr, ls=":", lw=1, color=axs[0].lines[-1].get_color() if axs[0].lines else "k")
     axs[0].set_xlabel("conductive fraction F")
-    axs[0].set_ylabel(f"{kkey} (network)")
+    axs[0].set_ylabel(f"{kkey} (network, {unit_of(rows, kkey)})")
     axs[0].set_title("conductivity and percolation threshold")
     axs[1].set_xlabel("conductive fraction F")
     axs[1].set_ylabel("particles in the spanning network")
@@ -213,9 +228,10 @@ def fit_panel(fit_json, path):
     axs[0].scatter(pred[flag], obs[flag], color="r", label="flagged (model departs)")
     top = max(np.nanmax(obs), np.nanmax(pred)) * 1.05 if obs.size else 1.0
     axs[0].plot([0, top], [0, top], "k--", lw=1)
-    axs[0].set_xlabel(f"{fit['model']} (fitted) (W/m K)")
-    target = (fit.get("settings") or {}).get("target", "k_eff")
-    axs[0].set_ylabel(f"network {target} (W/m K)")
+    settings = fit.get("settings") or {}
+    target, unit = settings.get("target", "k_eff"), settings.get("units", "W/(m K)")
+    axs[0].set_xlabel(f"{fit['model']} (fitted) ({unit})")
+    axs[0].set_ylabel(f"network {target} ({unit})")
     # a few ticks: small conductivities written out in full run together
     from matplotlib.ticker import MaxNLocator
 
@@ -331,16 +347,21 @@ def models_panel(rows, path, ykey="k_eff"):
     groups = sorted(_groups(rows).items())
     fig, axs = plt.subplots(1, max(len(groups), 1), figsize=(4.2 * max(len(groups), 1), 4),
                             squeeze=False)
+    unit = unit_of(rows, ykey)
     for ax, ((case, engine), rs) in zip(axs[0], groups):
         x, m, s = _mean_spread(rs, "F_nominal", ykey)
         ax.errorbar(x, m, yerr=s, marker="o", color="k", capsize=3, label=f"network ({ykey})")
-        for col, lab in MODEL_COLUMNS.items():
+        # the models predict thermal conductivities: not drawn on an electrical network's axis
+        for col, lab in (MODEL_COLUMNS.items() if unit == "W/(m K)" else ()):
             if any(_finite(r.get(col)) for r in rs):
                 x2, m2, _ = _mean_spread(rs, "F_nominal", col)
                 ax.plot(x2, m2, marker=".", ls="--", label=lab)
+        if unit != "W/(m K)":
+            ax.text(0.5, 0.05, f"{ykey} is in {unit}: the thermal models are not drawn",
+                    ha="center", transform=ax.transAxes, fontsize=7)
         ax.set_yscale("log")
         ax.set_xlabel("conductive fraction F")
-        ax.set_ylabel("k (W/m K)")
+        ax.set_ylabel(f"k ({unit})")
         ax.set_title(f"{case} ({engine})")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=6)

@@ -1,0 +1,77 @@
+"""Report figures plot the right columns with the table's units."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pyetc import plotting
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """The figures the plotting functions make, kept open for inspection."""
+    made = []
+
+    def keep(fig, path):
+        made.append(fig)
+        fig.savefig(path, format="png")
+
+    monkeypatch.setattr(plotting, "_save", keep)
+    yield made
+    for fig in made:
+        plotting.plt.close(fig)
+
+
+def _rows(units="W/(m K)", glass="glass", seeds=(1, 2)):
+    rows = []
+    for f in (0.2, 0.6, 1.0):
+        for s in seeds:
+            k = 0.1 + f + 0.01 * s
+            rows.append({"sample": f"R1_F{f}_s{s}", "case": "R1", "engine": "liggghts",
+                         "F_nominal": f, "size_ratio": 1.0, "k_eff": k, "units": units,
+                         "k_eff_adiabatic": 0.5 * k, "units_adiabatic": units,
+                         f"k_{glass}": 1.1, "k_rubber": 0.25,
+                         f"zzone_{glass}_{glass}": 4 * f, f"z_{glass}_{glass}": 3 * f,
+                         "zzone_rubber_rubber": 4 * (1 - f), f"zzone_{glass}_rubber": 1.0,
+                         "zzone_rubber_" + glass: 1.0, "pc_contact_list": 0.9 * k})
+    return rows
+
+
+def test_replicate_spread_is_the_sample_standard_deviation():
+    x, m, s = plotting._mean_spread(_rows(), "F_nominal", "k_eff")
+    np.testing.assert_allclose(x, [0.2, 0.6, 1.0])
+    np.testing.assert_allclose(s, np.std([0.01, 0.02], ddof=1))      # np.std gave 0.005
+
+
+def test_electrical_tables_are_labelled_in_their_unit(figures, tmp_path):
+    # S/m values were drawn under "W/m K", beside thermal model predictions on one axis
+    rows = _rows(units="S/m")
+    assert plotting.unit_of(rows, "k_eff") == "S/m" and plotting.unit_of(rows, "k_eff_adiabatic") == "S/m"
+    plotting.k_vs_fraction(rows, tmp_path / "k.png")
+    assert figures[-1].axes[0].get_ylabel() == "k_eff (S/m)"
+    plotting.models_panel(rows, tmp_path / "m.png")
+    ax = figures[-1].axes[0]
+    assert "S/m" in ax.get_ylabel() and [ln.get_label() for ln in ax.get_lines()
+                                         if not ln.get_label().startswith("_")] == []
+    plotting.models_panel(_rows(), tmp_path / "t.png")       # thermal: the models are drawn
+    assert len(figures[-1].axes[0].get_lines()) > 1
+    plotting.coordination_panel(rows, tmp_path / "c.png")
+    assert figures[-1].axes[0].get_ylabel() == "k_eff, adiabatic (S/m)"
+    fit = tmp_path / "fit.json"
+    fit.write_text(json.dumps({"model": "parallel-column", "params": {"c": 1.0},
+                               "stderr": {"c": 0.1}, "r2": 0.9,
+                               "settings": {"target": "k_eff", "units": "S/m"},
+                               "points": [{"label": "a", "observed": 1.0, "predicted": 1.1,
+                                           "standardized": 0.5, "flagged": False}]}))
+    plotting.fit_panel(fit, tmp_path / "f.png")
+    assert figures[-1].axes[0].get_ylabel() == "network k_eff (S/m)"
+
+
+def test_coordination_of_a_material_named_with_an_underscore(figures, tmp_path):
+    # zzone_glass_bead_glass_bead split at its first "_": no curve and "Z None-None"
+    for conductive in (None, "glass_bead"):
+        plotting.coordination_panel(_rows(glass="glass_bead"), tmp_path / "c.png",
+                                    conductive=conductive)
+        ax = figures[-1].axes[1]
+        assert ax.get_ylabel() == "Z glass_bead-glass_bead" and len(ax.get_lines()) >= 2
