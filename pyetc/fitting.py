@@ -483,10 +483,15 @@ def check_parameter_name(model, name, *, field="free"):
                                                       else ""), field=field, value=name)
 
 
+def check_pair_factor(name, names):
+    """Refuse a pair factor ``f_<a>_<b>`` whose materials are not among ``names``."""
+    _pair_factor_matrix({name: 1.0}, list(names))
+
+
 def _check_param_name(model, name, rows, conductive):
     check_parameter_name(model, name)
     if name not in DEFAULTS[model]:
-        _pair_factor_matrix({name: 1.0}, material_names(rows[0]))
+        check_pair_factor(name, material_names(rows[0]))
 
 
 def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initial=None,

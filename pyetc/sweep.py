@@ -67,10 +67,18 @@ def _fractions_ok(fracs, where):
 def _read_rows_file(path):
     if not os.path.exists(path):
         raise ConfigError("no such rows file", field="rows_file", value=path)
-    with open(path, newline="") as fh:
+    with open(path, newline="", encoding="utf-8-sig") as fh:
         text = fh.read()
-    dialect = "excel-tab" if "\t" in text.splitlines()[0] else "excel"
-    return list(csv.DictReader(text.splitlines(), dialect=dialect))
+    lines = [line for line in text.splitlines() if line.strip()]
+    if not lines:
+        raise ConfigError("the rows file is empty; it needs a header (case, fraction, ...) "
+                          "and one line per sample", field="rows_file", value=path)
+    dialect = "excel-tab" if "\t" in lines[0] else "excel"
+    rows = list(csv.DictReader(lines, dialect=dialect))
+    if not rows:
+        # no rows would have run the whole cross product instead
+        raise ConfigError("the rows file has a header but no rows", field="rows_file", value=path)
+    return rows
 
 
 def samples(config):
@@ -213,6 +221,10 @@ def shared_packings(config, samples):
     return out
 
 
+#: Table columns k_<stem>... that hold results, not material conductivities.
+RESULT_COLUMN_STEMS = ("eff", "planes", "fluid")
+
+
 def check_config(config, source="config"):
     """Check what the schema cannot before any job runs; raise ConfigError naming the field.
 
@@ -225,6 +237,14 @@ def check_config(config, source="config"):
 
     mats = list(config["materials"])
     matlist = [(m, {}) for m in mats]
+    for m in mats:
+        # the table's k_<m> column would be one of the results' (k_eff, k_planes,
+        # k_fluid, and their variants'): a material "eff" replaced k_eff by its conductivity
+        if m.startswith(RESULT_COLUMN_STEMS):
+            raise ConfigError(f"a material name may not start with "
+                              f"{' or '.join(RESULT_COLUMN_STEMS)} (its table column k_{m} "
+                              f"would be read as a result)", source=source,
+                              field=f"materials.{m}", value=m)
     for key in ("conductive", "insulating"):
         m = config[key]["material"]
         if m not in mats:
@@ -257,21 +277,45 @@ def check_config(config, source="config"):
             raise ConfigError(exc.message, source=source,
                               field=f"network.variants.{v}.fluid_conductivity",
                               value=exc.value) from None
+    engines = {s.engine for s in samples(config)}
+    if net.get("radius") == "engine" and "yade" in engines:
+        # YADE reports no contact area; the network stage would refuse every YADE packing
+        raise ConfigError("YADE packings carry no engine contact area; use hertz or lens",
+                          source=source, field="network.radius", value="engine")
     fit = config.get("fit") or {}
     model = fit.get("model", "parallel-column")
     if model not in fitting.MODELS:
         raise ConfigError(f"unknown model; choose one of {list(fitting.MODELS)}", source=source,
                           field="fit.model", value=model)
-    for name in fit.get("free") or []:
+    free = list(fit.get("free") or [])
+    for name in free:
         try:
             fitting.check_parameter_name(model, name, field="fit.free")
+            if name.startswith("f_") and model == "parallel-column":
+                fitting.check_pair_factor(name, mats)
         except ConfigError as exc:
-            raise with_source(exc, source) from None
+            raise ConfigError(exc.message, source=source, field="fit.free", value=name) from None
     target = fit.get("target", "k_eff")
     targets = ["k_eff"] + [f"k_eff_{v}" for v in variants]
     if target not in targets:
         raise ConfigError(f"not a column of the table; choose one of {targets}", source=source,
                           field="fit.target", value=target)
+    if model in ("hamilton-crosser", "zehner-schlunder") and free:
+        var = variants.get(target[len("k_eff_"):], {}) if target != "k_eff" else {}
+        law = var.get("law", net.get("law", "yun-evans"))
+        fluid = (var.get("fluid_conductivity", net.get("fluid_conductivity", laws.AIR_CONDUCTIVITY))
+                 if law == "yun-evans" else 0.0)
+        if not fluid > 0:
+            raise ConfigError(f"model {model!r} fits a pore fluid's effect; the {target} network "
+                              f"has none (law {law}, fluid conductivity {fluid:g})",
+                              source=source, field="fit.model", value=model)
+    # the fit needs more packings than free parameters (shared packings count once)
+    main = [s for s in samples(config) if s.variant == "main"]
+    n_packings = len(set(shared_packings(config, main).values()))
+    if n_packings <= len(free):
+        raise ConfigError(f"{n_packings} packing(s) cannot determine {len(free)} free "
+                          f"parameter(s); add fractions, cases or seeds, or free fewer",
+                          source=source, field="fit.free", value=free)
     for name in (config.get("convergence") or {}).get("solvers") or []:
         if name not in solvers.METHODS:
             raise ConfigError(f"unknown solver; choose one of {list(solvers.METHODS)}",
@@ -286,11 +330,14 @@ def check_scenes(config, source="config"):
     twice over (minimum image): (2 + epsilon) d_max for a law with near-contacts.
     """
     net = config.get("network", {})
+    # the widest cutoff of the networks with near-contacts (a variant's own epsilon too;
+    # the network stage refused a variant's wider one only after the DEM runs)
     eps = 0.0
-    laws = [net.get("law", "yun-evans")] + [v.get("law", net.get("law", "yun-evans"))
-                                           for v in (net.get("variants") or {}).values()]
-    if "yun-evans" in laws:
-        eps = float((net.get("params") or {}).get("epsilon", 0.5))
+    main_params = net.get("params") or {}
+    for var in [{}] + list((net.get("variants") or {}).values()):
+        if var.get("law", net.get("law", "yun-evans")) == "yun-evans":
+            params = {**main_params, **(var.get("params") or {})}
+            eps = max(eps, float(params.get("epsilon", 0.5)))
     for s in samples(config):
         where = f"{source}: sample {s.id}"
         scene = scene_from_dict(scene_dict(config, s), source=where)

@@ -67,6 +67,9 @@ def test_demo_is_the_default_config_from_any_directory(tmp_path):
     assert job_counts(r.stdout + r.stderr).get("dem", 0) > 0
 
 
+SOLID = {"solid": {"law": "bob", "fluid_conductivity": 0.0, "boundary": "periodic"}}
+
+
 @pytest.mark.parametrize("change, key", [
     ({"fractions": [0.5, 1.5]}, "fractions"),
     ({"colour": "blue"}, "colour"),
@@ -88,6 +91,21 @@ def test_demo_is_the_default_config_from_any_directory(tmp_path):
     ({"fit": {"free": ["c", "c"]}}, "free"),
     ({"convergence": {"case": "R1", "fraction": 0.5, "particles": [300], "rtols": [-1.0]}},
      "rtols"),
+    # accepted before, then failing after the DEM runs (or silently changing results)
+    ({"convergence": {"case": "R1", "fraction": 0.5, "particles": [300], "solvers": []}},
+     "solvers"),
+    ({"rows": []}, "rows"),
+    ({"network": {"variants": {**SOLID, "err": {"law": "bob", "fluid_conductivity": 0.0}}}},
+     "err"),
+    ({"materials": {"glass": {"preset": "glass-bead"}, "rubber": {"preset": "rubber"},
+                    "eff": {"preset": "rubber"}}}, "materials.eff"),
+    ({"network": {"radius": "engine", "variants": SOLID}}, "network.radius"),
+    ({"network": {"variants": {**SOLID, "wide": {"params": {"epsilon": 3.0}}}}}, "epsilon 3"),
+    ({"fit": {"free": ["f_glass_rubbr"]}}, "fit.free"),
+    ({"fit": {"model": "hamilton-crosser", "free": ["sphericity"], "target": "k_eff_solid"}},
+     "fit.model"),
+    ({"engines": ["liggghts"], "fractions": [0.5],
+      "cases": {"R1": {"diameter": {"uniform": [2.5e-4, 3.0e-4]}}}}, "cannot determine"),
 ])
 def test_invalid_configs_are_refused_before_any_job(change, key, tmp_path):
     cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())

@@ -64,6 +64,8 @@ properties:
   rows:
     type: array
     description: explicit parameter rows instead of the cross product
+    # an empty list ran the whole cross product without a word
+    minItems: 1
     items:
       type: object
       additionalProperties: false
@@ -102,8 +104,9 @@ properties:
         type: object
         default: {}
         description: extra network runs on every packing, e.g. adiabatic insulator
-        # a variant name is part of file names and table columns (etc_<v>.json, k_eff_<v>)
-        propertyNames: {pattern: "^[A-Za-z0-9-]+$"}
+        # a variant name is part of file names and table columns (etc_<v>.json, k_eff_<v>);
+        # "err" would make k_eff_err, the fit's standard-error column
+        propertyNames: {pattern: "^[A-Za-z0-9-]+$", not: {const: err}}
         additionalProperties:
           type: object
           additionalProperties: false
@@ -153,6 +156,7 @@ properties:
       solvers:
         type: array
         items: {enum: [auto, direct, amg, amg-sa, jacobi, gauss-seidel]}
+        minItems: 1
         default: [direct, amg, jacobi, gauss-seidel]
       rtols:
         type: array
