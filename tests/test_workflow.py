@@ -311,3 +311,20 @@ def test_convergence_samples_follow_the_configs_engine_and_seeds():
     got = {s.id: s.variant for s in samples(cfg)}
     assert got["liggghts_R1_F0.50_N600_s2"] == "convergence"
     assert got["liggghts_R1_F0.50_N300_s1"] == "main" and got["yade_R1_F0.50_N300_s2"] == "main"
+
+
+def test_rows_files_that_name_no_sample_are_refused(tmp_path):
+    # an empty file raised IndexError; a header alone ran the whole cross product
+    from pyetc.errors import ConfigError
+    from pyetc.sweep import samples
+
+    cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
+    cfg.pop("convergence")
+    rows = tmp_path / "rows.csv"
+    for text, needle in (("", "empty"), ("\n\n", "empty"), ("case,fraction\n", "no rows")):
+        rows.write_text(text)
+        with pytest.raises(ConfigError, match=needle):
+            samples(dict(cfg, rows_file=str(rows)))
+    # a byte-order mark before the header is not part of the first column's name
+    rows.write_text("\ufeffcase,fraction\nR1,0.5\n", encoding="utf-8")
+    assert [s.id for s in samples(dict(cfg, rows_file=str(rows)))] == ["liggghts_R1_F0.50_N300_s1"]
