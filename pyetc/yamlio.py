@@ -10,19 +10,47 @@ import re
 import yaml
 
 
+#: Tag PyYAML gives the merge key ``<<``.
+MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
 class SciLoader(yaml.SafeLoader):
     """SafeLoader that reads ``1e4``, ``1.0e4`` and ``3E-4`` as floats and refuses
-    a key given twice in one mapping (PyYAML keeps the last one silently)."""
+    a key given twice in one mapping (PyYAML keeps the last one silently).
+
+    Merge keys (``<<: *defaults``) work as in ``yaml.safe_load``: keys written in the
+    mapping override merged ones, as YAML specifies, so only keys written twice, or
+    two ``<<`` in one mapping, are duplicates.
+    """
 
     def construct_mapping(self, node, deep=False):
-        seen = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=True)
-            if key in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"key {key!r} appears twice in one mapping", key_node.start_mark)
-            seen.add(key)
+        if isinstance(node, yaml.MappingNode):
+            # the keys written here, before the merge prepends the merged pairs
+            written = list(node.value)
+            self.flatten_mapping(node)
+            _refuse_duplicate_keys(self, written)
         return super().construct_mapping(node, deep=deep)
+
+
+def _refuse_duplicate_keys(loader, pairs):
+    """ConstructorError for a key written twice, or one that cannot be a key.
+
+    A sequence or mapping key (``? [a, b]``) is unhashable: refused here with
+    YAML's own error rather than a TypeError from the set below.
+    """
+    seen = set()
+    for key_node, _ in pairs:
+        key = "<<" if key_node.tag == MERGE_TAG else loader.construct_object(key_node, deep=True)
+        try:
+            hash(key)
+        except TypeError:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"a {type(key).__name__} cannot be a mapping key",
+                key_node.start_mark) from None
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"key {key!r} appears twice in one mapping", key_node.start_mark)
+        seen.add(key)
 
 
 SciLoader.add_implicit_resolver(
@@ -41,11 +69,12 @@ class TextKeyLoader(SciLoader):
     written as: ``01:`` is the name "01", not the number 1 (which would then fail to
     match a particle table's material column "01")."""
 
-    def construct_mapping(self, node, deep=False):
+    def flatten_mapping(self, node):
+        # after the merge, so that merged keys are text too and ``<<`` still merges
+        super().flatten_mapping(node)
         for key_node, _ in node.value:
             if isinstance(key_node, yaml.ScalarNode):
                 key_node.tag = "tag:yaml.org,2002:str"
-        return super().construct_mapping(node, deep=deep)
 
 
 def load_yaml(stream, *, text_keys=False):

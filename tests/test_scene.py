@@ -178,3 +178,44 @@ def test_a_key_given_twice_is_refused(tmp_path):
     p.write_text("name: a\nname: b\n")
     with pytest.raises(SceneError, match="appears twice"):
         load_scene(p)
+
+
+MERGE_SCENE = """name: t
+particles: 300
+materials:
+  glass: &g {preset: glass-bead, friction: 0.3}
+  glass2: {<<: *g, friction: 0.4}
+components: [{material: glass2, volume_fraction: 1, diameter: {value: 3.0e-4}}]
+"""
+
+
+def test_merge_keys_work_and_written_keys_override_them(tmp_path):
+    # yaml.safe_load merges; the duplicate-key check had refused the merge tag
+    p = tmp_path / "merge.yaml"
+    p.write_text(MERGE_SCENE)
+    s = load_scene(p)
+    assert s.materials["glass2"]["friction"] == 0.4
+    assert s.materials["glass2"]["density"] == s.materials["glass"]["density"]
+    p.write_text(MERGE_SCENE.replace("friction: 0.4}", "friction: 0.4, friction: 0.5}"))
+    with pytest.raises(SceneError, match="'friction' appears twice"):
+        load_scene(p)
+    p.write_text(MERGE_SCENE.replace("{<<: *g,", "{<<: *g, <<: *g,"))
+    with pytest.raises(SceneError, match="'<<' appears twice"):
+        load_scene(p)
+
+
+def test_merge_keys_with_text_keys():
+    from pyetc.yamlio import load_yaml
+
+    got = load_yaml("a: &g {01: 1, 2: 2}\nb: {<<: *g, 2: 3}\n", text_keys=True)
+    assert got == {"a": {"01": 1, "2": 2}, "b": {"01": 1, "2": 3}}
+
+
+@pytest.mark.parametrize("key", ["[a, b]", "{a: 1}"])
+def test_a_sequence_or_mapping_key_is_a_yaml_error(tmp_path, key):
+    # it was a TypeError (unhashable) with a traceback
+    p = tmp_path / "key.yaml"
+    p.write_text(f"name: t\nmaterials: {{? {key} : {{preset: glass-bead}}}}\n")
+    with pytest.raises(SceneError, match="cannot be a mapping key") as info:
+        load_scene(p)
+    assert str(p) in str(info.value) and "\n" not in str(info.value)
