@@ -88,6 +88,22 @@ _FIELD_RANGES = {
 }
 
 
+#: What a material name must be (:func:`is_valid_material_name`).
+MATERIAL_NAME_RULE = "non-empty text without '/' (and not '.' or '..')"
+
+
+def is_valid_material_name(name):
+    """True when ``name`` can name a material (:data:`MATERIAL_NAME_RULE`).
+
+    Names are HDF5 groups of the packing file (``/materials/<name>``): a '/' would
+    nest them, and '.' and '..' are not group names.  One rule for scenes, material
+    files, sidecars and packings, so a scene is refused before its engine run rather
+    than the packing after it.
+    """
+    return (isinstance(name, str) and bool(name.strip()) and "/" not in name
+            and name not in (".", ".."))
+
+
 def young_modulus(shear_modulus, poisson):
     """Young's modulus E = 2 G (1 + nu) of an isotropic elastic solid."""
     return 2.0 * shear_modulus * (1.0 + poisson)
@@ -110,6 +126,9 @@ def resolve_material(name, spec, *, source=None):
     dict
         Every field of :data:`MATERIAL_FIELDS` plus ``young`` and ``preset``.
     """
+    if not is_valid_material_name(name):
+        raise SceneError(f"material name cannot be used: it must be {MATERIAL_NAME_RULE}",
+                         source=source, field=f"materials.{name}", value=name)
     spec = dict(spec or {})
     preset = spec.pop("preset", None)
     if preset is not None:

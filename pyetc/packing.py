@@ -33,7 +33,7 @@ import numpy as np
 from . import __version__
 from .atomic import atomic_write, temporary_path
 from .errors import PackingError, PyetcFileError, one_line
-from .materials import MATERIAL_FIELDS
+from .materials import MATERIAL_FIELDS, MATERIAL_NAME_RULE, is_valid_material_name
 
 #: Units of the material attributes: the record's fields and the derived Young's modulus.
 MATERIAL_UNITS = {**MATERIAL_FIELDS, "young": "Pa"}
@@ -249,10 +249,9 @@ class Packing:
         if np.any((self.material < 0) | (self.material >= nm)):
             raise PackingError(f"{where}material index outside 0..{nm - 1}")
         for name, _ in self.materials:
-            # names are HDF5 groups of the packing file: a '/' would nest them
-            if not isinstance(name, str) or not name.strip() or "/" in name or name in (".", ".."):
+            if not is_valid_material_name(name):
                 raise PackingError(f"{where}material name {name!r} cannot be used: it must be "
-                                   "non-empty text without '/' (and not '.' or '..')")
+                                   f"{MATERIAL_NAME_RULE}")
         if not (np.shape(self.box_lo) == np.shape(self.box_hi) == np.shape(self.periodic) == (3,)):
             raise PackingError(f"{where}box_lo, box_hi and periodic need 3 values each")
         if not (np.all(np.isfinite(self.box_lo)) and np.all(np.isfinite(self.box_hi))):

@@ -219,3 +219,18 @@ def test_a_sequence_or_mapping_key_is_a_yaml_error(tmp_path, key):
     with pytest.raises(SceneError, match="cannot be a mapping key") as info:
         load_scene(p)
     assert str(p) in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("name", ["a/b", ".", "..", "", "  "])
+def test_material_names_a_packing_cannot_hold_are_refused(name):
+    # they passed the scene and failed after the engine run, in Packing.validate,
+    # naming a temporary directory
+    d = scene(materials={name: {"preset": "glass-bead"}},
+              components=[{"material": name, "volume_fraction": 1.0,
+                           "diameter": {"value": 3.0e-4}}])
+    with pytest.raises(SceneError, match="material name cannot be used") as err:
+        scene_from_dict(d, source="bad.yaml")
+    assert str(err.value).startswith(f"bad.yaml: field 'materials.{name}'")
+    d["materials"] = {"glass bead": {"preset": "glass-bead"}}
+    d["components"][0]["material"] = "glass bead"
+    assert scene_from_dict(d).material_names == ["glass bead"]
