@@ -31,6 +31,12 @@ from .textfiles import read_yaml
 #: docs/engines-yade.md); pyetc sets the time step itself, so YADE's own estimate, which
 #: would need the bulk modulus, is never used.  The schema refuses nu > 0.5 for both.
 ENGINE_POISSON_MAX = {"liggghts": 0.5, "yade": 0.5}
+#: Lowest Poisson ratio each engine accepts (inclusive; None: the material rule nu > -1).
+#: LIGGGHTS 3.8.0 refuses nu < 0 at run time ("0 <= poissonsRatio <= 0.5 required").
+#: YADE 2023.02a checks nothing and its MindlinPhys terms, G = E / (2 (1 + nu)) and
+#: 2 - nu, stay positive for -1 < nu: two spheres with nu = -0.5 carried the Hertz force
+#: with E* = E / (2 (1 - nu^2)) to 1e-14 (docs/engines-yade.md).
+ENGINE_POISSON_MIN = {"liggghts": 0.0, "yade": None}
 
 #: Solid fraction used to estimate the final box edge (random close packing).
 DENSE_SOLID_FRACTION = 0.62
@@ -487,6 +493,20 @@ def _refuse_non_finite(obj, source, where=""):
         raise SceneError("must be a finite number", source=source, field=where, value=obj)
 
 
+def _check_engine_poisson(name, nu, engine, source):
+    """SceneError naming ``materials.<name>.poisson`` when ``engine`` refuses ``nu``
+    (:data:`ENGINE_POISSON_MIN`, :data:`ENGINE_POISSON_MAX`): before the run, not at it."""
+    hi, lo = ENGINE_POISSON_MAX[engine], ENGINE_POISSON_MIN[engine]
+    if nu > hi:
+        raise SceneError(f"Poisson ratio above {hi} is not accepted by {engine} "
+                         f"(set e.g. poisson: {hi})",
+                         source=source, field=f"materials.{name}.poisson", value=nu)
+    if lo is not None and nu < lo:
+        raise SceneError(f"Poisson ratio below {lo} is not accepted by {engine} "
+                         f"(its Hertz-Mindlin model requires {lo} <= poisson <= {hi})",
+                         source=source, field=f"materials.{name}.poisson", value=nu)
+
+
 def scene_from_dict(data, *, source=None, engine=None):
     """Validate a scene mapping and return a :class:`Scene`.
 
@@ -516,11 +536,7 @@ def scene_from_dict(data, *, source=None, engine=None):
         materials[name] = resolve_material(name, spec, source=source)
     eng = data["engine"]
     for name, m in materials.items():
-        if m["poisson"] > ENGINE_POISSON_MAX[eng]:
-            raise SceneError(
-                f"Poisson ratio above {ENGINE_POISSON_MAX[eng]} is not accepted by {eng} "
-                f"(set e.g. poisson: {ENGINE_POISSON_MAX[eng]})",
-                source=source, field=f"materials.{name}.poisson", value=m["poisson"])
+        _check_engine_poisson(name, m["poisson"], eng, source)
 
     comps = []
     for k, c in enumerate(data["components"]):

@@ -147,6 +147,20 @@ def test_poisson_limit():
                                          "rubber": {"preset": "rubber", "poisson": 0.6}}))
 
 
+def test_negative_poisson_is_refused_for_liggghts_only():
+    # LIGGGHTS refused it at run time ("0 <= poissonsRatio <= 0.5 required"); YADE's
+    # Mindlin law takes -1 < nu (docs/engines-yade.md)
+    d = scene(materials={"glass": {"preset": "glass-bead"},
+                         "rubber": {"preset": "rubber", "poisson": -0.2}})
+    with pytest.raises(SceneError, match="below 0.0 is not accepted by liggghts") as err:
+        scene_from_dict(d, source="bad.yaml", engine="liggghts")
+    assert str(err.value).startswith("bad.yaml: field 'materials.rubber.poisson'")
+    assert "-0.2" in str(err.value)
+    assert scene_from_dict(d, engine="yade").materials["rubber"]["poisson"] == -0.2
+    d["materials"]["rubber"]["poisson"] = 0.0
+    assert scene_from_dict(d, engine="liggghts").materials["rubber"]["poisson"] == 0.0
+
+
 def test_missing_file_and_bad_yaml(tmp_path):
     with pytest.raises(PyetcFileError, match="no such scene file"):   # an OSError, exit 4
         load_scene(tmp_path / "nope.yaml")
