@@ -255,27 +255,52 @@ class Scene:
             n[k] += 1
         return n
 
-    def size_ratio(self):
-        """R_D = mean diameter of the insulating over the conductive component (Lee et al.).
+    def materials_in_use(self):
+        """Names of the materials of the components with a positive volume fraction.
 
-        The conductive component is the one of highest thermal conductivity.
-        NaN for a single-material scene.
+        In the order of :attr:`materials`.  A component with volume fraction 0
+        places no particles (:meth:`counts`), so its material is not in use.
         """
-        comps = [c for c in self.components if c.volume_fraction > 0]
-        mats = {c.material for c in self.components}
-        if len(mats) < 2:
+        used = {c.material for c in self.components if c.volume_fraction > 0}
+        return [n for n in self.materials if n in used]
+
+    def mean_diameter(self, material):
+        """Mean diameter (m) of the particles of ``material``.
+
+        Number-weighted over its components: each component's mean <d> weighted by
+        its expected particle count, proportional to volume_fraction / <d^3> as in
+        :meth:`counts` (the mean a count of the particles would give, and for one
+        component its distribution's mean).  Components with volume fraction 0
+        place no particles and do not count.
+        """
+        comps = [c for c in self.components if c.material == material and c.volume_fraction > 0]
+        w = np.array([c.volume_fraction / c.diameter.moment(3) for c in comps])
+        d = np.array([c.diameter.d_mean for c in comps])
+        return float(np.sum(w * d) / np.sum(w))
+
+    def _conductivities_in_use(self):
+        return {m: self.materials[m]["conductivity"] for m in self.materials_in_use()}
+
+    def size_ratio(self):
+        """R_D = mean diameter of the insulating over the conductive material (Lee et al.).
+
+        Over the materials in use (:meth:`materials_in_use`): the conductive one has
+        the highest thermal conductivity, the insulating one the lowest; each
+        material's diameter is :meth:`mean_diameter`.  NaN when one material is in use.
+        """
+        k = self._conductivities_in_use()
+        if len(k) < 2:
             return float("nan")
-        k = {m: self.materials[m]["conductivity"] for m in mats}
         hi = max(k, key=k.get)
         lo = min(k, key=k.get)
-        dh = [c.diameter.d_mean for c in self.components if c.material == hi]
-        dl = [c.diameter.d_mean for c in self.components if c.material == lo]
-        del comps
-        return float(np.mean(dl) / np.mean(dh))
+        return self.mean_diameter(lo) / self.mean_diameter(hi)
 
     def conductive_fraction(self):
-        """F = share of the solid volume held by the most conductive material."""
-        k = {m: self.materials[m]["conductivity"] for m in self.materials}
+        """F = share of the solid volume held by the most conductive material in use.
+
+        A declared material no component uses does not count, however conductive.
+        """
+        k = self._conductivities_in_use()
         hi = max(k, key=k.get)
         return float(sum(c.volume_fraction for c in self.components if c.material == hi))
 

@@ -248,3 +248,32 @@ def test_material_names_a_packing_cannot_hold_are_refused(name):
     d["materials"] = {"glass bead": {"preset": "glass-bead"}}
     d["components"][0]["material"] = "glass bead"
     assert scene_from_dict(d).material_names == ["glass bead"]
+
+
+def test_size_ratio_and_fraction_count_the_materials_and_components_in_use():
+    glass = {"material": "glass", "volume_fraction": 0.4, "diameter": {"value": 2.5e-4}}
+    rubber = {"material": "rubber", "volume_fraction": 0.6, "diameter": {"value": 1.0e-3}}
+    mats = dict(BASE["materials"])
+    # an unused material, however conductive, is not the conductive one (F was 0)
+    s = scene_from_dict(scene(materials={**mats, "chrome": {"preset": "chrome-ball"}},
+                              components=[glass, rubber]))
+    assert s.conductive_fraction() == pytest.approx(0.4)
+    assert s.size_ratio() == pytest.approx(4.0)
+    # a component with share 0 places no particle and does not count (R_D was 4, not NaN)
+    s = scene_from_dict(scene(components=[{**glass, "volume_fraction": 1.0},
+                                          {**rubber, "volume_fraction": 0.0}]))
+    assert list(s.counts())[1] == 0 and s.materials_in_use() == ["glass"]
+    assert np.isnan(s.size_ratio()) and s.conductive_fraction() == 1.0
+    big = {**glass, "volume_fraction": 0.0, "diameter": {"value": 3.0e-3}}
+    s = scene_from_dict(scene(components=[glass, big, rubber]))
+    assert s.size_ratio() == pytest.approx(4.0)
+    # several components of one material: the mean diameter of its particles,
+    # number-weighted (8 small glass beads for each large one), not the mean of means
+    halves = [{**glass, "volume_fraction": 0.2, "diameter": {"value": 2.0e-4}},
+              {**glass, "volume_fraction": 0.2, "diameter": {"value": 4.0e-4}}]
+    s = scene_from_dict(scene(particles=20000, components=[*halves, rubber]))
+    d_glass = (8 * 2.0e-4 + 1 * 4.0e-4) / 9
+    assert s.mean_diameter("glass") == pytest.approx(d_glass)
+    assert s.size_ratio() == pytest.approx(1.0e-3 / d_glass)
+    d, m = s.sample_particles()
+    assert np.mean(d[m == 0]) == pytest.approx(d_glass, rel=1e-3)
