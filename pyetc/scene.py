@@ -385,17 +385,18 @@ class Scene:
     def stiffest_material(self, among=None):
         """Name of the material with the largest shear modulus.
 
-        ``among`` restricts the choice to these names (default: every declared
-        material, used or not).
+        ``among`` restricts the choice to these names (default: the materials in
+        use, :meth:`materials_in_use`; a declared material no particle has must not
+        take the density scale or give the walls its stiffness).
         """
-        names = self.materials if among is None else among
+        names = self.materials_in_use() if among is None else among
         return max(names, key=lambda k: self.materials[k]["shear_modulus"])
 
     def density_scales(self, option=None):
         """Density multiplier of every material (docs/scene.md, "Mass scaling").
 
         ``engine_options.density_scale`` multiplies the density of the stiffest
-        material.  ``"auto"`` chooses the factor that gives the stiffest material in
+        material in use.  ``"auto"`` chooses the factor that gives the stiffest material in
         use the shortest Rayleigh time of the other materials in use, at most
         :data:`AUTO_DENSITY_SCALE_MAX` (1 for a single material: a uniform mass
         scale only stretches time).  Without gravity the static state does not

@@ -517,6 +517,21 @@ def test_render_walls_writes_six_meshes_inside_the_box(tmp_path):
             assert np.all(pos[:, ax] + d / 2 < w)
 
 
+
+def test_render_walls_take_the_stiffest_material_in_use(tmp_path):
+    # rubber only, glass declared and unused: the wall type was glass (stiffest declared)
+    raw = study_scene("R1", 0.4, 300, tolerance=0.01).as_dict()
+    raw["boundary"] = "walls"
+    raw["components"] = [c for c in raw["components"] if c["material"] == "rubber"]
+    raw["components"][0]["volume_fraction"] = 1.0
+    s = scene_from_dict(raw)
+    text = drv.render(s, tmp_path).read_text()
+    young = next(ln for ln in text.splitlines() if "youngsModulus" in ln).split()[6:]
+    # types: rubber (in use) 1, glass 2, wall 3
+    assert float(young[2]) == s.materials["rubber"]["young"]
+    assert "on rubber" in text
+
+
 @pytest.fixture(scope="module")
 def packed_walls(tmp_path_factory):
     if not have_liggghts():

@@ -277,3 +277,12 @@ def test_size_ratio_and_fraction_count_the_materials_and_components_in_use():
     assert s.size_ratio() == pytest.approx(1.0e-3 / d_glass)
     d, m = s.sample_particles()
     assert np.mean(d[m == 0]) == pytest.approx(d_glass, rel=1e-3)
+
+
+def test_a_numeric_density_scale_goes_to_the_stiffest_material_in_use():
+    # it went to the stiffest declared material, here an unused chrome ball
+    mats = {**BASE["materials"], "chrome": {"preset": "chrome-ball"}}
+    s = scene_from_dict(scene(materials=mats, engine_options={"density_scale": 10.0}))
+    assert s.density_scales() == {"glass": 10.0, "rubber": 1.0, "chrome": 1.0}
+    assert s.stiffest_material() == "glass"
+    assert s.stiffest_material(["chrome", "rubber"]) == "chrome"

@@ -261,10 +261,13 @@ def test_render_walls(tmp_path):
     text = Y.render(s, tmp_path).read_text()
     compile(text, "packing.py", "exec")
     assert 'BOUNDARY = "walls"' in text and "Ig2_Wall_Sphere_ScGeom" in text
-    # walls take the stiffest material's elastic constants (glass, even when unused)
+    # walls take the elastic constants of the stiffest material in use: rubber, not the
+    # declared but unused glass (which made them 1000 x stiffer than any particle, and
+    # a wall contact 2.8 x stiffer than a sphere-sphere one, not 1.4 x)
     line = next(ln for ln in text.splitlines() if ln.startswith("WALL_MATERIAL = "))
     young, poisson, _ = json.loads(line.split("=", 1)[1].split("#")[0])
-    assert (young, poisson) == (s.materials["glass"]["young"], s.materials["glass"]["poisson"])
+    assert (young, poisson) == (s.materials["rubber"]["young"], s.materials["rubber"]["poisson"])
+    assert [0, 1, 0.5] in _deck_json(text, "RESTITUTION")      # rubber id 0, walls id 1
 
 
 def _deck_json(text, name):
@@ -567,8 +570,12 @@ def test_walls_reach_target(tmp_path):
     np.testing.assert_allclose(np.diag(p.stress), 1e4, rtol=s.compression["tolerance"])
     assert not np.any(p.periodic)
     assert p.attrs["yade_unbalanced"] <= s.compression["unbalanced"]
-    # every sphere inside the walls, up to its Hertz overlap with the wall
-    slack = overlap_fraction(p) * p.radii.max() + 1e-12
+    # every sphere inside the walls, up to its Hertz overlap with the wall: 5 % of its
+    # radius, as in the LIGGGHTS walls test.  Rubber walls (the stiffest material in
+    # use) let a rubber sphere in by 3.1 % of its radius, more than the largest
+    # sphere-sphere overlap (2.6 %), which the test took as its bound while the walls
+    # had the declared, unused glass's stiffness (1.5 %)
+    slack = 0.05 * p.radii[:, None]
     assert np.all(p.positions - p.radii[:, None] >= p.box_lo - slack)
     assert np.all(p.positions + p.radii[:, None] <= p.box_hi + slack)
     _assert_contacts_match_geometry(p)

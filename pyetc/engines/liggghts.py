@@ -122,8 +122,7 @@ def hertz_strain(scene):
     float
         delta / d (dimensionless).
     """
-    used = {c.material for c in scene.components if c.volume_fraction > 0}
-    stiff = scene.stiffest_material(used)
+    stiff = scene.stiffest_material()
     m = scene.materials[stiff]
     e_star = m["young"] / (2.0 * (1.0 - m["poisson"] ** 2))
     p = float(scene.compression["pressure"])
@@ -376,8 +375,8 @@ def render(scene, outdir, *, options=None):
     friction = [m["friction"] for m in mats]
     wall_list = []
     if walls:
-        # wall type: elastic constants and restitution of the stiffest material,
-        # friction 0 against every type (pair matrices below)
+        # wall type: elastic constants and restitution of the stiffest material in
+        # use, friction 0 against every type (pair matrices below)
         sm = scene.materials[stiff]
         young.append(sm["young"])
         poisson.append(sm["poisson"])

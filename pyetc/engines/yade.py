@@ -321,7 +321,7 @@ def _restitution_pairs(scene):
     """[[id1, id2, e], ...] for YADE's MatchMaker: every pair of deck material ids.
 
     Ids follow the scene's material order; with walls the wall material is the
-    last id and takes the stiffest material's restitution.  A pair takes the mean
+    last id and takes the restitution of the stiffest material in use.  A pair takes the mean
     of its two coefficients, as the LIGGGHTS deck does.
     """
     e = [float(scene.materials[n]["restitution"]) for n in scene.material_names]
@@ -346,7 +346,7 @@ def _drag(d, m, names, scene, scales, rate):
 
 
 def _wall_material(scene, scales):
-    """[young, poisson, density] of the walls: the stiffest particle material's.
+    """[young, poisson, density] of the walls: the stiffest material in use's.
 
     The walls are fixed kinematic bodies (their mass never enters), frictionless,
     and as stiff as the stiffest particles: a Hertz sphere-wall contact is then
