@@ -452,6 +452,21 @@ def test_malformed_result_raises(tmp_path, change):
         Y.read_output(d)
 
 
+@pytest.mark.parametrize("key, value", [("unbalanced", "bad"), ("timestep", None),
+                                        ("timestep", -1.0), ("wall", [1]),
+                                        ("boundary", "box")])
+def test_malformed_result_scalar_names_the_file_and_key(tmp_path, key, value):
+    # "unbalanced": "bad" and "timestep": null were ValueError and TypeError tracebacks
+    d = _copy_data(tmp_path)
+    path = d / Y.RESULT_OUT
+    res = json.loads(path.read_text())
+    res[key] = value
+    path.write_text(json.dumps(res))
+    with pytest.raises(DumpFormatError, match=f"'{key}' must be") as info:
+        Y.read_output(d)
+    assert str(info.value).startswith(str(path))
+
+
 def test_missing_meta_without_scene_raises(tmp_path):
     d = _copy_data(tmp_path)
     (d / Y.META).unlink()

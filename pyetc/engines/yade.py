@@ -567,7 +567,31 @@ def _read_result(path):
         lo = None
     if lo is None or lo.shape != (3,):
         raise DumpFormatError(f"'box_lo' must be 3 numbers, got {res.get('box_lo')!r}", path=path)
+    _check_result_scalars(res, path)
     return res
+
+
+def _is_number(value):
+    """True for a JSON number (bool is an int to Python, not a number here)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_result_scalars(res, path):
+    """DumpFormatError naming the field when an optional scalar of the result is malformed.
+
+    The reader and :func:`run` turn them into floats, which had failed with a
+    TypeError or ValueError traceback on ``"unbalanced": "bad"`` or ``"timestep": null``.
+    The unbalanced force may be NaN (no contacts).
+    """
+    for key in ("unbalanced", "wall", "timestep"):
+        if key in res and not _is_number(res[key]):
+            raise DumpFormatError(f"'{key}' must be a number, got {res[key]!r}", path=path)
+    if "timestep" in res and not (math.isfinite(res["timestep"]) and res["timestep"] > 0):
+        raise DumpFormatError(f"'timestep' must be a positive time (s), got {res['timestep']!r}",
+                              path=path)
+    if res.get("boundary", "periodic") not in ("periodic", "walls"):
+        raise DumpFormatError(f"'boundary' must be 'periodic' or 'walls', got "
+                              f"{res['boundary']!r}", path=path)
 
 
 def read_output(workdir, *, scene=None):
