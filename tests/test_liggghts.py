@@ -723,6 +723,12 @@ def test_missing_state_file_is_dump_format_error(recorded):
     with pytest.raises(DumpFormatError, match="box") as info:
         drv.read_output(recorded)
     assert drv.STATE in str(info.value)
+    # absent, the import had used the dump header's box (with walls the simulation box
+    # around them: porosity 0.97 instead of 0.48) and no stress
+    (recorded / drv.STATE).unlink()
+    with pytest.raises(DumpFormatError, match="did not finish") as info:
+        drv.read_output(recorded)
+    assert str(info.value).startswith(str(recorded / drv.STATE))
 
 
 @pytest.mark.parametrize("text, needle", [

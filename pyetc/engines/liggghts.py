@@ -639,7 +639,8 @@ def read_output(workdir, *, scene=None):
     Raises
     ------
     DumpFormatError
-        A dump is missing, truncated or lacks columns (the message names the file).
+        A dump or ``state.txt`` is missing (the run did not finish), truncated or
+        lacks columns (the message names the file).
     """
     workdir = Path(workdir)
     meta_path = workdir / META
@@ -652,7 +653,7 @@ def read_output(workdir, *, scene=None):
         raise PyetcFileError(f"{meta_path}: no scene given and no material sidecar; cannot name "
                              f"the materials of this run")
 
-    hdr, cols, pdata = _read_dump(workdir / PARTICLE_DUMP, "atoms", PARTICLE_COLUMNS)
+    _, cols, pdata = _read_dump(workdir / PARTICLE_DUMP, "atoms", PARTICLE_COLUMNS)
     col = {c: i for i, c in enumerate(cols)}
     order = np.argsort(pdata[:, col["id"]], kind="stable")
     pdata = pdata[order]
@@ -677,20 +678,16 @@ def read_output(workdir, *, scene=None):
     else:
         material_index = types - 1
 
-    state_path = workdir / STATE
-    if state_path.exists():
-        st = read_state(state_path)
-        box = st["box"].reshape(3, 2)
-        stress = st["stress"]
-        extra = {"steps": st["steps"], "unbalanced_engine": st["unbalanced"]}
-        boundary = st["boundary"]
-        if st["virial"] is not None:
-            extra["contact_virial_pressure"] = float(np.trace(st["virial"]) / 3.0)
-    else:
-        box = hdr["bounds"]
-        stress = None
-        extra = {}
-        boundary = meta.get("boundary", "periodic")
+    # the deck writes state.txt last: without it the run did not finish, and the dump
+    # header's box is the simulation box, not the packing's (with walls it holds the
+    # margin around them: porosity 0.97 instead of 0.48)
+    st = read_state(workdir / STATE)
+    box = st["box"].reshape(3, 2)
+    stress = st["stress"]
+    extra = {"steps": st["steps"], "unbalanced_engine": st["unbalanced"]}
+    boundary = st["boundary"]
+    if st["virial"] is not None:
+        extra["contact_virial_pressure"] = float(np.trace(st["virial"]) / 3.0)
     lo, hi = box[:, 0], box[:, 1]
 
     contact_cols = [f"c_fc[{k}]" for k in range(1, len(CONTACT_COLUMNS) + 1)]
