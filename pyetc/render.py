@@ -13,7 +13,8 @@ from pathlib import Path
 
 import jinja2
 
-from .errors import DumpFormatError, PyetcFileError
+from .errors import DumpFormatError, PyetcFileError, SceneError
+from .materials import MATERIAL_FIELDS, resolve_material
 from .textfiles import read_json_object
 
 
@@ -72,8 +73,9 @@ def read_sidecar(path, *, required=False):
     """A deck's ``pyetc-meta.json`` as a dict, its ``materials`` checked.
 
     Returns {} when the file is absent and not ``required``; a file that is not a
-    JSON object, or whose ``materials`` are not [name, record] pairs, is a
-    :class:`DumpFormatError` naming it.
+    JSON object, or whose ``materials`` are not [name, record] pairs of valid
+    material records (:func:`sidecar_material`), is a :class:`DumpFormatError`
+    naming it.
     """
     meta = read_json_object(path, missing="metadata sidecar missing (needed without a scene)"
                             if required else None)
@@ -82,4 +84,26 @@ def read_sidecar(path, *, required=False):
             isinstance(m, list) and len(m) == 2 and isinstance(m[0], str) and isinstance(m[1], dict)
             for m in mats)):
         raise DumpFormatError("'materials' must be a list of [name, record] pairs", path=path)
+    if mats is not None:
+        meta["materials"] = [[name, sidecar_material(name, rec, path)] for name, rec in mats]
     return meta
+
+
+def sidecar_material(name, record, path):
+    """A material record of a sidecar, checked as a scene's (:func:`resolve_material`).
+
+    Every field of :data:`MATERIAL_FIELDS` is required (render writes them all);
+    Young's modulus is derived again.  A damaged record (``"density": null``,
+    ``"conductivity": -5``) is a :class:`DumpFormatError` naming the file and the
+    field, here rather than from ``read_packing`` after the packing was written.
+    """
+    missing = [k for k in MATERIAL_FIELDS if k not in record]
+    if missing:
+        raise DumpFormatError(f"field 'materials.{name}': the record lacks "
+                              f"{', '.join(missing)}", path=path)
+    try:
+        out = resolve_material(name, {k: record[k] for k in MATERIAL_FIELDS})
+    except SceneError as exc:
+        raise DumpFormatError(str(exc), path=path) from None
+    out["preset"] = str(record.get("preset") or "")
+    return out

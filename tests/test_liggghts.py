@@ -736,12 +736,27 @@ def test_missing_state_file_is_dump_format_error(recorded):
     ('{"materials": "glass"}', "pairs"),
     ('{"materials": [["glass", 3]]}', "pairs"),
     ("{not json", "not valid JSON"),
+    # damaged records were imported and the packing refused later by read_packing
+    ('{"materials": [["glass", {"density": null}]]}', "materials.glass': the record lacks"),
 ])
 def test_damaged_sidecar_is_dump_format_error(recorded, text, needle):
     (recorded / drv.META).write_text(text)
     with pytest.raises(DumpFormatError, match=needle) as info:
         drv.read_output(recorded)
     assert drv.META in str(info.value)
+
+
+@pytest.mark.parametrize("key, value, needle", [
+    ("density", None, "materials.glass.density': must be a finite number > 0"),
+    ("conductivity", -5, "materials.glass.conductivity': must be a finite number >= 0 (got -5)"),
+])
+def test_sidecar_material_records_are_checked(recorded, key, value, needle):
+    meta = json.loads((recorded / drv.META).read_text())
+    meta["materials"][0][1][key] = value
+    (recorded / drv.META).write_text(json.dumps(meta))
+    with pytest.raises(DumpFormatError) as info:
+        drv.read_output(recorded)
+    assert str(info.value).startswith(str(recorded / drv.META)) and needle in str(info.value)
 
 
 def test_overlap_limit_accepts_soft_indentation_and_refuses_crushing(recorded):

@@ -467,6 +467,18 @@ def test_malformed_result_scalar_names_the_file_and_key(tmp_path, key, value):
     assert str(info.value).startswith(str(path))
 
 
+@pytest.mark.parametrize("key, value", [("density", None), ("conductivity", -5)])
+def test_sidecar_material_records_are_checked(tmp_path, key, value):
+    # they were imported, and the packing written was refused by read_packing
+    d = _copy_data(tmp_path)
+    meta = json.loads((d / Y.META).read_text())
+    meta["materials"][1][1][key] = value
+    (d / Y.META).write_text(json.dumps(meta))
+    with pytest.raises(DumpFormatError, match=f"materials.rubber.{key}'") as info:
+        Y.read_output(d)
+    assert str(info.value).startswith(str(d / Y.META))
+
+
 def test_missing_meta_without_scene_raises(tmp_path):
     d = _copy_data(tmp_path)
     (d / Y.META).unlink()
