@@ -68,6 +68,20 @@ PHI_Z = 3.7
 #: Largest factor ``engine_options.density_scale: auto`` applies (:meth:`Scene.density_scales`).
 AUTO_DENSITY_SCALE_MAX = 1000.0
 
+#: Diameters (m) a scene may hold, every particle of every distribution: 1 um to 1 m.
+#: Below 1 um adhesion, which neither deck models, governs dry contacts; above 1 m is no
+#: granular material the laws were made for.  Far inside what doubles hold: 1e-120 m had
+#: made <d^3> 0 (ZeroDivisionError in the counts), 1e+120 m overflowed it.
+DIAMETER_RANGE = (1.0e-6, 1.0)
+#: Largest lognormal sigma: a geometric standard deviation e^2 = 7.4, wider than any
+#: sieved or ground granular material (Lee et al.'s glass beads: about 1.1).  Beyond,
+#: the moments exp(k^2 sigma^2 / 2) overflow (sigma 400 did).
+LOGNORMAL_SIGMA_MAX = 2.0
+#: Smallest share of a lognormal distribution its truncation may keep (truncate >= 0.126):
+#: sampling redraws the diameters outside, about 1/share draws per particle (a
+#: truncate of 1e-7 kept 8e-8 and looped for minutes).
+LOGNORMAL_KEPT_MIN = 0.1
+
 
 def mean_contact_force(radius, pressure, phi_z=PHI_Z):
     """Mean normal force (N) on a contact of a sphere of ``radius`` (m) at ``pressure`` (Pa).
@@ -192,24 +206,58 @@ class Distribution:
                               "truncate": self.params[2]}}
 
 
+def _check_diameter_range(log_lo, log_hi, source, field, value):
+    """SceneError unless diameters exp(log_lo)..exp(log_hi) lie in :data:`DIAMETER_RANGE`.
+
+    Logarithms, so that a lognormal's extremes are checked without overflowing.
+    """
+    lo, hi = DIAMETER_RANGE
+    if not (math.log(lo) <= log_lo and log_hi <= math.log(hi)):
+        raise SceneError(f"diameters must lie between {lo:g} and {hi:g} m (DIAMETER_RANGE)",
+                         source=source, field=field, value=value)
+
+
+def lognormal_kept_share(truncate):
+    """Share of a lognormal distribution inside median exp(+-truncate sigma): erf(t / sqrt 2)."""
+    return math.erf(truncate / math.sqrt(2.0))
+
+
 def _distribution(spec, source, where):
     kind, val = next(iter(spec.items()))
     if kind == "value":
         if not (isinstance(val, (int, float)) and val > 0 and math.isfinite(val)):
             raise SceneError("diameter must be a positive number (m)", source=source,
                              field=f"{where}.value", value=val)
+        _check_diameter_range(math.log(val), math.log(val), source, f"{where}.value", val)
         return Distribution("value", (float(val),))
     if kind == "uniform":
         a, b = val
         if not (a > 0 and b >= a):
             raise SceneError("uniform diameter range needs 0 < d_min <= d_max (m)", source=source,
                              field=f"{where}.uniform", value=val)
+        _check_diameter_range(math.log(a), math.log(b), source, f"{where}.uniform", val)
         return Distribution("uniform", (float(a), float(b)))
     median, sigma = val["median"], val["sigma"]
+    trunc = float(val.get("truncate", 3.0))
     if not median > 0:
         raise SceneError("lognormal median diameter must be positive (m)", source=source,
                          field=f"{where}.lognormal.median", value=median)
-    return Distribution("lognormal", (float(median), float(sigma), float(val.get("truncate", 3.0))))
+    if sigma > LOGNORMAL_SIGMA_MAX:
+        raise SceneError(f"lognormal sigma must be at most {LOGNORMAL_SIGMA_MAX:g} (a geometric "
+                         f"standard deviation of {math.exp(LOGNORMAL_SIGMA_MAX):.2g})",
+                         source=source, field=f"{where}.lognormal.sigma", value=sigma)
+    kept = lognormal_kept_share(trunc)
+    if kept < LOGNORMAL_KEPT_MIN:
+        from scipy.stats import norm
+
+        t_min = float(norm.ppf(0.5 + 0.5 * LOGNORMAL_KEPT_MIN))
+        raise SceneError(f"lognormal truncate keeps {kept:.2g} of the distribution; at least "
+                         f"{LOGNORMAL_KEPT_MIN:g} is needed (truncate >= {t_min:.3g})",
+                         source=source, field=f"{where}.lognormal.truncate", value=trunc)
+    log_m = math.log(median)
+    _check_diameter_range(log_m - trunc * sigma, log_m + trunc * sigma, source,
+                          f"{where}.lognormal", val)
+    return Distribution("lognormal", (float(median), float(sigma), trunc))
 
 
 @dataclass

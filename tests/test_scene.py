@@ -286,3 +286,33 @@ def test_a_numeric_density_scale_goes_to_the_stiffest_material_in_use():
     assert s.density_scales() == {"glass": 10.0, "rubber": 1.0, "chrome": 1.0}
     assert s.stiffest_material() == "glass"
     assert s.stiffest_material(["chrome", "rubber"]) == "chrome"
+
+
+@pytest.mark.parametrize("diameter, field", [
+    ({"value": 1e-120}, "diameter.value"),          # <d^3> was 0: ZeroDivisionError
+    ({"value": 1e+120}, "diameter.value"),          # OverflowError
+    ({"uniform": [1e-7, 3e-4]}, "diameter.uniform"),
+    ({"uniform": [3e-4, 2.0]}, "diameter.uniform"),
+    ({"lognormal": {"median": 3e-4, "sigma": 400}}, "diameter.lognormal.sigma"),
+    # kept 8e-8 of the distribution: sampling looped for minutes
+    ({"lognormal": {"median": 3e-4, "sigma": 0.2, "truncate": 1e-7}}, "diameter.lognormal.truncate"),
+    # extremes median exp(+-truncate sigma) outside the range, computed without overflow
+    ({"lognormal": {"median": 3e-4, "sigma": 1.0, "truncate": 1e6}}, "diameter.lognormal"),
+    ({"lognormal": {"median": 3e-4, "sigma": 2.0}}, "diameter.lognormal"),
+])
+def test_unphysical_diameters_are_refused(diameter, field):
+    comps = [{"material": "glass", "volume_fraction": 1.0, "diameter": diameter}]
+    with pytest.raises(SceneError) as err:
+        scene_from_dict(scene(components=comps), source="bad.yaml")
+    assert str(err.value).startswith(f"bad.yaml: field 'components.0.{field}'")
+
+
+def test_a_narrow_lognormal_truncation_samples_quickly():
+    from pyetc.scene import LOGNORMAL_KEPT_MIN, lognormal_kept_share
+
+    comps = [{"material": "glass", "volume_fraction": 1.0,
+              "diameter": {"lognormal": {"median": 3e-4, "sigma": 0.2, "truncate": 0.13}}}]
+    s = scene_from_dict(scene(components=comps))
+    assert lognormal_kept_share(0.13) > LOGNORMAL_KEPT_MIN
+    d, _ = s.sample_particles()
+    assert np.all(np.abs(np.log(d / 3e-4)) <= 0.13 * 0.2)
