@@ -20,7 +20,7 @@ import pytest
 from pyetc.engines import MAX_OVERLAP_FRACTION, overlap_fraction, pack
 from pyetc.engines import yade as Y
 from pyetc.errors import (ConfigError, DumpFormatError, EngineTimeoutError, LostParticlesError,
-                          NoEquilibriumError)
+                          NoEquilibriumError, SceneError)
 from pyetc.neighbors import contacts_from_geometry, spatial_order
 from pyetc.scene import AUTO_DENSITY_SCALE_MAX, scene_from_dict
 
@@ -128,6 +128,18 @@ def test_random_loose_positions_too_dense_raises():
     box = np.full(3, (200 * np.pi / 6 * 1e-9 / 0.55) ** (1 / 3))
     with pytest.raises(ConfigError, match="initial_solid_fraction"):
         Y.random_loose_positions(d, box, np.random.default_rng(0), max_tries=200)
+
+
+def test_placement_failure_names_the_scene_field_and_value():
+    # it named the field only, without the scene file and value the LIGGGHTS driver gives
+    raw = small_scene(n=200).as_dict()
+    raw["compression"]["initial_solid_fraction"] = 0.5
+    s = scene_from_dict(raw, source="dense.yaml")
+    with pytest.raises(SceneError) as err:
+        Y.initial_state(s, max_tries=200)
+    assert str(err.value).startswith("dense.yaml: field 'compression.initial_solid_fraction': "
+                                     "could not place particle")
+    assert str(err.value).endswith("(got 0.5)")
 
 
 def test_render_writes_deck_particles_and_meta(tmp_path):

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import (ConfigError, DumpFormatError, EngineError, LostParticlesError,
-                      NoEquilibriumError)
+                      NoEquilibriumError, SceneError)
 from ..neighbors import spatial_order
 from ..packing import Contacts, Packing
 from ..render import SIDECAR, meta_provenance, read_sidecar, render_template, template_hash
@@ -183,9 +183,8 @@ def random_loose_positions(diameters, box, rng, *, max_tries=100000):
             break
         else:
             raise ConfigError(
-                f"random placement failed after {max_tries} tries for sphere {count + 1} of {n}; "
-                f"lower compression.initial_solid_fraction",
-                field="compression.initial_solid_fraction")
+                f"could not place particle {count + 1} of {n} in the initial cloud after "
+                f"{max_tries} tries; lower compression.initial_solid_fraction")
         placed_x[count] = x
         placed_r[count] = rk
         grid.setdefault(tuple(c), []).append(count)
@@ -194,7 +193,7 @@ def random_loose_positions(diameters, box, rng, *, max_tries=100000):
     return pos
 
 
-def initial_state(scene):
+def initial_state(scene, *, max_tries=100000):
     """Diameters, materials, box and loose positions of a scene's particles.
 
     Positions come from ``numpy.random.default_rng([scene.seed, 1])``: seeded by
@@ -207,6 +206,13 @@ def initial_state(scene):
     material : (N,) int array
     box : (3,) array, m (cube)
     positions : (N, 3) array, m
+
+    Raises
+    ------
+    SceneError
+        The cloud cannot be placed at the scene's initial solid fraction; names the
+        scene file, ``compression.initial_solid_fraction`` and its value, as the
+        LIGGGHTS driver does.
     """
     d, m = scene.sample_particles()
     phi0 = float(scene.compression["initial_solid_fraction"])
@@ -214,7 +220,11 @@ def initial_state(scene):
     edge = (vs / phi0) ** (1.0 / 3.0)
     box = np.full(3, edge)
     rng = np.random.default_rng([int(scene.seed), 1])
-    x = random_loose_positions(d, box, rng)
+    try:
+        x = random_loose_positions(d, box, rng, max_tries=max_tries)
+    except ConfigError as exc:
+        raise SceneError(exc.message, source=scene.source,
+                         field="compression.initial_solid_fraction", value=phi0) from None
     return d, m, box, x
 
 
