@@ -12,6 +12,7 @@ that made them).
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -716,6 +717,29 @@ def test_contact_dump_missing_delta_column(recorded):
     with pytest.raises(DumpFormatError, match=r"c_fc\[14\]") as info:
         drv.read_output(recorded)
     assert str(f) in str(info.value)
+
+
+@pytest.mark.parametrize("dump, column, value", [
+    (drv.PARTICLE_DUMP, 1, "1.7"),      # read as type 1
+    (drv.PARTICLE_DUMP, 0, "5.5"),      # read as id 5
+    (drv.PARTICLE_DUMP, 0, "nan"),      # a RuntimeWarning and a misleading error
+    (drv.CONTACT_DUMP, 0, "2.5"),
+    (drv.CONTACT_DUMP, 1, "inf"),
+])
+def test_non_integer_ids_and_types_are_refused(recorded, dump, column, value):
+    f = recorded / dump
+    lines = f.read_text().splitlines()
+    k = next(i for i, ln in enumerate(lines) if ln.startswith("ITEM: ATOMS")
+             or ln.startswith("ITEM: ENTRIES")) + 2
+    row = lines[k].split()
+    name = lines[k - 2].split()[2 + column]
+    row[column] = value
+    lines[k] = " ".join(row)
+    f.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DumpFormatError, match=rf"column '{re.escape(name)}' must hold integers; "
+                                              rf"row 2 has") as info:
+        drv.read_output(recorded)
+    assert str(info.value).startswith(str(f))
 
 
 def test_missing_state_file_is_dump_format_error(recorded):
