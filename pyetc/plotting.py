@@ -218,6 +218,15 @@ def fit_panel(fit_json, path):
     """Network k_eff against the fitted model, and the standardized residuals (flagged in red)."""
     with open(fit_json) as fh:
         fit = json.load(fh)
+    if fit.get("status") == "failed":
+        # the data could not be fitted (pyetc fit --record-failure): say why
+        fig, ax = plt.subplots(figsize=(10, 4))
+        ax.text(0.5, 0.5, f"{fit.get('model', 'the model')} could not be fitted:\n"
+                f"{fit.get('error', '')}", ha="center", va="center", wrap=True,
+                transform=ax.transAxes)
+        ax.set_axis_off()
+        _save(fig, path)
+        return
     pts = fit["points"]
     obs = np.array([p["observed"] for p in pts], float)
     pred = np.array([p["predicted"] for p in pts], float)

@@ -253,3 +253,41 @@ def test_a_packing_is_one_point_and_rows_can_be_selected(tmp_path, capsys):
                           ("study", "COLUMN=VALUE")):
         assert main(["fit", str(path), "--where", where]) == 2
         assert needle in capsys.readouterr().err
+
+
+def test_data_that_cannot_be_fitted_are_recorded_when_asked(tmp_path, capsys):
+    """One usable row (the others below the percolation threshold, k_eff = 0) cannot
+    determine c: the pipeline's fit failed and took every figure with it.  With
+    --record-failure the output says why and the command succeeds."""
+    import json
+
+    from pyetc.cli import main
+    from pyetc.plotting import fit_panel
+
+    rows = synthetic_rows(np.random.default_rng(8), {"c": 1.0})[:3]
+    for r in rows[1:]:
+        r["k_eff"] = 0.0
+    path = tmp_path / "t.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    out = tmp_path / "fit.json"
+    assert main(["fit", str(path), "-o", str(out)]) == 6 and not out.exists()
+    assert main(["fit", str(path), "--record-failure", "-o", str(out)]) == 0
+    got = json.loads(out.read_text())
+    assert got["status"] == "failed" and "1 data points cannot determine 1" in got["error"]
+    assert got["settings"]["free"] == ["c"]
+    assert "the fit failed" in capsys.readouterr().err
+    fit_panel(out, tmp_path / "fit.png")
+    assert (tmp_path / "fit.png").stat().st_size > 0
+    # a bad request is still an error
+    assert main(["fit", str(path), "--record-failure", "--free", "zz", "-o", str(out)]) == 2
+    # and a fit that works says so
+    rows[1]["k_eff"] = rows[2]["k_eff"] = rows[0]["k_eff"]
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    assert main(["fit", str(path), "--record-failure", "-o", str(out)]) == 0
+    assert json.loads(out.read_text())["status"] == "ok"

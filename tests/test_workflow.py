@@ -211,6 +211,7 @@ def test_tiny_sweep_end_to_end(tmp_path):
         except ValueError as exc:
             raise AssertionError(f"{path}: {exc}") from None
     fit = json.loads((out / "fit.json").read_text())
+    assert fit["status"] == "ok"
     assert fit["settings"]["target"] == "k_eff_solid" and fit["network"]["law"] == ["bob"]
     # each packing is one point: glass alone, shared by both cases, was fitted twice
     labels = [pt["label"] for pt in fit["points"]]

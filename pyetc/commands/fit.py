@@ -7,9 +7,10 @@ section "Fitting"; ``pyetc fit --columns`` lists the columns.
 from __future__ import annotations
 
 import os
+import sys
 
 from .. import __version__
-from ..errors import ConfigError, with_source
+from ..errors import ConfigError, FitError, with_source
 from ..aggregate import parse_cell
 from ..fitting import COLUMNS, MODELS, fit_table, read_results_csv
 from ._options import POSITIVE, parse_assignments
@@ -45,6 +46,10 @@ def add_arguments(p):
                         "the pipeline fits study=main, not the convergence study's rows)")
     p.add_argument("--columns", action="store_true", help="list the CSV columns and exit")
     p.add_argument("-o", "--output", help="write the fit as JSON (atomically)")
+    p.add_argument("--record-failure", action="store_true",
+                   help="when the data cannot be fitted (too few usable rows, no convergence), "
+                        "write OUTPUT with status 'failed' and the reason, and exit 0 (the "
+                        "pipeline's report then shows why); bad options and tables still fail")
 
 
 def select_rows(rows, where, source):
@@ -101,12 +106,26 @@ def run(args):
         raise ConfigError(f"the rows mix units {units}; fit one law at a time",
                           source=args.results, field="units" + suffix, value=units[0])
     units = units[0]
+    settings = {"target": args.target, "where": list(args.where), "free": free,
+                "contact": args.contact, "conductive": args.conductive,
+                "threshold": args.threshold, "units": units}
     try:
         res = fit_table(rows, args.model, free, fixed=parse_assignments(args.set, "set"),
                         initial=parse_assignments(args.initial, "initial"), contact=args.contact,
                         conductive=args.conductive, threshold=args.threshold)
     except ConfigError as exc:
         raise with_source(exc, args.results) from None
+    except FitError as exc:
+        if not (args.record_failure and args.output):
+            raise
+        # the data, not the request, defeat the fit (an electrical sweep mostly below its
+        # threshold leaves one row with k_eff > 0): say so in the output
+        print(f"# {args.results}: model {args.model}: the fit failed: {exc}",
+              file=sys.stderr)
+        write_json(args.output, {"status": "failed", "error": str(exc), "model": args.model,
+                                 "results": os.path.abspath(args.results), "settings": settings,
+                                 "pyetc_version": __version__})
+        return 0
     print(f"# {args.results}: model {res.model}, {len(res.observed)} points, dof {res.dof}")
     for nm, v in res.params.items():
         if nm in res.at_bound:
@@ -127,14 +146,11 @@ def run(args):
         if f:
             print(f"    {lab}: observed {o:.4g}, model {p_:.4g} ({z:+.1f} sigma)")
     if args.output:
-        out = res.to_dict()
+        out = {"status": "ok", **res.to_dict()}
         out["results"] = os.path.abspath(args.results)
         # what was fitted to what: the column, the contact model behind the default c
         # and the material the fractions refer to
-        out["settings"] = {"target": args.target, "where": list(args.where), "free": free,
-                           "contact": args.contact,
-                           "conductive": args.conductive, "threshold": args.threshold,
-                           "units": units}
+        out["settings"] = settings
         # the network and packings behind the fitted column, as the table records
         # them (radius, epsilon and chi columns describe the main network only)
         cols = [("law", "law" + suffix), ("k_fluid", "k_fluid"), ("engine", "engine"),
