@@ -121,7 +121,9 @@ def test_invalid_configs_are_refused_before_any_job(change, key, tmp_path):
 
 def _tiny(tmp_path, trap):
     cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
-    cfg["out"] = str(tmp_path / "out")
+    # a space in the path: the shell rules quote their files (an unquoted path broke
+    # render and wrote a stray log outside the output directory)
+    cfg["out"] = str(tmp_path / "out dir")
     # one extra case that fails when trapped: far too few steps to reach 10 kPa (its own
     # diameter: a scene equal to R1's but in name would share R1's packing)
     cfg["cases"]["Rtrap"] = {"diameter": {"value": 2.8e-4}}
@@ -138,7 +140,7 @@ def _tiny(tmp_path, trap):
 
 @pytest.mark.engine
 def test_tiny_sweep_end_to_end(tmp_path):
-    out = tmp_path / "out"
+    out = tmp_path / "out dir"
     # 1. a failing DEM job fails its rule with the engine's message; the others finish
     trap, cfg = _tiny(tmp_path, trap=True)
     r = snakemake("--cores", "2", "--keep-going", "--configfile", str(trap))

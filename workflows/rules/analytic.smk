@@ -16,4 +16,4 @@ rule analytic:
     conda:
         "../envs/pyetc.yaml"
     shell:
-        "{params.pyetc} predict {input} --model all --radius {params.radius} -o {output} > {log} 2>&1"
+        "{params.pyetc} predict {input:q} --model all --radius {params.radius} -o {output:q} > {log:q} 2>&1"

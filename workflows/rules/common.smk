@@ -3,6 +3,7 @@ import dataclasses
 import json
 import os
 import re
+import shlex
 import sys
 
 from snakemake.utils import validate
@@ -16,11 +17,14 @@ report: "../report/workflow.rst"
 
 # Snakemake's YAML 1.1 loader reads 1.0e4 as a string
 coerce_numbers(config)
+# errors name the config file(s) the sweep was read from
+CONFIG_SOURCE = ", ".join(map(str, getattr(workflow, "overwrite_configfiles", None)
+                              or getattr(workflow, "configfiles", None) or [])) or "config"
 validate(config, schema="../schemas/config.schema.yaml", set_default=True)
 try:
     # refuse impossible scenes, unknown names and late-stage settings before any job
     # starts, naming sample and field
-    check_config(config, source="config")
+    check_config(config, source=CONFIG_SOURCE)
     SAMPLES = {s.id: s for s in samples(config)}
 except ConfigError as exc:
     raise WorkflowError(f"invalid config: {exc}")
@@ -63,7 +67,7 @@ def _conda_deployment():
 # how rules call pyetc: the Python running Snakemake (the project venv), or, with
 # --software-deployment-method conda, the env's own python; a config may say otherwise
 PYETC = config.get("pyetc_command") or (
-    "python -m pyetc.cli" if _conda_deployment() else f"{sys.executable} -m pyetc.cli")
+    "python -m pyetc.cli" if _conda_deployment() else f"{shlex.quote(sys.executable)} -m pyetc.cli")
 
 
 def sample(wildcards):

@@ -31,5 +31,5 @@ rule dem:
     params:
         pyetc=PYETC,
     shell:
-        "rm -rf {output} && cp -r {input.deck} {output} && "
-        "{params.pyetc} run {input.scene} {output} --np {threads} --log {log.engine} > {log.pyetc} 2>&1"
+        "rm -rf {output:q} && cp -r {input.deck:q} {output:q} && "
+        "{params.pyetc} run {input.scene:q} {output:q} --np {threads} --log {log.engine:q} > {log.pyetc:q} 2>&1"

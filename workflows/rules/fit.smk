@@ -21,6 +21,6 @@ rule fit:
     shell:
         # the sweep's samples only (not the convergence study's), each packing once; data
         # that cannot be fitted give a fit.json saying why, not a pipeline without figures
-        "{params.pyetc} fit {input} --model {params.model} --free {params.free} "
+        "{params.pyetc} fit {input:q} --model {params.model} --free {params.free} "
         "--target {params.target} --contact {params.contact} --conductive {params.conductive} "
-        "--where study=main --record-failure -o {output} > {log} 2>&1"
+        "--where study=main --record-failure -o {output:q} > {log:q} 2>&1"

@@ -17,4 +17,4 @@ rule import_packing:
     conda:
         "../envs/pyetc.yaml"
     shell:
-        "{params.pyetc} import {params.engine} {input.dem} --scene {input.scene} -o {output} > {log} 2>&1"
+        "{params.pyetc} import {params.engine} {input.dem:q} --scene {input.scene:q} -o {output:q} > {log:q} 2>&1"

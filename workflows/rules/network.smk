@@ -17,7 +17,7 @@ rule network:
     conda:
         "../envs/pyetc.yaml"
     shell:
-        "{params.pyetc} etc {input} {params.args} -o {output.json} > {log} 2>&1"
+        "{params.pyetc} etc {input:q} {params.args} -o {output.json:q} > {log:q} 2>&1"
 
 
 rule network_variant:
@@ -36,7 +36,7 @@ rule network_variant:
     conda:
         "../envs/pyetc.yaml"
     shell:
-        "{params.pyetc} etc {input} {params.args} -o {output.json} > {log} 2>&1"
+        "{params.pyetc} etc {input:q} {params.args} -o {output.json:q} > {log:q} 2>&1"
 
 
 rule convergence:
@@ -54,5 +54,5 @@ rule convergence:
     conda:
         "../envs/pyetc.yaml"
     shell:
-        "{params.pyetc} convergence {input} --solvers {params.solvers} --rtols {params.rtols} "
-        "{params.args} -o {output} > {log} 2>&1"
+        "{params.pyetc} convergence {input:q} --solvers {params.solvers} --rtols {params.rtols} "
+        "{params.args} -o {output:q} > {log:q} 2>&1"

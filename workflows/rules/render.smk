@@ -26,4 +26,4 @@ rule render:
     conda:
         "../envs/pyetc.yaml"
     shell:
-        "{params.pyetc} render {input} -o {output} > {log} 2>&1"
+        "{params.pyetc} render {input:q} -o {output:q} > {log:q} 2>&1"
