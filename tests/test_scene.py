@@ -129,6 +129,9 @@ def test_same_seed_same_particles():
     ({"materials": {"glass": {"density": 2500}}}, "materials.glass"),
     ({"engine_options": {"density_scale": "fast"}}, "engine_options.density_scale"),
     ({"engine_options": {"density_scale": 0}}, "engine_options.density_scale"),
+    # the name is part of file names: "." and ".." are directories
+    ({"name": ".."}, "name"),
+    ({"name": ".hidden"}, "name"),
 ])
 def test_invalid_scenes_name_the_field(change, field):
     with pytest.raises(SceneError) as err:
