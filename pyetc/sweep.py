@@ -261,6 +261,18 @@ def check_config(config, source="config"):
         except ConfigError as exc:
             field = where if exc.field == "param" else f"{where}.{exc.field}"
             raise ConfigError(exc.message, source=source, field=field, value=exc.value) from None
+    # a main-network setting its law has no term for would be dropped without a word
+    # (variants are checked below)
+    main_law = net.get("law", "yun-evans")
+    try:
+        laws.fluid_conductivity_of(main_law, net.get("fluid_conductivity"))
+    except ConfigError as exc:
+        raise ConfigError(exc.message, source=source, field="network.fluid_conductivity",
+                          value=exc.value) from None
+    chi_keys = [k for k in (net.get("params") or {}) if k.startswith("chi")]
+    if chi_keys and main_law != "yun-evans":
+        raise ConfigError(f"law {main_law!r} has no chi (only yun-evans has one)", source=source,
+                          field=f"network.params.{chi_keys[0]}", value=net["params"][chi_keys[0]])
     for v, var in variants.items():
         for m, k in (var.get("conductivity") or {}).items():
             if m not in mats:

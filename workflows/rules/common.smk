@@ -9,6 +9,7 @@ import sys
 from snakemake.utils import validate
 
 from pyetc.errors import ConfigError
+from pyetc.laws import AIR_CONDUCTIVITY
 from pyetc.sweep import (check_config, convergence_samples as sweep_convergence_samples, samples,
                          scene_dict, shared_packings)
 from pyetc.yamlio import coerce_numbers
@@ -95,7 +96,8 @@ def network_args(variant=None, solve=True):
             f"--axis {net['axis']}"]
     if law == "yun-evans":
         # the one law with a fluid path (the others refuse k_f > 0)
-        args.append(f"--fluid-conductivity {var.get('fluid_conductivity', net['fluid_conductivity'])}")
+        fluid = var.get("fluid_conductivity", net.get("fluid_conductivity", AIR_CONDUCTIVITY))
+        args.append(f"--fluid-conductivity {fluid}")
     if solve:
         args += [f"--solver {net['solver']}", f"--rtol {net['rtol']}"]
         # F, V and the spanning cluster of the sweep's conductive material, also where

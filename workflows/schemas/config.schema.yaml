@@ -95,7 +95,9 @@ properties:
         default: {epsilon: 0.5}
         propertyNames: {pattern: "^(epsilon|chi|chi[.].+)$"}
         additionalProperties: {type: number}
-      fluid_conductivity: {type: number, minimum: 0, default: 0.026}
+      # no default here: a value given for a law without a fluid path is refused
+      # (check_config), the yun-evans default is air, 0.026 W/(m K)
+      fluid_conductivity: {type: number, minimum: 0, description: "W/(m K); yun-evans only (default air, 0.026)"}
       boundary: {enum: [walls, periodic], default: walls}
       axis: {enum: [x, y, z], default: z}
       solver: {enum: [auto, direct, amg, jacobi, gauss-seidel], default: auto}
