@@ -770,6 +770,14 @@ def test_damaged_sidecar_is_dump_format_error(recorded, text, needle):
     assert drv.META in str(info.value)
 
 
+def test_missing_sidecar_is_a_dump_format_error_as_for_yade(recorded):
+    # it was a PyetcFileError (exit 4) where YADE's reader gives exit 3
+    (recorded / drv.META).unlink()
+    with pytest.raises(DumpFormatError, match="no material sidecar") as info:
+        drv.read_output(recorded)
+    assert str(info.value).startswith(str(recorded / drv.META)) and info.value.exit_code == 3
+
+
 @pytest.mark.parametrize("key, value, needle", [
     ("density", None, "materials.glass.density': must be a finite number > 0"),
     ("conductivity", -5, "materials.glass.conductivity': must be a finite number >= 0 (got -5)"),

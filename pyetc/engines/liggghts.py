@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostParticlesError,
-                      NoEquilibriumError, PyetcFileError, SceneError)
+                      NoEquilibriumError, SceneError)
 from ..packing import Contacts, Packing
 from ..render import SIDECAR, meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
@@ -665,8 +665,10 @@ def read_output(workdir, *, scene=None):
     elif meta.get("materials"):
         materials = [(nm, dict(rec)) for nm, rec in meta["materials"]]
     else:
-        raise PyetcFileError(f"{meta_path}: no scene given and no material sidecar; cannot name "
-                             f"the materials of this run")
+        # a part of the run directory that is missing: a dump format error (exit 3), as
+        # the YADE reader says it
+        raise DumpFormatError("no scene given and no material sidecar; cannot name the "
+                              "materials of this run", path=meta_path)
 
     _, cols, pdata = _read_dump(workdir / PARTICLE_DUMP, "atoms", PARTICLE_COLUMNS)
     col = {c: i for i, c in enumerate(cols)}
