@@ -770,6 +770,23 @@ def test_damaged_sidecar_is_dump_format_error(recorded, text, needle):
     assert drv.META in str(info.value)
 
 
+def test_a_contact_listed_twice_must_be_the_same_contact(recorded):
+    """MPI ranks may each list a pair: the copies agree and are read once.  Two listings
+    with different overlaps were read as the first one, silently."""
+    path = recorded / drv.CONTACT_DUMP
+    lines = path.read_text().splitlines()
+    k = next(n for n, line in enumerate(lines) if line.startswith("ITEM: ENTRIES")) + 1
+    n = int(lines[3])
+    first = lines[k].split()
+    swapped = " ".join([first[1], first[0]] + first[2:])
+    path.write_text("\n".join(lines[:3] + [str(n + 1)] + lines[4:] + [swapped]) + "\n")
+    assert len(drv.read_output(recorded).contacts) == n
+    other = " ".join(first[:-1] + [repr(1.5 * float(first[-1]))])
+    path.write_text("\n".join(lines[:3] + [str(n + 1)] + lines[4:] + [other]) + "\n")
+    with pytest.raises(DumpFormatError, match="listed twice with different overlaps"):
+        drv.read_output(recorded)
+
+
 def test_missing_sidecar_is_a_dump_format_error_as_for_yade(recorded):
     # it was a PyetcFileError (exit 4) where YADE's reader gives exit 3
     (recorded / drv.META).unlink()

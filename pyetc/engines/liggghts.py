@@ -729,7 +729,17 @@ def read_output(workdir, *, scene=None):
                                   path=workdir / CONTACT_DUMP)
         a, b = np.minimum(i, j), np.maximum(i, j)
         # each pair once (newton off writes a pair once; guard MPI/periodic duplicates)
-        _, first = np.unique(a * ids.size + b, return_index=True)
+        key = a * ids.size + b
+        _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+        delta = cd["delta"]
+        # a duplicate is a copy of the same contact; one with another overlap is a
+        # damaged dump, not a choice to make by keeping the first
+        off = np.abs(delta - delta[first][inverse]) > 1e-6 * np.abs(delta[first][inverse])
+        if np.any(off):
+            k = int(np.flatnonzero(off)[0])
+            raise DumpFormatError(f"contact {int(id1[k])}-{int(id2[k])} is listed twice with "
+                                  f"different overlaps ({float(delta[first][inverse][k])!r} "
+                                  f"and {float(delta[k])!r})", path=workdir / CONTACT_DUMP)
         first = np.sort(first)
         a, b = a[first], b[first]
         fn = np.stack([cd["fnx"], cd["fny"], cd["fnz"]], axis=1)[first]
