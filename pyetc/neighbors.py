@@ -108,8 +108,9 @@ def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_g
     # the minimum-image convention holds when every pair cutoff is below half the cell:
     # the largest is that of the two largest spheres, not twice the largest (one big
     # sphere among small ones fits a cell under four of its radii)
-    r1, r2 = np.sort(r)[-2:] if n > 1 else (r[0], r[0])
-    cut_max = r1 + r2 + max(rel_gap * 2 * r1 * r2 / (r1 + r2), abs_gap)
+    # the largest radius and the second largest (the largest again for one sphere)
+    r_big, r_next = (np.sort(r)[::-1][:2] if n > 1 else (r[0], r[0]))
+    cut_max = r_big + r_next + max(rel_gap * 2 * r_big * r_next / (r_big + r_next), abs_gap)
     bad = per & (L <= 2 * cut_max) if n > 1 else np.zeros(3, bool)
     if np.any(bad):
         ax = int(np.flatnonzero(bad)[0])
@@ -118,7 +119,7 @@ def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_g
             f"largest pair cutoff {cut_max:.4g} m; the minimum-image convention fails")
     # a sphere within its cutoff of its own image would contact itself, which a contact
     # list cannot hold
-    self_cut = 2 * r1 + max(rel_gap * r1, abs_gap)
+    self_cut = 2 * r_big + max(rel_gap * r_big, abs_gap)
     bad = per & (L <= self_cut)
     if np.any(bad):
         ax = int(np.flatnonzero(bad)[0])

@@ -209,6 +209,10 @@ def test_one_large_sphere_fits_a_cell_under_four_of_its_radii():
         find_pairs(x, r, [0] * 3, [L] * 3, per)
     with pytest.raises(PackingError, match="its own image"):
         find_pairs(x[:1], [1.3], [0] * 3, [L] * 3, per)
+    # also beside a small sphere (the check took the second-largest radius)
+    with pytest.raises(PackingError, match="its own image"):
+        find_pairs([[1, 1, 1], [0.3, 0.3, 0.3]], [1.0, 0.01], [0] * 3, [2.05] * 3, per,
+                   rel_gap=0.1)
 
 
 EXAMPLE = __import__("pathlib").Path(__file__).resolve().parent.parent / "examples" / "glass-rubber-R4-F40.yaml"
