@@ -281,6 +281,8 @@ class Scene:
     compression: dict
     engine_options: dict
     source: str = None
+    #: the material F and R_D refer to, when the scene names it (:meth:`conductive_material`)
+    conductive: str = None
     raw: dict = field(default_factory=dict)
 
     # ----------------------------------------------------- derived quantities
@@ -329,28 +331,36 @@ class Scene:
     def _conductivities_in_use(self):
         return {m: self.materials[m]["conductivity"] for m in self.materials_in_use()}
 
+    def conductive_material(self):
+        """The material Lee et al.'s F and R_D refer to: the scene's ``conductive`` when
+        it names one (a sweep's, also where none of it is placed, as at F = 0), else
+        the best thermal conductor in use.  A declared material no component uses
+        is not chosen, however conductive."""
+        if self.conductive:
+            return self.conductive
+        k = self._conductivities_in_use()
+        return max(k, key=k.get)
+
     def size_ratio(self):
         """R_D = mean diameter of the insulating over the conductive material (Lee et al.).
 
-        Over the materials in use (:meth:`materials_in_use`): the conductive one has
-        the highest thermal conductivity, the insulating one the lowest; each
-        material's diameter is :meth:`mean_diameter`.  NaN when one material is in use.
+        The conductive material is :meth:`conductive_material`, the insulating one the
+        least conductive other material in use; each material's diameter is
+        :meth:`mean_diameter`.  NaN unless both are in use.
         """
-        k = self._conductivities_in_use()
-        if len(k) < 2:
+        cond = self.conductive_material()
+        used = self.materials_in_use()
+        others = {m: self.materials[m]["conductivity"] for m in used if m != cond}
+        if cond not in used or not others:
             return float("nan")
-        hi = max(k, key=k.get)
-        lo = min(k, key=k.get)
-        return self.mean_diameter(lo) / self.mean_diameter(hi)
+        lo = min(others, key=others.get)
+        return self.mean_diameter(lo) / self.mean_diameter(cond)
 
     def conductive_fraction(self):
-        """F = share of the solid volume held by the most conductive material in use.
-
-        A declared material no component uses does not count, however conductive.
-        """
-        k = self._conductivities_in_use()
-        hi = max(k, key=k.get)
-        return float(sum(c.volume_fraction for c in self.components if c.material == hi))
+        """F = share of the solid volume held by :meth:`conductive_material` (0 when the
+        scene names a conductive material it places none of)."""
+        cond = self.conductive_material()
+        return float(sum(c.volume_fraction for c in self.components if c.material == cond))
 
     def sample_particles(self):
         """Diameters (m) and material indices of all particles, seeded and shuffled.
@@ -627,11 +637,17 @@ def scene_from_dict(data, *, source=None, engine=None):
     if not any(c.volume_fraction > 0 for c in comps):
         raise SceneError("no component has a positive volume fraction", source=source,
                          field="components")
-    # drop materials no component uses? keep them: they are harmless, but must be used once
+    conductive = data.get("conductive")
+    if conductive is not None and conductive not in materials:
+        raise SceneError(f"unknown material; defined are {sorted(materials)}", source=source,
+                         field="conductive", value=conductive)
+    # materials no component uses are kept: harmless, and a sweep declares the same ones
+    # in every scene
     scene = Scene(name=data["name"], engine=eng, seed=int(data["seed"]),
                   particles=int(data["particles"]), boundary=data["boundary"],
                   materials=materials, components=comps, compression=data["compression"],
-                  engine_options=data["engine_options"], source=source, raw=data)
+                  engine_options=data["engine_options"], source=source, raw=data,
+                  conductive=conductive)
     edge = scene.box_estimate()
     if edge < MIN_BOX_DIAMETERS * scene.d_max():
         raise SceneError(

@@ -173,6 +173,8 @@ def scene_dict(config, sample):
         "seed": sample.seed,
         "particles": sample.particles,
         "boundary": config["boundary"],
+        # F and R_D of the sweep's conductive material, also at F = 0 where it is absent
+        "conductive": cond["material"],
         "materials": mats,
         "components": comps,
         "compression": copy.deepcopy(config.get("compression", {})),

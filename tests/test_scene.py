@@ -267,6 +267,18 @@ def test_size_ratio_and_fraction_count_the_materials_and_components_in_use():
                                           {**rubber, "volume_fraction": 0.0}]))
     assert list(s.counts())[1] == 0 and s.materials_in_use() == ["glass"]
     assert np.isnan(s.size_ratio()) and s.conductive_fraction() == 1.0
+    # a scene that names its conductive material (a sweep's) keeps it where none of it
+    # is placed: rubber alone is F = 0, not F = 1 of the best conductor in use
+    rubber_only = [{**glass, "volume_fraction": 0.0}, {**rubber, "volume_fraction": 1.0}]
+    s = scene_from_dict(scene(components=rubber_only))
+    assert s.conductive_material() == "rubber" and s.conductive_fraction() == 1.0
+    s = scene_from_dict(scene(components=rubber_only, conductive="glass"))
+    assert s.conductive_fraction() == 0.0 and np.isnan(s.size_ratio())
+    assert s.summary()["conductive_fraction"] == 0.0
+    s = scene_from_dict(scene(components=[glass, rubber], conductive="glass"))
+    assert (s.conductive_fraction(), s.size_ratio()) == (pytest.approx(0.4), pytest.approx(4.0))
+    with pytest.raises(SceneError, match="conductive"):
+        scene_from_dict(scene(components=[glass, rubber], conductive="glas"), source="s.yaml")
     big = {**glass, "volume_fraction": 0.0, "diameter": {"value": 3.0e-3}}
     s = scene_from_dict(scene(components=[glass, big, rubber]))
     assert s.size_ratio() == pytest.approx(4.0)

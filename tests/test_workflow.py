@@ -319,6 +319,19 @@ def test_convergence_samples_follow_the_configs_engine_and_seeds():
     assert got["liggghts_R1_F0.50_N300_s1"] == "main" and got["yade_R1_F0.50_N300_s2"] == "main"
 
 
+def test_a_sweep_sample_at_f_0_has_f_0():
+    # the scene of rubber alone declared glass unused: its F was that of the best
+    # conductor in use, rubber, 1.0 (in the packing's attributes and figure titles)
+    from pyetc.scene import scene_from_dict
+    from pyetc.sweep import Sample, scene_dict
+    from pyetc.yamlio import load_yaml
+
+    cfg = load_yaml((ROOT / "tests/workflow_tiny.yaml").read_text())
+    for f in (0.0, 0.5, 1.0):
+        s = scene_from_dict(scene_dict(cfg, Sample("liggghts", "R1", f, 300, 1)))
+        assert s.conductive_fraction() == pytest.approx(f) and s.conductive == "glass"
+
+
 def test_rows_files_that_name_no_sample_are_refused(tmp_path):
     # an empty file raised IndexError; a header alone ran the whole cross product
     from pyetc.errors import ConfigError
