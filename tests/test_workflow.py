@@ -319,6 +319,31 @@ def test_convergence_samples_follow_the_configs_engine_and_seeds():
     assert got["liggghts_R1_F0.50_N300_s1"] == "main" and got["yade_R1_F0.50_N300_s2"] == "main"
 
 
+def test_material_names_with_spaces_reach_pyetc_as_one_word(tmp_path):
+    # --conductive soda glass: "unrecognized arguments: glass" in every network job
+    import shlex
+
+    cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
+    cfg["materials"] = {"soda glass": cfg["materials"]["glass"], "rubber": cfg["materials"]["rubber"]}
+    cfg["conductive"]["material"] = "soda glass"
+    cfg["network"]["variants"]["adiabatic"] = {"conductivity": {"soda glass": 0.5}}
+    cfg["network"]["params"] = {"epsilon": 0.5, "chi.soda glass-rubber": 0.6}
+    cfg["out"] = str(tmp_path / "out")
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    r = snakemake("-n", "-p", "--configfile", str(path))
+    assert r.returncode == 0, r.stdout + r.stderr
+    text = r.stdout + r.stderr
+    lines = [shlex.split(line) for line in text.splitlines()
+             if " -m pyetc.cli etc " in line or " -m pyetc.cli fit " in line]
+    assert lines
+    for words in lines:
+        assert words[words.index("--conductive") + 1] == "soda glass"
+    etc = [w for w in lines if "etc" in w]
+    assert any("soda glass=0.5" in w for w in etc)
+    assert all("chi.soda glass-rubber=0.6" in w for w in etc if "yun-evans" in w)
+
+
 def test_a_sweep_sample_at_f_0_has_f_0():
     # the scene of rubber alone declared glass unused: its F was that of the best
     # conductor in use, rubber, 1.0 (in the packing's attributes and figure titles)

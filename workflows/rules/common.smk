@@ -102,9 +102,10 @@ def network_args(variant=None, solve=True):
         args += [f"--solver {net['solver']}", f"--rtol {net['rtol']}"]
         # F, V and the spanning cluster of the sweep's conductive material, also where
         # a sample holds none of it (F = 0: the best conductor present was rubber)
-        args.append(f"--conductive {config['conductive']['material']}")
-    args += [f"--param {k}={v}" for k, v in params.items()]
-    args += [f"--conductivity {m}={k}" for m, k in var.get("conductivity", {}).items()]
+        args.append(f"--conductive {shlex.quote(config['conductive']['material'])}")
+    args += [f"--param {shlex.quote(f'{k}={v}')}" for k, v in params.items()]
+    # material names may hold spaces ("glass bead"): quoted for the shell
+    args += [f"--conductivity {shlex.quote(f'{m}={k}')}" for m, k in var.get("conductivity", {}).items()]
     return " ".join(args)
 
 

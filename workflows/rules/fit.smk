@@ -15,7 +15,7 @@ rule fit:
         target=config["fit"]["target"],
         # the contact model behind the default c, as the analytic stage's
         contact=config["analytic"]["radius"],
-        conductive=config["conductive"]["material"],
+        conductive=shlex.quote(config["conductive"]["material"]),
     conda:
         "../envs/pyetc.yaml"
     shell:
