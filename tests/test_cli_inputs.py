@@ -125,6 +125,13 @@ def test_run_checks_the_deck_directory_before_touching_it(tmp_path, capsys):
     _one_line_error(capsys, "holds a liggghts deck")
     assert main(["run", str(EXAMPLE), str(deck), "--log", str(tmp_path / "no" / "x.log")]) == 4
     _one_line_error(capsys, "cannot write the engine log")
+    # nor may the log replace the scene or the deck (--log scene.yaml overwrote the scene)
+    scene_copy = tmp_path / "scene.yaml"
+    scene_copy.write_text(EXAMPLE.read_text())
+    for log, needle in ((scene_copy, "replace the scene"), (deck / "in.packing", "file of the deck")):
+        assert main(["run", str(scene_copy), str(deck), "--log", str(log)]) == 2
+        _one_line_error(capsys, needle)
+    assert scene_copy.read_text() == EXAMPLE.read_text()
     for name, text in left.items():
         assert (deck / name).read_text() == text
     # pack onto a directory: refused before the engine starts, no log left

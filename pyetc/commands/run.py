@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from ..engines import ENGINES, run_deck
+from ..errors import ConfigError
 from ..scene import load_scene
 from ._options import COUNT, POSITIVE
 
@@ -23,9 +25,23 @@ def add_arguments(p):
     p.add_argument("--log", help="engine log file (default WORKDIR/engine.log)")
 
 
+def _check_log(log, scene_path, workdir):
+    """Refuse a log path that would replace the scene or a file of the deck."""
+    real = os.path.realpath(log)
+    if real == os.path.realpath(scene_path):
+        raise ConfigError("the engine log would replace the scene file; choose another name",
+                          field="log", value=log)
+    inside = os.path.dirname(real) == os.path.realpath(workdir)
+    if inside and os.path.isfile(real) and not real.endswith(".log"):
+        # the deck, its data file or its sidecar (an earlier log may be replaced)
+        raise ConfigError("the engine log would replace a file of the deck; choose another "
+                          "name", field="log", value=log)
+
+
 def run(args):
     scene = load_scene(args.scene, engine=args.engine)
     log = args.log or str(Path(args.workdir) / "engine.log")
+    _check_log(log, args.scene, args.workdir)
     info = run_deck(scene, args.workdir, np_=args.np_, timeout=args.timeout, log_path=log)
     print(f"{args.workdir}: {scene.engine} finished in {info.get('wall', float('nan')):.1f} s "
           f"({info.get('steps', '?')} steps)")
