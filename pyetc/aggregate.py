@@ -72,7 +72,7 @@ def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=
     names = p.material_names
     row = {
         "sample": sample.id, "packing": packing_id or sample.id, "engine": sample.engine,
-        "case": sample.case, "study": sample.variant,
+        "case": sample.case, "study": sample.study,
         "F_nominal": sample.fraction, "seed": sample.seed, "particles_requested": sample.particles,
         "n_particles": p.n_particles, "size_ratio": float(p.attrs.get("size_ratio", float("nan"))),
         "conductive_fraction": _num(m["conductive_fraction"]), "porosity": _num(m["porosity"]),
@@ -201,6 +201,16 @@ def column_unit(name, row):
 
 #: Text columns: identifiers and model names that can look like numbers (a template
 #: hash of 16 decimal digits, an engine version "2.10") and must stay as written.
+def network_suffix(column):
+    """Which network a result column belongs to: "" for ``k_eff`` and ``k_planes`` (the
+    main network), ``"_<variant>"`` for ``k_eff_<variant>`` and ``k_planes_<variant>``;
+    its unit is then column ``units<suffix>``, its law ``law<suffix>``."""
+    for prefix in ("k_eff", "k_planes"):
+        if column == prefix or column.startswith(prefix + "_"):
+            return column[len(prefix):]
+    return ""
+
+
 TEXT_COLUMNS = {"sample", "packing", "study", "engine", "case", "law", "solver", "engine_version",
                 "template_hash", "units", "radius", "chi"}
 _TEXT_PREFIXES = ("law_", "units_")

@@ -126,6 +126,11 @@ def resolve_material(name, spec, *, source=None):
     dict
         Every field of :data:`MATERIAL_FIELDS` plus ``young`` and ``preset``.
     """
+    if isinstance(name, (int, float)) and not isinstance(name, bool):
+        # YAML reads an unquoted 01 or 1.5 as a number: say so, and how to keep the text
+        raise SceneError(f"material name {name!r} was read as a number (YAML reads an "
+                         f"unquoted 01 or 1.5 as one); quote the name to keep it as written",
+                         source=source, field=f"materials.{name}", value=name)
     if not is_valid_material_name(name):
         raise SceneError(f"material name cannot be used: it must be {MATERIAL_NAME_RULE}",
                          source=source, field=f"materials.{name}", value=name)

@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .aggregate import characteristic_fraction  # noqa: E402
+from .aggregate import characteristic_fraction, network_suffix  # noqa: E402
 from .atomic import atomic_write  # noqa: E402
 
 
@@ -50,10 +50,7 @@ def unit_of(rows, key):
     """The unit of conductivity column ``key`` as the table records it: ``units`` for
     k_eff and k_planes, ``units_<variant>`` for a variant's (S/m for the electrical law).
     """
-    suffix = ""
-    for prefix in ("k_eff", "k_planes"):
-        if key.startswith(prefix + "_"):
-            suffix = key[len(prefix):]
+    suffix = network_suffix(key)
     units = sorted({str(r.get("units" + suffix) or "W/(m K)") for r in rows})
     return units[0] if len(units) == 1 else " or ".join(units)
 
@@ -63,11 +60,6 @@ def _finite(v):
         return math.isfinite(float(v))
     except (TypeError, ValueError):
         return False
-
-
-def main_rows(rows, convergence_ids=()):
-    """Rows of the main sweep (the convergence study's extra particle counts excluded)."""
-    return [r for r in rows if r["sample"] not in set(convergence_ids)]
 
 
 def k_vs_fraction(rows, path, *, xkey="F_nominal", ykey="k_eff", xlabel="conductive fraction F",

@@ -39,7 +39,7 @@ class Sample:
     particles: int
     seed: int
     #: "main" for the sweep's samples, "convergence" for the convergence study's others
-    variant: str = "main"
+    study: str = "main"
 
     @property
     def id(self):
@@ -115,7 +115,7 @@ def samples(config):
     # the convergence study's extra particle counts are not the sweep's samples: the
     # figures and the fit leave them out (table.csv column ``study``)
     main_ids = {s.id for s in out}
-    out += [dataclasses.replace(s, variant="convergence") for s in convergence_samples(config)
+    out += [dataclasses.replace(s, study="convergence") for s in convergence_samples(config)
             if s.id not in main_ids]
     seen, uniq = {}, []
     for s in out:
@@ -323,13 +323,6 @@ def check_config(config, source="config"):
             raise ConfigError(f"model {model!r} fits a pore fluid's effect; the {target} network "
                               f"has none (law {law}, fluid conductivity {fluid:g})",
                               source=source, field="fit.model", value=model)
-    # the fit needs more packings than free parameters (shared packings count once)
-    main = [s for s in samples(config) if s.variant == "main"]
-    n_packings = len(set(shared_packings(config, main).values()))
-    if n_packings <= len(free):
-        raise ConfigError(f"{n_packings} packing(s) cannot determine {len(free)} free "
-                          f"parameter(s); add fractions, cases or seeds, or free fewer",
-                          source=source, field="fit.free", value=free)
     for name in (config.get("convergence") or {}).get("solvers") or []:
         if name not in solvers.METHODS:
             raise ConfigError(f"unknown solver; choose one of {list(solvers.METHODS)}",

@@ -1,6 +1,7 @@
 """Scene validation: every invalid-scene class gives a clear error naming the field."""
 
 import copy
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -251,6 +252,19 @@ def test_material_names_a_packing_cannot_hold_are_refused(name):
     d["materials"] = {"glass bead": {"preset": "glass-bead"}}
     d["components"][0]["material"] = "glass bead"
     assert scene_from_dict(d).material_names == ["glass bead"]
+
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "glass-rubber-R4-F40.yaml"
+
+
+def test_a_material_name_yaml_read_as_a_number_says_so(tmp_path):
+    # "it must be non-empty text" (got 1) did not tell that YAML had read 01 as a number
+    path = tmp_path / "s.yaml"
+    path.write_text(EXAMPLE.read_text().replace("glass:", "01:").replace("material: glass",
+                                                                         "material: '01'"))
+    with pytest.raises(SceneError, match="read as a number.*quote the name") as err:
+        load_scene(path)
+    assert str(err.value).startswith(f"{path}: field 'materials.1'")
 
 
 def test_size_ratio_and_fraction_count_the_materials_and_components_in_use():

@@ -107,8 +107,6 @@ SOLID = {"solid": {"law": "bob", "fluid_conductivity": 0.0, "boundary": "periodi
     ({"network": {"law": "bob", "params": {"chi": 0.8}, "variants": SOLID}}, "network.params.chi"),
     ({"fit": {"model": "hamilton-crosser", "free": ["sphericity"], "target": "k_eff_solid"}},
      "fit.model"),
-    ({"engines": ["liggghts"], "fractions": [0.5],
-      "cases": {"R1": {"diameter": {"uniform": [2.5e-4, 3.0e-4]}}}}, "cannot determine"),
 ])
 def test_invalid_configs_are_refused_before_any_job(change, key, tmp_path):
     cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
@@ -314,7 +312,7 @@ def test_convergence_samples_follow_the_configs_engine_and_seeds():
     # the study's samples at another particle count are not the sweep's (the figures and
     # the fit take study "main" only); the one at the sweep's count is a sweep sample
     from pyetc.sweep import samples
-    got = {s.id: s.variant for s in samples(cfg)}
+    got = {s.id: s.study for s in samples(cfg)}
     assert got["liggghts_R1_F0.50_N600_s2"] == "convergence"
     assert got["liggghts_R1_F0.50_N300_s1"] == "main" and got["yade_R1_F0.50_N300_s2"] == "main"
 

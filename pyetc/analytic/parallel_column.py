@@ -643,13 +643,14 @@ def etc_monodisperse(strain, phi, coordination, conductivity, contact="hertz"):
         if not np.isfinite(eps) or eps < 0:
             raise ModelError(f"compressive strain must be finite and >= 0 (got {eps!r})")
     # arrays (lists too) of Z or k broadcast against each other
-    Zk = []
+    z_and_k = []
     for what, val in (("coordination number", coordination), ("conductivity", conductivity)):
         arr = np.asarray(val, dtype=float)
         if not (np.all(np.isfinite(arr)) and np.all(arr >= 0)):
             raise ModelError(f"{what} must be finite and >= 0 (got {arr.tolist()})")
-        Zk.append(arr)
-    scale = np.sqrt(c) * phi * Zk[0] * Zk[1] / np.pi
+        z_and_k.append(arr)
+    Z, k = z_and_k
+    scale = np.sqrt(c) * phi * Z * k / np.pi
     if np.ndim(strain) == 0:
         out = scale * np.sqrt(eps)
         return float(out) if out.ndim == 0 else out

@@ -10,8 +10,8 @@ import os
 import sys
 
 from .. import __version__
+from ..aggregate import network_suffix, parse_cell
 from ..errors import ConfigError, FitError, with_source
-from ..aggregate import parse_cell
 from ..fitting import COLUMNS, MODELS, fit_table, read_results_csv
 from ._options import POSITIVE, parse_assignments
 from .predict import write_json
@@ -84,11 +84,7 @@ def run(args):
     rows = select_rows(read_results_csv(args.results), args.where, args.results)
     # "" for the main network, "_<variant>" for a variant's column k_eff_<variant> or
     # k_planes_<variant>: the suffix names the network (its unit, law and fluid)
-    suffix = ""
-    for prefix in ("k_eff", "k_planes"):
-        if args.target == prefix or args.target.startswith(prefix + "_"):
-            suffix = args.target[len(prefix):]
-            break
+    suffix = network_suffix(args.target)
     if args.target != "k_eff":
         if args.target not in rows[0]:
             raise ConfigError("no such column in the results table", source=args.results,

@@ -40,15 +40,15 @@ MADE = [s for s in SAMPLES if PACKING_OF[s] == s]
 
 # what the sweep runs, for the report's summary: a rows: sweep is not the cross
 # product of the config's lists
-_main = list(SAMPLES.values())   # the convergence study's samples too: all of table.csv
+_rows = list(SAMPLES.values())   # every row of table.csv, the convergence study's too
 REPORT_SUMMARY = {
-    "packings": len({PACKING_OF[s.id] for s in _main}),
-    "samples": len(_main),
-    "engines": sorted({s.engine for s in _main}),
-    "cases": sorted({s.case for s in _main}),
-    "fractions": sorted({s.fraction for s in _main}),
-    "seeds": sorted({s.seed for s in _main}),
-    "particles": sorted({s.particles for s in _main}),
+    "packings": len({PACKING_OF[s.id] for s in _rows}),
+    "samples": len(_rows),
+    "engines": sorted({s.engine for s in _rows}),
+    "cases": sorted({s.case for s in _rows}),
+    "fractions": sorted({s.fraction for s in _rows}),
+    "seeds": sorted({s.seed for s in _rows}),
+    "particles": sorted({s.particles for s in _rows}),
 }
 config["_report_summary"] = REPORT_SUMMARY
 
