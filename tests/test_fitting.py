@@ -42,6 +42,15 @@ def synthetic_rows(rng, truth, noise=0.01):
     return rows
 
 
+def write_csv(path, rows, fieldnames=None):
+    """Rows as a results CSV (the columns of the first row unless given)."""
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=fieldnames or list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
 def test_parallel_column_fit_recovers_pair_factors():
     rng = np.random.default_rng(1)
     truth = {"c": 1.7, "f_glass_rubber": 0.6}
@@ -121,10 +130,7 @@ def test_csv_roundtrip_and_missing_column(tmp_path):
     rng = np.random.default_rng(4)
     rows = synthetic_rows(rng, {"c": 2.0})
     f = tmp_path / "results.csv"
-    with open(f, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(f, rows)
     back = fitting.read_results_csv(f)
     res = fitting.fit_table(back, "parallel-column", ["c"], contact="lens")
     assert res.params["c"] == pytest.approx(2.0, rel=0.05)
@@ -236,10 +242,7 @@ def test_a_packing_is_one_point_and_rows_can_be_selected(tmp_path, capsys):
     with pytest.raises(ConfigError, match="row 1 with another k_eff"):
         fitting.fit_table(rows + [dict(rows[0], k_eff=2 * rows[0]["k_eff"])], "parallel-column", ["c"])
     path = tmp_path / "t.csv"
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]) + ["sample"])
-        w.writeheader()
-        w.writerows(rows + extra + study)
+    write_csv(path, rows + extra + study, list(rows[0]) + ["sample"])
     out = tmp_path / "fit.json"
     assert main(["fit", str(path), "--where", "study=main", "-o", str(out)]) == 0
     import json
@@ -268,10 +271,7 @@ def test_data_that_cannot_be_fitted_are_recorded_when_asked(tmp_path, capsys):
     for r in rows[1:]:
         r["k_eff"] = 0.0
     path = tmp_path / "t.csv"
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(path, rows)
     out = tmp_path / "fit.json"
     assert main(["fit", str(path), "-o", str(out)]) == 6 and not out.exists()
     assert main(["fit", str(path), "--record-failure", "-o", str(out)]) == 0
@@ -285,9 +285,6 @@ def test_data_that_cannot_be_fitted_are_recorded_when_asked(tmp_path, capsys):
     assert main(["fit", str(path), "--record-failure", "--free", "zz", "-o", str(out)]) == 2
     # and a fit that works says so
     rows[1]["k_eff"] = rows[2]["k_eff"] = rows[0]["k_eff"]
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(path, rows)
     assert main(["fit", str(path), "--record-failure", "-o", str(out)]) == 0
     assert json.loads(out.read_text())["status"] == "ok"
