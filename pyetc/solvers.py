@@ -141,7 +141,13 @@ def pcg(A, b, *, M=None, rtol=1e-10, maxiter=2000, x0=None, monitor=None):
     hits = 0
     for it in range(1, maxiter + 1):
         Ap = A @ p
-        alpha = rz / float(p @ Ap)
+        pAp = float(p @ Ap)
+        if not pAp > 0 or rz == 0:
+            # breakdown: the search direction is at round-off (a tolerance far below
+            # machine precision, 1e-300, drove p.Ap to 0: ZeroDivisionError); x is as
+            # good as it gets, and converged only if it meets the target
+            return x, it, bool(np.linalg.norm(b - A @ x) <= target)
+        alpha = rz / pAp
         x += alpha * p
         r -= alpha * Ap
         if np.linalg.norm(r) <= target:
@@ -279,7 +285,9 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
                 y, it, ok = pcg(As, Bs[:, col], M=M, rtol=rtol, maxiter=maxit, x0=guess, monitor=mon)
                 if not ok:
                     rr = _relres(As, y, Bs[:, col])
-                    raise SolverError(f"CG ({method}) did not converge in {maxit} iterations "
+                    how = (f"in {maxit} iterations" if it >= maxit else
+                           f"(it stalled at round-off after {it} iterations)")
+                    raise SolverError(f"CG ({method}) did not converge {how} "
                                       f"(relative residual {rr:.3g}, target {rtol:g})")
                 iters = max(iters, it)
                 Y[:, col] = y

@@ -236,6 +236,11 @@ def test_solver_nonconvergence_is_an_error():
     for method in ("amg", "jacobi", "gauss-seidel"):
         with pytest.raises(SolverError, match="did not converge"):
             solve(A, b, method=method, rtol=1e-14, maxiter=2)
+    # a tolerance far below round-off stalls CG: a SolverError, not the ZeroDivisionError
+    # of p.Ap underflowing to 0
+    chain = synthetic.chain([1e-3] * 40)
+    with pytest.raises(SolverError, match="stalled at round-off"):
+        solve_walls(chain, build_network(chain, "bob"), method="jacobi", rtol=1e-300)
     # an unpruned isolated node is refused, not turned into NaN
     with pytest.raises(SolverError, match="diagonal"):
         solve(sp.csr_matrix((3, 3)), np.ones(3), method="direct")
