@@ -34,7 +34,8 @@ def add_arguments(p):
     p.add_argument("--rtols", default="1e-4,1e-6,1e-8,1e-10", help="comma-separated residual tolerances")
     p.add_argument("--ktols", default="1e-4,1e-6,1e-8",
                    help="comma-separated flux-balance tolerances tried with each CG solver (walls; "
-                        "'' for none)")
+                        "'' for none), each with a residual tolerance of 1e-12 so that the flux "
+                        "test stops the solve")
 
 
 def study(packing, net, *, solvers, rtols, ktols=(), boundary="walls", axis="z"):
@@ -55,7 +56,8 @@ def study(packing, net, *, solvers, rtols, ktols=(), boundary="walls", axis="z")
         try:
             # the error against the reference is what the study measures: no balance check
             r = measure(packing, net, boundary=boundary, axis=axis, method=solver,
-                        rtol=rtol or 1e-10, ktol=ktol or None, check_balance=False)
+                        rtol=1e-10 if solver == "direct" else rtol, ktol=ktol or None,
+                        check_balance=False)
             err = abs(r.k_eff - ref.k_eff) / abs(ref.k_eff) if ref.k_eff else abs(r.k_eff)
             row = {"solver": solver, "rtol": rtol, "ktol": ktol, "time": time.perf_counter() - t0,
                    "k_eff": r.k_eff, "rel_error": err, "iterations": r.iterations,
@@ -91,6 +93,11 @@ def run(args):
     solvers = _list(args.solvers, "solvers", choices=METHODS)
     rtols = _list(args.rtols, "rtols", float)
     ktols = _list(args.ktols, "ktols", float, allow_empty=True)
+    for field, values in (("rtols", rtols), ("ktols", ktols)):
+        for v in values:
+            # 0 ran as 1e-10 under the label "rtol 0"
+            if not 0 < v < 1:
+                raise ConfigError("each tolerance must lie in (0, 1)", field=field, value=v)
     epsilon, chi = split_law_params(parse_assignments(args.param, "param"))
     conductivity = parse_assignments(args.conductivity, "conductivity")
     packing = read_packing(args.packing)
