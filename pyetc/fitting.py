@@ -215,7 +215,7 @@ def least_squares_fit(func, x0, y, *, names, sigma=None, relative=False, bounds=
         # (the Jacobian is a finite-difference one, accurate to ~1e-8 relative)
         if s.size == 0 or s[0] == 0 or s[-1] <= 1e-6 * s[0]:
             v = Vt[-1]
-            involved = [nm for nm, c in zip(np.asarray(names)[inner], v) if abs(c) > 0.1]
+            involved = [str(nm) for nm, c in zip(np.asarray(names)[inner], v) if abs(c) > 0.1]
             raise FitError(f"parameters {involved} are not separately identifiable from these "
                            f"data (Jacobian singular); fix some with --set or vary the inputs more")
         cov[np.ix_(inner, inner)] = (Vt.T / s ** 2) @ Vt
@@ -483,6 +483,15 @@ def check_parameter_name(model, name, *, field="free"):
                                                       else ""), field=field, value=name)
 
 
+def check_free_together(model, free, *, field="free"):
+    """Refuse free parameters the model can never separate: c and z_scale of the
+    parallel-column expression enter only as sqrt(c) z_scale (docs/parallel-column.md)."""
+    if model == "parallel-column" and {"c", "z_scale"} <= set(free):
+        raise ConfigError("c and z_scale enter the expression only as sqrt(c) z_scale and "
+                          "cannot both be fitted; free one, or hold one with --set",
+                          field=field, value=sorted(free))
+
+
 def check_pair_factor(name, names):
     """Refuse a pair factor ``f_<a>_<b>`` whose materials are not among ``names``."""
     _pair_factor_matrix({name: 1.0}, list(names))
@@ -542,6 +551,8 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     overlap = set(free) & set(fixed)
     if overlap:
         raise ConfigError("parameter both free and fixed", field="free", value=sorted(overlap))
+    # a request the data cannot answer, whatever they are: refused, not a failed fit
+    check_free_together(model, free)
     # every parameter is a positive scale factor; sphericity is also <= 1
     for field, given in (("set", fixed), ("initial", initial or {})):
         for nm, v in given.items():

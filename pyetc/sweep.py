@@ -309,6 +309,10 @@ def check_config(config, source="config"):
                 fitting.check_pair_factor(name, mats)
         except ConfigError as exc:
             raise ConfigError(exc.message, source=source, field="fit.free", value=name) from None
+    try:
+        fitting.check_free_together(model, free, field="fit.free")
+    except ConfigError as exc:
+        raise with_source(exc, source) from None
     target = fit.get("target", "k_eff")
     targets = ["k_eff"] + [f"k_eff_{v}" for v in variants]
     if target not in targets:

@@ -111,8 +111,16 @@ def test_outlier_is_flagged():
 def test_degenerate_parameters_raise():
     rng = np.random.default_rng(3)
     rows = synthetic_rows(rng, {"c": 1.0})
-    with pytest.raises(FitError, match="identifiable"):
+    # c and z_scale can never be told apart: a bad request (it was a failed fit, which
+    # --record-failure would have recorded as a data problem)
+    with pytest.raises(ConfigError, match="cannot both be fitted"):
         fitting.fit_table(rows, "parallel-column", ["c", "z_scale"])
+    # c and every pair factor: these data cannot separate them (names as plain text,
+    # not np.str_('c'))
+    with pytest.raises(FitError, match=r"identifiable") as err:
+        fitting.fit_table(rows, "parallel-column",
+                          ["c", "f_glass_glass", "f_glass_rubber", "f_rubber_rubber"])
+    assert "np.str_" not in str(err.value) and "'c'" in str(err.value)
     with pytest.raises(FitError, match="cannot determine"):
         fitting.fit_table(rows[:1], "parallel-column", ["c"])
     with pytest.raises(ConfigError, match="f_glass_sand"):
