@@ -631,6 +631,8 @@ def test_read_recorded_output_without_scene(recorded):
     p = drv.read_output(recorded)
     meta = json.loads((recorded / drv.META).read_text())
     assert p.n_particles == meta["n_particles"]
+    # the step the deck ran with, as pack records it (a plain import had none)
+    assert p.attrs["timestep"] == meta["timestep"] > 0 and p.attrs["steps"] > 0
     assert p.material_names == [m[0] for m in meta["materials"]]
     assert p.material_property("young")[0] == meta["materials"][0][1]["young"]
     assert np.all(p.periodic)

@@ -350,6 +350,9 @@ def test_read_recorded_output(tmp_path):
     s = small_scene()
     assert p.n_particles == int(s.counts().sum())
     assert p.material_names == ["glass", "rubber"]
+    # the attribute names of docs/packing-format.md (only yade_steps and yade_timestep)
+    res = json.loads((d / "yade-result.json").read_text())
+    assert p.attrs["steps"] == res["steps"] and p.attrs["timestep"] == res["timestep"] > 0
     assert np.all(p.periodic)
     np.testing.assert_allclose(np.diag(p.stress), 1e4, rtol=0.01)
     assert np.all(np.isnan(p.contacts.area))

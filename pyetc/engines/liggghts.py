@@ -702,6 +702,9 @@ def read_output(workdir, *, scene=None):
     box = st["box"].reshape(3, 2)
     stress = st["stress"]
     extra = {"steps": st["steps"], "unbalanced_engine": st["unbalanced"]}
+    if isinstance(meta.get("timestep"), (int, float)):
+        # the step the deck ran with, as a packing made by pack records it
+        extra["timestep"] = float(meta["timestep"])
     boundary = st["boundary"]
     if st["virial"] is not None:
         extra["contact_virial_pressure"] = float(np.trace(st["virial"]) / 3.0)

@@ -685,6 +685,10 @@ def read_output(workdir, *, scene=None):
                       contacts=contacts, ids=ids, stress=np.asarray(res["stress"], float),
                       attrs={"engine": ENGINE, "engine_version": str(res["yade_version"]),
                              **meta_provenance(meta),
+                             # the names every packing has (docs/packing-format.md),
+                             # and the deck's own as before
+                             "steps": int(res["steps"]),
+                             "timestep": float(res.get("timestep", float("nan"))),
                              "yade_version": str(res["yade_version"]),
                              "yade_steps": int(res["steps"]),
                              "yade_unbalanced": float(res.get("unbalanced", float("nan"))),
