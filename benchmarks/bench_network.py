@@ -4,7 +4,8 @@ A real periodic DEM packing (LIGGGHTS, glass/rubber) is tiled to about 3e3,
 3e4, 3e5 and 1e6 particles.  For each size, in a fresh process (so the peak
 memory is that size's own), the script times: reading the packing file,
 building the Yun-Evans network (edges within epsilon R_ij), pruning and
-solving with the default solver (CG + classical AMG), at base contrast
+solving with the default solver (``auto``: Jacobi-CG stopped when inlet and
+outlet heat flows agree, above the direct-solver limit), at base contrast
 (glass 1.124 / rubber 0.25 W/m K) and at contrast 1e6 (rubber 1.124e-6).
 The accuracy of k_eff is measured against a tighter reference solve of the
 same network.  At 3e4 particles the same network is also solved by a plain
