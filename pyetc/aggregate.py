@@ -79,6 +79,7 @@ def sample_row(sample, *, packing, etc, predict=None, variants=None, benchmarks=
         "solid_fraction": _num(m["solid_fraction"]), "V": _num(m["conductive_volume_fraction"]),
         "z": _num(m["coordination"]), "z_zone": _num(m["coordination_zone"]), "rattlers": m["rattlers"],
         "fabric_deviator": _num(m["fabric_deviator"]),
+        "fabric_deviator_isotropic": _num(m.get("fabric_deviator_isotropic")),
         "spanning_conductive": int(m["spanning_cluster"]["spanning"]),
         "spanning_conductive_size": m["spanning_cluster"]["spanning_size"],
         "mean_stress": float(np.trace(p.stress) / 3),
@@ -170,6 +171,7 @@ def write_table(rows, csv_path, h5_path=None):
 #: Dimensionless columns (fractions, counts, ratios, flags, solver figures).
 _DIMENSIONLESS_PREFIXES = ("x_", "v_", "z_", "zzone_", "n_", "spanning_", "F_")
 _DIMENSIONLESS = {"porosity", "solid_fraction", "V", "z", "z_zone", "rattlers", "fabric_deviator",
+                  "fabric_deviator_isotropic",
                   "size_ratio", "conductive_fraction", "max_overlap_fraction", "strain",
                   "residual", "flux_balance", "steps", "seed", "particles_requested", "epsilon"}
 

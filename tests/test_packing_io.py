@@ -149,6 +149,19 @@ def test_cli_errors_exit_nonzero_without_output(tmp_path, capsys):
     assert proc.returncode == 4 and "no such packing file" in proc.stderr
 
 
+def test_fabric_deviator_comes_with_its_isotropic_expectation():
+    # pyetc predict's |F - I/3| had an expectation; the table's sqrt(3/2) norm had none
+    from pyetc.analytic.inputs import fabric_anisotropy
+    from pyetc.metrics import packing_metrics
+
+    p = synthetic.jittered_packing(8, seed=3, periodic=True)
+    m = packing_metrics(p)
+    fa = fabric_anisotropy(p)
+    assert m["fabric_deviator_isotropic"] == pytest.approx(1 / np.sqrt(m["n_contacts"]))
+    assert m["fabric_deviator"] / m["fabric_deviator_isotropic"] == pytest.approx(fa["ratio"],
+                                                                               rel=1e-9)
+
+
 def test_metrics_of_a_cell_too_small_for_the_effective_zone(tmp_path, capsys):
     """A periodic cell three spheres wide cannot hold an effective zone of one radius
     (epsilon 1) under the minimum-image convention: the zone coordination is None with
