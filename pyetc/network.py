@@ -13,7 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import laws
-from .errors import ConfigError
+from .errors import ConfigError, PackingError
 from .neighbors import find_pairs, round_off_overlap
 
 
@@ -164,8 +164,18 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
         kmax = kmat[present].max() if present.any() else 0.0
         kmat = np.where(kmat >= insulator_ratio * kmax, kmat, 0.0)
     rel_gap = epsilon if info.near_contacts else 0.0
-    i, j, branch, overlap = find_pairs(packing.positions, packing.radii, packing.box_lo,
-                                       packing.box_hi, packing.periodic, rel_gap=rel_gap)
+    try:
+        i, j, branch, overlap = find_pairs(packing.positions, packing.radii, packing.box_lo,
+                                           packing.box_hi, packing.periodic, rel_gap=rel_gap)
+    except PackingError as exc:
+        if rel_gap == 0:
+            raise
+        # the cell holds its contacts, only not this cutoff: the option is at fault
+        # (it was an "inconsistent packing", exit 3)
+        find_pairs(packing.positions, packing.radii, packing.box_lo, packing.box_hi,
+                   packing.periodic)
+        raise ConfigError(f"the periodic cell is too small for the effective zone of this "
+                          f"epsilon ({exc}); lower it", field="epsilon", value=epsilon) from None
     ri, rj = packing.radii[i], packing.radii[j]
     # an overlap within round-off of zero is touching, not a contact, as in the packing's
     # own contact list (pyetc.neighbors.round_off_overlap)

@@ -582,6 +582,19 @@ def read_packing_data(name):
     return read_packing(Path(__file__).parent / "data" / "packings" / name)
 
 
+def test_an_effective_zone_too_wide_for_the_cell_is_an_option_error(tmp_path, capsys):
+    # the cell holds its contacts; epsilon 2 does not fit it: exit 2 naming epsilon, not
+    # exit 3 "inconsistent packing"
+    from pyetc.cli import main
+
+    path = tmp_path / "p.h5"
+    synthetic.simple_cubic(3).write(path)
+    assert main(["etc", str(path), "--param", "epsilon=2", "--boundary", "periodic"]) == 2
+    err = capsys.readouterr().err
+    assert "field 'epsilon'" in err and "lower it" in err and "(got 2.0)" in err
+    assert main(["etc", str(path), "--param", "epsilon=0.4", "--boundary", "periodic"]) == 0
+
+
 def test_yun_evans_at_extreme_conductivity_ratios():
     # ln(alpha^2) overflowed beyond alpha ~ 1e154 and dropped every edge
     p = synthetic.simple_cubic(3, periodic=True)
