@@ -104,6 +104,14 @@ def test_table_reader_formats(tmp_path):
     np.testing.assert_allclose(box.box_lo, -1e-3)
 
 
+def test_a_table_packing_records_no_engine_provenance(tmp_path):
+    # it wrote seed -1 and empty engine_version / template_hash, read as values
+    rows = _lattice_rows(2, 1e-3, 2e-3)
+    p = read_table(_write(tmp_path / "t.txt", rows), material="glass")
+    assert p.attrs["engine"] == "table" and p.attrs["source_file"] == str(tmp_path / "t.txt")
+    assert not {"seed", "engine_version", "template_hash"} & set(p.attrs)
+
+
 def test_table_reader_errors(tmp_path):
     ragged = tmp_path / "ragged.txt"
     ragged.write_text("0 0 0 1e-3\n1e-3 0 0\n")

@@ -194,6 +194,7 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
     except PackingError as exc:
         raise PackingError(f"{path}: {exc}") from None
     p.validate(source=path)      # again, with the contacts (porosity, overlaps)
-    p.attrs.update({"engine": "table", "engine_version": "", "source_file": os.path.abspath(path),
-                    "template_hash": "", "seed": -1})
+    # no engine ran and nothing was seeded: no version, template hash or seed to record
+    # (a seed of -1 and empty strings read as values)
+    p.attrs.update({"engine": "table", "source_file": os.path.abspath(path)})
     return p
