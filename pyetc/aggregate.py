@@ -185,11 +185,9 @@ def column_unit(name, row):
     """
     if name.startswith(("pc_", "classic_", "k_fluid")):
         return "W/(m K)"
-    for prefix in ("k_eff_", "k_planes_"):
-        if name.startswith(prefix):
-            return str(row.get(f"units_{name[len(prefix):]}", "W/(m K)"))
-    if name in ("k_eff", "k_planes") or name.startswith("k_"):
-        return str(row.get("units", "W/(m K)"))
+    if name.startswith("k_"):
+        # a material's k_<m> is in the main network's unit, like k_eff
+        return str(row.get("units" + network_suffix(name), "W/(m K)"))
     if name.startswith("r_"):
         return "m"
     if name == "mean_stress":
@@ -201,8 +199,6 @@ def column_unit(name, row):
     return None
 
 
-#: Text columns: identifiers and model names that can look like numbers (a template
-#: hash of 16 decimal digits, an engine version "2.10") and must stay as written.
 def network_suffix(column):
     """Which network a result column belongs to: "" for ``k_eff`` and ``k_planes`` (the
     main network), ``"_<variant>"`` for ``k_eff_<variant>`` and ``k_planes_<variant>``;
@@ -213,6 +209,8 @@ def network_suffix(column):
     return ""
 
 
+#: Text columns: identifiers and model names that can look like numbers (a template
+#: hash of 16 decimal digits, an engine version "2.10") and must stay as written.
 TEXT_COLUMNS = {"sample", "packing", "study", "engine", "case", "law", "solver", "engine_version",
                 "template_hash", "units", "radius", "chi"}
 _TEXT_PREFIXES = ("law_", "units_")

@@ -543,6 +543,9 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     if not rows:
         raise FitError("the results table is empty")
     free = [f.strip() for f in free if f.strip()]
+    if not free:
+        # a bad request, not a failed fit (--record-failure would have recorded it)
+        raise ConfigError("give at least one free parameter", field="free", value=list(free))
     if len(set(free)) != len(free):
         raise ConfigError("a parameter is listed twice", field="free", value=free)
     fixed = dict(fixed or {})

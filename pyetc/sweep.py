@@ -276,6 +276,13 @@ def check_config(config, source="config"):
         raise ConfigError(f"law {main_law!r} has no chi (only yun-evans has one)", source=source,
                           field=f"network.params.{chi_keys[0]}", value=net["params"][chi_keys[0]])
     for v, var in variants.items():
+        vlaw = var.get("law", main_law)
+        vchi = [k for k in (var.get("params") or {}) if k.startswith("chi")]
+        if vchi and vlaw != "yun-evans":
+            # network_args passes chi to yun-evans only: it would be dropped unsaid
+            raise ConfigError(f"law {vlaw!r} has no chi (only yun-evans has one)", source=source,
+                              field=f"network.variants.{v}.params.{vchi[0]}",
+                              value=var["params"][vchi[0]])
         for m, k in (var.get("conductivity") or {}).items():
             if m not in mats:
                 raise ConfigError(f"no such material; the config defines {mats}", source=source,

@@ -289,8 +289,9 @@ def test_data_that_cannot_be_fitted_are_recorded_when_asked(tmp_path, capsys):
     assert "the fit failed" in capsys.readouterr().err
     fit_panel(out, tmp_path / "fit.png")
     assert (tmp_path / "fit.png").stat().st_size > 0
-    # a bad request is still an error
+    # a bad request is still an error (--free , was recorded as a failed fit)
     assert main(["fit", str(path), "--record-failure", "--free", "zz", "-o", str(out)]) == 2
+    assert main(["fit", str(path), "--record-failure", "--free", ",", "-o", str(out)]) == 2
     # and a fit that works says so
     rows[1]["k_eff"] = rows[2]["k_eff"] = rows[0]["k_eff"]
     write_csv(path, rows)

@@ -106,6 +106,8 @@ SOLID = {"solid": {"law": "bob", "fluid_conductivity": 0.0, "boundary": "periodi
     ({"network": {"law": "bob", "fluid_conductivity": 0.5, "variants": SOLID}},
      "network.fluid_conductivity"),
     ({"network": {"law": "bob", "params": {"chi": 0.8}, "variants": SOLID}}, "network.params.chi"),
+    ({"network": {"variants": {"solid": {**SOLID["solid"], "params": {"chi": 0.5}}}}},
+     "network.variants.solid.params.chi"),
     ({"fit": {"model": "hamilton-crosser", "free": ["sphericity"], "target": "k_eff_solid"}},
      "fit.model"),
 ])
@@ -327,6 +329,7 @@ def test_material_names_with_spaces_reach_pyetc_as_one_word(tmp_path):
     cfg["conductive"]["material"] = "soda glass"
     cfg["network"]["variants"]["adiabatic"] = {"conductivity": {"soda glass": 0.5}}
     cfg["network"]["params"] = {"epsilon": 0.5, "chi.soda glass-rubber": 0.6}
+    cfg["fit"]["free"] = ["c", "f_soda glass_rubber"]
     cfg["out"] = str(tmp_path / "out")
     path = tmp_path / "c.yaml"
     path.write_text(yaml.safe_dump(cfg))
@@ -341,6 +344,8 @@ def test_material_names_with_spaces_reach_pyetc_as_one_word(tmp_path):
     etc = [w for w in lines if "etc" in w]
     assert any("soda glass=0.5" in w for w in etc)
     assert all("chi.soda glass-rubber=0.6" in w for w in etc if "yun-evans" in w)
+    fit = [w for w in lines if "fit" in w]
+    assert fit and fit[0][fit[0].index("--free") + 1] == "c,f_soda glass_rubber"
 
 
 def test_a_sweep_sample_at_f_0_has_f_0():

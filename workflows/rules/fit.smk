@@ -11,7 +11,8 @@ rule fit:
     params:
         pyetc=PYETC,
         model=config["fit"]["model"],
-        free=",".join(config["fit"]["free"]),
+        # pair factors f_<a>_<b> carry material names, which may hold spaces
+        free=shlex.quote(",".join(config["fit"]["free"])),
         target=config["fit"]["target"],
         # the contact model behind the default c, as the analytic stage's
         contact=config["analytic"]["radius"],

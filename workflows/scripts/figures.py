@@ -14,8 +14,7 @@ sm = snakemake  # noqa: F821
 def main(log):
     rows = read_table(sm.input.table)
     conv_ids = set(sm.params.convergence_ids)
-    # the main sweep: drop the convergence study's extra samples (the most frequent
-    # particle count was taken for the sweep's, which could be the study's)
+    # the main sweep: the convergence study's extra samples are left out (table column study)
     main = [r for r in rows if r.get("study", "main") == "main"]
     chf = plotting.k_vs_fraction(main, sm.output.k_F, title="network ETC against F (Lee et al. Figs. 4-5)")
     plotting.k_vs_fraction(main, sm.output.k_V, xkey="V", xlabel="conductive volume fraction V = (1-n) F",
