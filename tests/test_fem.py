@@ -238,6 +238,9 @@ def test_cli_validate_pair(tmp_path, capsys):
     assert rec["case"] == "pair" and rec["size_ratio"] == 4.0
     assert rec["conductivities"] == [1.1, 0.25]         # glass and rubber by default
     assert rec["reference_over_bob"] == pytest.approx(0.97764, rel=1e-4)
+    # what made it (the record had no version and no options)
+    assert rec["provenance"]["command"] == "validate pair"
+    assert rec["provenance"]["options"]["radii"] == [1.0, 4.0] and rec["provenance"]["pyetc_version"]
     assert "halves in series" in capsys.readouterr().out
     bad = tmp_path / "bad.json"
     assert main(["validate", "pair", "--conductivities", "1.1", "0", "-o", str(bad)]) == 2
@@ -603,3 +606,43 @@ def test_bridge_cut_sees_every_periodic_image():
     assert r1.n_cut > 0 and r8.n_cut == 8 * r1.n_cut
     assert r1.k_eff == pytest.approx(r8.k_eff, rel=1e-9)
     assert r1.k_eff < solve_periodic(one, 15, cut_bridges=False).k_eff
+
+
+def test_periodic_voxel_reference_does_not_depend_on_stored_images():
+    """A centre stored a box length away (or a rounding error below the box) is the same
+    sphere: the reference changed by 5-10 % (only images +-1 were looked at), and a
+    centre at lo - 1e-19 wrapped to exactly L, a KD-tree ValueError."""
+    from pyetc.fem.random_packing import relaxed_packing
+
+    p = relaxed_packing(12, phi_nominal=0.62, radius=1.0, seed=2)
+    L = p.box_lengths
+    ref = solve_periodic(SphereGeometry(p.positions, p.radii, p.box_lo, p.box_hi,
+                                        periodic=True), 10).k_eff
+    shifted = p.positions.copy()
+    shifted[:, 0] += L[0]
+    shifted[3] += 2 * L
+    got = solve_periodic(SphereGeometry(shifted, p.radii, p.box_lo, p.box_hi, periodic=True), 10)
+    assert got.k_eff == pytest.approx(ref, rel=1e-12)
+    below = p.positions.copy()
+    below[0, 0] = p.box_lo[0] - 1e-19
+    solve_periodic(SphereGeometry(below, p.radii, p.box_lo, p.box_hi, periodic=True), 10)
+
+
+def test_touching_spheres_conduct_nothing_at_any_grid_offset():
+    # a point contact conducts nothing in the continuum; with the contact inside a cell
+    # the cell bridged the pair (k_zz 0.45 -> 0.09 with refinement) unless cut
+    sc = np.array([[i, j, k] for i in range(2) for j in range(2) for k in range(2)], float)
+    geom = SphereGeometry(2.0 * sc + 1.26, 1.0, [0, 0, 0], [4.0, 4.0, 4.0], periodic=True)
+    for n in (24, 36):
+        got = solve_periodic(geom, n)
+        assert got.n_cut > 0 and abs(got.k_eff) < 1e-9
+
+
+def test_a_packing_without_a_conducting_path_is_refused_before_the_voxel_study():
+    # it ended in a ZeroDivisionError (k = 0), an IndexError (no contacts) or "-100 %"
+    from pyetc import synthetic
+    from pyetc.fem.study import random_case
+
+    for p in (synthetic.simple_cubic(3, overlap=-1e-4), synthetic.simple_cubic(3, k=0.0)):
+        with pytest.raises(ModelError, match="no conducting path"):
+            random_case(p, levels=(8, 12, 16), fit_chi=False)

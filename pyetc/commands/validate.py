@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 
+from .. import __version__
 from ..atomic import write_json
-from ..errors import ConfigError
+from ..errors import ConfigError, ModelError
 
 NAME = "validate"
 HELP = "compare the network laws with a continuum (FEM / voxel) reference"
@@ -131,10 +133,22 @@ def run(args):
             # three levels give the observed order the extrapolation needs
             raise ConfigError("--levels needs at least three increasing cell counts, the "
                               "first at least 4", field="--levels", value=args.levels)
-        records.append(study.random_case(packing, level=args.level, levels=args.levels,
-                                         seed=args.seed, fit_chi=not args.no_chi_fit,
-                                         cut_bridges=args.cut_bridges))
+        try:
+            records.append(study.random_case(packing, level=args.level, levels=args.levels,
+                                             seed=args.seed, fit_chi=not args.no_chi_fit,
+                                             cut_bridges=args.cut_bridges))
+        except ModelError as exc:
+            if not args.packing:
+                raise
+            raise ModelError(f"{args.packing}: {exc}") from None
         _print(records[-1])
     if args.output:
-        write_json(args.output, records)
+        # what made each record, as the other commands' outputs say it
+        prov = {"pyetc_version": __version__, "command": "validate " + args.case,
+                "options": {k: v for k, v in vars(args).items()
+                            if k not in ("case", "output", "command", "verbose")
+                            and not k.startswith("_")}}
+        if getattr(args, "packing", None):
+            prov["packing_file"] = os.path.abspath(args.packing)
+        write_json(args.output, [{**r, "provenance": prov} for r in records])
     return 0

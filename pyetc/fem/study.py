@@ -285,6 +285,13 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
     k_sphere = k_mat[packing.material]
     # one material: k scales the solve; several: each sphere carries its own k
     # (cells owned by the sphere nearest in power distance, harmonic mean across faces)
+    # before the voxel study: without a conducting path along z the reference and every
+    # law are 0 (it ended in a ZeroDivisionError, an IndexError or "-100 %" errors)
+    from ..metrics import spanning_cluster
+
+    if not spanning_cluster(packing, k_sphere > 0)["spanning"]:
+        raise ModelError("the packing has no conducting path along z (overlapping spheres "
+                         "with k > 0 from bottom to top): the reference and every law are 0")
     uniform = bool(np.all(k_sphere == k_sphere[0]))
     k = float(k_sphere[0]) if uniform else 1.0
     geom = SphereGeometry(packing.positions, packing.radii, packing.box_lo, packing.box_hi,

@@ -93,6 +93,13 @@ class SphereGeometry:
         self.radii = np.broadcast_to(np.asarray(self.radii, float), (len(self.centres),)).copy()
         self.lo = np.asarray(self.lo, float).reshape(3)
         self.hi = np.asarray(self.hi, float).reshape(3)
+        if self.periodic:
+            # one copy each inside the cell: the grid builder looks one image either way,
+            # so a centre stored a box length (or more) away made another reference, and
+            # a centre a rounding error below lo wrapped to exactly hi (a KD-tree error)
+            L = self.hi - self.lo
+            y = np.mod(self.centres - self.lo, L)
+            self.centres = self.lo + np.where(y >= L, 0.0, y)
         if self.conductivities is not None:
             k = np.broadcast_to(np.asarray(self.conductivities, float), (len(self.centres),))
             if not np.all(np.isfinite(k) & (k > 0)):
@@ -304,7 +311,7 @@ def bridge_cells(geom, n_z):
     """Cells that would join two spheres across a pore: a mask of the grid's shape.
 
     A cell is one node, so a cell within reach (half its diagonal) of two spheres whose
-    surfaces are apart (gap > 0) links them through its faces although the solid does
+    surfaces are apart or just touch (gap >= 0) links them through its faces although the solid does
     not. Only pairs with a gap below two cells are looked at: wider pores leave a
     cell-free layer between the spheres.
     """
@@ -315,13 +322,16 @@ def bridge_cells(geom, n_z):
     box = L if geom.periodic else None
     if geom.periodic:
         x = np.mod(x, L)
+        x = np.where(x >= L, 0.0, x)      # mod can round to exactly L
     r = geom.radii
     pairs, sep = _pairs_within(x, box, 2.0 * float(r.max()) + 2.0 * float(dx.max()))
     mask = np.zeros(tuple(n), bool)
     if pairs.size == 0:
         return mask
     gap = np.linalg.norm(sep, axis=1) - r[pairs[:, 0]] - r[pairs[:, 1]]
-    close = (gap > 0) & (gap < 2.0 * float(dx.max()))
+    # touching (gap 0) is a point contact, which conducts nothing in the continuum: cut
+    # too (left, touching spheres conducted through the cells at their contact)
+    close = (gap >= 0) & (gap < 2.0 * float(dx.max()))
     for (i, j), v in zip(pairs[close], sep[close]):
         ci, cj = x[i], x[i] + v          # j's image next to i
         lo_b = np.maximum(ci - r[i], cj - r[j]) - reach
