@@ -121,8 +121,9 @@ def packing_metrics(packing, *, epsilon=0.5, conductive=None):
     epsilon : float
         Effective-zone cutoff (fraction of R_ij) for the near-contact coordination.
     conductive : str, optional
-        Name of the conducting material (default: the highest ``conductivity`` among
-        the materials present).
+        Name of the conducting material (default: the packing's ``conductive_material``
+        attribute, which a scene records, else the highest ``conductivity`` among the
+        materials present).
 
     Notes
     -----
@@ -139,6 +140,9 @@ def packing_metrics(packing, *, epsilon=0.5, conductive=None):
     if conductive and conductive not in names:
         raise ConfigError(f"not a material of the packing ({', '.join(names)})",
                           field="conductive", value=conductive)
+    if not conductive and packing.attrs.get("conductive_material") in names:
+        # the scene's own (a sweep's F = 0 packing holds none of it)
+        conductive = packing.attrs["conductive_material"]
     # named: a sweep's conductive material, absent at F = 0 (the best conductor present
     # was then rubber, and F and V came out as those of rubber)
     cmat = names.index(conductive) if conductive else int(

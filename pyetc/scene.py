@@ -548,6 +548,7 @@ class Scene:
             "seed": self.seed,
             "boundary": self.boundary,
             "size_ratio": self.size_ratio(),
+            "conductive_material": self.conductive_material(),
             "conductive_fraction": self.conductive_fraction(),
             "target_pressure": float(self.compression["pressure"]),
             "pressure_tolerance": float(self.compression["tolerance"]),

@@ -212,6 +212,12 @@ def test_metrics_of_a_named_conductive_material_absent_from_the_packing(tmp_path
     capsys.readouterr()
     assert main(["info", str(path), "--conductive", "a"]) == 0
     assert json.loads(capsys.readouterr().out)["metrics"]["conductive_fraction"] == 0.0
+    # a packing made from a scene knows its conductive material: the default then
+    p.attrs["conductive_material"] = "a"
+    p.write(path)
+    assert main(["info", str(path)]) == 0
+    m = json.loads(capsys.readouterr().out)["metrics"]
+    assert (m["conductive_material"], m["conductive_fraction"]) == ("a", 0.0)
     for argv in (["etc", str(path), "--conductive", "glas", "-o", str(tmp_path / "x.json")],
                  ["info", str(path), "--conductive", "glas"]):
         assert main(argv) == 2

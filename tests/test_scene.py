@@ -288,7 +288,7 @@ def test_size_ratio_and_fraction_count_the_materials_and_components_in_use():
     assert s.conductive_material() == "rubber" and s.conductive_fraction() == 1.0
     s = scene_from_dict(scene(components=rubber_only, conductive="glass"))
     assert s.conductive_fraction() == 0.0 and np.isnan(s.size_ratio())
-    assert s.summary()["conductive_fraction"] == 0.0
+    assert s.summary()["conductive_fraction"] == 0.0 and s.summary()["conductive_material"] == "glass"
     s = scene_from_dict(scene(components=[glass, rubber], conductive="glass"))
     assert (s.conductive_fraction(), s.size_ratio()) == (pytest.approx(0.4), pytest.approx(4.0))
     with pytest.raises(SceneError, match="conductive"):

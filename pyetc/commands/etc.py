@@ -23,7 +23,8 @@ HELP = "effective thermal conductivity of a packing by a conductance network"
 
 #: packing attributes copied into every result (provenance)
 PROVENANCE_KEYS = ("engine", "engine_version", "template_hash", "seed", "scene_name",
-                   "scene_digest", "size_ratio", "conductive_fraction", "pyetc_version")
+                   "scene_digest", "size_ratio", "conductive_material", "conductive_fraction",
+                   "pyetc_version")
 
 
 def add_network_arguments(p):
@@ -55,7 +56,8 @@ def add_arguments(p):
                         "to this relative tolerance (bounds the k_eff error; 0 to disable)")
     p.add_argument("--conductive", metavar="MATERIAL",
                    help="material the metrics count as conductive (F, V, spanning cluster); "
-                        "default the best conductor the packing holds")
+                        "default the packing's conductive_material (from its scene), else "
+                        "the best conductor it holds")
     p.add_argument("-o", "--output", help="result JSON (arrays go to the companion .h5)")
     p.add_argument("--vtk", help="write particle temperatures as a VTK point file (periodic: "
                    "the field of a unit mean gradient along --axis)")

@@ -18,7 +18,8 @@ def add_arguments(p):
                    help="effective-zone cutoff for the near-contact coordination (fraction of R_ij)")
     p.add_argument("--conductive", metavar="MATERIAL",
                    help="material the metrics count as conductive (F, V, spanning cluster); "
-                        "default the best conductor the packing holds")
+                        "default the packing's conductive_material (from its scene), else "
+                        "the best conductor it holds")
 
 
 def run(args):
