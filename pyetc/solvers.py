@@ -117,6 +117,10 @@ def _relres(A, x, b):
     return float(np.max(np.linalg.norm(r, axis=0) / nb))
 
 
+#: Smallest relative residual tolerance: a few units of round-off of double precision.
+RTOL_MIN = 1e-15
+
+
 def pcg(A, b, *, M=None, rtol=1e-10, maxiter=2000, x0=None, monitor=None):
     """Preconditioned conjugate gradients with an optional convergence monitor.
 
@@ -191,6 +195,11 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
     if not (np.isfinite(rtol) and 0 < rtol < 1):
         # a NaN tolerance would make every convergence test pass
         raise ConfigError("the residual tolerance must be a number in (0, 1)", field="rtol", value=rtol)
+    if rtol < RTOL_MIN:
+        # double precision cannot resolve it: whether CG then "converged" on its updated
+        # residual or broke down at round-off was down to chance
+        raise ConfigError(f"the residual tolerance is below what double precision resolves "
+                          f"(at least {RTOL_MIN:g})", field="rtol", value=rtol)
     A = sp.csr_matrix(A)
     b = np.asarray(b, float)
     single = b.ndim == 1

@@ -238,9 +238,12 @@ def test_solver_nonconvergence_is_an_error():
             solve(A, b, method=method, rtol=1e-14, maxiter=2)
     # a tolerance far below round-off stalls CG: a SolverError, not the ZeroDivisionError
     # of p.Ap underflowing to 0
+    # a tolerance far below round-off is refused: CG either "converged" on its updated
+    # residual or broke down (p.Ap = 0, a ZeroDivisionError) by chance
     chain = synthetic.chain([1e-3] * 40)
-    with pytest.raises(SolverError, match="stalled at round-off"):
-        solve_walls(chain, build_network(chain, "bob"), method="jacobi", rtol=1e-300)
+    for rtol in (1e-300, 1e-20):
+        with pytest.raises(ConfigError, match="double precision"):
+            solve_walls(chain, build_network(chain, "bob"), method="jacobi", rtol=rtol)
     # an unpruned isolated node is refused, not turned into NaN
     with pytest.raises(SolverError, match="diagonal"):
         solve(sp.csr_matrix((3, 3)), np.ones(3), method="direct")
