@@ -102,6 +102,7 @@ SOLID = {"solid": {"law": "bob", "fluid_conductivity": 0.0, "boundary": "periodi
     ({"network": {"radius": "engine", "variants": SOLID}}, "network.radius"),
     ({"network": {"variants": {**SOLID, "wide": {"params": {"epsilon": 3.0}}}}}, "epsilon 3"),
     ({"fit": {"free": ["f_glass_rubbr"]}}, "fit.free"),
+    ({"network": {"rtol": 1.0e-20, "variants": SOLID}}, "rtol"),
     ({"fit": {"free": ["c", "z_scale"], "target": "k_eff_solid"}}, "cannot both be fitted"),
     ({"network": {"law": "bob", "fluid_conductivity": 0.5, "variants": SOLID}},
      "network.fluid_conductivity"),

@@ -101,7 +101,8 @@ properties:
       boundary: {enum: [walls, periodic], default: walls}
       axis: {enum: [x, y, z], default: z}
       solver: {enum: [auto, direct, amg, jacobi, gauss-seidel], default: auto}
-      rtol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 1.0e-10}
+      # at least solvers.RTOL_MIN: double precision resolves no smaller residual
+      rtol: {type: number, minimum: 1.0e-15, exclusiveMaximum: 1, default: 1.0e-10}
       variants:
         type: object
         default: {}
@@ -162,7 +163,7 @@ properties:
         default: [direct, amg, jacobi, gauss-seidel]
       rtols:
         type: array
-        items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+        items: {type: number, minimum: 1.0e-15, exclusiveMaximum: 1}
         minItems: 1
         default: [1.0e-4, 1.0e-6, 1.0e-8, 1.0e-10]
     required: [case, fraction]
