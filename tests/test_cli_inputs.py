@@ -128,7 +128,8 @@ def test_run_checks_the_deck_directory_before_touching_it(tmp_path, capsys):
     # nor may the log replace the scene or the deck (--log scene.yaml overwrote the scene)
     scene_copy = tmp_path / "scene.yaml"
     scene_copy.write_text(EXAMPLE.read_text())
-    for log, needle in ((scene_copy, "replace the scene"), (deck / "in.packing", "file of the deck")):
+    for log, needle in ((scene_copy, "replace the scene"), (deck / "in.packing", "must be a .log"),
+                        (deck / "state.txt", "must be a .log"), (deck, "not a directory")):
         assert main(["run", str(scene_copy), str(deck), "--log", str(log)]) == 2
         _one_line_error(capsys, needle)
     assert scene_copy.read_text() == EXAMPLE.read_text()

@@ -31,11 +31,15 @@ def _check_log(log, scene_path, workdir):
     if real == os.path.realpath(scene_path):
         raise ConfigError("the engine log would replace the scene file; choose another name",
                           field="log", value=log)
+    if os.path.isdir(real):
+        raise ConfigError("the engine log is a file, not a directory", field="log", value=log)
     inside = os.path.dirname(real) == os.path.realpath(workdir)
-    if inside and os.path.isfile(real) and not real.endswith(".log"):
-        # the deck, its data file or its sidecar (an earlier log may be replaced)
-        raise ConfigError("the engine log would replace a file of the deck; choose another "
-                          "name", field="log", value=log)
+    if inside and not real.endswith(".log"):
+        # the deck, its data file and sidecar, or what the run writes there (dumps,
+        # state.txt, pyetc-run.json): only a .log name is the log's (an earlier log may
+        # be replaced)
+        raise ConfigError("in the run directory the engine log must be a .log file (the "
+                          "other names are the deck's or the run's)", field="log", value=log)
 
 
 def run(args):
