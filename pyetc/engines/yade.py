@@ -688,7 +688,9 @@ def read_output(workdir, *, scene=None):
                              # the names every packing has (docs/packing-format.md),
                              # and the deck's own as before
                              "steps": int(res["steps"]),
-                             "timestep": float(res.get("timestep", float("nan"))),
+                             # left out, not NaN, when the result does not hold it
+                             **({"timestep": float(res["timestep"])} if "timestep" in res
+                                else {}),
                              "yade_version": str(res["yade_version"]),
                              "yade_steps": int(res["steps"]),
                              "yade_unbalanced": float(res.get("unbalanced", float("nan"))),
