@@ -77,8 +77,8 @@ def _study_table(records, label):
         s = rec["study"]
         fin = s["results"][-1]
         n = fin.get("n_dofs", fin.get("n_unknowns"))
-        order = "none (non-monotone)" if s["order"] is None else f"{s['order']:.2f}"
-        if s.get("order_used") is not None and s["order"] is not None and s["order_used"] != s["order"]:
+        order = "none (no asymptotic range)" if s["order"] is None else f"{s['order']:.2f}"
+        if s.get("order_used") is not None and s["order_used"] != s["order"]:
             order += f" (used {s['order_used']:g})"
         rd = f" R_D {rec['size_ratio']:g}" if "size_ratio" in rec else ""
         lines.append(f"| {rec['case']}{rd} {rec.get('a_over_r', '')} | "

@@ -326,6 +326,14 @@ def test_richardson_order_bounds_tame_near_zero_order():
     assert tamed.order_used == 1.0
     assert tamed.extrapolated == pytest.approx(0.186176 + 0.00139, abs=1e-6)
     assert free.extrapolated > tamed.extrapolated + 0.009   # the blow-up the bounds prevent
+    # continuous at order 0: (1, 0.9, 0.8001) gave 0.7002 and (1, 0.9, 0.7999) 0.7999
+    h3 = [1.0, 0.5, 0.25]
+    a = richardson(h3, [1.0, 0.9, 0.8001], order_bounds=(1.0, 2.0))
+    b = richardson(h3, [1.0, 0.9, 0.7999], order_bounds=(1.0, 2.0))
+    assert b.order is None and b.order_used == 1.0
+    assert b.extrapolated == pytest.approx(a.extrapolated, abs=1e-3)
+    # without bounds a non-shrinking sequence is still left unextrapolated
+    assert richardson(h3, [1.0, 0.9, 0.7999]).extrapolated == 0.7999
 
 
 # --------------------------------------------------------------- DEM packing

@@ -105,7 +105,9 @@ def richardson(h, values, *, assumed_order=None, order_bounds=None):
         Clamp the observed order to this range before extrapolating.  Used for
         first-order schemes whose three-level observed order can come out
         near 0 from irregular (staircase) convergence, where 1/(q^p - 1)
-        would blow the extrapolation up.
+        would blow the extrapolation up.  Monotone values with no positive
+        observed order (differences not shrinking) take the lower bound, so the
+        result is continuous in the values; ``order`` stays None for them.
 
     Returns
     -------
@@ -128,10 +130,15 @@ def richardson(h, values, *, assumed_order=None, order_bounds=None):
     d1, d2 = v[-2] - v[-3], v[-1] - v[-2]
     q1 = h[-3] / h[-2]
     p = None
-    if d1 != 0 and d2 != 0 and np.sign(d1) == np.sign(d2):
+    monotone = d1 != 0 and d2 != 0 and np.sign(d1) == np.sign(d2)
+    if monotone:
         p = _observed_order(h[-3:], d1 / d2)
-    if p is None:
+    if p is None and not (monotone and order_bounds is not None):
         return RefinementStudy(h, v, None, v[-1], abs(d2))
-    pu = p if order_bounds is None else min(max(p, order_bounds[0]), order_bounds[1])
+    # monotone values whose differences do not shrink (observed order <= 0) take the
+    # lower bound, as a small positive order does: the clamped value was the finest
+    # value at order 0 and a full step beyond it at order 0.001
+    pu = order_bounds[0] if p is None else (
+        p if order_bounds is None else min(max(p, order_bounds[0]), order_bounds[1]))
     ext = v[-1] + d2 / (q ** pu - 1.0)
     return RefinementStudy(h, v, p, ext, abs(ext - v[-1]), order_used=pu)
