@@ -539,13 +539,13 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     if model not in DEFAULTS:
         raise ConfigError(f"unknown model; choose one of {list(MODELS)}", field="model",
                           value=model)
-    rows = _rows(table)
-    if not rows:
-        raise FitError("the results table is empty")
     free = [f.strip() for f in free if f.strip()]
     if not free:
         # a bad request, not a failed fit (--record-failure would have recorded it)
         raise ConfigError("give at least one free parameter", field="free", value=list(free))
+    rows = _rows(table)
+    if not rows:
+        raise FitError("the results table is empty")
     if len(set(free)) != len(free):
         raise ConfigError("a parameter is listed twice", field="free", value=free)
     fixed = dict(fixed or {})

@@ -332,6 +332,11 @@ def test_richardson_order_bounds_tame_near_zero_order():
     b = richardson(h3, [1.0, 0.9, 0.7999], order_bounds=(1.0, 2.0))
     assert b.order is None and b.order_used == 1.0
     assert b.extrapolated == pytest.approx(a.extrapolated, abs=1e-3)
+    # uneven levels converging faster than order 20 take the upper bound, not the lower
+    fast = richardson([1, 0.5, 0.2], [1.0, 0.0, -1e-7], order_bounds=(1.0, 2.0))
+    assert fast.order is None and fast.order_used == 2.0
+    slow = richardson([1, 0.5, 0.2], [1.0, 0.9, 0.7], order_bounds=(1.0, 2.0))
+    assert slow.order is None and slow.order_used == 1.0
     # without bounds a non-shrinking sequence is still left unextrapolated
     assert richardson(h3, [1.0, 0.9, 0.7999]).extrapolated == 0.7999
 
@@ -644,6 +649,11 @@ def test_touching_spheres_conduct_nothing_at_any_grid_offset():
     for n in (24, 36):
         got = solve_periodic(geom, n)
         assert got.n_cut > 0 and abs(got.k_eff) < 1e-9
+    # touching to round-off of the centres is touching (a spacing of 2 (1 - 1e-15) was
+    # an overlap of 2e-15 and conducted 0.28)
+    s = 2.0 * (1 - 1e-15)
+    geom = SphereGeometry(s * sc + 1.26, 1.0, [0, 0, 0], [2 * s, 2 * s, 2 * s], periodic=True)
+    assert abs(solve_periodic(geom, 24).k_eff) < 1e-9
 
 
 def test_a_packing_without_a_conducting_path_is_refused_before_the_voxel_study():
@@ -654,3 +664,34 @@ def test_a_packing_without_a_conducting_path_is_refused_before_the_voxel_study()
     for p in (synthetic.simple_cubic(3, overlap=-1e-4), synthetic.simple_cubic(3, k=0.0)):
         with pytest.raises(ModelError, match="no conducting path"):
             random_case(p, levels=(8, 12, 16), fit_chi=False)
+
+
+def test_a_conducting_path_winds_around_the_periodic_cell():
+    """A bottom-to-top band test refused a path through the z boundary (a large sphere
+    stored at z < 0 touching a small one near the bottom) and passed a chain with a gap
+    across the boundary (which then crashed the study)."""
+    from pyetc.fem.study import conducts_along_z
+    from pyetc.neighbors import contacts_from_geometry
+
+    def packing(pos, r, L):
+        p = Packing(np.array(pos, float), np.array(r, float), np.zeros(len(r), int),
+                    [("glass", {"conductivity": 1.0})], [0, 0, 0], L, [True] * 3)
+        p.contacts = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)
+        return p
+
+    zs = [2.9]
+    while 18.5 - zs[-1] > 4.4:
+        zs.append(zs[-1] + 1.6)
+    through = packing([[10, 10, -1.5]] + [[10, 10, z] for z in zs], [4.0] + [1.0] * len(zs),
+                      [20, 20, 20])
+    assert conducts_along_z(through, np.ones(through.n_particles))
+    gap = packing([[3, 3, z] for z in np.linspace(1.5, 10.5, 6)], [1.0] * 6, [6, 6, 12])
+    assert not conducts_along_z(gap, np.ones(6))
+    from pyetc import synthetic
+
+    lattice = synthetic.simple_cubic(3)
+    assert conducts_along_z(lattice, np.ones(27))
+    # an insulating plane across z (index i*9 + j*3 + k, k = 0) cuts every path along z
+    assert not conducts_along_z(lattice, np.where(np.arange(27) % 3 == 0, 0.0, 1.0))
+    # one across x does not
+    assert conducts_along_z(lattice, np.where(np.arange(27) < 9, 0.0, 1.0))

@@ -407,7 +407,8 @@ def test_convergence_refuses_bad_lists_and_records_provenance(tmp_path, capsys):
     for opts, needle in ((["--rtols", "abc"], "rtols"), (["--solvers", "cholesky"], "solvers"),
                          (["--param", "foo=1"], "foo"), (["--param", "chiglass-rubber=0.1"], "chiglass"),
                          # 0 ran at 1e-10 under the label "rtol 0"
-                         (["--rtols", "0"], "rtols"), (["--ktols", "1e-8,1"], "ktols")):
+                         (["--rtols", "0"], "rtols"), (["--ktols", "1e-8,1"], "ktols"),
+                         (["--rtols", "1e-20"], "rtols")):
         assert main(["convergence", str(path), *opts, "-o", str(out)]) == 2
         _one_line_error(capsys, needle)
     assert not out.exists()

@@ -18,7 +18,7 @@ from ..etc import measure
 from ..network import build_network
 from ..atomic import write_json
 from ..packing import read_packing
-from ..solvers import DIRECT_LIMIT, METHODS
+from ..solvers import DIRECT_LIMIT, METHODS, RTOL_MIN
 from ._options import parse_assignments
 from .etc import PROVENANCE_KEYS, add_network_arguments
 
@@ -95,9 +95,12 @@ def run(args):
     ktols = _list(args.ktols, "ktols", float, allow_empty=True)
     for field, values in (("rtols", rtols), ("ktols", ktols)):
         for v in values:
-            # 0 ran as 1e-10 under the label "rtol 0"
-            if not 0 < v < 1:
-                raise ConfigError("each tolerance must lie in (0, 1)", field=field, value=v)
+            # 0 ran as 1e-10 under the label "rtol 0"; below RTOL_MIN the solvers refuse it
+            # only after the reference solve
+            lo = RTOL_MIN if field == "rtols" else 0.0
+            if not (lo <= v < 1 and v > 0):
+                raise ConfigError(f"each tolerance must lie in [{lo:g}, 1)" if lo else
+                                  "each tolerance must lie in (0, 1)", field=field, value=v)
     epsilon, chi = split_law_params(parse_assignments(args.param, "param"))
     conductivity = parse_assignments(args.conductivity, "conductivity")
     packing = read_packing(args.packing)

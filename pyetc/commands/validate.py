@@ -22,6 +22,7 @@ import os
 from .. import __version__
 from ..atomic import write_json
 from ..errors import ConfigError, ModelError
+from .etc import PROVENANCE_KEYS
 
 NAME = "validate"
 HELP = "compare the network laws with a continuum (FEM / voxel) reference"
@@ -144,11 +145,18 @@ def run(args):
         _print(records[-1])
     if args.output:
         # what made each record, as the other commands' outputs say it
+        skip = {"case", "output", "command", "verbose"}
+        if getattr(args, "packing", None):
+            skip.add("seed")                 # for the generated packing only
+        if getattr(args, "levels", None) is not None:
+            skip.add("level")                # the levels replace it
         prov = {"pyetc_version": __version__, "command": "validate " + args.case,
                 "options": {k: v for k, v in vars(args).items()
-                            if k not in ("case", "output", "command", "verbose")
-                            and not k.startswith("_")}}
+                            if k not in skip and not k.startswith("_")}}
         if getattr(args, "packing", None):
             prov["packing_file"] = os.path.abspath(args.packing)
+            # what made the packing, as the other commands copy it
+            prov["packing"] = {k: packing.attrs[k] for k in PROVENANCE_KEYS
+                               if k in packing.attrs}
         write_json(args.output, [{**r, "provenance": prov} for r in records])
     return 0

@@ -531,7 +531,9 @@ def run(scene, workdir, *, np=1, timeout, log_path):
     info["steps"] = int(res["steps"])
     info["threads"] = threads
     info["engine_wall"] = float(res.get("wall", float("nan")))
-    info["timestep"] = float(res.get("timestep", float("nan")))
+    if "timestep" in res:
+        # absent, not NaN, when the result lacks it (the packing then records the scene's)
+        info["timestep"] = float(res["timestep"])
     return info
 
 
@@ -689,14 +691,14 @@ def read_output(workdir, *, scene=None):
                              # and the deck's own as before
                              "steps": int(res["steps"]),
                              # left out, not NaN, when the result does not hold it
-                             **({"timestep": float(res["timestep"])} if "timestep" in res
+                             **({"timestep": float(res["timestep"]),
+                                 "yade_timestep": float(res["timestep"])} if "timestep" in res
                                 else {}),
                              "yade_version": str(res["yade_version"]),
                              "yade_steps": int(res["steps"]),
                              "yade_unbalanced": float(res.get("unbalanced", float("nan"))),
-                             # the deck's own time step and masses (a benchmark may
+                             # the deck's own masses (a benchmark may
                              # override the scene's density_scale, render(density_scale=))
-                             "yade_timestep": float(res.get("timestep", float("nan"))),
                              "yade_density_scale": json.dumps(meta.get("density_scale", {})),
                              "yade_density_scale_mode": str(meta.get("density_scale_mode",
                                                                      "unknown")),

@@ -24,11 +24,12 @@ class RefinementStudy:
         Observed order p from the last three levels, None when the last three
         differences do not decrease monotonically (no asymptotic range).
     extrapolated : float
-        Richardson value v_n + (v_n - v_{n-1}) / (q^p - 1) with q the last
-        refinement ratio; equals the finest value when ``order`` is None.
+        Richardson value v_n + (v_n - v_{n-1}) / (q^p_used - 1) with q the last
+        refinement ratio; equals the finest value when no order was used (``order``
+        None without ``order_bounds``, or values that are not monotone).
     error_estimate : float
-        |extrapolated - finest| (or |v_n - v_{n-1}| when ``order`` is None):
-        the estimated discretisation error of the finest value.
+        |extrapolated - finest| (or |v_n - v_{n-1}| when no order was used): the
+        estimated discretisation error of the finest value.
     assumed_order : float or None
         Order used when only two levels were given.
     order_used : float or None
@@ -135,10 +136,15 @@ def richardson(h, values, *, assumed_order=None, order_bounds=None):
         p = _observed_order(h[-3:], d1 / d2)
     if p is None and not (monotone and order_bounds is not None):
         return RefinementStudy(h, v, None, v[-1], abs(d2))
-    # monotone values whose differences do not shrink (observed order <= 0) take the
-    # lower bound, as a small positive order does: the clamped value was the finest
-    # value at order 0 and a full step beyond it at order 0.001
-    pu = order_bounds[0] if p is None else (
-        p if order_bounds is None else min(max(p, order_bounds[0]), order_bounds[1]))
+    if p is None:
+        # monotone, but no order in (1e-3, 20): differences that do not shrink (order
+        # <= 0; the ratio at order 0 is ln(h1/h2) / ln(h2/h3)) take the lower bound, as a
+        # small positive order does (the clamped value was the finest value at order 0
+        # and a full step beyond it at 0.001); faster than order 20 takes the upper one
+        h1, h2, h3 = h[-3:]
+        at_zero = math.log(h1 / h2) / math.log(h2 / h3)
+        pu = order_bounds[0] if d1 / d2 <= at_zero else order_bounds[1]
+    else:
+        pu = p if order_bounds is None else min(max(p, order_bounds[0]), order_bounds[1])
     ext = v[-1] + d2 / (q ** pu - 1.0)
     return RefinementStudy(h, v, p, ext, abs(ext - v[-1]), order_used=pu)

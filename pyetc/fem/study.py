@@ -241,6 +241,22 @@ def two_material_copy(packing, name="glass", conductivity=1.1, every=2):
     return replace(packing, material=material, materials=materials)
 
 
+def conducts_along_z(packing, k_sphere):
+    """True when a cluster of overlapping spheres with k > 0 winds around the periodic
+    cell along z (:func:`pyetc.etc.wrapping_components`).
+
+    A bottom-to-top band test is not it in a periodic cell: it misses a path through
+    the z boundary and passes a chain with a gap across it.
+    """
+    from ..etc import wrapping_components
+
+    c = packing.contacts
+    m = (c.overlap > 0) & (k_sphere[c.i] > 0) & (k_sphere[c.j] > 0)
+    _, _, _, axes = wrapping_components(packing.n_particles, c.i[m], c.j[m], c.branch[m],
+                                        packing.box_lengths)
+    return bool(axes[:, 2].any())
+
+
 def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VALUES, n=30,
                 phi_nominal=0.72, polydispersity=0.2, seed=1, fit_chi=True, cut_bridges=True):
     """Small periodic random packing: voxel FV k_zz vs the periodic network with each law.
@@ -287,11 +303,10 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
     # (cells owned by the sphere nearest in power distance, harmonic mean across faces)
     # before the voxel study: without a conducting path along z the reference and every
     # law are 0 (it ended in a ZeroDivisionError, an IndexError or "-100 %" errors)
-    from ..metrics import spanning_cluster
-
-    if not spanning_cluster(packing, k_sphere > 0)["spanning"]:
-        raise ModelError("the packing has no conducting path along z (overlapping spheres "
-                         "with k > 0 from bottom to top): the reference and every law are 0")
+    if not conducts_along_z(packing, k_sphere):
+        raise ModelError("the packing has no conducting path along z (no cluster of "
+                         "overlapping spheres with k > 0 winds around the cell along z): "
+                         "the reference and every law are 0")
     uniform = bool(np.all(k_sphere == k_sphere[0]))
     k = float(k_sphere[0]) if uniform else 1.0
     geom = SphereGeometry(packing.positions, packing.radii, packing.box_lo, packing.box_hi,

@@ -329,9 +329,13 @@ def bridge_cells(geom, n_z):
     if pairs.size == 0:
         return mask
     gap = np.linalg.norm(sep, axis=1) - r[pairs[:, 0]] - r[pairs[:, 1]]
-    # touching (gap 0) is a point contact, which conducts nothing in the continuum: cut
-    # too (left, touching spheres conducted through the cells at their contact)
-    close = (gap >= 0) & (gap < 2.0 * float(dx.max()))
+    # touching (gap 0, to the round-off of the centres, as the packing's contact list
+    # has it) is a point contact, which conducts nothing in the continuum: cut too
+    # (left, touching spheres conducted through the cells at their contact)
+    from ..neighbors import round_off_overlap
+
+    touch = round_off_overlap(x, r, pairs[:, 0], pairs[:, 1])
+    close = (gap >= -touch) & (gap < 2.0 * float(dx.max()))
     for (i, j), v in zip(pairs[close], sep[close]):
         ci, cj = x[i], x[i] + v          # j's image next to i
         lo_b = np.maximum(ci - r[i], cj - r[j]) - reach
