@@ -227,6 +227,15 @@ def shared_packings(config, samples):
 RESULT_COLUMN_STEMS = ("eff", "planes", "fluid")
 
 
+def _refuse_unused_chi(law, params, where, source):
+    """A chi under a law without one: network_args passes chi to yun-evans only, so it
+    would be dropped without a word."""
+    keys = [k for k in (params or {}) if k.startswith("chi")]
+    if keys and law != "yun-evans":
+        raise ConfigError(f"law {law!r} has no chi (only yun-evans has one)", source=source,
+                          field=f"{where}.{keys[0]}", value=params[keys[0]])
+
+
 def check_config(config, source="config"):
     """Check what the schema cannot before any job runs; raise ConfigError naming the field.
 
@@ -271,18 +280,10 @@ def check_config(config, source="config"):
     except ConfigError as exc:
         raise ConfigError(exc.message, source=source, field="network.fluid_conductivity",
                           value=exc.value) from None
-    chi_keys = [k for k in (net.get("params") or {}) if k.startswith("chi")]
-    if chi_keys and main_law != "yun-evans":
-        raise ConfigError(f"law {main_law!r} has no chi (only yun-evans has one)", source=source,
-                          field=f"network.params.{chi_keys[0]}", value=net["params"][chi_keys[0]])
+    _refuse_unused_chi(main_law, net.get("params"), "network.params", source)
     for v, var in variants.items():
-        vlaw = var.get("law", main_law)
-        vchi = [k for k in (var.get("params") or {}) if k.startswith("chi")]
-        if vchi and vlaw != "yun-evans":
-            # network_args passes chi to yun-evans only: it would be dropped unsaid
-            raise ConfigError(f"law {vlaw!r} has no chi (only yun-evans has one)", source=source,
-                              field=f"network.variants.{v}.params.{vchi[0]}",
-                              value=var["params"][vchi[0]])
+        _refuse_unused_chi(var.get("law", main_law), var.get("params"),
+                           f"network.variants.{v}.params", source)
         for m, k in (var.get("conductivity") or {}).items():
             if m not in mats:
                 raise ConfigError(f"no such material; the config defines {mats}", source=source,
