@@ -106,9 +106,8 @@ def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_g
         z = np.zeros(0, np.int64)
         return z, z, np.zeros((0, 3)), np.zeros(0)
     # the minimum-image convention holds when every pair cutoff is below half the cell:
-    # the largest is that of the two largest spheres, not twice the largest (one big
-    # sphere among small ones fits a cell under four of its radii)
-    # the largest radius and the second largest (the largest again for one sphere)
+    # the largest is that of the two largest spheres (r_big, r_next), not twice the
+    # largest (one big sphere among small ones fits a cell under four of its radii)
     r_big, r_next = (np.sort(r)[::-1][:2] if n > 1 else (r[0], r[0]))
     cut_max = r_big + r_next + max(rel_gap * 2 * r_big * r_next / (r_big + r_next), abs_gap)
     bad = per & (L <= 2 * cut_max) if n > 1 else np.zeros(3, bool)

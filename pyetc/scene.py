@@ -328,9 +328,6 @@ class Scene:
         d = np.array([c.diameter.d_mean for c in comps])
         return float(np.sum(w * d) / np.sum(w))
 
-    def _conductivities_in_use(self):
-        return {m: self.materials[m]["conductivity"] for m in self.materials_in_use()}
-
     def conductive_material(self):
         """The material Lee et al.'s F and R_D refer to: the scene's ``conductive`` when
         it names one (a sweep's, also where none of it is placed, as at F = 0), else
@@ -338,8 +335,7 @@ class Scene:
         is not chosen, however conductive."""
         if self.conductive:
             return self.conductive
-        k = self._conductivities_in_use()
-        return max(k, key=k.get)
+        return max(self.materials_in_use(), key=lambda m: self.materials[m]["conductivity"])
 
     def size_ratio(self):
         """R_D = mean diameter of the insulating over the conductive material (Lee et al.).

@@ -121,6 +121,19 @@ def _relres(A, x, b):
 RTOL_MIN = 1e-15
 
 
+def check_rtol(rtol, field="rtol"):
+    """Refuse a relative residual tolerance outside [:data:`RTOL_MIN`, 1) (ConfigError)."""
+    if not (np.isfinite(rtol) and 0 < rtol < 1):
+        # a NaN tolerance would make every convergence test pass
+        raise ConfigError("the residual tolerance must be a number in (0, 1)", field=field,
+                          value=rtol)
+    if rtol < RTOL_MIN:
+        # double precision cannot resolve it: whether CG then "converged" on its updated
+        # residual or broke down at round-off was down to chance
+        raise ConfigError(f"the residual tolerance is below what double precision resolves "
+                          f"(at least {RTOL_MIN:g})", field=field, value=rtol)
+
+
 def pcg(A, b, *, M=None, rtol=1e-10, maxiter=2000, x0=None, monitor=None):
     """Preconditioned conjugate gradients with an optional convergence monitor.
 
@@ -147,9 +160,9 @@ def pcg(A, b, *, M=None, rtol=1e-10, maxiter=2000, x0=None, monitor=None):
         Ap = A @ p
         pAp = float(p @ Ap)
         if not pAp > 0 or rz == 0:
-            # breakdown: the search direction is at round-off (a tolerance far below
-            # machine precision, 1e-300, drove p.Ap to 0: ZeroDivisionError); x is as
-            # good as it gets, and converged only if it meets the target
+            # breakdown: the search direction is at round-off (p.Ap = 0 was a
+            # ZeroDivisionError); x is as good as it gets, and converged only if it meets
+            # the target
             return x, it, bool(np.linalg.norm(b - A @ x) <= target)
         alpha = rz / pAp
         x += alpha * p
@@ -192,14 +205,7 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
     """
     if method not in METHODS:
         raise ConfigError(f"unknown solver; choose one of {list(METHODS)}", field="solver", value=method)
-    if not (np.isfinite(rtol) and 0 < rtol < 1):
-        # a NaN tolerance would make every convergence test pass
-        raise ConfigError("the residual tolerance must be a number in (0, 1)", field="rtol", value=rtol)
-    if rtol < RTOL_MIN:
-        # double precision cannot resolve it: whether CG then "converged" on its updated
-        # residual or broke down at round-off was down to chance
-        raise ConfigError(f"the residual tolerance is below what double precision resolves "
-                          f"(at least {RTOL_MIN:g})", field="rtol", value=rtol)
+    check_rtol(rtol)
     A = sp.csr_matrix(A)
     b = np.asarray(b, float)
     single = b.ndim == 1

@@ -65,3 +65,11 @@ def parse_assignments(items, field):
             if not math.isfinite(out[k.strip()]):
                 raise ConfigError("value is not finite", field=f"{field}.{k.strip()}", value=v)
     return out
+
+
+def add_conductive_argument(p):
+    """``--conductive MATERIAL``: the conducting material of the packing metrics."""
+    p.add_argument("--conductive", metavar="MATERIAL",
+                   help="material the metrics count as conductive (F, V, spanning cluster); "
+                        "default the packing's conductive_material (from its scene), else "
+                        "the best conductor it holds")

@@ -18,7 +18,7 @@ from ..etc import measure
 from ..network import build_network
 from ..atomic import write_json
 from ..packing import read_packing
-from ..solvers import DIRECT_LIMIT, METHODS, RTOL_MIN
+from ..solvers import DIRECT_LIMIT, METHODS, check_rtol
 from ._options import parse_assignments
 from .etc import PROVENANCE_KEYS, add_network_arguments
 
@@ -93,14 +93,13 @@ def run(args):
     solvers = _list(args.solvers, "solvers", choices=METHODS)
     rtols = _list(args.rtols, "rtols", float)
     ktols = _list(args.ktols, "ktols", float, allow_empty=True)
-    for field, values in (("rtols", rtols), ("ktols", ktols)):
-        for v in values:
-            # 0 ran as 1e-10 under the label "rtol 0"; below RTOL_MIN the solvers refuse it
-            # only after the reference solve
-            lo = RTOL_MIN if field == "rtols" else 0.0
-            if not (lo <= v < 1 and v > 0):
-                raise ConfigError(f"each tolerance must lie in [{lo:g}, 1)" if lo else
-                                  "each tolerance must lie in (0, 1)", field=field, value=v)
+    # before any solve: 0 ran as 1e-10 under the label "rtol 0", and a tolerance below
+    # RTOL_MIN was refused only after the reference solve
+    for v in rtols:
+        check_rtol(v, field="rtols")
+    for v in ktols:
+        if not 0 < v < 1:
+            raise ConfigError("each tolerance must lie in (0, 1)", field="ktols", value=v)
     epsilon, chi = split_law_params(parse_assignments(args.param, "param"))
     conductivity = parse_assignments(args.conductivity, "conductivity")
     packing = read_packing(args.packing)

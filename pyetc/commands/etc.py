@@ -16,7 +16,7 @@ from ..network import build_network
 from ..atomic import atomic_write, json_text, write_json
 from ..packing import read_packing
 from ..solvers import METHODS
-from ._options import parse_assignments
+from ._options import add_conductive_argument, parse_assignments
 
 NAME = "etc"
 HELP = "effective thermal conductivity of a packing by a conductance network"
@@ -54,10 +54,7 @@ def add_arguments(p):
     p.add_argument("--ktol", type=float, default=1e-8,
                    help="walls: stop an iterative solver once inlet and outlet heat flows agree "
                         "to this relative tolerance (bounds the k_eff error; 0 to disable)")
-    p.add_argument("--conductive", metavar="MATERIAL",
-                   help="material the metrics count as conductive (F, V, spanning cluster); "
-                        "default the packing's conductive_material (from its scene), else "
-                        "the best conductor it holds")
+    add_conductive_argument(p)
     p.add_argument("-o", "--output", help="result JSON (arrays go to the companion .h5)")
     p.add_argument("--vtk", help="write particle temperatures as a VTK point file (periodic: "
                    "the field of a unit mean gradient along --axis)")

@@ -6,7 +6,7 @@ from ..atomic import json_text
 from ..errors import ConfigError, with_source
 from ..metrics import packing_metrics
 from ..packing import read_packing
-from ._options import NON_NEGATIVE
+from ._options import NON_NEGATIVE, add_conductive_argument
 
 NAME = "info"
 HELP = "print a packing's provenance and microstructure metrics (JSON)"
@@ -16,10 +16,7 @@ def add_arguments(p):
     p.add_argument("packing", help="packing HDF5 file")
     p.add_argument("--epsilon", type=NON_NEGATIVE, default=0.5,
                    help="effective-zone cutoff for the near-contact coordination (fraction of R_ij)")
-    p.add_argument("--conductive", metavar="MATERIAL",
-                   help="material the metrics count as conductive (F, V, spanning cluster); "
-                        "default the packing's conductive_material (from its scene), else "
-                        "the best conductor it holds")
+    add_conductive_argument(p)
 
 
 def run(args):

@@ -7,7 +7,7 @@ import os
 from ..atomic import atomic_directory
 from ..engines import ENGINES, driver
 from ..errors import ConfigError
-from ..render import SIDECAR as META
+from ..render import SIDECAR
 from ..scene import load_scene
 
 NAME = "render"
@@ -35,9 +35,9 @@ def _check_output_directory(out, scene_path):
     if os.path.commonpath([os.path.realpath(scene_path), real]) == real:
         raise ConfigError("the output directory holds the scene file and would be replaced "
                           "by the deck; choose another directory", field="output", value=out)
-    if os.listdir(out) and not os.path.isfile(os.path.join(out, META)):
+    if os.listdir(out) and not os.path.isfile(os.path.join(out, SIDECAR)):
         raise ConfigError(f"the output directory exists and is not an earlier deck (it has "
-                          f"no {META}); the deck would replace everything in it: choose "
+                          f"no {SIDECAR}); the deck would replace everything in it: choose "
                           f"another directory or empty it", field="output", value=out)
 
 
