@@ -64,6 +64,10 @@ def _fractions_ok(fracs, where):
             raise ConfigError("fraction must lie in [0, 1]", field=where, value=f)
 
 
+#: The columns of a parameter row (``rows:`` entries and ``rows_file`` columns).
+ROW_COLUMNS = ("case", "fraction", "seed", "particles", "engine")
+
+
 def _read_rows_file(path):
     if not os.path.exists(path):
         raise ConfigError("no such rows file", field="rows_file", value=path)
@@ -74,7 +78,13 @@ def _read_rows_file(path):
         raise ConfigError("the rows file is empty; it needs a header (case, fraction, ...) "
                           "and one line per sample", field="rows_file", value=path)
     dialect = "excel-tab" if "\t" in lines[0] else "excel"
-    rows = list(csv.DictReader(lines, dialect=dialect))
+    reader = csv.DictReader(lines, dialect=dialect)
+    # a misspelt column ("seeds") was ignored, and its samples ran at the default
+    unknown = [c for c in (reader.fieldnames or []) if c not in ROW_COLUMNS]
+    if unknown:
+        raise ConfigError(f"{path}: unknown column {unknown[0]!r}; a row names "
+                          f"{', '.join(ROW_COLUMNS)}", field="rows_file", value=unknown[0])
+    rows = list(reader)
     if not rows:
         # no rows would have run the whole cross product instead
         raise ConfigError("the rows file has a header but no rows", field="rows_file", value=path)
@@ -88,6 +98,7 @@ def samples(config):
     if config.get("rows_file"):
         rows += _read_rows_file(config["rows_file"])
     if rows:
+        first_row = {}
         for k, row in enumerate(rows):
             try:
                 s = Sample(engine=str(row.get("engine", config["engines"][0])),
@@ -98,6 +109,11 @@ def samples(config):
                 raise ConfigError(f"row lacks {exc}", field=f"rows.{k}") from None
             except ValueError as exc:
                 raise ConfigError(f"bad value ({exc})", field=f"rows.{k}") from None
+            # a repeated row was one sample: the replicate it was meant to be did not run
+            if s.id in first_row:
+                raise ConfigError(f"the same sample as row {first_row[s.id]} (give replicates "
+                                  "their own seed)", field=f"rows.{k}", value=s.id)
+            first_row[s.id] = k
             out.append(s)
     else:
         _fractions_ok(config["fractions"], "fractions")
@@ -221,6 +237,43 @@ def shared_packings(config, samples):
     for s in samples:
         out[s.id] = first.setdefault(packing_key(config, s), s.id)
     return out
+
+
+def schema_error(exc, source="config"):
+    """A ConfigError naming file, field and value for a config the schema refused.
+
+    ``exc`` is the jsonschema ``ValidationError`` (or Snakemake's ``WorkflowError``
+    raised while handling one, as ``snakemake.utils.validate`` does): its dotted path is the
+    field, its instance the value (left out when it is a whole mapping, as for an
+    unknown key, whose name the message gives).
+    """
+    # Snakemake formats the ValidationError into its message; it raised from inside
+    # the handler, so the error itself is the context
+    chain = (*getattr(exc, "args", ()), exc.__cause__, exc.__context__)
+    err = next((a for a in chain if hasattr(a, "absolute_path")), exc)
+    if not hasattr(err, "absolute_path"):
+        return ConfigError(str(exc).splitlines()[0] if str(exc) else repr(exc), source=source)
+    field = ".".join(map(str, err.absolute_path)) or None
+    value = err.instance if not isinstance(err.instance, dict) else None
+    return ConfigError(err.message, source=source, field=field, value=value)
+
+
+def adiabatic_variant(config):
+    """The network variant that makes the insulating material adiabatic, or None.
+
+    The one of ``network.variants`` whose ``conductivity`` sets the insulating
+    material's conductivity to 0 and leaves the conductive material's (Lee et al.
+    Fig. 7a: heat through the conductive particles alone).  The figures draw the
+    adiabatic-insulator and percolation panels from it, by what it does rather than
+    by its name or place in the config.
+    """
+    ins = config["insulating"]["material"]
+    cond = config["conductive"]["material"]
+    for name, v in (config.get("network", {}).get("variants") or {}).items():
+        k = v.get("conductivity") or {}
+        if ins in k and float(k[ins]) == 0.0 and float(k.get(cond, 1.0)) > 0.0:
+            return name
+    return None
 
 
 #: Table columns k_<stem>... that hold results, not material conductivities.

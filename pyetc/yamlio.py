@@ -89,8 +89,11 @@ _FLOAT_RE = re.compile(r"^[-+]?(?:[0-9][0-9_]*\.?[0-9_]*|\.[0-9_]+)(?:[eE][-+]?[
 def coerce_numbers(obj):
     """Turn number-like strings (``"1.0e4"`` from a YAML 1.1 loader) into floats, recursively.
 
-    Snakemake reads config files with PyYAML's 1.1 rules; this restores the
-    floats a scientist meant.  Dicts and lists are changed in place and returned.
+    Snakemake reads config files with PyYAML's 1.1 rules, which leave ``1.0e4`` and
+    ``1e-3`` as strings; this restores the floats a scientist meant.  A string that
+    YAML 1.1 itself reads as a number (``"2024"``, ``"1.5"``) can only have been
+    quoted, so it is text the user meant (a title, a label) and stays a string.
+    Dicts and lists are changed in place and returned.
     """
     if isinstance(obj, dict):
         for k, v in obj.items():
@@ -100,6 +103,10 @@ def coerce_numbers(obj):
         for i, v in enumerate(obj):
             obj[i] = coerce_numbers(v)
         return obj
-    if isinstance(obj, str) and _FLOAT_RE.match(obj.strip()) and any(c.isdigit() for c in obj):
-        return float(obj)
+    if (isinstance(obj, str) and _FLOAT_RE.match(obj.strip()) and any(c.isdigit() for c in obj)
+            and not isinstance(yaml.safe_load(obj), (int, float))):
+        try:
+            return float(obj)
+        except ValueError:      # "1_e5": number-like to the pattern, not to float()
+            return obj
     return obj

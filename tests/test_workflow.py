@@ -3,6 +3,7 @@
 import csv
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -18,8 +19,8 @@ CONFIGS = sorted((ROOT / "workflows" / "config").glob("*.yaml"))
 pytestmark = pytest.mark.workflow
 
 
-def snakemake(*args, cwd=ROOT, timeout=1500):
-    env = {**os.environ, "CI": "true"}
+def snakemake(*args, cwd=ROOT, timeout=1500, env=None):
+    env = {**os.environ, "CI": "true", **(env or {})}
     return subprocess.run([SNAKEMAKE, *args], cwd=cwd, capture_output=True, text=True,
                           timeout=timeout, env=env)
 
@@ -95,6 +96,15 @@ SOLID = {"solid": {"law": "bob", "fluid_conductivity": 0.0, "boundary": "periodi
     ({"convergence": {"case": "R1", "fraction": 0.5, "particles": [300], "solvers": []}},
      "solvers"),
     ({"rows": []}, "rows"),
+    # a repeated seed, fraction or row was one sample: the replicate asked for vanished
+    ({"seeds": [1, 1]}, "field 'seeds'"),
+    ({"fractions": [0.5, 0.5, 1.0]}, "field 'fractions'"),
+    ({"rows": [{"case": "R1", "fraction": 0.5}, {"case": "R1", "fraction": 0.5}]},
+     "field 'rows.1'"),
+    # a convergence study of no samples ran nothing, without a word
+    ({"convergence": {"case": "R1", "fraction": 0.5, "particles": [300], "seeds": []}},
+     "field 'convergence.seeds'"),
+    ({"convergence": {"case": "R1", "fraction": 0.5}}, "'particles' is a required property"),
     ({"network": {"variants": {**SOLID, "err": {"law": "bob", "fluid_conductivity": 0.0}}}},
      "err"),
     ({"materials": {"glass": {"preset": "glass-bead"}, "rubber": {"preset": "rubber"},
@@ -121,7 +131,47 @@ def test_invalid_configs_are_refused_before_any_job(change, key, tmp_path):
     r = snakemake("--cores", "1", "--configfile", str(path))
     assert r.returncode != 0
     assert key in r.stdout + r.stderr
+    # the schema's refusals too name the config file (they printed jsonschema's dump)
+    assert f"invalid config: {path}" in r.stdout + r.stderr
+    assert "Failed validating" not in r.stdout + r.stderr
     assert not (tmp_path / "out").exists()  # nothing ran
+
+
+def test_quoted_numbers_in_text_fields_stay_text(tmp_path):
+    # coerce_numbers made the title "2024" and a label "4" floats, which the schema
+    # then refused; what YAML 1.1 leaves as text (1.0e4, 1e-3) still becomes a number
+    from pyetc.yamlio import coerce_numbers
+
+    cfg = (ROOT / "tests/workflow_tiny.yaml").read_text()
+    cfg = cfg.replace("title: tiny test sweep", 'title: "2024"')
+    cfg = cfg.replace("R0.5: {diameter: {value: 1.3e-4}}",
+                      "R0.5: {diameter: {value: 1.3e-4}, label: '4'}")
+    cfg += f"out: {tmp_path / 'out'}\n"
+    path = tmp_path / "quoted.yaml"
+    path.write_text(cfg)
+    r = snakemake("-n", "--configfile", str(path))
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    assert coerce_numbers({"t": "2024", "l": "1.0", "p": "1.0e4", "e": "1e-3", "u": "1_",
+                           "v": "1_e5"}) == {"t": "2024", "l": "1.0", "p": 1.0e4, "e": 1e-3,
+                                             "u": "1_", "v": "1_e5"}
+
+
+def test_the_adiabatic_variant_is_found_by_what_it_does():
+    # the figures took the first variant when none was named "adiabatic", and titled
+    # the solid-only network "insulator made adiabatic"
+    from pyetc.sweep import adiabatic_variant
+
+    cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
+    variants = cfg["network"]["variants"]
+    assert adiabatic_variant(cfg) == "adiabatic"
+    cfg["network"]["variants"] = {"solid": variants["solid"],
+                                  "norubber": {"conductivity": {"rubber": 0.0}}}
+    assert adiabatic_variant(cfg) == "norubber"
+    cfg["network"]["variants"] = {"solid": variants["solid"],
+                                  "both": {"conductivity": {"rubber": 0.0, "glass": 0.0}}}
+    assert adiabatic_variant(cfg) is None
+    cfg["network"]["variants"] = {}
+    assert adiabatic_variant(cfg) is None
 
 
 def _tiny(tmp_path, trap):
@@ -237,6 +287,18 @@ def test_tiny_sweep_end_to_end(tmp_path):
     r = snakemake("-n", "--configfile", str(fixed))
     assert r.returncode == 0
     assert "Nothing to be done" in r.stdout + r.stderr
+    # 6. an edited deck template renders that engine's decks again, and re-runs the
+    # packings made from them (the sweep went on with its old decks: two template
+    # hashes in one table and one fit)
+    templates = tmp_path / "templates"
+    shutil.copytree(ROOT / "templates", templates)
+    with open(templates / "liggghts" / "in.packing.j2", "a") as fh:
+        fh.write("# an edit\n")
+    r = snakemake("-n", "--configfile", str(fixed), env={"PYETC_TEMPLATES": str(templates)})
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    counts = job_counts(r.stdout + r.stderr)
+    made_liggghts = {row["packing"] for row in rows if row["engine"] == "liggghts"}
+    assert counts.get("render") == counts.get("dem") == len(made_liggghts)
 
 
 @pytest.mark.parametrize("profile", ["local", "slurm"])
@@ -377,3 +439,10 @@ def test_rows_files_that_name_no_sample_are_refused(tmp_path):
     # a byte-order mark before the header is not part of the first column's name
     rows.write_text("\ufeffcase,fraction\nR1,0.5\n", encoding="utf-8")
     assert [s.id for s in samples(dict(cfg, rows_file=str(rows)))] == ["liggghts_R1_F0.50_N300_s1"]
+    # a misspelt column was ignored: "seeds" 2 and 3 became one sample at seed 1
+    rows.write_text("case,fraction,seeds\nR1,0.5,2\nR1,0.5,3\n")
+    with pytest.raises(ConfigError, match=r"field 'rows_file'.*rows.csv: unknown column 'seeds'"):
+        samples(dict(cfg, rows_file=str(rows)))
+    rows.write_text("case,fraction,seed\nR1,0.5,2\nR1,0.5,2\n")
+    with pytest.raises(ConfigError, match=r"field 'rows.1'.*same sample as row 0"):
+        samples(dict(cfg, rows_file=str(rows)))

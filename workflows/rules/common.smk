@@ -8,10 +8,11 @@ import sys
 
 from snakemake.utils import validate
 
-from pyetc.errors import ConfigError
+from pyetc.errors import ConfigError, with_source
 from pyetc.laws import AIR_CONDUCTIVITY
-from pyetc.sweep import (check_config, convergence_samples as sweep_convergence_samples, samples,
-                         scene_dict, shared_packings)
+from pyetc.render import template_hash
+from pyetc.sweep import (adiabatic_variant, check_config, convergence_samples as sweep_convergence_samples,
+                         samples, scene_dict, schema_error, shared_packings)
 from pyetc.yamlio import coerce_numbers
 
 report: "../report/workflow.rst"
@@ -21,14 +22,18 @@ coerce_numbers(config)
 # errors name the config file(s) the sweep was read from
 CONFIG_SOURCE = ", ".join(map(str, getattr(workflow, "overwrite_configfiles", None)
                               or getattr(workflow, "configfiles", None) or [])) or "config"
-validate(config, schema="../schemas/config.schema.yaml", set_default=True)
+try:
+    validate(config, schema="../schemas/config.schema.yaml", set_default=True)
+except WorkflowError as exc:
+    # one line naming the config file, field and value, not jsonschema's dump
+    raise WorkflowError(f"invalid config: {schema_error(exc, CONFIG_SOURCE)}")
 try:
     # refuse impossible scenes, unknown names and late-stage settings before any job
     # starts, naming sample and field
     check_config(config, source=CONFIG_SOURCE)
     SAMPLES = {s.id: s for s in samples(config)}
 except ConfigError as exc:
-    raise WorkflowError(f"invalid config: {exc}")
+    raise WorkflowError(f"invalid config: {with_source(exc, CONFIG_SOURCE)}")
 
 OUT = config["out"]
 VARIANTS = list(config["network"]["variants"])
@@ -73,6 +78,19 @@ PYETC = config.get("pyetc_command") or (
 
 def sample(wildcards):
     return SAMPLES[wildcards.sample]
+
+
+_TEMPLATE_HASHES = {}
+
+
+def deck_template_hash(wildcards):
+    """The hash of the sample's engine templates (pyetc.render.template_hash): a render
+    param, so that an edited template renders the decks again (and the packings after
+    them) rather than mix packings of two decks in one sweep."""
+    engine = sample(wildcards).engine
+    if engine not in _TEMPLATE_HASHES:
+        _TEMPLATE_HASHES[engine] = template_hash(engine)
+    return _TEMPLATE_HASHES[engine]
 
 
 def run_dir(*parts):

@@ -23,6 +23,7 @@ rule render:
         os.path.join(OUT, "logs", "render", "{sample}.log"),
     params:
         pyetc=PYETC,
+        template_hash=deck_template_hash,
     conda:
         "../envs/pyetc.yaml"
     shell:

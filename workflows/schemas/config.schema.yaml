@@ -15,12 +15,15 @@ properties:
     type: array
     items: {enum: [liggghts, yade]}
     minItems: 1
+    # a repeated engine, seed or fraction collapsed into one sample without a word
+    uniqueItems: true
     default: [liggghts]
   particles: {type: integer, minimum: 2, default: 3000}
   seeds:
     type: array
     items: {type: integer, minimum: 0}
     minItems: 1
+    uniqueItems: true
     default: [1]
   boundary: {enum: [periodic, walls], default: periodic}
   mpi_ranks: {type: integer, minimum: 1, default: 1, description: LIGGGHTS MPI ranks per DEM job}
@@ -60,6 +63,7 @@ properties:
     type: array
     items: {type: number, minimum: 0, maximum: 1}
     minItems: 1
+    uniqueItems: true
     default: [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
   rows:
     type: array
@@ -153,9 +157,13 @@ properties:
         type: array
         items: {type: integer, minimum: 2}
         minItems: 1
+        uniqueItems: true
       seeds:
         type: array
         items: {type: integer, minimum: 0}
+        # an empty list (or no particles) made a study of no samples, silently
+        minItems: 1
+        uniqueItems: true
       solvers:
         type: array
         items: {enum: [auto, direct, amg, amg-sa, jacobi, gauss-seidel]}
@@ -166,4 +174,4 @@ properties:
         items: {type: number, minimum: 1.0e-15, exclusiveMaximum: 1}
         minItems: 1
         default: [1.0e-4, 1.0e-6, 1.0e-8, 1.0e-10]
-    required: [case, fraction]
+    required: [case, fraction, particles]
