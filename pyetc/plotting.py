@@ -92,7 +92,12 @@ def k_vs_fraction(rows, path, *, xkey="F_nominal", ykey="k_eff", xlabel="conduct
 
 def coordination_panel(rows, path, variant="adiabatic", conductive=None):
     """Adiabatic-insulator k and the conductive phase's coordination within the effective
-    zone (Fig. 7); ``conductive`` names its material (default: the best conductor)."""
+    zone (Fig. 7); ``conductive`` names its material (default: the best conductor).
+
+    ``variant`` is the network variant with the insulator adiabatic
+    (:func:`pyetc.sweep.adiabatic_variant`); None when the sweep has none, and the
+    left panel says so.
+    """
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
     cond = conductive
     if cond is None and rows:
@@ -100,10 +105,10 @@ def coordination_panel(rows, path, variant="adiabatic", conductive=None):
         mats = [m for m in _materials(rows[0]) if f"zzone_{m}_{m}" in rows[0]]
         best = {m: max(float(r.get(f"k_{m}") or 0) for r in rows) for m in mats}
         cond = max(best, key=best.get) if best else None
+    key = f"k_eff_{variant}" if variant else None
     for g, ((case, engine), rs) in enumerate(sorted(_groups(rows).items())):
-        key = f"k_eff_{variant}"
         colour = f"C{g % 10}"                 # one colour per case, in both panels
-        if any(_finite(r.get(key)) for r in rs):
+        if key and any(_finite(r.get(key)) for r in rs):
             x, m, s = _mean_spread(rs, "F_nominal", key)
             axs[0].errorbar(x, m, yerr=s, marker="o", capsize=3, color=colour,
                             label=f"{case} ({engine})")
@@ -114,19 +119,22 @@ def coordination_panel(rows, path, variant="adiabatic", conductive=None):
             x, m, s = _mean_spread(rs, "F_nominal", f"z_{cond}_{cond}")
             axs[1].plot(x, m, ls="--", marker=".", color=colour, label=f"{case} ({engine}) direct")
     axs[0].set_xlabel("conductive fraction F")
-    axs[0].set_ylabel(f"k_eff, {variant} ({unit_of(rows, f'k_eff_{variant}')})")
+    if key:
+        axs[0].set_ylabel(f"k_eff, {variant} ({unit_of(rows, key)})")
     axs[0].set_title("insulator made adiabatic (Lee et al. Fig. 7a)")
     if not axs[0].lines:
         # say why the panel is empty rather than leave a blank axis under the caption
-        axs[0].text(0.5, 0.5, f"no network variant '{variant}' in this sweep\n"
-                    "(network.variants in the config)", ha="center", va="center",
-                    transform=axs[0].transAxes)
+        why = (f"no results of network variant '{variant}'" if key else
+               "no network variant with the insulator's conductivity 0")
+        axs[0].text(0.5, 0.5, f"{why} in this sweep\n(network.variants in the config)",
+                    ha="center", va="center", transform=axs[0].transAxes)
     axs[1].set_xlabel("conductive fraction F")
     axs[1].set_ylabel(f"Z {cond}-{cond}")
     axs[1].set_title("coordination of the conductive phase (Fig. 7b)")
     for a in axs:
         a.grid(alpha=0.3)
-        a.legend(fontsize=7)
+        if a.get_legend_handles_labels()[0]:     # an empty panel says why instead
+            a.legend(fontsize=7)
     _save(fig, path)
 
 
@@ -139,11 +147,19 @@ def percolation_panel(rows, path, kkey="k_eff"):
 
     The particle count is that of the same network as ``kkey``: ``n_spanning_<v>`` for
     ``k_eff_<v>`` (a variant such as the adiabatic insulator), ``n_spanning`` for the
-    main network.
+    main network.  ``kkey`` None: the sweep has no network of the conducting phase alone
+    (no adiabatic-insulator variant, a thermal main network), and the panels say so.
     """
-    nkey = "n_spanning" + kkey[len("k_eff"):] if kkey.startswith("k_eff") else "n_spanning"
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
     thresholds = []
+    if kkey is None:
+        for a in axs:
+            a.text(0.5, 0.5, "no network of the conducting phase alone in this sweep\n"
+                   "(a network variant with the insulator's conductivity 0)",
+                   ha="center", va="center", transform=a.transAxes)
+        rows = []
+    else:
+        nkey = "n_spanning" + kkey[len("k_eff"):] if kkey.startswith("k_eff") else "n_spanning"
     for (case, engine), rs in sorted(_groups(rows).items()):
         x, m, s = _mean_spread(rs, "F_nominal", kkey)
         axs[0].errorbar(x, m, yerr=s, marker="o", capsize=3, label=f"{case} ({engine})")
@@ -155,14 +171,16 @@ def percolation_panel(rows, path, kkey="k_eff"):
         if np.isfinite(thr):
             axs[0].axvline(thr, ls=":", lw=1, color=axs[0].lines[-1].get_color() if axs[0].lines else "k")
     axs[0].set_xlabel("conductive fraction F")
-    axs[0].set_ylabel(f"{kkey} (network, {unit_of(rows, kkey)})")
+    if kkey:
+        axs[0].set_ylabel(f"{kkey} (network, {unit_of(rows, kkey)})")
     axs[0].set_title("conductivity and percolation threshold")
     axs[1].set_xlabel("conductive fraction F")
     axs[1].set_ylabel("particles in the spanning network")
     axs[1].set_title("connected conducting particles")
     for a in axs:
         a.grid(alpha=0.3)
-        a.legend(fontsize=7)
+        if a.get_legend_handles_labels()[0]:     # an empty panel says why instead
+            a.legend(fontsize=7)
     _save(fig, path)
     return thresholds
 

@@ -75,3 +75,17 @@ def test_coordination_of_a_material_named_with_an_underscore(figures, tmp_path):
                                     conductive=conductive)
         ax = figures[-1].axes[1]
         assert ax.get_ylabel() == "Z glass_bead-glass_bead" and len(ax.get_lines()) >= 2
+
+
+def test_panels_without_an_adiabatic_network_say_so(figures, tmp_path):
+    # the first variant (the solid-only network) was drawn as "insulator made adiabatic"
+    # and as "the conducting phase alone"; without such a network the panels say so
+    rows = _rows()
+    plotting.coordination_panel(rows, tmp_path / "c.png", variant=None)
+    ax = figures[-1].axes[0]
+    assert not ax.lines and "conductivity 0" in ax.texts[0].get_text()
+    assert plotting.percolation_panel(rows, tmp_path / "p.png", kkey=None) == []
+    assert all(not a.lines and a.texts for a in figures[-1].axes)
+    thresholds = plotting.percolation_panel(rows, tmp_path / "p.png", kkey="k_eff_adiabatic")
+    assert [t["threshold_F"] for t in thresholds] == [0.2]
+    assert figures[-1].axes[0].get_ylabel().startswith("k_eff_adiabatic")

@@ -35,6 +35,7 @@ rule figures:
         os.path.join(OUT, "logs", "figures.log"),
     params:
         variants=VARIANTS,
+        adiabatic=adiabatic_variant(config) or "",
         convergence_ids=[s.id for s in convergence_samples()],
     conda:
         "../envs/pyetc.yaml"

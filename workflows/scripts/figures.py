@@ -24,10 +24,19 @@ def main(log):
         w.writeheader()
         w.writerows(chf)
     variants = list(sm.params.variants)
-    variant = "adiabatic" if "adiabatic" in variants else (variants[0] if variants else "none")
+    # the variant that makes the insulator adiabatic, found by what it does
+    # (sweep.adiabatic_variant): the first variant was plotted under this title before
+    variant = sm.params.adiabatic or None
     plotting.coordination_panel(main, sm.output.coord, variant=variant,
                                 conductive=sm.config["conductive"]["material"])
-    kkey = f"k_eff_{variant}" if sm.params.variants else "k_eff"
+    # the conducting phase alone: that variant, or an electrical main network (its
+    # insulator conducts no current); otherwise the panel says it has no such network
+    if variant:
+        kkey = f"k_eff_{variant}"
+    elif sm.config["network"]["law"] == "electrical":
+        kkey = "k_eff"
+    else:
+        kkey = None
     plotting.percolation_panel(main, sm.output.perc, kkey=kkey)
     plotting.fit_panel(sm.input.fit, sm.output.fit)
     # the expression models solid conduction: compare it with the solid-only network if run
