@@ -407,6 +407,50 @@ def _decode(v):
     return v
 
 
+#: Shape of each dataset of a packing file (docs/packing-format.md); N and C, the
+#: particle and contact counts, are checked against each other by :meth:`Packing.validate`.
+DATASET_SHAPES = {
+    "particles/id": ("N",), "particles/position": ("N", 3), "particles/radius": ("N",),
+    "particles/material": ("N",), "contacts/i": ("C",), "contacts/j": ("C",),
+    "contacts/overlap": ("C",), "contacts/normal_force": ("C",), "contacts/area": ("C",),
+    "contacts/branch": ("C", 3), "state/stress": (3, 3),
+}
+
+#: Datasets of row indices, ids and material indices: integers, whatever the dtype.
+INTEGER_DATASETS = ("particles/id", "particles/material", "contacts/i", "contacts/j")
+
+
+def _dataset(f, name, path):
+    """Dataset ``name`` of the open packing file ``f`` as an array, refused with a
+    PyetcFileError naming ``path``, the dataset and what it holds unless it has the
+    shape of :data:`DATASET_SHAPES` and, for :data:`INTEGER_DATASETS`, integer values.
+
+    A float dtype holding integral values (a writer without integer types) is
+    accepted; a fractional one (id 1.7) is refused rather than truncated.
+    """
+    import h5py
+
+    ds = f[name]
+    where = f"{path}: damaged packing file: /{name}"
+    if not isinstance(ds, h5py.Dataset):
+        raise PyetcFileError(f"{where} is not a dataset")
+    a = ds[()]
+    want = DATASET_SHAPES[name]
+    shape = np.shape(a)
+    if len(shape) != len(want) or any(isinstance(w, int) and n != w for n, w in zip(shape, want)):
+        text = f"({want[0]},)" if len(want) == 1 else f"({want[0]}, {want[1]})"
+        raise PyetcFileError(f"{where} has shape {shape}, expected {text}")
+    if name in INTEGER_DATASETS and a.dtype.kind not in "iu":
+        if a.dtype.kind != "f":
+            raise PyetcFileError(f"{where} has dtype {a.dtype}, expected integers")
+        # above 2^53 a float no longer holds every integer
+        ok = np.isfinite(a) & (a == np.round(a)) & (np.abs(a) <= 2.0 ** 53)
+        if not np.all(ok):
+            k = int(np.flatnonzero(~ok)[0])
+            raise PyetcFileError(f"{where} must hold integers; element {k} is {float(a[k])!r}")
+    return a
+
+
 def read_packing(path) -> Packing:
     """Read a packing HDF5 file written by :func:`write_packing`.
 
@@ -434,30 +478,39 @@ def read_packing(path) -> Packing:
             raise PyetcFileError(f"{path}: packing format_version {_decode(version)}; this pyetc reads "
                                  f"version {FORMAT_VERSION}")
         try:
+            # before the Packing is built: its constructor reshapes, which would read a
+            # (3, N) position table (column-major writers) as N scrambled centres and
+            # truncate a float id 1.7 to 1
+            arrays = {name: _dataset(f, name, path) for name in DATASET_SHAPES}
             order = json.loads(_decode(f["materials"].attrs["order"]))
             materials = []
             for name in order:
-                props = {k: _decode(v) for k, v in f["materials"][name].attrs.items()
+                group = f["materials"][name]
+                if not isinstance(group, h5py.Group):
+                    raise PyetcFileError(f"{path}: damaged packing file: /materials/{name} is a "
+                                         "dataset, expected a group of material attributes")
+                props = {k: _decode(v) for k, v in group.attrs.items()
                          if k not in ("index", "units")}
                 for k in MATERIAL_FIELDS:
                     if k in props:
                         props[k] = float(props[k])     # ValueError: a damaged record
                 materials.append((name, props))
             attrs = {k: _decode(v) for k, v in f.attrs.items()}
-            c = f["contacts"]
-            contacts = Contacts(c["i"][()], c["j"][()], c["overlap"][()], c["branch"][()],
-                                c["normal_force"][()], c["area"][()])
+            a = arrays
+            contacts = Contacts(a["contacts/i"], a["contacts/j"], a["contacts/overlap"],
+                                a["contacts/branch"], a["contacts/normal_force"],
+                                a["contacts/area"])
             pk = Packing(
-                positions=f["particles/position"][()],
-                radii=f["particles/radius"][()],
-                material=f["particles/material"][()],
+                positions=a["particles/position"],
+                radii=a["particles/radius"],
+                material=a["particles/material"],
                 materials=materials,
                 box_lo=np.asarray(f.attrs["box_lo"]),
                 box_hi=np.asarray(f.attrs["box_hi"]),
                 periodic=np.asarray(f.attrs["periodic"]).astype(bool),
                 contacts=contacts,
-                ids=f["particles/id"][()],
-                stress=f["state/stress"][()],
+                ids=a["particles/id"],
+                stress=a["state/stress"],
                 attrs={k: v for k, v in attrs.items()
                        if k not in ("box_lo", "box_hi", "periodic")},
             )

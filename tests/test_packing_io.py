@@ -456,6 +456,50 @@ def test_damaged_packing_files_are_named_not_tracebacks(tmp_path, capsys):
         _one_line_error(capsys, str(path), needle)
 
 
+def test_mis_shaped_and_fractional_datasets_are_refused_not_reshaped(tmp_path, capsys):
+    # a (3, N) position table (MATLAB, Julia, Fortran) was read as N scrambled centres,
+    # a stress of 9 values as a 3x3 one, and ids 1.7 or rows i + 0.5 were truncated
+    import h5py
+
+    p = synthetic.simple_cubic(3, periodic=False)
+    good = tmp_path / "good.h5"
+    p.write(good)
+
+    def damaged(name, dataset, value):
+        path = tmp_path / f"{name}.h5"
+        path.write_bytes(good.read_bytes())
+        with h5py.File(path, "r+") as f:
+            data = value(f[dataset][()])
+            del f[dataset]
+            f[dataset] = data
+        return path
+
+    cases = {
+        "position": ("particles/position", np.transpose, "shape (3, 27), expected (N, 3)"),
+        "branch": ("contacts/branch", np.transpose, "expected (C, 3)"),
+        "stress": ("state/stress", np.ravel, "shape (9,), expected (3, 3)"),
+        "radius": ("particles/radius", lambda a: a[:, None], "expected (N,)"),
+        "id": ("particles/id", lambda a: a + 0.7, "must hold integers; element 0 is 1.7"),
+        "material": ("particles/material", lambda a: a + 0.7, "must hold integers"),
+        "i": ("contacts/i", lambda a: a + 0.5, "must hold integers"),
+        "j": ("contacts/j", lambda a: a.astype("S8"), "expected integers"),
+    }
+    for name, (dataset, value, needle) in cases.items():
+        path = damaged(name, dataset, value)
+        assert main(["info", str(path)]) == 4, name
+        _one_line_error(capsys, str(path), f"/{dataset}", needle)
+    # integral values in a float dtype (a writer without integer types) are integers
+    path = damaged("float-ids", "particles/id", lambda a: a.astype(float))
+    np.testing.assert_array_equal(read_packing(path).ids, p.ids)
+    path = tmp_path / "material-dataset.h5"
+    path.write_bytes(good.read_bytes())
+    with h5py.File(path, "r+") as f:
+        del f["materials/glass"]
+        f["materials/glass"] = np.zeros(3)
+    assert main(["info", str(path)]) == 4
+    _one_line_error(capsys, str(path), "/materials/glass", "expected a group")
+
+
 def test_errors_after_reading_name_the_file_they_came_from(tmp_path, capsys):
     p = synthetic.simple_cubic(3, periodic=False)
     path = tmp_path / "p.h5"
