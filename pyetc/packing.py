@@ -38,6 +38,12 @@ from .materials import MATERIAL_FIELDS, MATERIAL_NAME_RULE, is_valid_material_na
 #: Units of the material attributes: the record's fields and the derived Young's modulus.
 MATERIAL_UNITS = {**MATERIAL_FIELDS, "young": "Pa"}
 
+#: Tolerance, relative to r_i + r_j, of a contact's overlap against r_i + r_j - |branch|
+#: and of its branch against the minimum image of the centres: engine dumps and
+#: geometric contact lists agree to ~1e-14 (tests/data), a list of another packing or
+#: a stored (3, N) table read as (N, 3) is off by the order of a radius.
+CONTACT_GEOMETRY_RTOL = 1e-9
+
 FORMAT_NAME = "pyetc-packing"
 FORMAT_VERSION = 1
 
@@ -295,6 +301,7 @@ class Packing:
                                    f"overlap {float(c.overlap[k]):.4g} m, radii "
                                    f"{float(self.radii[c.i[k]]):.4g} and "
                                    f"{float(self.radii[c.j[k]]):.4g} m")
+            self._check_contact_geometry(where)
         if volumes and not np.all(self.periodic):
             por = self.porosity()
             if por < 0:
@@ -302,6 +309,28 @@ class Packing:
                                    f"{por:.4g}): spheres reach beyond a box that is not "
                                    "periodic; give a box that holds them")
         return self
+
+    def _check_contact_geometry(self, where):
+        """PackingError unless each contact's branch is the minimum image of its centres'
+        difference and its overlap r_i + r_j - |branch|, to CONTACT_GEOMETRY_RTOL of
+        r_i + r_j (a contact list that does not belong to the positions)."""
+        c = self.contacts
+        rsum = self.radii[c.i] + self.radii[c.j]
+        tol = CONTACT_GEOMETRY_RTOL * rsum
+        image = self.minimum_image(self.positions[c.j] - self.positions[c.i])
+        off = np.flatnonzero(np.linalg.norm(c.branch - image, axis=1) > tol)
+        if off.size:
+            k = int(off[0])
+            raise PackingError(f"{where}particles {self.ids[c.i[k]]} and {self.ids[c.j[k]]}: "
+                               f"branch vector {c.branch[k].tolist()} m, but the minimum image "
+                               f"of their centres' difference is {image[k].tolist()} m")
+        geometric = rsum - np.linalg.norm(c.branch, axis=1)
+        off = np.flatnonzero(np.abs(c.overlap - geometric) > tol)
+        if off.size:
+            k = int(off[0])
+            raise PackingError(f"{where}particles {self.ids[c.i[k]]} and {self.ids[c.j[k]]}: "
+                               f"overlap {float(c.overlap[k])!r} m, but r_i + r_j - |branch| "
+                               f"is {float(geometric[k])!r} m")
 
     # ------------------------------------------------------------- file I/O
     def write(self, path):

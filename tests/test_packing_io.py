@@ -694,6 +694,36 @@ def test_packing_files_that_would_miscount_are_refused(tmp_path, capsys):
                  "-o", str(tmp_path / "t5.h5")]) == 0
 
 
+def test_a_contact_list_that_does_not_belong_to_the_positions_is_refused(tmp_path):
+    from pathlib import Path
+
+    from pyetc.engines import import_run
+
+    # recorded engine output agrees to ~1e-14 of r_i + r_j: far inside the tolerance 1e-9
+    data = Path(__file__).parent / "data"
+    for q in (read_packing(data / "packings" / "mono-glass-liggghts.h5"),
+              import_run("liggghts", data / "liggghts"), import_run("yade", data / "yade")):
+        c = q.contacts
+        rsum = q.radii[c.i] + q.radii[c.j]
+        image = q.minimum_image(q.positions[c.j] - q.positions[c.i])
+        assert np.max(np.linalg.norm(c.branch - image, axis=1) / rsum) < 1e-13
+        geometric = rsum - np.linalg.norm(c.branch, axis=1)
+        assert np.max(np.abs(c.overlap - geometric) / rsum) < 1e-13
+    p = synthetic.simple_cubic(3, overlap=1e-5, periodic=True)
+    ids = (p.ids[p.contacts.i[0]], p.ids[p.contacts.j[0]])
+    p.contacts.overlap[0] *= 1.01
+    with pytest.raises(PackingError, match=rf"particles {ids[0]} and {ids[1]}: overlap "
+                                           r".* but r_i \+ r_j - \|branch\| is"):
+        p.write(tmp_path / "p.h5")
+    # a branch j -> i, and one a whole box length away from the minimum image
+    for wrong in (lambda b, L: -b, lambda b, L: b + L):
+        p = synthetic.simple_cubic(3, overlap=1e-5, periodic=True)
+        p.contacts.branch[0] = wrong(p.contacts.branch[0], p.box_lengths)
+        with pytest.raises(PackingError, match="branch vector .* but the minimum image"):
+            p.write(tmp_path / "p.h5")
+    assert not (tmp_path / "p.h5").exists()
+
+
 def test_the_conducting_material_is_one_the_packing_holds():
     from pyetc.metrics import packing_metrics
     from pyetc.packing import replace
