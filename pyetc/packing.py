@@ -386,6 +386,11 @@ def write_packing(p: Packing, path):
 
     p.validate()
     with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
+        # the provenance first: the computed attributes below replace what a packing
+        # read from a file and then changed (tiled, contacts replaced) still carries
+        for k, v in p.attrs.items():
+            if k != "attribute_units":
+                f.attrs[k] = _attr_value(v)
         f.attrs["format"] = FORMAT_NAME
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["pyetc_version"] = __version__
@@ -397,9 +402,6 @@ def write_packing(p: Packing, path):
         f.attrs["n_contacts"] = len(p.contacts)
         f.attrs["porosity"] = p.porosity()
         f.attrs["coordination"] = p.coordination()
-        for k, v in p.attrs.items():
-            if k != "attribute_units":
-                f.attrs[k] = _attr_value(v)
         f.attrs["attribute_units"] = json.dumps(
             {k: u for k, u in ATTRIBUTE_UNITS.items() if k in f.attrs})
         g = f.create_group("particles")

@@ -47,6 +47,27 @@ def test_round_trip(tmp_path):
     assert [x.name for x in tmp_path.iterdir()] == ["p.h5"]  # no temporary left behind
 
 
+def test_a_changed_packing_is_written_with_its_own_counts(tmp_path):
+    # the attributes of the file it was read from replaced the computed ones
+    import h5py
+
+    from pyetc import __version__
+    from pyetc.packing import replace
+
+    path = tmp_path / "p.h5"
+    synthetic.simple_cubic(3, overlap=1e-5, periodic=True).write(path)
+    p = read_packing(path)
+    p.attrs.update(pyetc_version="0.0.1", format="old", format_version=0)
+    for q in (synthetic.tile(p, (2, 1, 1)), replace(p, contacts=p.contacts.subset(slice(0, 3)))):
+        q.write(tmp_path / "q.h5")
+        with h5py.File(tmp_path / "q.h5") as f:
+            assert (f.attrs["n_particles"], f.attrs["n_contacts"]) == (q.n_particles, len(q.contacts))
+            assert (f.attrs["porosity"], f.attrs["coordination"]) == (q.porosity(), q.coordination())
+            assert (f.attrs["pyetc_version"], f.attrs["format"], f.attrs["format_version"]) == (
+                __version__, "pyetc-packing", 1)
+    assert q.coordination() != p.coordination() and q.porosity() != p.porosity()
+
+
 def test_invalid_packing_is_not_written(tmp_path):
     p = synthetic.simple_cubic(3)
     bad = Packing(p.positions, np.where(np.arange(p.n_particles) == 4, np.nan, p.radii), p.material,
