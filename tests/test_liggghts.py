@@ -656,6 +656,18 @@ def test_import_with_scene_records_no_provenance_the_directory_lacks(recorded, t
     assert p.attrs["deck"] == (recorded / drv.DECK).read_text()
 
 
+def test_import_refuses_an_output_that_is_its_scene(recorded, tmp_path, capsys):
+    # the packing replaced the scene file it was checked against (exit 0)
+    from pyetc.cli import main
+
+    scene = tmp_path / "scene.yaml"
+    text = small_scene(seed=7, particles=150).to_yaml()
+    scene.write_text(text)
+    assert main(["import", "liggghts", str(recorded), "--scene", str(scene), "-o", str(scene)]) == 2
+    err = capsys.readouterr().err
+    assert f"would replace the --scene file {scene}" in err and scene.read_text() == text
+
+
 def test_truncated_particle_dump(recorded):
     f = recorded / drv.PARTICLE_DUMP
     lines = f.read_text().splitlines()

@@ -705,6 +705,13 @@ def test_packing_files_that_would_miscount_are_refused(tmp_path, capsys):
     before = t.read_text()
     assert main(["import", "table", str(t), "--material", "glass", "-o", str(t)]) == 2
     assert "output" in capsys.readouterr().err and t.read_text() == before
+    # nor the materials file it is made with (the YAML became HDF5, exit 0)
+    mats = tmp_path / "mats.yaml"
+    mats.write_text("glass: {preset: glass-bead}\n")
+    assert main(["import", "table", str(t), "--material", "glass", "--materials", str(mats),
+                 "-o", str(mats)]) == 2
+    _one_line_error(capsys, "output", f"--materials file {mats}")
+    assert mats.read_text() == "glass: {preset: glass-bead}\n"
     # a materials file whose keys YAML reads as numbers names the table's text column
     mats = tmp_path / "m.yaml"
     mats.write_text("1: {preset: glass-bead}\n")

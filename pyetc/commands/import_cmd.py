@@ -67,6 +67,11 @@ def run(args):
         # the packing would replace the table, or a dump of the run, it is made from
         raise ConfigError("the output would replace an input file; choose another name",
                           field="output", value=args.output)
+    for opt, given in (("materials", args.materials), ("scene", args.scene)):
+        if given and os.path.exists(out) and os.path.exists(given) and os.path.samefile(out, given):
+            # the HDF5 packing would overwrite the YAML it is made with
+            raise ConfigError(f"the output would replace the --{opt} file {given}; choose "
+                              "another name", field="output", value=args.output)
     if args.kind == "table" and args.scene:
         raise ConfigError("--scene is for engine runs (liggghts, yade); a table takes "
                           "--material/--materials", field="scene", value=args.scene)
