@@ -449,6 +449,20 @@ def test_lost_particles_raise(tmp_path):
         Y.read_output(d)
 
 
+@pytest.mark.parametrize("name, column, label", [
+    (Y.PARTICLES_OUT, 0, "id"), (Y.PARTICLES_OUT, 1, "material"),    # material 0.9 was read as 0
+    (Y.CONTACTS_OUT, 0, "id1"), (Y.CONTACTS_OUT, 1, "id2"),
+])
+def test_non_integer_ids_and_materials_are_refused(tmp_path, name, column, label):
+    d = _copy_data(tmp_path)
+    arr = np.load(d / name)
+    arr[1, column] += 0.9 if column else 0.5
+    np.save(d / name, arr)
+    with pytest.raises(DumpFormatError, match=rf"column '{label}' must hold integers; row 2 has") as info:
+        Y.read_output(d)
+    assert str(info.value).startswith(str(d / name))
+
+
 @pytest.mark.parametrize("change", ["truncate", "nokey", "badstress"])
 def test_malformed_result_raises(tmp_path, change):
     d = _copy_data(tmp_path)

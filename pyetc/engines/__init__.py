@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..errors import ConfigError, NoEquilibriumError, PyetcFileError
+from ..errors import ConfigError, DumpFormatError, NoEquilibriumError, PyetcFileError
 from ..render import read_sidecar
 from ..textfiles import read_json_object
 
@@ -93,6 +93,22 @@ def mean_masses(diameters, material, densities):
     return np.array([np.mean(rho * np.pi / 6 * d[material == t] ** 3) if np.any(material == t)
                      else rho * np.pi / 6 * float(np.mean(d)) ** 3
                      for t, rho in enumerate(densities)])
+
+
+def integer_column(values, name, path):
+    """Column ``name`` of an engine's dump or table at ``path`` as int64; DumpFormatError
+    naming it unless every value is a finite integer (a cast would read type 1.7 as 1,
+    id 5.5 as 5, YADE's material 0.9 as 0 and NaN as junk).
+
+    Above 2^53 a float no longer holds every integer, so such ids are refused too.
+    """
+    v = np.asarray(values, float)
+    ok = np.isfinite(v) & (v == np.round(v)) & (np.abs(v) <= 2.0 ** 53)
+    if not np.all(ok):
+        k = int(np.flatnonzero(~ok)[0])
+        raise DumpFormatError(f"column '{name}' must hold integers; row {k + 1} has "
+                              f"{float(v[k])!r}", path=path)
+    return v.astype(np.int64)
 
 
 def missing_contacts(packing, *, rel_overlap=MISSING_CONTACT_OVERLAP):

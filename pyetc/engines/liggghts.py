@@ -37,7 +37,7 @@ from ..packing import Contacts, Packing
 from ..render import SIDECAR, meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from ..textfiles import is_number
-from . import mean_masses
+from . import integer_column, mean_masses
 from .runner import FAIL_RE, run_engine, which
 
 ENGINE = "liggghts"
@@ -625,21 +625,6 @@ def _read_dump(path, kind, required):
     return {"bounds": bounds}, cols, data
 
 
-def _integer_column(values, name, path):
-    """Column ``name`` of a dump as int64; DumpFormatError naming it unless every value
-    is a finite integer (a cast would read type 1.7 as 1, id 5.5 as 5 and NaN as junk).
-
-    Above 2^53 a float no longer holds every integer, so such ids are refused too.
-    """
-    v = np.asarray(values, float)
-    ok = np.isfinite(v) & (v == np.round(v)) & (np.abs(v) <= 2.0 ** 53)
-    if not np.all(ok):
-        k = int(np.flatnonzero(~ok)[0])
-        raise DumpFormatError(f"column '{name}' must hold integers; row {k + 1} has "
-                              f"{float(v[k])!r}", path=path)
-    return v.astype(np.int64)
-
-
 def read_output(workdir, *, scene=None):
     """Import a finished LIGGGHTS run directory as a :class:`Packing`.
 
@@ -672,8 +657,8 @@ def read_output(workdir, *, scene=None):
 
     _, cols, pdata = _read_dump(workdir / PARTICLE_DUMP, "atoms", PARTICLE_COLUMNS)
     col = {c: i for i, c in enumerate(cols)}
-    ids = _integer_column(pdata[:, col["id"]], "id", workdir / PARTICLE_DUMP)
-    types = _integer_column(pdata[:, col["type"]], "type", workdir / PARTICLE_DUMP)
+    ids = integer_column(pdata[:, col["id"]], "id", workdir / PARTICLE_DUMP)
+    types = integer_column(pdata[:, col["type"]], "type", workdir / PARTICLE_DUMP)
     order = np.argsort(ids, kind="stable")
     pdata, ids, types = pdata[order], ids[order], types[order]
     pos = pdata[:, [col["x"], col["y"], col["z"]]]
@@ -719,8 +704,8 @@ def read_output(workdir, *, scene=None):
                  stress=stress)
     if len(cdata):
         # c_fc[1] and c_fc[2]: the particle ids of the pair
-        id1 = _integer_column(cd["id1"], contact_cols[0], workdir / CONTACT_DUMP)
-        id2 = _integer_column(cd["id2"], contact_cols[1], workdir / CONTACT_DUMP)
+        id1 = integer_column(cd["id1"], contact_cols[0], workdir / CONTACT_DUMP)
+        id2 = integer_column(cd["id2"], contact_cols[1], workdir / CONTACT_DUMP)
         i = np.searchsorted(ids, id1)
         j = np.searchsorted(ids, id2)
         bad = (i >= ids.size) | (j >= ids.size)

@@ -44,7 +44,7 @@ from ..packing import Contacts, Packing
 from ..render import SIDECAR, meta_provenance, read_sidecar, render_template, template_hash
 from ..textfiles import read_json_object
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
-from . import mean_masses, runner
+from . import integer_column, mean_masses, runner
 
 ENGINE = "yade"
 EXECUTABLE = "yade"
@@ -652,8 +652,8 @@ def read_output(workdir, *, scene=None):
         if P.shape[0] != n_in:
             raise LostParticlesError(f"{P.shape[0]} particles in {ppath}, {n_in} were placed",
                                      engine=ENGINE)
-    ids = P[:, 0].astype(np.int64)
-    mat = P[:, 1].astype(np.int64)
+    ids = integer_column(P[:, 0], "id", ppath)
+    mat = integer_column(P[:, 1], "material", ppath)
     if np.any((mat < 0) | (mat >= len(materials))):
         raise DumpFormatError(f"material index outside 0..{len(materials) - 1}", path=ppath)
     size = np.asarray(res["cell_size"], float)
@@ -664,8 +664,8 @@ def read_output(workdir, *, scene=None):
     rad = P[:, 5]
     row = {int(b): k for k, b in enumerate(ids)}
     try:
-        ci = np.array([row[int(v)] for v in C[:, 0]], dtype=np.int64)
-        cj = np.array([row[int(v)] for v in C[:, 1]], dtype=np.int64)
+        ci = np.array([row[int(v)] for v in integer_column(C[:, 0], "id1", cpath)], dtype=np.int64)
+        cj = np.array([row[int(v)] for v in integer_column(C[:, 1], "id2", cpath)], dtype=np.int64)
     except KeyError as exc:
         raise DumpFormatError(f"a contact names particle id {exc} that is not in {ppath.name}",
                               path=cpath) from None
