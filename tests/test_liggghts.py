@@ -668,6 +668,20 @@ def test_import_refuses_an_output_that_is_its_scene(recorded, tmp_path, capsys):
     assert f"would replace the --scene file {scene}" in err and scene.read_text() == text
 
 
+def test_latin1_bytes_in_the_state_file_and_the_deck_are_read(recorded, tmp_path):
+    # a degree sign written by a Latin-1 editor was a UnicodeDecodeError traceback
+    from pyetc.engines import finalize, import_run
+
+    state = recorded / drv.STATE
+    state.write_bytes(b"# T = 20 \xb0C\n" + state.read_bytes())
+    deck = recorded / drv.DECK
+    deck.write_bytes(deck.read_bytes() + b"# T = 20 \xb0C\n")
+    p = import_run("liggghts", recorded)
+    assert p.attrs["deck"].endswith("# T = 20 \u00b0C\n")
+    q = finalize(small_scene(seed=7, particles=150), recorded, tmp_path / "p.h5")
+    assert q.attrs["deck"] == p.attrs["deck"]
+
+
 def test_truncated_particle_dump(recorded):
     f = recorded / drv.PARTICLE_DUMP
     lines = f.read_text().splitlines()

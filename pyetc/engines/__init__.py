@@ -35,7 +35,7 @@ import numpy as np
 from .. import __version__
 from ..errors import ConfigError, DumpFormatError, NoEquilibriumError, PyetcFileError
 from ..render import read_sidecar
-from ..textfiles import read_json_object
+from ..textfiles import read_json_object, read_text
 
 log = logging.getLogger("pyetc.engines")
 
@@ -265,8 +265,14 @@ def import_run(engine, workdir):
         packing.attrs.setdefault("run_info", json.dumps(info, default=str))
     deck = workdir / drv.DECK
     if deck.is_file():
-        packing.attrs.setdefault("deck", deck.read_text())
+        packing.attrs.setdefault("deck", _read_deck(deck))
     return packing
+
+
+def _read_deck(path):
+    """The rendered deck's text for the provenance (UTF-8 or Latin-1: an edited deck
+    with a Latin-1 comment was a UnicodeDecodeError traceback)."""
+    return read_text(path, what="deck", error=lambda msg: DumpFormatError(msg, path=path))
 
 
 def finalize(scene, workdir, output, *, log_path=None, t_start=None):
@@ -293,7 +299,7 @@ def finalize(scene, workdir, output, *, log_path=None, t_start=None):
     packing.attrs.update(scene.summary())
     packing.attrs.update({
         "engine": scene.engine,
-        "deck": deck.read_text() if deck.exists() else "",
+        "deck": _read_deck(deck) if deck.exists() else "",
         "scene": scene.to_yaml(),
         "scene_digest": scene.digest(),
         "pyetc_version": __version__,

@@ -36,7 +36,7 @@ from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostPart
 from ..packing import Contacts, Packing
 from ..render import SIDECAR, meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
-from ..textfiles import is_number
+from ..textfiles import is_number, read_text
 from . import integer_column, mean_masses
 from .runner import FAIL_RE, run_engine, which
 
@@ -480,7 +480,10 @@ def read_state(path):
     if not path.exists():
         raise DumpFormatError("final state file is missing (the run did not finish)", path=path)
     vals = {}
-    for line in path.read_text().splitlines():
+    # read_text: UTF-8 or Latin-1 (a degree sign in a comment was a UnicodeDecodeError)
+    text = read_text(path, what="final state file",
+                     error=lambda msg: DumpFormatError(msg, path=path))
+    for line in text.splitlines():
         if not line.strip() or line.startswith("#"):
             continue
         key, *rest = line.split()
