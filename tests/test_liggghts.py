@@ -682,6 +682,26 @@ def test_latin1_bytes_in_the_state_file_and_the_deck_are_read(recorded, tmp_path
     assert q.attrs["deck"] == p.attrs["deck"]
 
 
+@pytest.mark.parametrize("key, value", [("wall", "abc"), ("mpi_ranks", "two"), ("steps", 1.5),
+                                        ("timestep", 0.0), ("omp_threads", True),
+                                        ("engine_version", 3.8)])
+def test_a_damaged_run_record_names_the_file_and_field(recorded, tmp_path, key, value):
+    # with --scene a ValueError traceback from float()/int(); without it "abc" was
+    # stored as the engine wall time in s
+    from pyetc.engines import RUN_INFO, finalize, import_run
+
+    (recorded / RUN_INFO).write_text(json.dumps({"wall": 12.5, "steps": 67000, "mpi_ranks": 1,
+                                                 key: value}))
+    for read in (lambda: import_run("liggghts", recorded),
+                 lambda: finalize(small_scene(seed=7, particles=150), recorded, tmp_path / "p.h5")):
+        with pytest.raises(DumpFormatError, match=rf"field '{key}' must be .*got {re.escape(repr(value))}") as info:
+            read()
+        assert str(info.value).startswith(str(recorded / RUN_INFO))
+    assert not (tmp_path / "p.h5").exists()
+    (recorded / RUN_INFO).write_text(json.dumps({"wall": 12.5, "steps": 67000, "mpi_ranks": 1}))
+    assert import_run("liggghts", recorded).attrs["engine_wall_time"] == 12.5
+
+
 def test_truncated_particle_dump(recorded):
     f = recorded / drv.PARTICLE_DUMP
     lines = f.read_text().splitlines()

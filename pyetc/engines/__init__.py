@@ -175,6 +175,41 @@ def check_packing(packing, scene, *, log_path=None):
 RUN_INFO = "pyetc-run.json"
 
 
+def read_run_record(workdir):
+    """The run record ``pyetc-run.json`` of ``workdir`` as a dict ({} when absent).
+
+    Raises
+    ------
+    DumpFormatError
+        Naming the file, the field and its value when a field the import uses has
+        the wrong type: ``wall`` and ``timestep`` (s) must be numbers, the time step
+        a positive one; ``steps``, ``mpi_ranks`` and ``omp_threads`` whole numbers
+        (0 or more steps, 1 or more ranks and threads); ``engine_version`` text.
+        ``{"wall": "abc"}`` was a ValueError traceback with ``--scene`` and stored as a
+        wall time in s without it.
+    """
+    path = Path(workdir) / RUN_INFO
+    info = read_json_object(path)
+
+    def bad(key, what):
+        return DumpFormatError(f"field '{key}' must be {what}, got {info[key]!r}", path=path)
+
+    for key in ("wall", "timestep"):
+        v = info.get(key)
+        # bool is an int to Python, not a number in a record
+        if key in info and (isinstance(v, bool) or not isinstance(v, (int, float))):
+            raise bad(key, "a number (s)")
+    if "timestep" in info and not (np.isfinite(info["timestep"]) and info["timestep"] > 0):
+        raise bad("timestep", "a positive time (s)")
+    for key, least in (("steps", 0), ("mpi_ranks", 1), ("omp_threads", 1)):
+        v = info.get(key)
+        if key in info and (isinstance(v, bool) or not isinstance(v, int) or v < least):
+            raise bad(key, f"a whole number >= {least}")
+    if "engine_version" in info and not isinstance(info["engine_version"], str):
+        raise bad("engine_version", "text")
+    return info
+
+
 def check_run_directory(engine, workdir, *, scene=None):
     """The render sidecar of run directory ``workdir``, refusing a directory that is
     missing or was rendered for another engine or (given ``scene``) another scene.
@@ -255,7 +290,7 @@ def import_run(engine, workdir):
     check_run_directory(engine, workdir)
     drv = driver(engine)
     packing = drv.read_output(workdir)
-    info = read_json_object(workdir / RUN_INFO)
+    info = read_run_record(workdir)
     for key, attr in (("engine_version", "engine_version"), ("steps", "steps"),
                       ("wall", "engine_wall_time"), ("mpi_ranks", "mpi_ranks"),
                       ("timestep", "timestep"), ("omp_threads", "omp_threads")):
@@ -288,7 +323,7 @@ def finalize(scene, workdir, output, *, log_path=None, t_start=None):
     drv = driver(scene.engine)
     workdir = Path(workdir)
     meta = check_run_directory(scene.engine, workdir, scene=scene)
-    info = read_json_object(workdir / RUN_INFO)
+    info = read_run_record(workdir)
     packing = drv.read_output(workdir, scene=scene)
     if packing.n_particles != int(scene.counts().sum()):
         raise LostParticlesError(
