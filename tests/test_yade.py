@@ -430,6 +430,16 @@ def test_missing_column_raises(tmp_path, name):
         Y.read_output(d)
 
 
+@pytest.mark.parametrize("name", [Y.PARTICLES_OUT, Y.CONTACTS_OUT])
+def test_a_table_of_text_is_refused(tmp_path, name):
+    # a TypeError traceback from isfinite
+    d = _copy_data(tmp_path)
+    np.save(d / name, np.load(d / name).astype("S20"))
+    with pytest.raises(DumpFormatError, match=r"a table of \|S20 values, expected numbers") as info:
+        Y.read_output(d)
+    assert str(info.value).startswith(str(d / name))
+
+
 def test_missing_rows_raise(tmp_path):
     d = _copy_data(tmp_path)
     arr = np.load(d / Y.CONTACTS_OUT)

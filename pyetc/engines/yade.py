@@ -545,6 +545,9 @@ def _load_table(path, ncols):
         arr = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
         raise DumpFormatError(f"not a readable .npy table ({exc})", path=path) from None
+    if arr.dtype.kind not in "iuf":
+        # before isfinite, which raises a TypeError on text (S20) or records
+        raise DumpFormatError(f"a table of {arr.dtype} values, expected numbers", path=path)
     if arr.ndim != 2 or arr.shape[1] != ncols:
         raise DumpFormatError(f"expected a table of {ncols} columns, got shape {arr.shape}",
                               path=path)
