@@ -264,6 +264,10 @@ class Packing:
             raise PackingError(f"{where}box is not finite: box_lo {self.box_lo}, box_hi {self.box_hi}")
         if not np.all(self.box_hi > self.box_lo):
             raise PackingError(f"{where}box has non-positive extent {self.box_lengths}")
+        # all NaN: no stress known (a table); one NaN or inf among numbers is damage
+        if not (np.all(np.isnan(self.stress)) or np.all(np.isfinite(self.stress))):
+            raise PackingError(f"{where}the stress tensor {self.stress.tolist()} Pa is not finite; "
+                               "it must be finite, or all NaN when unknown")
         c = self.contacts
         sizes = {c.i.size, c.j.size, c.overlap.size, len(c.branch), c.normal_force.size, c.area.size}
         if len(sizes) != 1 or c.branch.shape[1:] != (3,):
@@ -275,6 +279,23 @@ class Packing:
                 raise PackingError(f"{where}a contact joins a particle to itself")
             if not np.all(np.isfinite(c.overlap)) or not np.all(np.isfinite(c.branch)):
                 raise PackingError(f"{where}a contact has a non-finite overlap or branch vector")
+            # the list holds contacts, not near pairs: every reader and writer keeps
+            # overlap > 0 only, and the coordination number counts the list
+            bad = np.flatnonzero(c.overlap <= 0)
+            if bad.size:
+                k = int(bad[0])
+                raise PackingError(f"{where}particles {self.ids[c.i[k]]} and {self.ids[c.j[k]]} "
+                                   f"are in the contact list with overlap {float(c.overlap[k])!r} "
+                                   "m; a contact's overlap r_i + r_j - d must be > 0")
+            # a magnitude; NaN marks a force the engine did not report
+            bad = np.flatnonzero(~np.isnan(c.normal_force)
+                                 & ~(np.isfinite(c.normal_force) & (c.normal_force >= 0)))
+            if bad.size:
+                k = int(bad[0])
+                raise PackingError(f"{where}the contact of particles {self.ids[c.i[k]]} and "
+                                   f"{self.ids[c.j[k]]} has the normal force "
+                                   f"{float(c.normal_force[k])!r} N; a normal force is a "
+                                   "magnitude, finite and >= 0 (NaN when unknown)")
             # NaN marks an area the engine did not report; anything else is an area
             bad = np.flatnonzero(~np.isnan(c.area) & ~(np.isfinite(c.area) & (c.area >= 0)))
             if bad.size:
@@ -551,7 +572,35 @@ def read_packing(path) -> Packing:
             # damaged content (a material order that is not JSON, arrays of the wrong
             # shape or type): name the file, not a traceback
             raise PyetcFileError(f"{path}: damaged packing file ({one_line(exc)})") from None
-    return pk.validate(source=path)
+    pk.validate(source=path)
+    _check_summary(pk, path)
+    return pk
+
+
+def _check_summary(pk, path):
+    """PackingError naming ``path`` when a root attribute that summarises the arrays
+    (n_particles, n_contacts, porosity, coordination) disagrees with them: the arrays
+    were changed after writing, and a reader of the attributes would see another packing.
+
+    The counts must match exactly.  Porosity and coordination are recomputed by the
+    code that wrote them from the same arrays: they agree to ~1e-16 (a different
+    summation order), so 1e-9 (of the coordination number; absolute for porosity, a
+    fraction that may be near 0) leaves a wide margin for round-off only.
+    """
+    computed = {"n_particles": (pk.n_particles, 0.0), "n_contacts": (len(pk.contacts), 0.0),
+                "porosity": (pk.porosity(), 1e-9),
+                "coordination": (pk.coordination(), 1e-9 * max(1.0, pk.coordination()))}
+    for key, (value, tol) in computed.items():
+        if key not in pk.attrs:
+            continue        # a file from a writer that did not record it
+        stored = pk.attrs[key]
+        try:
+            ok = abs(float(stored) - value) <= tol
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise PackingError(f"{path}: the root attribute {key} is {stored!r}, the arrays "
+                               f"give {value!r}")
 
 
 def replace(p: Packing, **changes) -> Packing:

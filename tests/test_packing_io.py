@@ -752,6 +752,53 @@ def test_a_contact_list_that_does_not_belong_to_the_positions_is_refused(tmp_pat
     assert not (tmp_path / "p.h5").exists()
 
 
+def test_values_the_format_excludes_are_refused(tmp_path, capsys):
+    import h5py
+
+    from pyetc.packing import replace
+
+    p = synthetic.simple_cubic(3, overlap=1e-5, periodic=True)
+    nan = np.full((3, 3), np.nan)
+    for stress in (nan, np.diag([1e4, 1.1e4, 0.9e4])):     # unknown, or a tensor
+        replace(p, stress=stress).validate()
+    for stress in (np.diag([1e4, np.inf, 1e4]), np.where(np.eye(3) > 0, 1e4, np.nan)):
+        with pytest.raises(PackingError, match="stress tensor .* is not finite"):
+            replace(p, stress=stress).write(tmp_path / "q.h5")
+    ids = (p.ids[p.contacts.i[0]], p.ids[p.contacts.j[0]])
+    for overlap in (0.0, -1e-6):
+        q = synthetic.simple_cubic(3, overlap=1e-5, periodic=True)
+        q.contacts.overlap[0] = overlap
+        with pytest.raises(PackingError, match=rf"particles {ids[0]} and {ids[1]} are in the contact "
+                                               rf"list with overlap {overlap!r} m; .* must be > 0"):
+            q.write(tmp_path / "q.h5")
+    q = synthetic.simple_cubic(3, overlap=1e-5, periodic=True)
+    q.contacts.normal_force[:] = 1e-3
+    for force in (-1e-3, np.inf):
+        q.contacts.normal_force[0] = force
+        with pytest.raises(PackingError, match=rf"particles {ids[0]} and {ids[1]} has the normal "
+                                               rf"force {force!r} N; .* magnitude"):
+            q.write(tmp_path / "q.h5")
+    q.contacts.normal_force[0] = np.nan     # not reported: allowed
+    q.validate()
+    assert not (tmp_path / "q.h5").exists()
+    # root attributes that summarise other arrays than the file's
+    good = tmp_path / "good.h5"
+    p.write(good)
+    for key, change, ok in (("n_particles", 1, False), ("n_contacts", -1, False),
+                            ("porosity", 1e-6, False), ("coordination", 0.1, False),
+                            ("porosity", 1e-13, True), ("coordination", 1e-13, True)):
+        path = tmp_path / f"{key}.h5"
+        path.write_bytes(good.read_bytes())
+        with h5py.File(path, "r+") as f:
+            stored = (f.attrs[key] + change).item()
+            f.attrs[key] = stored
+        if ok:
+            read_packing(path)
+            continue
+        assert main(["info", str(path)]) == 3, key
+        _one_line_error(capsys, str(path), f"root attribute {key} is {stored!r}, the arrays give")
+
+
 def test_the_conducting_material_is_one_the_packing_holds():
     from pyetc.metrics import packing_metrics
     from pyetc.packing import replace
