@@ -503,6 +503,19 @@ def _dataset(f, name, path):
     return a
 
 
+def _format_version(value):
+    """The decoded attribute ``format_version`` as an int (also when stored as the text
+    "1" or the float 1.0, which compared unequal to 1), None when it is no integer."""
+    if isinstance(value, str):
+        try:
+            return int(value.strip())
+        except ValueError:
+            return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    return int(value) if float(value).is_integer() else None
+
+
 def read_packing(path) -> Packing:
     """Read a packing HDF5 file written by :func:`write_packing`.
 
@@ -525,9 +538,12 @@ def read_packing(path) -> Packing:
     with f:
         if _decode(f.attrs.get("format", "")) != FORMAT_NAME:
             raise PyetcFileError(f"{path}: not a pyetc packing file (attribute 'format' missing)")
-        version = f.attrs.get("format_version", FORMAT_VERSION)
+        version = _format_version(_decode(f.attrs.get("format_version", FORMAT_VERSION)))
+        if version is None:
+            raise PyetcFileError(f"{path}: packing format_version "
+                                 f"{_decode(f.attrs['format_version'])!r} is not an integer")
         if version != FORMAT_VERSION:
-            raise PyetcFileError(f"{path}: packing format_version {_decode(version)}; this pyetc reads "
+            raise PyetcFileError(f"{path}: packing format_version {version}; this pyetc reads "
                                  f"version {FORMAT_VERSION}")
         try:
             # before the Packing is built: its constructor reshapes, which would read a

@@ -469,12 +469,21 @@ def test_damaged_packing_files_are_named_not_tracebacks(tmp_path, capsys):
         "contacts": (short_contacts, "contact arrays differ"),
         "material": (lambda f: f["materials/glass"].attrs.__setitem__("conductivity", "high"), "damaged"),
         "version": (lambda f: f.attrs.__setitem__("format_version", 99), "format_version 99"),
+        "version-text": (lambda f: f.attrs.__setitem__("format_version", "one"),
+                         "format_version 'one' is not an integer"),
+        "version-half": (lambda f: f.attrs.__setitem__("format_version", 1.5),
+                         "format_version 1.5 is not an integer"),
         "box": (lambda f: f.attrs.__setitem__("box_lo", [0.0, 0.0]), "damaged"),
     }
     for name, (edit, needle) in cases.items():
         path = damaged(name, edit)
         assert main(["info", str(path)]) in (3, 4), name
         _one_line_error(capsys, str(path), needle)
+    # version 1 written as text or a float by another writer ("format_version 1; this
+    # pyetc reads version 1")
+    for version in ("1", 1.0):
+        assert read_packing(damaged("version-1", lambda f: f.attrs.__setitem__(
+            "format_version", version))).n_particles == p.n_particles
 
 
 def test_mis_shaped_and_fractional_datasets_are_refused_not_reshaped(tmp_path, capsys):
