@@ -275,8 +275,10 @@ class Packing:
         if len(c):
             if np.any((c.i < 0) | (c.i >= n) | (c.j < 0) | (c.j >= n)):
                 raise PackingError(f"{where}a contact names a particle that does not exist")
-            if np.any(c.i == c.j):
-                raise PackingError(f"{where}a contact joins a particle to itself")
+            same = np.flatnonzero(c.i == c.j)
+            if same.size:
+                raise PackingError(f"{where}a contact joins particle id {self.ids[c.i[same[0]]]} "
+                                   "to itself")
             if not np.all(np.isfinite(c.overlap)) or not np.all(np.isfinite(c.branch)):
                 raise PackingError(f"{where}a contact has a non-finite overlap or branch vector")
             # the list holds contacts, not near pairs: every reader and writer keeps

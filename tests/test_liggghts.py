@@ -702,6 +702,30 @@ def test_a_damaged_run_record_names_the_file_and_field(recorded, tmp_path, key, 
     assert import_run("liggghts", recorded).attrs["engine_wall_time"] == 12.5
 
 
+def test_a_duplicate_id_or_a_self_contact_names_its_dump_and_the_id(recorded):
+    # "duplicate particle id 1" named the run directory; the self-contact named no id
+    path = recorded / drv.PARTICLE_DUMP
+    text = path.read_text()
+    lines = text.splitlines()
+    k = next(n for n, line in enumerate(lines) if line.startswith("ITEM: ATOMS")) + 1
+    row = lines[k + 1].split()
+    lines[k + 1] = " ".join([lines[k].split()[0]] + row[1:])
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DumpFormatError, match=f"duplicate particle id {lines[k].split()[0]}") as info:
+        drv.read_output(recorded)
+    assert str(info.value).startswith(str(path))
+    path.write_text(text)
+    path = recorded / drv.CONTACT_DUMP
+    lines = path.read_text().splitlines()
+    k = next(n for n, line in enumerate(lines) if line.startswith("ITEM: ENTRIES")) + 1
+    row = lines[k].split()
+    lines[k] = " ".join([row[0], row[0]] + row[2:])
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DumpFormatError, match=f"a contact joins particle id {row[0]} to itself") as info:
+        drv.read_output(recorded)
+    assert str(info.value).startswith(str(path))
+
+
 def test_truncated_particle_dump(recorded):
     f = recorded / drv.PARTICLE_DUMP
     lines = f.read_text().splitlines()

@@ -217,6 +217,8 @@ def test_bad_inputs():
     bad_c = Contacts([0], [5], [1e-6], [[1e-3, 0, 0]])
     with pytest.raises(PackingError, match="does not exist"):
         Packing(**good, contacts=bad_c).validate()
+    with pytest.raises(PackingError, match="a contact joins particle id 8 to itself"):
+        Packing(**good, ids=[7, 8], contacts=Contacts([1], [1], [1e-6], [[0, 0, 0]])).validate()
     p = synthetic.simple_cubic(3)
     with pytest.raises(ConfigError, match="law"):
         build_network(p, "nonsense")

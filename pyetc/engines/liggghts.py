@@ -664,6 +664,10 @@ def read_output(workdir, *, scene=None):
     types = integer_column(pdata[:, col["type"]], "type", workdir / PARTICLE_DUMP)
     order = np.argsort(ids, kind="stable")
     pdata, ids, types = pdata[order], ids[order], types[order]
+    # here, not in Packing.validate, which knows the run directory but not the file
+    dup = ids[1:][np.diff(ids) == 0]
+    if dup.size:
+        raise DumpFormatError(f"duplicate particle id {int(dup[0])}", path=workdir / PARTICLE_DUMP)
     pos = pdata[:, [col["x"], col["y"], col["z"]]]
     radii = pdata[:, col["radius"]]
     if np.any((types < 1) | (types > len(materials))):
@@ -717,6 +721,10 @@ def read_output(workdir, *, scene=None):
         if np.any(bad):
             raise DumpFormatError(f"contact names particle id {int(id1[bad][0])} or "
                                   f"{int(id2[bad][0])} absent from {PARTICLE_DUMP}",
+                                  path=workdir / CONTACT_DUMP)
+        same = np.flatnonzero(id1 == id2)
+        if same.size:
+            raise DumpFormatError(f"a contact joins particle id {int(id1[same[0]])} to itself",
                                   path=workdir / CONTACT_DUMP)
         a, b = np.minimum(i, j), np.maximum(i, j)
         # each pair once (newton off writes a pair once; guard MPI/periodic duplicates)
