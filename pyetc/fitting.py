@@ -275,17 +275,44 @@ def _rows(table):
     return list(table)
 
 
-def _num(row, key, i, *, default=None):
+def _row_ref(row, n):
+    """``row N (label)``: the row's 1-based number after the header, as
+    :func:`read_results_csv` numbers rows, and its packing (or sample) label if any.
+
+    The number is the row's place in the file, carried through every filter (skipped
+    rows, ``--where``), so that a message points at the cell to look at.
+    """
+    label = _text_label(row)
+    return f"row {n} ({label})" if label else f"row {n}"
+
+
+def _text_label(row):
+    for key in ("packing", "sample"):
+        v = row.get(key)
+        if v not in (None, "") and not (isinstance(v, float) and np.isnan(v)):
+            return str(v)
+    return ""
+
+
+def _point_label(row, n):
+    """A fitted or skipped point's label: its packing, else ``row N`` (its row number)."""
+    v = row.get("packing")
+    if v not in (None, "") and not (isinstance(v, float) and np.isnan(v)):
+        return str(v)
+    return f"row {n}"
+
+
+def _num(row, key, n, *, default=None):
     if key not in row or row[key] == "" or row[key] is None:
         if default is not None:
             return default
-        raise ConfigError("column missing or empty", field=f"row {i + 1}: {key}")
+        raise ConfigError("column missing or empty", field=f"{_row_ref(row, n)}: {key}")
     v = row[key]
     if isinstance(v, str):
-        raise ConfigError("not a number", field=f"row {i + 1}: {key}", value=v)
+        raise ConfigError("not a number", field=f"{_row_ref(row, n)}: {key}", value=v)
     v = float(v)
     if not np.isfinite(v):
-        raise ConfigError("not finite", field=f"row {i + 1}: {key}", value=v)
+        raise ConfigError("not finite", field=f"{_row_ref(row, n)}: {key}", value=v)
     return v
 
 
@@ -304,88 +331,89 @@ def material_names(row):
     return comp or cand
 
 
-def _finite_or_nan(row, key, i):
+def _finite_or_nan(row, key, n):
     """A number (NaN allowed) or ConfigError for text."""
     v = row.get(key, "")
     if v == "" or v is None:
         return float("nan")
     if isinstance(v, str):
-        raise ConfigError("not a number", field=f"row {i + 1}: {key}", value=v)
+        raise ConfigError("not a number", field=f"{_row_ref(row, n)}: {key}", value=v)
     return float(v)
 
 
-def _row_inputs(row, i, conductive=None):
+def _row_inputs(row, num, conductive=None):
     """Parsed per-row inputs: names, k, radii, number x, volume v, phi."""
     names = material_names(row)
     if not names:
-        raise ConfigError("no conductivity columns k_<material>", field=f"row {i + 1}")
+        raise ConfigError("no conductivity columns k_<material>", field=_row_ref(row, num))
     m = len(names)
-    k = np.array([_num(row, f"k_{n}", i) for n in names])
+    k = np.array([_num(row, f"k_{n}", num) for n in names])
     cond = conductive or names[0]
     if cond not in names:
         raise ConfigError(f"conductive material not among {names}", field="conductive", value=cond)
     ci = names.index(cond)
     if all(f"r_{n}" in row and row[f"r_{n}"] != "" for n in names):
-        r = np.array([_finite_or_nan(row, f"r_{n}", i) for n in names])
+        r = np.array([_finite_or_nan(row, f"r_{n}", num) for n in names])
         # a material absent from this packing has no mean radius; its fraction is 0
-        present = np.array([_finite_or_nan(row, f"x_{n}", i) > 0 if f"x_{n}" in row else
-                            _finite_or_nan(row, f"v_{n}", i) > 0 if f"v_{n}" in row else True
+        present = np.array([_finite_or_nan(row, f"x_{n}", num) > 0 if f"x_{n}" in row else
+                            _finite_or_nan(row, f"v_{n}", num) > 0 if f"v_{n}" in row else True
                             for n in names])
         if np.any(~np.isfinite(r) & present):
-            raise ConfigError("radius is not finite", field=f"row {i + 1}: r_{names[int(np.flatnonzero(~np.isfinite(r) & present)[0])]}")
+            bad = names[int(np.flatnonzero(~np.isfinite(r) & present)[0])]
+            raise ConfigError("radius is not finite", field=f"{_row_ref(row, num)}: r_{bad}")
         r = np.where(np.isfinite(r), r, 1.0)
     elif m == 2 and "size_ratio" in row:
         r = np.ones(2)
-        r[1 - ci] = _num(row, "size_ratio", i)
+        r[1 - ci] = _num(row, "size_ratio", num)
     elif m == 1:
         r = np.ones(1)
     else:
         raise ConfigError("need r_<material> for every material, or size_ratio for two",
-                          field=f"row {i + 1}")
+                          field=_row_ref(row, num))
     if np.any(r <= 0):
-        raise ConfigError("radii must be > 0", field=f"row {i + 1}", value=r.tolist())
+        raise ConfigError("radii must be > 0", field=_row_ref(row, num), value=r.tolist())
     if all(f"x_{n}" in row and row[f"x_{n}"] != "" for n in names):
-        x = np.array([_num(row, f"x_{n}", i) for n in names])
+        x = np.array([_num(row, f"x_{n}", num) for n in names])
         v = x * r ** 3 / np.sum(x * r ** 3)
     else:
         if all(f"v_{n}" in row and row[f"v_{n}"] != "" for n in names):
-            v = np.array([_num(row, f"v_{n}", i) for n in names])
+            v = np.array([_num(row, f"v_{n}", num) for n in names])
         elif m == 2 and "conductive_fraction" in row:
             v = np.zeros(2)
-            v[ci] = _num(row, "conductive_fraction", i)
+            v[ci] = _num(row, "conductive_fraction", num)
             v[1 - ci] = 1 - v[ci]
         elif m == 1:
             v = np.ones(1)
         else:
             raise ConfigError("need x_<m> or v_<m> for every material, or conductive_fraction",
-                              field=f"row {i + 1}")
+                              field=_row_ref(row, num))
         if np.any(v < 0) or np.any(v > 1):
-            raise ConfigError("volume fractions must lie in [0, 1]", field=f"row {i + 1}",
+            raise ConfigError("volume fractions must lie in [0, 1]", field=_row_ref(row, num),
                               value=v.tolist())
         # shares of the solid volume: a row whose shares do not add up is damaged (it
         # was renormalised without a word; the mixture models refuse it)
         if abs(v.sum() - 1) > 1e-6:
             raise ConfigError("the materials' volume fractions v_<m> must sum to 1",
-                              field=f"row {i + 1}", value=v.tolist())
+                              field=_row_ref(row, num), value=v.tolist())
         x = v / r ** 3
         x = x / x.sum()
     # a NaN solid fraction beside a valid porosity: use the porosity
     if "solid_fraction" in row and row["solid_fraction"] != "" and \
-            np.isfinite(_finite_or_nan(row, "solid_fraction", i)):
-        phi = _num(row, "solid_fraction", i)
+            np.isfinite(_finite_or_nan(row, "solid_fraction", num)):
+        phi = _num(row, "solid_fraction", num)
         if not 0 < phi <= 1:
-            raise ConfigError("must lie in (0, 1]", field=f"row {i + 1}: solid_fraction",
+            raise ConfigError("must lie in (0, 1]", field=f"{_row_ref(row, num)}: solid_fraction",
                               value=phi)
     else:
-        porosity = _num(row, "porosity", i)
+        porosity = _num(row, "porosity", num)
         if not 0 <= porosity < 1:
-            raise ConfigError("must lie in [0, 1)", field=f"row {i + 1}: porosity",
+            raise ConfigError("must lie in [0, 1)", field=f"{_row_ref(row, num)}: porosity",
                               value=porosity)
         phi = 1.0 - porosity
     return names, k, r, x, v, phi
 
 
-def _coordination(row, i, names, x):
+def _coordination(row, num, names, x):
     m = len(names)
     pair_cols = [f"z_{a}_{b}" for a in names for b in names]
     if any(c in row and row[c] != "" for c in pair_cols):
@@ -394,7 +422,7 @@ def _coordination(row, i, names, x):
             for ib, b in enumerate(names):
                 c = f"z_{a}_{b}"
                 if c in row and row[c] != "":
-                    Z[ia, ib] = _finite_or_nan(row, c, i)
+                    Z[ia, ib] = _finite_or_nan(row, c, num)
         for ia in range(m):               # fill the transposed entry: x_a Z_ab = x_b Z_ba
             for ib in range(m):
                 if np.isnan(Z[ia, ib]) and not np.isnan(Z[ib, ia]) and x[ia] > 0:
@@ -403,11 +431,11 @@ def _coordination(row, i, names, x):
         if np.any(bad):
             a, b = np.argwhere(bad)[0]
             raise ConfigError("coordination missing or not finite",
-                              field=f"row {i + 1}: z_{names[a]}_{names[b]}")
+                              field=f"{_row_ref(row, num)}: z_{names[a]}_{names[b]}")
         if np.any(Z < 0):
-            raise ConfigError("coordination must be >= 0", field=f"row {i + 1}", value=Z.tolist())
+            raise ConfigError("coordination must be >= 0", field=_row_ref(row, num), value=Z.tolist())
         return np.nan_to_num(Z, nan=0.0)
-    return _num(row, "z", i)
+    return _num(row, "z", num)
 
 
 def _pair_factor_matrix(params, names):
@@ -428,11 +456,11 @@ def _pair_factor_matrix(params, names):
     return F
 
 
-def _predict_row(model, row, i, params, contact, conductive):
-    names, k, r, x, v, phi = _row_inputs(row, i, conductive)
+def _predict_row(model, row, num, params, contact, conductive):
+    names, k, r, x, v, phi = _row_inputs(row, num, conductive)
     if model == "parallel-column":
-        eps = _num(row, "strain", i)
-        Z = _coordination(row, i, names, x)
+        eps = _num(row, "strain", num)
+        Z = _coordination(row, num, names, x)
         F = _pair_factor_matrix(params, names)
         c = params.get("c")
         c = pc.contact_factor(contact) if c is None else c
@@ -449,7 +477,7 @@ def _predict_row(model, row, i, params, contact, conductive):
         lam = pc.etc_tensor(eps, phi, zs * Zm * F, conductivity=k, radius=list(r),
                             fractions=x, contact=c)
         return float(np.trace(lam) / 3.0)
-    kf = _num(row, "k_fluid", i, default=0.0)
+    kf = _num(row, "k_fluid", num, default=0.0)
     ks = mm.bruggeman_multiphase(k, v)                 # lumped solid
     if model == "hamilton-crosser":
         return float(mm.hamilton_crosser(kf, ks, phi, params.get("sphericity", 1.0)))
@@ -458,18 +486,49 @@ def _predict_row(model, row, i, params, contact, conductive):
     raise ConfigError(f"unknown model; choose one of {list(MODELS)}", field="model", value=model)
 
 
+def _row_numbers(rows, row_numbers):
+    """The rows' 1-based numbers in their file: given, or their places in ``rows``."""
+    if row_numbers is None:
+        return list(range(1, len(rows) + 1))
+    row_numbers = [int(n) for n in row_numbers]
+    if len(row_numbers) != len(rows):
+        raise ConfigError(f"{len(row_numbers)} row numbers for {len(rows)} rows",
+                          field="row_numbers")
+    return row_numbers
+
+
 def predict_table(table, model="parallel-column", params=None, *, contact="hertz",
-                  conductive=None):
-    """Model k_eff for every row of a results table (W/(m K))."""
+                  conductive=None, row_numbers=None):
+    """Model k_eff for every row of a results table (W/(m K)).
+
+    Parameters
+    ----------
+    table : list of dict or pandas.DataFrame
+        One row per packing, columns as in :data:`COLUMNS`.
+    model : {"parallel-column", "hamilton-crosser", "zehner-schlunder"}
+    params : dict, optional
+        Model parameters (defaults in :data:`DEFAULTS`, pair factors 1).
+    contact : {"hertz", "lens"}
+        Sets the default c (1 or 2).
+    conductive : str, optional
+        Material that ``conductive_fraction``/``size_ratio`` refer to.
+    row_numbers : sequence of int, optional
+        The rows' 1-based numbers in their file (after the header), for messages;
+        default 1, 2, ... (the rows are the whole file).
+
+    Returns
+    -------
+    ndarray (n,)
+    """
     params = dict(params or {})
+    rows = _rows(table)
     out = []
-    for i, row in enumerate(_rows(table)):
+    for num, row in zip(_row_numbers(rows, row_numbers), rows):
         try:
-            out.append(_predict_row(model, row, i, params, contact, conductive))
+            out.append(_predict_row(model, row, num, params, contact, conductive))
         except ModelError as exc:
             # which row the model could not take, as the table's own errors say
-            raise ModelError(f"row {i + 1} ({row.get('packing', row.get('sample', i))}): "
-                             f"{exc}") from None
+            raise ModelError(f"{_row_ref(row, num)}: {exc}") from None
     return np.array(out)
 
 
@@ -504,7 +563,8 @@ def _check_param_name(model, name, rows, conductive):
 
 
 def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initial=None,
-              contact="hertz", conductive=None, threshold=3.0, relative=True):
+              contact="hertz", conductive=None, threshold=3.0, relative=True,
+              row_numbers=None):
     """Fit the free parameters of ``model`` to the k_eff column of a results table.
 
     Parameters
@@ -531,6 +591,11 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     relative : bool
         Without a k_eff_err column, minimise relative residuals (default), since
         network ETCs span decades; with it, the errors weight the fit (absolute).
+    row_numbers : sequence of int, optional
+        The rows' 1-based numbers in their file (after the header), as
+        :func:`read_results_csv` numbers them, when ``table`` is a selection of
+        the file's rows; messages and the labels of rows without a packing name
+        use them.  Default 1, 2, ... (the table is the whole file).
 
     Returns
     -------
@@ -546,6 +611,7 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     rows = _rows(table)
     if not rows:
         raise FitError("the results table is empty")
+    nums = _row_numbers(rows, row_numbers)
     if len(set(free)) != len(free):
         raise ConfigError("a parameter is listed twice", field="free", value=free)
     fixed = dict(fixed or {})
@@ -564,49 +630,52 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
                                                               else ""),
                                   field=f"{field}.{nm}", value=v)
     if model in ("hamilton-crosser", "zehner-schlunder") and free and not any(
-            _finite_or_nan(r, "k_fluid", i) > 0 for i, r in enumerate(rows)):
+            _finite_or_nan(r, "k_fluid", num) > 0 for num, r in zip(nums, rows)):
         raise ConfigError(f"model {model!r} needs a pore-fluid conductivity: without a k_fluid "
                           f"column > 0 (W/(m K)) its parameters have no effect on k_eff",
                           field="k_fluid", value=None)
     # rows without a network result are skipped; with relative residuals so are
     # rows with k_eff = 0 (no spanning cluster: no scale to compare with)
+    # each row keeps its number in the file through the filter: after a skipped row
+    # the kept rows' places are not their numbers, and a message must name the cell
     skipped = []
     keep = []
     seen = {}
-    for i, r in enumerate(rows):
-        v = _finite_or_nan(r, "k_eff", i)
+    for num, r in zip(nums, rows):
+        v = _finite_or_nan(r, "k_eff", num)
         has_err = "k_eff_err" in r and r["k_eff_err"] not in ("", None)
         packing = r.get("packing")
         if packing not in (None, "") and packing in seen:
             first, v0 = seen[packing]
             if not (v == v0 or (np.isnan(v) and np.isnan(v0))):
-                raise ConfigError(f"names the packing of row {first + 1} with another k_eff "
+                raise ConfigError(f"names the packing of row {first} with another k_eff "
                                   f"({v0!r}); one packing is one point",
-                                  field=f"row {i + 1}: k_eff", value=v)
+                                  field=f"{_row_ref(r, num)}: k_eff", value=v)
             # a packing shared by several samples (glass alone in every size-ratio case)
             # is one measurement: counted once per row, it weighed two or three times
             skipped.append((str(packing), "the packing of an earlier row"))
             continue
         if packing not in (None, ""):
-            seen[packing] = (i, v)
+            seen[packing] = (num, v)
         if not np.isfinite(v):
-            skipped.append((str(r.get("packing", i)), "k_eff missing or not finite"))
+            skipped.append((_point_label(r, num), "k_eff missing or not finite"))
         elif v < 0:
             # no network gives a negative conductivity: a damaged table, not a sample
-            raise ConfigError("a conductivity cannot be negative", field=f"row {i + 1}: k_eff",
-                              value=v)
+            raise ConfigError("a conductivity cannot be negative",
+                              field=f"{_row_ref(r, num)}: k_eff", value=v)
         elif v == 0 and relative and not has_err:
-            skipped.append((str(r.get("packing", i)), "k_eff = 0 (no spanning cluster)"))
+            skipped.append((_point_label(r, num), "k_eff = 0 (no spanning cluster)"))
         else:
-            keep.append(r)
-    rows = keep
+            keep.append((num, r))
+    nums = [num for num, _ in keep]
+    rows = [r for _, r in keep]
     if not rows:
         raise FitError("no row of the results table has a usable k_eff "
                        f"({len(skipped)} skipped)")
-    y = np.array([_num(r, "k_eff", i) for i, r in enumerate(rows)])
+    y = np.array([_num(r, "k_eff", num) for num, r in zip(nums, rows)])
     sig = None
     if all("k_eff_err" in r and r["k_eff_err"] not in ("", None) for r in rows):
-        sig = np.array([_num(r, "k_eff_err", i) for i, r in enumerate(rows)])
+        sig = np.array([_num(r, "k_eff_err", num) for num, r in zip(nums, rows)])
     start = {}
     for nm in free:
         d = DEFAULTS[model].get(nm, 1.0)
@@ -621,9 +690,10 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     def func(q):
         params = dict(fixed)
         params.update(dict(zip(free, q)))
-        return predict_table(rows, model, params, contact=contact, conductive=conductive)
+        return predict_table(rows, model, params, contact=contact, conductive=conductive,
+                             row_numbers=nums)
 
-    labels = [str(r.get("packing", i)) for i, r in enumerate(rows)]
+    labels = [_point_label(r, num) for num, r in zip(nums, rows)]
     res = least_squares_fit(func, x0, y, names=free, sigma=sig, relative=relative,
                             bounds=(lo, hi), threshold=threshold, labels=labels, model=model,
                             fixed=fixed)

@@ -294,7 +294,7 @@ def test_fit_refuses_unusable_fixed_values_and_records_what_it_fitted(tmp_path, 
     neg = tmp_path / "neg.csv"
     neg.write_text(table.read_text().replace("p1,1.1,1e-4,1.0,0.4", "p1,1.1,1e-4,1.0,-0.5"))
     assert main(["fit", str(neg)]) == 2
-    _one_line_error(capsys, "row 2: porosity", "-0.5")
+    _one_line_error(capsys, "row 2 (p1): porosity", "-0.5")
     out = tmp_path / "fit.json"
     assert main(["fit", str(table), "-o", str(out)]) == 0
     settings = json.loads(out.read_text())["settings"]

@@ -128,7 +128,7 @@ def test_degenerate_parameters_raise():
     # a negative k_eff is a damaged table (it was skipped as "no spanning cluster")
     bad = [dict(r) for r in rows]
     bad[3]["k_eff"] = -0.01
-    with pytest.raises(ConfigError, match="row 4: k_eff"):
+    with pytest.raises(ConfigError, match=r"row 4 \(p3\): k_eff"):
         fitting.fit_table(bad, "parallel-column", ["c"])
     with pytest.raises(ConfigError, match="no parameter"):
         fitting.fit_table(rows, "parallel-column", ["chi"])
@@ -297,3 +297,37 @@ def test_data_that_cannot_be_fitted_are_recorded_when_asked(tmp_path, capsys):
     write_csv(path, rows)
     assert main(["fit", str(path), "--record-failure", "-o", str(out)]) == 0
     assert json.loads(out.read_text())["status"] == "ok"
+
+
+def test_messages_name_the_row_of_the_file_after_skipped_rows(tmp_path, capsys):
+    """A row without k_eff is skipped; the rows after it were renumbered, so a bad
+    strain in data row 3 (p3) was reported as 'row 2'."""
+    from pyetc.cli import main
+
+    rows = [{"packing": f"p{n}", "k_glass": 1.0, "porosity": 0.4, "strain": 1e-4 * n, "z": 5,
+             "k_eff": 0.01 + 0.003 * n} for n in range(1, 6)]
+    rows[0]["k_eff"] = ""
+    rows[2]["strain"] = "abc"
+    path = write_csv(tmp_path / "t.csv", rows)
+    assert main(["fit", str(path), "--free", "c"]) == 2
+    err = capsys.readouterr().err
+    assert "field 'row 3 (p3): strain'" in err and "'abc'" in err and str(path) in err
+    # a table without packing names: the number alone, and skipped and fitted points
+    # are labelled by their row numbers (they were their places among the kept rows)
+    bare = [{k: v for k, v in r.items() if k != "packing"} for r in rows]
+    with pytest.raises(ConfigError, match=r"'row 3: strain'"):
+        fitting.fit_table(bare, "parallel-column", ["c"])
+    bare[2]["strain"] = 3e-4
+    res = fitting.fit_table(bare, "parallel-column", ["c"])
+    assert res.labels == ["row 2", "row 3", "row 4", "row 5"]
+    assert [lab for lab, _ in res.skipped] == ["row 1"]
+    # rows picked from a file (--where) keep their numbers in it
+    rows[2]["strain"] = 3e-4
+    rows[4]["strain"] = "xyz"
+    for r, study in zip(rows, ["a", "b", "a", "b", "a"]):
+        r["study"] = study
+    write_csv(path, rows)
+    assert main(["fit", str(path), "--free", "c", "--where", "study=a"]) == 2
+    assert "row 5 (p5): strain" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match=r"row 5 \(p5\): strain"):
+        fitting.predict_table([rows[0], rows[4]], "parallel-column", row_numbers=[1, 5])

@@ -81,7 +81,11 @@ def run(args):
         return 0
     if not args.results:
         raise ConfigError("give the results CSV", field="results")
-    rows = select_rows(read_results_csv(args.results), args.where, args.results)
+    table = read_results_csv(args.results)
+    rows = select_rows(table, args.where, args.results)
+    # the selected rows' numbers in the file, for messages (--where drops rows)
+    number = {id(r): n for n, r in enumerate(table, 1)}
+    row_numbers = [number[id(r)] for r in rows]
     # "" for the main network, "_<variant>" for a variant's column k_eff_<variant> or
     # k_planes_<variant>: the suffix names the network (its unit, law and fluid)
     suffix = network_suffix(args.target)
@@ -108,7 +112,8 @@ def run(args):
     try:
         res = fit_table(rows, args.model, free, fixed=parse_assignments(args.set, "set"),
                         initial=parse_assignments(args.initial, "initial"), contact=args.contact,
-                        conductive=args.conductive, threshold=args.threshold)
+                        conductive=args.conductive, threshold=args.threshold,
+                        row_numbers=row_numbers)
     except ConfigError as exc:
         raise with_source(exc, args.results) from None
     except FitError as exc:
