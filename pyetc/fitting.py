@@ -348,6 +348,9 @@ def _row_inputs(row, num, conductive=None):
         raise ConfigError("no conductivity columns k_<material>", field=_row_ref(row, num))
     m = len(names)
     k = np.array([_num(row, f"k_{n}", num) for n in names])
+    # the table's own values are checked here, as a table error naming the cell: the
+    # model's ModelError, raised during the fit, read as a fit that failed
+    _nonnegative(row, num, [f"k_{n}" for n in names], k, "a conductivity cannot be negative")
     cond = conductive or names[0]
     if cond not in names:
         raise ConfigError(f"conductive material not among {names}", field="conductive", value=cond)
@@ -374,6 +377,16 @@ def _row_inputs(row, num, conductive=None):
         raise ConfigError("radii must be > 0", field=_row_ref(row, num), value=r.tolist())
     if all(f"x_{n}" in row and row[f"x_{n}"] != "" for n in names):
         x = np.array([_num(row, f"x_{n}", num) for n in names])
+        for n, xa in zip(names, x):
+            if not 0 <= xa <= 1:
+                raise ConfigError("a number fraction must lie in [0, 1]",
+                                  field=f"{_row_ref(row, num)}: x_{n}", value=xa)
+        # the model's own tolerance (parallel_column._check_fractions)
+        if abs(x.sum() - 1) > 1e-6:
+            raise ConfigError("the materials' number fractions x_<m> must sum to 1",
+                              field=f"{_row_ref(row, num)}: "
+                                    + ", ".join(f"x_{n}" for n in names),
+                              value=x.tolist())
         v = x * r ** 3 / np.sum(x * r ** 3)
     else:
         if all(f"v_{n}" in row and row[f"v_{n}"] != "" for n in names):
@@ -413,6 +426,13 @@ def _row_inputs(row, num, conductive=None):
     return names, k, r, x, v, phi
 
 
+def _nonnegative(row, num, keys, values, message):
+    """ConfigError naming the first of ``keys`` whose value is negative."""
+    for key, val in zip(keys, np.atleast_1d(values)):
+        if val < 0:
+            raise ConfigError(message, field=f"{_row_ref(row, num)}: {key}", value=float(val))
+
+
 def _coordination(row, num, names, x):
     m = len(names)
     pair_cols = [f"z_{a}_{b}" for a in names for b in names]
@@ -435,7 +455,9 @@ def _coordination(row, num, names, x):
         if np.any(Z < 0):
             raise ConfigError("coordination must be >= 0", field=_row_ref(row, num), value=Z.tolist())
         return np.nan_to_num(Z, nan=0.0)
-    return _num(row, "z", num)
+    z = _num(row, "z", num)
+    _nonnegative(row, num, ["z"], z, "a coordination number cannot be negative")
+    return z
 
 
 def _pair_factor_matrix(params, names):
@@ -456,11 +478,33 @@ def _pair_factor_matrix(params, names):
     return F
 
 
-def _predict_row(model, row, num, params, contact, conductive):
+def _model_inputs(model, row, num, conductive):
+    """A row's inputs to ``model``, each checked (ConfigError naming row, column, value).
+
+    Returns
+    -------
+    tuple
+        (names, k, r, x, v, phi, extra): extra is (strain, coordination) for
+        parallel-column and the pore-fluid conductivity for the classic models.
+    """
     names, k, r, x, v, phi = _row_inputs(row, num, conductive)
     if model == "parallel-column":
         eps = _num(row, "strain", num)
-        Z = _coordination(row, num, names, x)
+        _nonnegative(row, num, ["strain"], eps, "a compressive strain cannot be negative")
+        extra = (eps, _coordination(row, num, names, x))
+    elif model in ("hamilton-crosser", "zehner-schlunder"):
+        extra = _num(row, "k_fluid", num, default=0.0)
+        _nonnegative(row, num, ["k_fluid"], extra, "a conductivity cannot be negative")
+    else:
+        raise ConfigError(f"unknown model; choose one of {list(MODELS)}", field="model",
+                          value=model)
+    return names, k, r, x, v, phi, extra
+
+
+def _predict_row(model, row, num, params, contact, conductive):
+    names, k, r, x, v, phi, extra = _model_inputs(model, row, num, conductive)
+    if model == "parallel-column":
+        eps, Z = extra
         F = _pair_factor_matrix(params, names)
         c = params.get("c")
         c = pc.contact_factor(contact) if c is None else c
@@ -477,13 +521,11 @@ def _predict_row(model, row, num, params, contact, conductive):
         lam = pc.etc_tensor(eps, phi, zs * Zm * F, conductivity=k, radius=list(r),
                             fractions=x, contact=c)
         return float(np.trace(lam) / 3.0)
-    kf = _num(row, "k_fluid", num, default=0.0)
+    kf = extra
     ks = mm.bruggeman_multiphase(k, v)                 # lumped solid
     if model == "hamilton-crosser":
         return float(mm.hamilton_crosser(kf, ks, phi, params.get("sphericity", 1.0)))
-    if model == "zehner-schlunder":
-        return float(mm.zehner_schlunder(ks, kf, 1 - phi, params.get("shape_factor", 1.25)))
-    raise ConfigError(f"unknown model; choose one of {list(MODELS)}", field="model", value=model)
+    return float(mm.zehner_schlunder(ks, kf, 1 - phi, params.get("shape_factor", 1.25)))
 
 
 def _row_numbers(rows, row_numbers):
@@ -676,6 +718,15 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     sig = None
     if all("k_eff_err" in r and r["k_eff_err"] not in ("", None) for r in rows):
         sig = np.array([_num(r, "k_eff_err", num) for num, r in zip(nums, rows)])
+        for num, r, s in zip(nums, rows, sig):
+            if not s > 0:
+                raise ConfigError("a standard error must be > 0",
+                                  field=f"{_row_ref(r, num)}: k_eff_err", value=s)
+    # every row's inputs, checked before the fit: a damaged table is a table error
+    # (exit 2, never recorded by --record-failure as a fit the data defeat); a
+    # ModelError during the fit is then the model's, at the parameters it was tried at
+    for num, r in zip(nums, rows):
+        _model_inputs(model, r, num, conductive)
     start = {}
     for nm in free:
         d = DEFAULTS[model].get(nm, 1.0)

@@ -219,13 +219,14 @@ def test_row_inputs_are_checked_row_by_row():
     nan_phi = [dict(r, solid_fraction=float("nan")) for r in rows]
     ref = fitting.predict_table(rows, "parallel-column", {"c": 1.0})
     assert fitting.predict_table(nan_phi, "parallel-column", {"c": 1.0}) == pytest.approx(ref)
-    # a model error names the row it came from
+    # a model error names the row it came from (a negative strain is now the table's
+    # error, below; a porosity of 0 is outside Zehner-Schlunder's domain)
     from pyetc.errors import ModelError
 
-    neg = [dict(r) for r in rows]
-    neg[5]["strain"] = -1e-4
+    neg = [dict(r, k_fluid=0.026) for r in rows]
+    neg[5]["porosity"] = 0.0
     with pytest.raises(ModelError, match=r"row 6 \(p5\)"):
-        fitting.predict_table(neg, "parallel-column", {"c": 1.0})
+        fitting.predict_table(neg, "zehner-schlunder")
 
 
 def test_a_packing_is_one_point_and_rows_can_be_selected(tmp_path, capsys):
@@ -331,3 +332,55 @@ def test_messages_name_the_row_of_the_file_after_skipped_rows(tmp_path, capsys):
     assert "row 5 (p5): strain" in capsys.readouterr().err
     with pytest.raises(ConfigError, match=r"row 5 \(p5\): strain"):
         fitting.predict_table([rows[0], rows[4]], "parallel-column", row_numbers=[1, 5])
+
+
+@pytest.mark.parametrize("column, value, field", [
+    ("strain", -1e-4, "row 6 (p5): strain"),
+    ("k_rubber", -0.25, "row 6 (p5): k_rubber"),
+    ("z", -5.0, "row 6 (p5): z"),
+    ("x_glass", 0.6, "row 6 (p5): x_glass, x_rubber"),         # with x_rubber 0.5: sum 1.1
+    ("x_glass", 1.5, "row 6 (p5): x_glass"),
+    ("k_eff_err", 0.0, "row 6 (p5): k_eff_err"),
+    ("k_fluid", -0.026, "row 6 (p5): k_fluid"),
+])
+def test_a_damaged_table_is_refused_not_recorded_as_a_failed_fit(tmp_path, capsys, column,
+                                                                 value, field):
+    """A negative strain, fractions summing to 1.1 or a zero standard error came from the
+    model during the fit as a FitError, which --record-failure wrote as 'status: failed'
+    with exit 0; the k_eff_err message named neither row nor value."""
+    from pyetc.cli import main
+
+    rows = synthetic_rows(np.random.default_rng(9), {"c": 1.0})[:12]
+    for r in rows:
+        r["k_eff_err"] = 1e-3
+        if column == "z":
+            for k in ("z_glass_glass", "z_glass_rubber", "z_rubber_rubber"):
+                del r[k]
+            r["z"] = 5.0
+        if column.startswith("x_"):
+            r["x_glass"] = r["x_rubber"] = 0.5
+            r["r_glass"], r["r_rubber"] = 1.0, r["size_ratio"]
+        if column == "k_fluid":
+            r["k_fluid"] = 0.026
+    rows[5][column] = value
+    path = write_csv(tmp_path / "t.csv", rows)
+    out = tmp_path / "fit.json"
+    model = ["--model", "zehner-schlunder", "--free", "shape_factor"] if column == "k_fluid" \
+        else []
+    assert main(["fit", str(path), *model, "--record-failure", "-o", str(out)]) == 2
+    assert not out.exists()
+    err = capsys.readouterr().err
+    assert str(path) in err and f"field '{field}'" in err and repr(value) in err
+    # predict_table refuses it the same way
+    if column == "strain":
+        with pytest.raises(ConfigError, match="cannot be negative"):
+            fitting.predict_table(rows, "parallel-column")
+
+
+def test_a_failed_fit_names_its_table(tmp_path, capsys):
+    from pyetc.cli import main
+
+    rows = synthetic_rows(np.random.default_rng(8), {"c": 1.0})[:1]
+    path = write_csv(tmp_path / "t.csv", rows)
+    assert main(["fit", str(path)]) == 6
+    assert f"{path}: 1 data points cannot determine 1" in capsys.readouterr().err
