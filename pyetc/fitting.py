@@ -32,6 +32,8 @@ from .textfiles import read_text
 COLUMNS = {
     "k_eff": "network ETC, W/(m K) (the fitted quantity; required)",
     "k_eff_err": "standard error of k_eff, W/(m K) (optional; weights the fit, absolute)",
+    "k_eff_err_<v>": "standard error of k_eff_<v>, weighting a --target k_eff_<v> fit "
+                     "(without it that fit is relative)",
     "porosity": "porosity n (or give solid_fraction = 1 - n)",
     "solid_fraction": "solid fraction phi",
     "strain": "effective isotropic compressive strain (parallel-column)",

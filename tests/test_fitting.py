@@ -384,3 +384,44 @@ def test_a_failed_fit_names_its_table(tmp_path, capsys):
     path = write_csv(tmp_path / "t.csv", rows)
     assert main(["fit", str(path)]) == 6
     assert f"{path}: 1 data points cannot determine 1" in capsys.readouterr().err
+
+
+def test_a_variant_target_is_weighted_by_its_own_errors(tmp_path):
+    """--target k_eff_solid was weighted by k_eff_err, the main network's errors: with
+    those 1e-6 of k_eff_solid the standard error came out 6e4 x too small and every
+    point was flagged."""
+    import json
+
+    from pyetc.cli import main
+
+    rows = synthetic_rows(np.random.default_rng(10), {"c": 1.0}, noise=0.02)[:15]
+    solid = fitting.predict_table(rows, "parallel-column", {"c": 3.0})
+    rng = np.random.default_rng(11)
+    for r, k in zip(rows, solid):
+        r["k_eff_err"] = 1e-6 * r["k_eff"]
+        r["k_eff_solid"] = k * (1 + 0.02 * rng.normal())
+        r["k_planes"] = r["k_eff"]
+    path, out = tmp_path / "t.csv", tmp_path / "fit.json"
+
+    def fit(table, target):
+        write_csv(path, table)
+        assert main(["fit", str(path), "--target", target, "-o", str(out)]) == 0
+        return json.loads(out.read_text())
+
+    # without an error column of its own the variant is fitted with relative residuals,
+    # as a table without any k_eff_err
+    got = fit(rows, "k_eff_solid")
+    ref = fit([{k: v for k, v in r.items() if k != "k_eff_err"} for r in rows], "k_eff_solid")
+    assert got["params"] == ref["params"] and got["stderr"] == ref["stderr"]
+    assert got["stderr"]["c"] > 0.005 * got["params"]["c"]
+    assert not any(p["flagged"] for p in got["points"])
+    # k_planes is not k_eff either
+    planes = fit(rows, "k_planes")
+    assert planes["stderr"] == fit([{k: v for k, v in r.items() if k != "k_eff_err"}
+                                    for r in rows], "k_planes")["stderr"]
+    # with k_eff_err_solid those errors weight the fit (absolute)
+    for r in rows:
+        r["k_eff_err_solid"] = 0.02 * r["k_eff_solid"]
+    own = fit(rows, "k_eff_solid")
+    for p, r in zip(own["points"], rows):
+        assert p["standardized"] == pytest.approx(p["residual"] / r["k_eff_err_solid"])

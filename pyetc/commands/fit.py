@@ -74,6 +74,16 @@ def select_rows(rows, where, source):
     return rows
 
 
+def error_column(target):
+    """The column holding the standard errors of ``target``: ``k_eff_err<suffix>`` for
+    ``k_eff<suffix>``, ``k_planes_err<suffix>`` for ``k_planes<suffix>``, none for other
+    columns (``k_eff_err`` is the main network's flux result's error, not another's)."""
+    for prefix in ("k_eff", "k_planes"):
+        if target == prefix or target.startswith(prefix + "_"):
+            return prefix + "_err" + network_suffix(target)
+    return None
+
+
 def run(args):
     if args.columns:
         for k, v in COLUMNS.items():
@@ -93,10 +103,15 @@ def run(args):
         if args.target not in rows[0]:
             raise ConfigError("no such column in the results table", source=args.results,
                               field="target", value=args.target)
-        # the models fit column k_eff: point it at the chosen network result, and
-        # at that network's fluid (k_fluid_<variant> of a pipeline table)
+        # the models fit column k_eff: point it at the chosen network result, at its
+        # standard errors if the table has them (else none: relative residuals, as for
+        # a table without k_eff_err; the main network's errors would weight the fit
+        # with another quantity's scale) and at that network's fluid (k_fluid_<variant>
+        # of a pipeline table)
         fluid = "k_fluid" + suffix
-        rows = [{**r, "k_eff": r[args.target],
+        err = error_column(args.target)
+        rows = [{**{k: v for k, v in r.items() if k != "k_eff_err"}, "k_eff": r[args.target],
+                 **({"k_eff_err": r[err]} if err in r else {}),
                  **({"k_fluid": r[fluid]} if fluid in r else {})} for r in rows]
     free = [f for f in args.free.split(",") if f.strip()]
     # the fitted column's unit, as the table records it (S/m for the electrical law);
