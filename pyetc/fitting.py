@@ -445,6 +445,21 @@ def _coordination(row, num, names, x):
                 c = f"z_{a}_{b}"
                 if c in row and row[c] != "":
                     Z[ia, ib] = _finite_or_nan(row, c, num)
+        # both entries of a pair given: they must agree (eq. 21); a table that breaks
+        # it has a damaged column (the model took x_a Z_ab as it came)
+        for ia in range(m):
+            for ib in range(ia + 1, m):
+                if np.isnan(Z[ia, ib]) or np.isnan(Z[ib, ia]):
+                    continue
+                w_ab, w_ba = x[ia] * Z[ia, ib], x[ib] * Z[ib, ia]
+                if abs(w_ab - w_ba) > pc.PAIR_SYMMETRY_RTOL * max(abs(w_ab), abs(w_ba)):
+                    a, b = names[ia], names[ib]
+                    raise ConfigError(
+                        f"x_a Z_ab = x_b Z_ba (eq. 21) fails: x_{a} z_{a}_{b} = {w_ab:.6g}, "
+                        f"x_{b} z_{b}_{a} = {w_ba:.6g} (relative tolerance "
+                        f"{pc.PAIR_SYMMETRY_RTOL:g})",
+                        field=f"{_row_ref(row, num)}: z_{a}_{b}, z_{b}_{a}",
+                        value=[float(Z[ia, ib]), float(Z[ib, ia])])
         for ia in range(m):               # fill the transposed entry: x_a Z_ab = x_b Z_ba
             for ib in range(m):
                 if np.isnan(Z[ia, ib]) and not np.isnan(Z[ib, ia]) and x[ia] > 0:

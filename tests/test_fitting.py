@@ -425,3 +425,67 @@ def test_a_variant_target_is_weighted_by_its_own_errors(tmp_path):
     own = fit(rows, "k_eff_solid")
     for p, r in zip(own["points"], rows):
         assert p["standardized"] == pytest.approx(p["residual"] / r["k_eff_err_solid"])
+
+
+def relabelled_packings():
+    """The tests/data packings with their particles split at random into glass and
+    rubber: two-material packings whose Z_ab come from pyetc.metrics."""
+    import dataclasses
+    from pathlib import Path
+
+    from pyetc.packing import read_packing
+
+    data = Path(__file__).parent / "data"
+    for path in (data / "fem" / "rubber40.h5", data / "packings" / "mono-glass-liggghts.h5"):
+        p = read_packing(path)
+        for seed in range(3):
+            rng = np.random.default_rng(seed)
+            mat = (rng.random(p.n_particles) < rng.uniform(0.2, 0.8)).astype(np.int32)
+            props = dict(p.materials[0][1])
+            yield f"{path.stem}-{seed}", dataclasses.replace(
+                p, material=mat, materials=[("glass", dict(props, conductivity=1.124)),
+                                            ("rubber", dict(props, conductivity=0.25))])
+
+
+def test_transposed_pair_coordinations_must_agree(tmp_path):
+    """z_rubber_glass of 40 beside z_glass_rubber 2 at x 0.5/0.5 was taken as it came
+    (x_a Z_ab = x_b Z_ba, eq. 21, was used only to fill a missing entry)."""
+    from pyetc.aggregate import write_table
+    from pyetc.metrics import packing_metrics
+
+    rows = []
+    for name, p in relabelled_packings():
+        m = packing_metrics(p)
+        cnt = np.bincount(p.material, minlength=2)
+        row = {"packing": name, "k_glass": 1.124, "k_rubber": 0.25,
+               "x_glass": cnt[0] / cnt.sum(), "x_rubber": cnt[1] / cnt.sum(),
+               "r_glass": p.radii[p.material == 0].mean(),
+               "r_rubber": p.radii[p.material == 1].mean(),
+               "porosity": m["porosity"], "strain": 1e-4}
+        row.update({f"z_{a}_{b}": m[f"Z_{a}_{b}"] for a in ("glass", "rubber")
+                    for b in ("glass", "rubber")})
+        rows.append(row)
+    # the table as the pipeline writes it passes, and so does one printed to 5 digits
+    write_table(rows, tmp_path / "t.csv")
+    back = fitting.read_results_csv(tmp_path / "t.csv")
+    assert np.all(fitting.predict_table(back, "parallel-column") > 0)
+    short = [{k: float(f"{v:.5g}") if isinstance(v, float) else v for k, v in r.items()}
+             for r in back]
+    assert np.all(fitting.predict_table(short, "parallel-column") > 0)
+    # a transposed entry 1 % off: refused, naming the row, both columns and values
+    bad = [dict(r) for r in back]
+    bad[3]["z_rubber_glass"] *= 1.01
+    with pytest.raises(ConfigError, match=r"row 4 \(mono-glass-liggghts-0\): z_glass_rubber, "
+                                          r"z_rubber_glass'.*eq. 21") as err:
+        fitting.predict_table(bad, "parallel-column")
+    assert repr(bad[3]["z_rubber_glass"]) in str(err.value)
+    for r, k in zip(back, fitting.predict_table(back, "parallel-column")):
+        r["k_eff"] = k
+    bad = [dict(r) for r in back]
+    bad[1].update(x_glass=0.5, x_rubber=0.5, z_glass_rubber=2.0, z_rubber_glass=40.0)
+    with pytest.raises(ConfigError, match=r"row 2 .*\(got \[2.0, 40.0\]\)"):
+        fitting.fit_table(bad, "parallel-column", ["c"])
+    # one entry given: the other is filled from it, as before
+    one = [dict(r, z_rubber_glass="") for r in back]
+    assert fitting.predict_table(one, "parallel-column") == pytest.approx(
+        fitting.predict_table(back, "parallel-column"), rel=1e-12)

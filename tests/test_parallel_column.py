@@ -491,3 +491,24 @@ def test_parameters_outside_their_range_are_refused_not_computed():
                                rtol=1e-15)
     assert pc.effective_modulus(1e9, 0.5, 1e9, 0.5) == pytest.approx(1e9 / 1.5)
     assert pc.uniform(0.0, 1e-4).moment(-0.5) == pytest.approx(2 / np.sqrt(1e-4))
+
+
+def test_coordination_matrix_must_satisfy_pair_symmetry():
+    """x_a Z_ab = x_b Z_ba (eq. 21): a matrix measured from a packing meets it to
+    round-off; one that does not describes no packing and was used as given."""
+    x = np.array([0.25, 0.75])
+    Zab = np.array([[3.0, 2.4], [0.8, 4.0]])                  # x_a Z_ab = 0.6 both ways
+    T = pc.etc_tensor(1e-4, 0.6, Zab, conductivity=[1.0, 0.25], radius=[R, R], fractions=x)
+    assert T[0, 0] > 0
+    near = Zab.copy()
+    near[1, 0] *= 1 + 1e-6                                   # printed digits: accepted
+    pc.etc_tensor(1e-4, 0.6, near, conductivity=[1.0, 0.25], radius=[R, R], fractions=x)
+    bad = Zab.copy()
+    bad[1, 0] *= 1.01
+    for f in (pc.etc_tensor, pc.series_parallel_closed_form):
+        with pytest.raises(ModelError, match=r"x_a Z_ab = x_b Z_ba \(eq. 21\)"):
+            f(1e-4, 0.6, bad, conductivity=[1.0, 0.25], radius=[R, R], fractions=x)
+    # measured from a two-material packing: passes
+    p = sc_lattice(layered=True)
+    pc.etc_tensor(1e-4, 0.6, inp.coordination_matrix(p), conductivity=[1.0, 0.25],
+                  radius=[R, R], fractions=inp.number_fractions(p))

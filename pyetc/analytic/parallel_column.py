@@ -34,6 +34,13 @@ from ..errors import ModelError
 #: Contact-radius factor c in a = sqrt(c r_i r_j n.eps.n) (eq. 3).
 CONTACT_FACTORS = {"hertz": 1.0, "lens": 2.0}
 
+#: Relative tolerance of x_a Z_ab = x_b Z_ba (eq. 21): each a-b contact is an end on
+#: an a and on a b particle, so a coordination matrix measured from a packing meets
+#: it to round-off (3e-16 for tables the pipeline writes from tests/data packings);
+#: 1e-3 also passes one whose x and Z were printed to 5 significant digits (worst
+#: case 2e-4), and refuses a transposed entry off by more than 0.1 %.
+PAIR_SYMMETRY_RTOL = 1e-3
+
 # Eigenvalues smaller than this fraction of the largest are treated as zero
 # when deciding whether an orientation integral diverges (eq. 19).
 _ZERO_TOL = 1e-12
@@ -573,8 +580,16 @@ def _mixture_setup(phi, coordination, conductivity, radius, fractions, pair_prob
         if Zm.shape != (m, m) or np.any(Zm < 0) or not np.all(np.isfinite(Zm)):
             raise ModelError(f"coordination matrix must be ({m}, {m}) with entries >= 0")
         # x_a Z_ab counts a-b contact ends per particle; it is symmetric in a, b
-        # for a consistent contact list (eq. 14c)
-        Z = float(np.sum(x[:, None] * Zm))
+        # for a consistent contact list (eqs. 14c, 21): a matrix that is not describes
+        # no packing, and p_ab would then weigh a-b and b-a contacts differently
+        W = x[:, None] * Zm
+        off = np.abs(W - W.T) > PAIR_SYMMETRY_RTOL * np.maximum(W, W.T)
+        if np.any(off):
+            a, b = np.argwhere(off)[0]
+            raise ModelError(f"coordination matrix violates x_a Z_ab = x_b Z_ba (eq. 21): "
+                             f"materials {a}, {b}: x_a Z_ab = {W[a, b]:.6g}, x_b Z_ba = "
+                             f"{W[b, a]:.6g} (relative tolerance {PAIR_SYMMETRY_RTOL:g})")
+        Z = float(np.sum(W))
         p = x[:, None] * Zm / Z if Z > 0 else np.zeros((m, m))
         if pair_probabilities is not None:
             raise ModelError("give either a coordination matrix or pair probabilities, not both")
