@@ -615,10 +615,16 @@ def check_pair_factor(name, names):
     _pair_factor_matrix({name: 1.0}, list(names))
 
 
-def _check_param_name(model, name, rows, conductive):
-    check_parameter_name(model, name)
+def _check_param_name(model, name, rows, conductive, *, field="free"):
+    check_parameter_name(model, name, field=field)
     if name not in DEFAULTS[model]:
-        check_pair_factor(name, material_names(rows[0]))
+        try:
+            check_pair_factor(name, material_names(rows[0]))
+        except ConfigError as exc:
+            if field == "free":
+                raise
+            # name the option the pair factor came from (--initial), not only the name
+            raise ConfigError(exc.message, field=field, value=name) from None
 
 
 def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initial=None,
@@ -679,6 +685,13 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     overlap = set(free) & set(fixed)
     if overlap:
         raise ConfigError("parameter both free and fixed", field="free", value=sorted(overlap))
+    # a starting value is for a free parameter: one for a misspelt or a fixed name
+    # was ignored, and the fit ran from the default as if it had been used
+    for nm in initial or {}:
+        _check_param_name(model, nm, rows, conductive, field="initial")
+        if nm not in free:
+            raise ConfigError(f"a starting value for a parameter that is not free; the free "
+                              f"ones are {free}", field="initial", value=nm)
     # a request the data cannot answer, whatever they are: refused, not a failed fit
     check_free_together(model, free)
     # every parameter is a positive scale factor; sphericity is also <= 1

@@ -489,3 +489,24 @@ def test_transposed_pair_coordinations_must_agree(tmp_path):
     one = [dict(r, z_rubber_glass="") for r in back]
     assert fitting.predict_table(one, "parallel-column") == pytest.approx(
         fitting.predict_table(back, "parallel-column"), rel=1e-12)
+
+
+def test_starting_values_only_for_free_parameters(tmp_path, capsys):
+    """--initial bogus=3 and --initial f_glass_rubber=0.5 beside --free c were ignored:
+    the fit ran from the defaults as if they had been used."""
+    from pyetc.cli import main
+
+    rows = synthetic_rows(np.random.default_rng(12), {"c": 1.0})
+    path = write_csv(tmp_path / "t.csv", rows)
+    for item, needle in (("bogus=3", "no parameter of that name"),
+                         ("f_glass_rubber=0.5", "not free"),
+                         ("f_glass_sand=0.5", "no material pair")):
+        assert main(["fit", str(path), "--free", "c", "--initial", item]) == 2
+        err = capsys.readouterr().err
+        assert needle in err and "field 'initial'" in err and repr(item.split("=")[0]) in err
+    with pytest.raises(ConfigError, match="not free"):
+        fitting.fit_table(rows, "parallel-column", ["c"], fixed={"f_glass_rubber": 0.5},
+                          initial={"f_glass_rubber": 0.6})
+    # a free parameter's starting value is used
+    assert main(["fit", str(path), "--free", "c,f_glass_rubber", "--initial",
+                 "f_glass_rubber=0.5"]) == 0
