@@ -122,6 +122,26 @@ def reduced_system(n, i, j, H, free, fixed_values):
     return A, b.reshape((nf,) + fv.shape[1:]), index
 
 
+def fixed_conductance(n, i, j, H, free):
+    """Each free node's conductance to the fixed nodes, summed over those edges alone.
+
+    These are the exact row sums of the reduced matrix of :func:`reduced_system`, whose
+    diagonal holds a weak link next to strong ones only to round-off of the strong
+    (``leak`` of :func:`pyetc.solvers.solve`).
+
+    Returns
+    -------
+    (nf,) array, in the order of the free nodes
+    """
+    index = np.full(n, -1, np.int64)
+    nf = int(free.sum())
+    index[free] = np.arange(nf)
+    a_side = free[i] & ~free[j]
+    b_side = free[j] & ~free[i]
+    return (np.bincount(index[i[a_side]], weights=H[a_side], minlength=nf)
+            + np.bincount(index[j[b_side]], weights=H[b_side], minlength=nf))
+
+
 def _nothing_conducts(res, temps, note):
     """The result of a network with no conducting path: k_eff = 0 with a note, never NaN."""
     res.note = note
@@ -268,7 +288,8 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
         if ktol:
             monitor = _flux_monitor(n, rank[i], rank[j], H, free[order], top[order],
                                     bottom[order], t_hot - t_cold, 0.0, ktol)
-        info = solve(A, rhs, method=method, rtol=rtol, monitor=monitor)
+        info = solve(A, rhs, method=method, rtol=rtol, monitor=monitor,
+                     leak=fixed_conductance(n, rank[i], rank[j], H, free[order]))
         temps[order[free[order]]] = info.x + t_cold
         res.residual, res.solver, res.iterations = info.residual, info.method, info.iterations
         res.times["setup"] = info.setup_time
@@ -475,7 +496,8 @@ def solve_periodic(packing, net, *, method="auto", rtol=1e-10):
     rank = np.empty(n, np.int64)
     rank[order] = np.arange(n)
     A, _, index = reduced_system(n, rank[i], rank[j], H, free[order], np.zeros(n))
-    info = solve(A, B[order][free[order]], method=method, rtol=rtol)
+    info = solve(A, B[order][free[order]], method=method, rtol=rtol,
+                 leak=fixed_conductance(n, rank[i], rank[j], H, free[order]))
     t = np.zeros((n, 3))
     t[order[free[order]]] = info.x
     res.residual, res.solver, res.iterations = info.residual, info.method, info.iterations

@@ -28,6 +28,15 @@ Every method returns the relative residual ||b - A x|| / ||b||; an iterative
 method that misses its tolerance raises :class:`~pyetc.errors.SolverError`.
 The system is symmetrically scaled by its diagonal first (D^-1/2 A D^-1/2),
 which makes the conditioning independent of the overall conductivity scale.
+
+Given ``leak`` (each unknown's conductance to the fixed nodes, summed from the
+edges), residuals are computed edge by edge, r_i = b_i - leak_i x_i -
+sum_j H_ij (x_i - x_j), instead of as b - A x: the diagonal of A, the sum of
+a node's conductances, cannot hold a weak link next to strong ones (1 + 1e-12 is
+1 to 1e-4 of the 1e-12), so b - A x has a floor of about eps / contrast relative
+to b, and neither refinement nor CG gets below it.  With the edge form a direct
+solve is refined until its correction stops shrinking and reaches the exact
+solution's digits at contrasts of 1e14 (docs/network.md, "Solvers").
 """
 
 from __future__ import annotations
@@ -45,8 +54,11 @@ from .errors import ConfigError, SolverError
 METHODS = ("auto", "direct", "amg", "amg-sa", "jacobi", "gauss-seidel")
 #: ``auto`` uses the direct solver up to this many unknowns.
 DIRECT_LIMIT = 3000
-#: Residual above which even a direct solve is reported as failed.
+#: Forward-error estimate (the last refinement correction relative to the solution's
+#: largest value) above which a direct solve is reported as failed.
 DIRECT_RESIDUAL_LIMIT = 1e-8
+#: Most iterative-refinement steps of a direct solve (each one triangular solve).
+MAX_REFINEMENT = 30
 
 
 @dataclass
@@ -110,11 +122,48 @@ def _seeded_global_rng():
         np.random.set_state(state)
 
 
-def _relres(A, x, b):
-    r = b - A @ x
+def _relres(A, x, b, residual=None):
+    r = b - A @ x if residual is None else residual(x)
     nb = np.linalg.norm(b, axis=0)
     nb = np.where(nb > 0, nb, 1.0)
     return float(np.max(np.linalg.norm(r, axis=0) / nb))
+
+
+def _edge_residual(A, leak, s, B):
+    """The scaled residual y -> S (B - A S y), with A applied edge by edge (module docstring).
+
+    Parameters
+    ----------
+    A : CSR (n, n)
+        The unscaled symmetric system; only its strict upper triangle (-H per edge) is read.
+    leak : (n,) array
+        Conductance from each unknown to the fixed nodes (A's exact row sums).
+    s : (n,) array
+        The diagonal scaling, x = s y.
+    B : (n, k) array
+        The unscaled right-hand sides.
+
+    Returns
+    -------
+    callable
+    """
+    C = sp.triu(A, 1).tocoo()
+    m = C.data.size
+    # incidence matrix: (D x)_e = x_i - x_j with one rounding, so a strong edge between
+    # nearly equal temperatures contributes its true small flux
+    D = sp.csr_matrix((np.concatenate([np.ones(m), -np.ones(m)]),
+                       (np.concatenate([np.arange(m)] * 2), np.concatenate([C.row, C.col]))),
+                      shape=(m, A.shape[0]))
+    w = -C.data[:, None]
+    DT = D.T.tocsr()
+    leak = np.asarray(leak, float)[:, None]
+
+    def residual(Y):
+        X = Y.reshape(B.shape) * s[:, None]
+        AX = leak * X + DT @ (w * (D @ X))
+        return ((B - AX) * s[:, None]).reshape(Y.shape)
+
+    return residual
 
 
 #: Smallest relative residual tolerance: a few units of round-off of double precision.
@@ -181,7 +230,7 @@ def pcg(A, b, *, M=None, rtol=1e-10, maxiter=2000, x0=None, monitor=None):
     return x, maxiter, False
 
 
-def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=None):
+def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=None, leak=None):
     """Solve the SPD system A x = b.
 
     Parameters
@@ -198,6 +247,11 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
     monitor : Balance, optional
         For the CG methods (single right-hand side): an extra stopping test on the
         iterate (see :func:`pcg` and :class:`Balance`).
+    leak : array (n,), optional
+        The conductance from each unknown to the fixed nodes, summed from the edges
+        (A's row sums, which A's own diagonal holds only to round-off of the largest
+        conductance).  Given, residuals are computed edge by edge (module docstring):
+        the direct solve is then accurate, and accepted, at contrasts of 1e14.
 
     Returns
     -------
@@ -219,7 +273,7 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
         elif monitor is not None:
             try:
                 return solve(A, b, method="jacobi", rtol=rtol, maxiter=maxiter or 5000, x0=x0,
-                             monitor=monitor)
+                             monitor=monitor, leak=leak)
             except SolverError:
                 method = "amg"
         else:
@@ -232,6 +286,11 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
     S = sp.diags(s)
     As = (S @ A @ S).tocsr()
     Bs = B * s[:, None]
+    if leak is not None:
+        residual = _edge_residual(A, leak, s, B)
+    else:
+        def residual(Y):
+            return Bs - As @ Y
     t0 = time.perf_counter()
     iters = 0
     if method == "direct":
@@ -242,13 +301,21 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
             raise SolverError(f"direct factorisation failed: {exc}") from exc
         t1 = time.perf_counter()
         Y = lu.solve(Bs)
-        # one step of iterative refinement recovers the digits lost to
-        # conductivity contrasts of 1e8 without pivoting; the size of its correction
-        # estimates the first solution's error (for the acceptance test below)
-        dY = lu.solve(Bs - As @ Y)
-        Y += dY
-        scale = np.abs(Y).max(axis=0)
-        correction = float(np.max(np.abs(dY).max(axis=0) / np.where(scale > 0, scale, 1.0)))
+        # iterative refinement until the correction stops shrinking: with the edge-form
+        # residual each step gains the digits the factorisation lost to the contrast
+        # (a factor of about eps x contrast per step), up to the exact solution's; with
+        # b - A x it stalls where that residual's own round-off is (a cluster hanging on a
+        # 1e-14 link: 1e-3). The last correction estimates the error of the solution
+        # (for the acceptance test below)
+        previous = np.inf
+        for _ in range(MAX_REFINEMENT):
+            dY = lu.solve(residual(Y))
+            Y += dY
+            scale = np.abs(Y).max(axis=0)
+            correction = float(np.max(np.abs(dY).max(axis=0) / np.where(scale > 0, scale, 1.0)))
+            if not correction > 1e-15 or correction > 0.5 * previous:
+                break  # at round-off, or no longer converging
+            previous = correction
     elif method == "gauss-seidel":
         from pyamg.relaxation.relaxation import gauss_seidel
 
@@ -306,20 +373,44 @@ def solve(A, b, *, method="auto", rtol=1e-10, maxiter=None, x0=None, monitor=Non
                                       f"(relative residual {rr:.3g}, target {rtol:g})")
                 iters = max(iters, it)
                 Y[:, col] = y
+            if leak is not None and monitor is None:
+                # CG met rtol on the stored matrix, whose solution is off by about
+                # eps x contrast; refined with the edge-form residual, each correction
+                # solve (to the accuracy still missing) gains those digits back
+                nb = np.linalg.norm(Bs, axis=0)
+                previous = np.inf
+                for _ in range(MAX_REFINEMENT):
+                    R = residual(Y)
+                    nr = np.linalg.norm(R, axis=0)
+                    todo = np.flatnonzero(nr > rtol * nb)
+                    worst = float(np.max(nr / np.where(nb > 0, nb, 1.0)))
+                    if todo.size == 0 or worst > 0.5 * previous:
+                        break  # converged, or at the edge-form residual's own round-off
+                    previous = worst
+                    stalled = False
+                    for col in todo:
+                        dy, it, ok = pcg(As, R[:, col], M=M, maxiter=maxit,
+                                         rtol=min(0.5, max(0.5 * rtol * nb[col] / nr[col], 1e-15)))
+                        iters += it
+                        stalled |= not ok
+                        Y[:, col] += dy
+                    if stalled:
+                        break  # the acceptance test below has the last word
     t2 = time.perf_counter()
     X = Y * s[:, None]
     # residual of the diagonally scaled system: independent of the conductivity scale
-    res = _relres(As, Y, Bs)
+    res = _relres(As, Y, Bs, residual)
     limit = max(DIRECT_RESIDUAL_LIMIT, 100 * rtol) if method == "direct" else max(1e3 * rtol, 1e-6)
     if monitor is not None and method in ("amg", "amg-sa", "jacobi"):
         limit = 1e-2  # the monitor, not the residual, decided convergence
     test = res
     if method == "direct":
-        # a right-hand side that a 1e-8 contrast makes small (the hot wall against a weak
-        # layer) gives an exact solution a relative residual above the limit; accept it
-        # when refinement barely moved the solution. An ill-conditioned one (a cluster
-        # hanging on a 1e-14 link) moves, and is still refused: its small backward error
-        # hid temperatures 1e-2 off
+        # the residual, or the refinement's last correction (an estimate of the solution's
+        # error): the residual, even edge by edge, keeps the round-off of the temperatures
+        # times the strongest conductances and can exceed the limit at an exact solution,
+        # and the correction is relative to the solution, which can be 0 (the periodic
+        # field of a lattice); a solve that stalls far from the solution (a cluster hanging
+        # on a 1e-14 link without the edge-form residual) keeps both large and is refused
         test = min(res, correction)
     if not np.all(np.isfinite(X)) or test > limit:
         raise SolverError(f"{method} solve failed: relative residual {res:.3g}")

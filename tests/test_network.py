@@ -291,6 +291,29 @@ def test_direct_refuses_a_cluster_hanging_on_a_vanishing_link():
     assert rw.residual > 1e-8 and rw.flux_balance < 1e-6
 
 
+@pytest.mark.parametrize("contrast", [1e-9, 1e-12, 1e-14, 1e12, 1e14])
+def test_direct_walls_exact_across_layers_at_high_contrast(contrast):
+    # heat across a layered lattice between walls: the series mean. b - A x has a floor
+    # of about eps / contrast relative to b (A's diagonal rounds the weak links away),
+    # which refused contrasts from 1e9 on and left k_eff 3e-3 off at 1e14; refined with
+    # the edge-form residual the direct solve is exact to round-off
+    p = synthetic.simple_cubic(6, periodic=True, layers=(1.0, contrast))
+    res = measure(p, build_network(p, "bob"), method="direct")
+    series = sc_expected(1.0) * 2 * contrast / (1 + contrast)
+    assert res.k_eff == pytest.approx(series, rel=1e-10)
+    assert res.flux_balance < 1e-10
+    # the same cluster hanging on a 1e-14 link that the bare matrix cannot resolve is
+    # exact when the solver is told the links to the fixed nodes
+    from pyetc.etc import fixed_conductance, reduced_system
+
+    i, j = np.array([0, 1, 0]), np.array([1, 2, 3])
+    free = np.array([True, True, True, False])
+    H = np.array([1.0, 1.0, 1e-14])
+    A, b, _ = reduced_system(4, i, j, H, free, np.array([0, 0, 0, 1.0]))
+    x = solve(A, b, method="direct", leak=fixed_conductance(4, i, j, H, free)).x
+    np.testing.assert_allclose(x, 1.0, rtol=1e-12)
+
+
 def test_amg_sa_repeats_bit_for_bit_and_leaves_the_global_rng_alone():
     # pyamg draws its spectral-radius estimates from numpy's global generator; k_eff
     # changed in the 11th digit with the generator's state before the setup was seeded
