@@ -42,11 +42,19 @@ def harmonic_mean(ki, kj):
     """k_h = 2 k_i k_j / (k_i + k_j), 0 where both are 0 (eq. N1)."""
     ki = np.asarray(ki, float)
     kj = np.asarray(kj, float)
-    s = ki + kj
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(over="ignore"):
+        s = ki + kj
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         # ki (kj / s), not (ki kj) / s: the product under- or overflows for
-        # conductivities beyond 1e+-154 that the mean itself can hold
-        return np.where(s > 0, 2.0 * ki * (kj / np.where(s > 0, s, 1.0)), 0.0)
+        # conductivities beyond 1e+-154 that the mean itself can hold; the factor 2
+        # last (exact, so ordinary values are unchanged): 2 ki overflowed for ki = 1e308
+        kh = np.where(s > 0, 2.0 * (ki * (kj / np.where(s > 0, s, 1.0))), 0.0)
+        # the sum itself overflows near the float limit (1e308 + 1e308), which made
+        # k_h = 0 and read as "no spanning cluster": the same mean from the halves
+        big = np.isinf(s) & np.isfinite(ki) & np.isfinite(kj)
+        if np.any(big):
+            kh = np.where(big, ki * (kj / (0.5 * ki + 0.5 * kj)), kh)
+    return kh
 
 
 def hertz_radius(ri, rj, overlap):
@@ -77,12 +85,13 @@ RADIUS_CHOICES = ("hertz", "lens", "engine")
 # --------------------------------------------------------------------- laws
 def bob(a, ki, kj):
     """Batchelor & O'Brien solid contact conductance H = 2 k_h a (eq. N4)."""
-    return 2.0 * harmonic_mean(ki, kj) * np.asarray(a, float)
+    # the exact factor 2 last: 2 k_h overflowed for k_h near the float limit
+    return 2.0 * (harmonic_mean(ki, kj) * np.asarray(a, float))
 
 
 def liggghts(a_lens, ki, kj):
     """LIGGGHTS ``heat/gran/conduction``: H = 4 k_i k_j/(k_i + k_j) sqrt(pi a_g^2) (eq. N5)."""
-    return 2.0 * harmonic_mean(ki, kj) * np.sqrt(np.pi) * np.asarray(a_lens, float)
+    return 2.0 * (harmonic_mean(ki, kj) * np.sqrt(np.pi) * np.asarray(a_lens, float))
 
 
 def electrical(a, si, sj):

@@ -314,6 +314,17 @@ def test_direct_walls_exact_across_layers_at_high_contrast(contrast):
     np.testing.assert_allclose(x, 1.0, rtol=1e-12)
 
 
+def test_conductivity_near_the_float_limit_is_not_zero():
+    # k_i + k_j overflowed to inf at 1e308, k_h became 0 and k_eff 0 with the note
+    # "no spanning cluster"; bob is linear in k, so k_eff scales with it
+    assert laws.harmonic_mean(1e308, 1e308) == 1e308
+    assert laws.harmonic_mean(1e308, 1e300) == pytest.approx(2e300, rel=1e-7)
+    p = synthetic.simple_cubic(4, periodic=False)
+    big = solve_walls(p, build_network(p, "bob", conductivity={"glass": 1e308}))
+    assert big.k_eff == pytest.approx(1e308 * sc_expected(1.0), rel=1e-10)
+    assert "no spanning" not in big.note
+
+
 def test_amg_sa_repeats_bit_for_bit_and_leaves_the_global_rng_alone():
     # pyamg draws its spectral-radius estimates from numpy's global generator; k_eff
     # changed in the 11th digit with the generator's state before the setup was seeded
