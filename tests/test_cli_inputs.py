@@ -345,3 +345,15 @@ def test_ci_switch_reads_the_value(monkeypatch, value, ci):
 
     monkeypatch.setenv("CI", value)
     assert under_ci() is ci
+
+
+def test_solver_and_convergence_errors_name_the_packing(tmp_path, capsys):
+    # etc wrapped only ConfigError and PackingError with the file; convergence nothing
+    p = synthetic.simple_cubic(6, periodic=True, layers=(1.0, 1e-12))
+    path = tmp_path / "layer.h5"
+    p.write(path)
+    # AMG across weak layers of 1e-12 misses its residual (docs/network.md, "Solvers")
+    assert main(["etc", str(path), "--law", "bob", "--solver", "amg", "--ktol", "0"]) == 6
+    _one_line_error(capsys, f"{path}: ", "amg solve failed")
+    assert main(["convergence", str(path), "--law", "bob", "--param", "epsilon=-1"]) == 2
+    _one_line_error(capsys, f"{path}: ", "field 'epsilon'")

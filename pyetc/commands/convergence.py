@@ -12,7 +12,7 @@ import os
 import time
 
 from .. import __version__
-from ..errors import ConfigError, SolverError
+from ..errors import ConfigError, PackingError, SolverError, with_source
 from ..laws import split_law_params
 from ..etc import measure
 from ..network import build_network
@@ -103,12 +103,17 @@ def run(args):
     epsilon, chi = split_law_params(parse_assignments(args.param, "param"))
     conductivity = parse_assignments(args.conductivity, "conductivity")
     packing = read_packing(args.packing)
-    t0 = time.perf_counter()
-    net = build_network(packing, args.law, radius=args.radius, epsilon=epsilon, chi=chi or None,
-                        fluid_conductivity=args.fluid_conductivity, conductivity=conductivity)
-    t_net = time.perf_counter() - t0
-    out = study(packing, net, solvers=solvers, rtols=rtols, ktols=ktols, boundary=args.boundary,
-                axis=args.axis)
+    try:
+        t0 = time.perf_counter()
+        net = build_network(packing, args.law, radius=args.radius, epsilon=epsilon,
+                            chi=chi or None, fluid_conductivity=args.fluid_conductivity,
+                            conductivity=conductivity)
+        t_net = time.perf_counter() - t0
+        out = study(packing, net, solvers=solvers, rtols=rtols, ktols=ktols,
+                    boundary=args.boundary, axis=args.axis)
+    except (ConfigError, PackingError, SolverError) as exc:
+        # name the packing, as pyetc etc does (the network and the study do not know it)
+        raise with_source(exc, args.packing) from None
     out["network_time"] = t_net
     out["boundary"], out["axis"] = args.boundary, args.axis
     out["packing_file"] = os.path.abspath(args.packing)

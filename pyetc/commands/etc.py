@@ -9,7 +9,7 @@ import numpy as np
 
 from .. import __version__
 from ..etc import measure
-from ..errors import ConfigError, PackingError, with_source
+from ..errors import ConfigError, PackingError, SolverError, with_source
 from ..laws import AIR_CONDUCTIVITY, LAWS, RADIUS_CHOICES, split_law_params
 from ..metrics import packing_metrics
 from ..network import build_network
@@ -154,7 +154,7 @@ def run(args):
                                     fluid_conductivity=args.fluid_conductivity, conductivity=cond,
                                     boundary=args.boundary, axis=args.axis, solver=args.solver,
                                     rtol=args.rtol, ktol=args.ktol, conductive=args.conductive)
-    except (ConfigError, PackingError) as exc:
+    except (ConfigError, PackingError, SolverError) as exc:
         raise with_source(exc, args.packing) from None
     summary["packing_file"] = os.path.abspath(args.packing)
     if args.vtk:
