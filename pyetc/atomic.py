@@ -62,6 +62,53 @@ def atomic_write(path, suffix=None):
 
 
 @contextlib.contextmanager
+def atomic_writes(paths, suffixes=None):
+    """Yield temporary paths for several outputs; all take their names only once all are written.
+
+    The outputs of one command (a result JSON, its arrays file, a VTK file) are either
+    all replaced or none is: on failure, while writing any of them or because a target
+    name is taken by a directory, every temporary is deleted and every existing output
+    is left as it was.  The renames themselves follow one another (no file system
+    renames several files at once), after every target has been checked.
+
+    Parameters
+    ----------
+    paths : sequence of path-like
+    suffixes : sequence of str, optional
+        Suffix of each temporary (h5py and VTK writers do not need one; default ".tmp").
+
+    Examples
+    --------
+    >>> with atomic_writes(["r.json", "r.h5"]) as (tj, th):     # doctest: +SKIP
+    ...     open(tj, "w").write("{}"); open(th, "wb").write(b"")
+    """
+    paths = [os.fspath(p) for p in paths]
+    suffixes = list(suffixes) if suffixes is not None else [None] * len(paths)
+    tmps = []
+    try:
+        for path, suffix in zip(paths, suffixes):
+            tmps.append(temporary_path(path, suffix))
+        yield tmps
+        umask = os.umask(0)
+        os.umask(umask)
+        for path, tmp in zip(paths, tmps):
+            os.chmod(tmp, 0o666 & ~umask)
+            if os.path.isdir(path) and not os.path.islink(path):
+                # before any rename: a later failure would leave the earlier files replaced
+                raise _cannot_write(path, IsADirectoryError(21, "Is a directory"))
+        for path, tmp in zip(paths, tmps):
+            try:
+                os.replace(tmp, path)
+            except OSError as exc:
+                raise _cannot_write(path, exc) from None
+    except BaseException:
+        for tmp in tmps:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        raise
+
+
+@contextlib.contextmanager
 def atomic_directory(path):
     """Yield a new temporary directory beside ``path``; it becomes ``path`` on success.
 

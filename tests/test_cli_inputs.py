@@ -357,3 +357,25 @@ def test_solver_and_convergence_errors_name_the_packing(tmp_path, capsys):
     _one_line_error(capsys, f"{path}: ", "amg solve failed")
     assert main(["convergence", str(path), "--law", "bob", "--param", "epsilon=-1"]) == 2
     _one_line_error(capsys, f"{path}: ", "field 'epsilon'")
+
+
+def test_a_failed_etc_leaves_the_previous_result_and_no_new_file(tmp_path, capsys):
+    # the .h5 and the JSON were written one after the other, and the VTK wrapper renamed
+    # nothing only for itself: a failure replaced or created the others
+    p = synthetic.simple_cubic(3, periodic=False)
+    path = tmp_path / "p.h5"
+    p.write(path)
+    out = tmp_path / "r.json"
+    assert main(["etc", str(path), "--law", "bob", "-o", str(out)]) == 0
+    before = out.read_text(), (tmp_path / "r.h5").read_bytes()
+    (tmp_path / "T.vtk").mkdir()
+    assert main(["etc", str(path), "-o", str(out), "--vtk", str(tmp_path / "T.vtk")]) == 4
+    _one_line_error(capsys, "T.vtk")
+    assert (out.read_text(), (tmp_path / "r.h5").read_bytes()) == before
+    # a JSON name taken by a directory: no arrays file either
+    (tmp_path / "s.json").mkdir()
+    assert main(["etc", str(path), "-o", str(tmp_path / "s.json")]) == 4
+    _one_line_error(capsys, "s.json")
+    assert not (tmp_path / "s.h5").exists()
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["T.vtk", "p.h5", "r.h5", "r.json",
+                                                         "s.json"]

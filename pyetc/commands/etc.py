@@ -13,7 +13,7 @@ from ..errors import ConfigError, PackingError, SolverError, with_source
 from ..laws import AIR_CONDUCTIVITY, LAWS, RADIUS_CHOICES, split_law_params
 from ..metrics import packing_metrics
 from ..network import build_network
-from ..atomic import atomic_write, json_text, write_json
+from ..atomic import atomic_writes, json_text
 from ..packing import read_packing
 from ..solvers import METHODS
 from ._options import add_conductive_argument, parse_assignments
@@ -101,14 +101,20 @@ def result_paths(path, packing_path=None):
 
 
 def write_result(path, summary, res):
-    """Write RESULT.json and its companion RESULT.h5 (arrays), both atomically."""
+    """Write RESULT.json and its companion RESULT.h5 (arrays): both or neither (atomically)."""
+    path, h5path = result_paths(path)
+    with atomic_writes([path, h5path]) as (json_tmp, h5_tmp):
+        _write_result_files(json_tmp, h5_tmp, os.path.basename(h5path), summary, res)
+
+
+def _write_result_files(json_tmp, h5_tmp, h5name, summary, res):
+    """The result JSON and arrays under temporary names (:func:`pyetc.atomic.atomic_writes`)."""
     import h5py
 
-    path, h5path = result_paths(path)
     summary = dict(summary)
-    summary["arrays"] = os.path.basename(h5path)
+    summary["arrays"] = h5name
     unit = summary.get("units", "W/(m K)")
-    with atomic_write(h5path) as tmp, h5py.File(tmp, "w") as f:
+    with h5py.File(h5_tmp, "w") as f:
         f.attrs["k_eff"] = res.k_eff
         f.attrs["k_planes"] = res.k_planes
         f.attrs["units"] = unit
@@ -129,7 +135,8 @@ def write_result(path, summary, res):
                 ds.attrs["units"] = u
                 if what:
                     ds.attrs["description"] = what
-    write_json(path, summary)
+    with open(json_tmp, "w") as fh:
+        fh.write(json_text(summary, indent=2) + "\n")  # as write_json writes it
 
 
 def run(args):
@@ -165,13 +172,14 @@ def run(args):
         # which field the VTK file holds: a periodic result has one per gradient
         summary["vtk"] = {"file": os.path.abspath(args.vtk), "field": "temperature",
                           "gradient_axis": args.axis if res.temperatures.ndim == 2 else None}
-        # the VTK file takes its name only once the result files are written: a failure
-        # of either leaves neither
-        with atomic_write(args.vtk) as tmp:
-            write_points(tmp, packing.positions, {"temperature": T, "radius": packing.radii,
-                                                  "material": packing.material})
+        # the VTK file and the result files take their names together: a failure of any
+        # leaves all as they were
+        paths = [args.vtk] + (list(result_paths(args.output)) if args.output else [])
+        with atomic_writes(paths) as tmps:
+            write_points(tmps[0], packing.positions, {"temperature": T, "radius": packing.radii,
+                                                      "material": packing.material})
             if args.output:
-                write_result(args.output, summary, res)
+                _write_result_files(tmps[1], tmps[2], os.path.basename(paths[2]), summary, res)
     elif args.output:
         write_result(args.output, summary, res)
     unit = summary["units"]
