@@ -302,7 +302,10 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     q_in = np.sum(q[top[i] & ~top[j]]) - np.sum(q[top[j] & ~top[i]])
     q_out = np.sum(q[~bottom[i] & bottom[j]]) - np.sum(q[bottom[i] & ~bottom[j]])
     res.q_in, res.q_out = float(q_in), float(q_out)
-    res.flux_balance = float(abs(q_in - q_out) / max(abs(q_in), abs(q_out), 1e-300))
+    # relative to the heat flows whatever their scale (a floor of 1e-300 read 5e-20 at
+    # k ~ 1e-300 whatever the balance); 0 / 0, no heat either way, is a balance of 0
+    larger = max(abs(q_in), abs(q_out))
+    res.flux_balance = float(abs(q_in - q_out) / larger) if larger > 0 else 0.0
     dT = t_hot - t_cold
     Q = 0.5 * (q_in + q_out)
     res.k_eff = float(Q * length / (area * dT))

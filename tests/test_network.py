@@ -325,6 +325,17 @@ def test_conductivity_near_the_float_limit_is_not_zero():
     assert "no spanning" not in big.note
 
 
+def test_flux_balance_is_relative_at_tiny_conductivities():
+    # divided by a floor of 1e-300 rather than by the heat flows, it read 5e-20 at
+    # k ~ 1e-300 whatever the balance; the same network scaled keeps the same balance
+    p = synthetic.jittered_packing(6, seed=3, periodic=False)
+    ref = solve_walls(p, build_network(p, "bob"), method="jacobi", rtol=1e-4)
+    tiny = solve_walls(p, build_network(p, "bob", conductivity={"glass": 1e-300}),
+                       method="jacobi", rtol=1e-4)
+    assert ref.flux_balance > 1e-12
+    assert tiny.flux_balance == pytest.approx(ref.flux_balance, rel=1e-3)
+
+
 def test_amg_sa_repeats_bit_for_bit_and_leaves_the_global_rng_alone():
     # pyamg draws its spectral-radius estimates from numpy's global generator; k_eff
     # changed in the 11th digit with the generator's state before the setup was seeded
