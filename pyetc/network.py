@@ -201,14 +201,27 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
                               field="radius", value="engine")
         a = np.where(overlap > 0, laws.engine_radius(np.nan_to_num(area)), 0.0)
     chim = laws.chi_matrix(packing.materials, chi)
-    if law == "bob":
-        H = laws.bob(a, ki, kj)
-    elif law == "liggghts":
-        H = laws.liggghts(a, ki, kj)
-    elif law == "electrical":
-        H = laws.electrical(a, ki, kj)
-    else:
-        H = laws.yun_evans(ri, rj, ki, kj, a, -overlap, chi=chim[mi, mj], kf=fluid_conductivity)
+    try:
+        # a conductivity near the float limit (1e308) overflowed the law's terms (yun-evans'
+        # k_h/k_f): an edge was dropped or clipped, and k_eff came out 0 or wrong with a
+        # RuntimeWarning at most
+        with np.errstate(over="raise"):
+            if law == "bob":
+                H = laws.bob(a, ki, kj)
+            elif law == "liggghts":
+                H = laws.liggghts(a, ki, kj)
+            elif law == "electrical":
+                H = laws.electrical(a, ki, kj)
+            else:
+                H = laws.yun_evans(ri, rj, ki, kj, a, -overlap, chi=chim[mi, mj],
+                                   kf=fluid_conductivity)
+        if not np.all(np.isfinite(H)):
+            raise FloatingPointError("non-finite conductance")
+    except FloatingPointError:
+        m = int(np.argmax(kmat))
+        raise ConfigError(f"the {law} conductances overflow double precision with these "
+                          "conductivities", field=f"conductivity.{packing.material_names[m]}",
+                          value=float(kmat[m])) from None
     keep = H > 0
     note = ""
     if law == "yun-evans" and fluid_conductivity > 0:

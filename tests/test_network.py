@@ -323,6 +323,11 @@ def test_conductivity_near_the_float_limit_is_not_zero():
     big = solve_walls(p, build_network(p, "bob", conductivity={"glass": 1e308}))
     assert big.k_eff == pytest.approx(1e308 * sc_expected(1.0), rel=1e-10)
     assert "no spanning" not in big.note
+    # yun-evans' k_h / k_f overflows there: refused naming the conductivity (it gave
+    # k_eff 0.11 W/(m K) with overflow warnings), and 1e200 still computes
+    with pytest.raises(ConfigError, match=r"field 'conductivity.glass'.*overflow"):
+        build_network(p, "yun-evans", conductivity={"glass": 1e308})
+    assert build_network(p, "yun-evans", conductivity={"glass": 1e200}).H.max() > 1e190
 
 
 def test_flux_balance_is_relative_at_tiny_conductivities():
