@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 
 from .errors import PyetcFileError
@@ -69,7 +70,11 @@ def atomic_writes(paths, suffixes=None):
     all replaced or none is: on failure, while writing any of them or because a target
     name is taken by a directory, every temporary is deleted and every existing output
     is left as it was.  The renames themselves follow one another (no file system
-    renames several files at once), after every target has been checked.
+    renames several files at once), after every target has been checked; should one
+    of them fail, the targets already renamed are restored from backups (hard links,
+    or copies where the file system has none) or removed if they did not exist.  Give
+    the file that names the others (a result JSON naming its arrays) last: it is
+    renamed last.
 
     Parameters
     ----------
@@ -96,16 +101,48 @@ def atomic_writes(paths, suffixes=None):
             if os.path.isdir(path) and not os.path.islink(path):
                 # before any rename: a later failure would leave the earlier files replaced
                 raise _cannot_write(path, IsADirectoryError(21, "Is a directory"))
-        for path, tmp in zip(paths, tmps):
-            try:
-                os.replace(tmp, path)
-            except OSError as exc:
-                raise _cannot_write(path, exc) from None
+        _replace_all(paths, tmps)
     except BaseException:
         for tmp in tmps:
             if os.path.exists(tmp):
                 os.unlink(tmp)
         raise
+
+
+def _replace_all(paths, tmps):
+    """Rename each temporary to its path; on a failure put back what was there."""
+    backups = []
+    try:
+        for path in paths:
+            backup = None
+            if os.path.lexists(path):
+                backup = temporary_path(path, ".bak")
+                os.unlink(backup)    # a unique free name for the link
+                try:
+                    os.link(path, backup)
+                except OSError:
+                    shutil.copy2(path, backup)
+            backups.append(backup)
+        done = 0
+        try:
+            for path, tmp in zip(paths, tmps):
+                try:
+                    os.replace(tmp, path)
+                except OSError as exc:
+                    raise _cannot_write(path, exc) from None
+                done += 1
+        except BaseException:
+            # a set half old and half new is what the caller was promised not to get
+            for path, backup in zip(paths[:done], backups[:done]):
+                if backup is not None:
+                    os.replace(backup, path)
+                elif os.path.lexists(path):
+                    os.unlink(path)
+            raise
+    finally:
+        for backup in backups:
+            if backup is not None and os.path.lexists(backup):
+                os.unlink(backup)
 
 
 @contextlib.contextmanager
@@ -115,7 +152,6 @@ def atomic_directory(path):
     A directory already at ``path`` is replaced only once the new one is complete; on
     failure the temporary directory is removed and ``path`` is left as it was.
     """
-    import shutil
 
     given = os.fspath(path)
     path = os.path.abspath(given)

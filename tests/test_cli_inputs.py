@@ -4,6 +4,7 @@ No engine runs here: every refusal below happens before an engine would start.
 """
 
 import json
+import os
 from pathlib import Path
 
 import h5py
@@ -379,3 +380,30 @@ def test_a_failed_etc_leaves_the_previous_result_and_no_new_file(tmp_path, capsy
     assert not (tmp_path / "s.h5").exists()
     assert sorted(f.name for f in tmp_path.iterdir()) == ["T.vtk", "p.h5", "r.h5", "r.json",
                                                          "s.json"]
+
+
+
+def test_a_rename_that_fails_midway_puts_back_what_was_renamed(tmp_path, monkeypatch):
+    # the VTK and the JSON were replaced and the JSON named an arrays file of the run
+    # before when the last rename failed; now the JSON goes last and the set is restored
+    from pyetc import atomic
+    from pyetc.atomic import atomic_writes
+    from pyetc.errors import PyetcFileError
+
+    old = {"a.h5": "old arrays", "a.json": "old json"}
+    for name, text in old.items():
+        (tmp_path / name).write_text(text)
+    real = os.replace
+
+    def failing(src, dst):
+        if os.fspath(dst).endswith("a.json"):
+            raise PermissionError(1, "Operation not permitted")
+        return real(src, dst)
+
+    monkeypatch.setattr(atomic.os, "replace", failing)
+    targets = [tmp_path / "v.vtk", tmp_path / "a.h5", tmp_path / "a.json"]
+    with pytest.raises(PyetcFileError, match="a.json"):
+        with atomic_writes(targets) as tmps:
+            for t in tmps:
+                open(t, "w").write("new")
+    assert {f.name: f.read_text() for f in tmp_path.iterdir()} == old   # no v.vtk, no temporaries

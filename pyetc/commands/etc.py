@@ -103,7 +103,8 @@ def result_paths(path, packing_path=None):
 def write_result(path, summary, res):
     """Write RESULT.json and its companion RESULT.h5 (arrays): both or neither (atomically)."""
     path, h5path = result_paths(path)
-    with atomic_writes([path, h5path]) as (json_tmp, h5_tmp):
+    # the JSON, which names the arrays file, is renamed last
+    with atomic_writes([h5path, path]) as (h5_tmp, json_tmp):
         _write_result_files(json_tmp, h5_tmp, os.path.basename(h5path), summary, res)
 
 
@@ -174,12 +175,13 @@ def run(args):
                           "gradient_axis": args.axis if res.temperatures.ndim == 2 else None}
         # the VTK file and the result files take their names together: a failure of any
         # leaves all as they were
-        paths = [args.vtk] + (list(result_paths(args.output)) if args.output else [])
+        # the JSON, which names the arrays file, is renamed last
+        paths = [args.vtk] + (list(result_paths(args.output))[::-1] if args.output else [])
         with atomic_writes(paths) as tmps:
             write_points(tmps[0], packing.positions, {"temperature": T, "radius": packing.radii,
                                                       "material": packing.material})
             if args.output:
-                _write_result_files(tmps[1], tmps[2], os.path.basename(paths[2]), summary, res)
+                _write_result_files(tmps[2], tmps[1], os.path.basename(paths[1]), summary, res)
     elif args.output:
         write_result(args.output, summary, res)
     unit = summary["units"]
