@@ -86,25 +86,39 @@ def load_yaml(stream, *, text_keys=False):
 _FLOAT_RE = re.compile(r"^[-+]?(?:[0-9][0-9_]*\.?[0-9_]*|\.[0-9_]+)(?:[eE][-+]?[0-9]+)?$")
 
 
-def coerce_numbers(obj):
+def _is_text_schema(schema):
+    """True for a JSON schema whose values are text (type string, or an enum of strings)."""
+    if not isinstance(schema, dict):
+        return False
+    if schema.get("type") == "string":
+        return True
+    enum = schema.get("enum")
+    return bool(enum) and all(isinstance(v, str) for v in enum)
+
+
+def coerce_numbers(obj, schema=None):
     """Turn number-like strings (``"1.0e4"`` from a YAML 1.1 loader) into floats, recursively.
 
     Snakemake reads config files with PyYAML's 1.1 rules, which leave ``1.0e4`` and
-    ``1e-3`` as strings; this restores the floats a scientist meant.  A string that
-    YAML 1.1 itself reads as a number (``"2024"``, ``"1.5"``) can only have been
-    quoted, so it is text the user meant (a title, a label) and stays a string.
-    Dicts and lists are changed in place and returned.
+    ``1e-3`` as strings, and ``--config`` lists and mappings with its base loader, which
+    leaves every number inside them a string; this restores the numbers a scientist
+    meant.  With ``schema`` (the config's JSON schema), values the schema types as text
+    (a title, a label, a material name) are left as written: ``title: "2024"`` stays
+    text.  Dicts and lists are changed in place and returned.
     """
+    sub = schema if isinstance(schema, dict) else {}
     if isinstance(obj, dict):
+        props = sub.get("properties", {})
+        extra = sub.get("additionalProperties")
         for k, v in obj.items():
-            obj[k] = coerce_numbers(v)
+            obj[k] = coerce_numbers(v, props.get(k, extra if isinstance(extra, dict) else None))
         return obj
     if isinstance(obj, list):
         for i, v in enumerate(obj):
-            obj[i] = coerce_numbers(v)
+            obj[i] = coerce_numbers(v, sub.get("items"))
         return obj
-    if (isinstance(obj, str) and _FLOAT_RE.match(obj.strip()) and any(c.isdigit() for c in obj)
-            and not isinstance(yaml.safe_load(obj), (int, float))):
+    if (isinstance(obj, str) and not _is_text_schema(sub) and _FLOAT_RE.match(obj.strip())
+            and any(c.isdigit() for c in obj)):
         try:
             return float(obj)
         except ValueError:      # "1_e5": number-like to the pattern, not to float()

@@ -151,9 +151,18 @@ def test_quoted_numbers_in_text_fields_stay_text(tmp_path):
     path.write_text(cfg)
     r = snakemake("-n", "--configfile", str(path))
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
-    assert coerce_numbers({"t": "2024", "l": "1.0", "p": "1.0e4", "e": "1e-3", "u": "1_",
-                           "v": "1_e5"}) == {"t": "2024", "l": "1.0", "p": 1.0e4, "e": 1e-3,
-                                             "u": "1_", "v": "1_e5"}
+    # --config lists and mappings arrive with every number as text (Snakemake's base
+    # loader): still numbers where the schema wants them
+    r = snakemake("-n", "--configfile", str(path), "--config", "seeds=[1,2]",
+                  "compression={pressure: 20000, tolerance: 0.02}")
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    schema = {"properties": {"t": {"type": "string"}, "k": {"enum": ["a", "1"]},
+                             "c": {"additionalProperties": {"properties": {
+                                 "label": {"type": "string"}}}}}}
+    assert coerce_numbers({"t": "2024", "k": "1", "c": {"R4": {"label": "4", "x": "4"}},
+                           "p": "1.0e4", "e": "1e-3", "u": "1_", "v": "1_e5"}, schema) == {
+        "t": "2024", "k": "1", "c": {"R4": {"label": "4", "x": 4.0}}, "p": 1.0e4, "e": 1e-3,
+        "u": "1_", "v": "1_e5"}
 
 
 def test_the_adiabatic_variant_is_found_by_what_it_does():

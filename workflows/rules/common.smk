@@ -13,12 +13,15 @@ from pyetc.laws import AIR_CONDUCTIVITY
 from pyetc.render import template_hash
 from pyetc.sweep import (adiabatic_variant, check_config, convergence_samples as sweep_convergence_samples,
                          samples, scene_dict, schema_error, shared_packings)
-from pyetc.yamlio import coerce_numbers
+from pyetc.yamlio import coerce_numbers, load_yaml
 
 report: "../report/workflow.rst"
 
-# Snakemake's YAML 1.1 loader reads 1.0e4 as a string
-coerce_numbers(config)
+# Snakemake's YAML 1.1 loader reads 1.0e4 as a string (and --config lists all their
+# numbers); the schema says which fields are text and stay so
+CONFIG_SCHEMA = os.path.join(workflow.basedir, "workflows", "schemas", "config.schema.yaml")
+with open(CONFIG_SCHEMA) as _fh:
+    coerce_numbers(config, load_yaml(_fh))
 # errors name the config file(s) the sweep was read from
 CONFIG_SOURCE = ", ".join(map(str, getattr(workflow, "overwrite_configfiles", None)
                               or getattr(workflow, "configfiles", None) or [])) or "config"
