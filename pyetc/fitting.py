@@ -435,7 +435,14 @@ def _nonnegative(row, num, keys, values, message):
             raise ConfigError(message, field=f"{_row_ref(row, num)}: {key}", value=float(val))
 
 
-def _coordination(row, num, names, x):
+def _coordination(row, num, names, x, x_given=True):
+    """The coordination matrix of a row (z_<a>_<b> columns), or its scalar z.
+
+    Both entries of a pair given must satisfy x_a Z_ab = x_b Z_ba (eq. 21) when the
+    number fractions are the table's own (``x_given``); estimated from v_<m> and the
+    mean radii, x is off by <r^3>/<r>^3 for polydisperse materials, and the two
+    entries are then made to agree by their mean contact count instead.
+    """
     m = len(names)
     pair_cols = [f"z_{a}_{b}" for a in names for b in names]
     if any(c in row and row[c] != "" for c in pair_cols):
@@ -452,6 +459,13 @@ def _coordination(row, num, names, x):
                 if np.isnan(Z[ia, ib]) or np.isnan(Z[ib, ia]):
                     continue
                 w_ab, w_ba = x[ia] * Z[ia, ib], x[ib] * Z[ib, ia]
+                if not x_given:
+                    if x[ia] > 0 and x[ib] > 0:
+                        # the model sums pair terms symmetric in a, b: their mean keeps
+                        # the row's a-b contacts and satisfies eq. 21 for this x
+                        w = 0.5 * (w_ab + w_ba)
+                        Z[ia, ib], Z[ib, ia] = w / x[ia], w / x[ib]
+                    continue
                 if abs(w_ab - w_ba) > pc.PAIR_SYMMETRY_RTOL * max(abs(w_ab), abs(w_ba)):
                     a, b = names[ia], names[ib]
                     raise ConfigError(
@@ -508,7 +522,8 @@ def _model_inputs(model, row, num, conductive):
     if model == "parallel-column":
         eps = _num(row, "strain", num)
         _nonnegative(row, num, ["strain"], eps, "a compressive strain cannot be negative")
-        extra = (eps, _coordination(row, num, names, x))
+        x_given = all(f"x_{n}" in row and row[f"x_{n}"] != "" for n in names)
+        extra = (eps, _coordination(row, num, names, x, x_given))
     elif model in ("hamilton-crosser", "zehner-schlunder"):
         extra = _num(row, "k_fluid", num, default=0.0)
         _nonnegative(row, num, ["k_fluid"], extra, "a conductivity cannot be negative")

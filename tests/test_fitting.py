@@ -489,6 +489,17 @@ def test_transposed_pair_coordinations_must_agree(tmp_path):
     one = [dict(r, z_rubber_glass="") for r in back]
     assert fitting.predict_table(one, "parallel-column") == pytest.approx(
         fitting.predict_table(back, "parallel-column"), rel=1e-12)
+    # volume fractions instead of x: x is estimated from v and the mean radii, off by
+    # <r^3>/<r>^3 for these polydisperse materials, and measured Z pairs were refused;
+    # they are made to agree by their mean, which the model's symmetric pair sums keep
+    # (the prediction is that of the table with one entry and that x)
+    vtab = [{k: v for k, v in dict(r, v_glass=r["x_glass"] * r["r_glass"] ** 3 / (
+        r["x_glass"] * r["r_glass"] ** 3 + r["x_rubber"] * r["r_rubber"] ** 3)).items()
+        if k not in ("x_glass", "x_rubber")} for r in back]
+    for r in vtab:
+        r["v_rubber"] = 1.0 - r["v_glass"]
+    skewed = [dict(r, z_rubber_glass=r["z_rubber_glass"] * 1.02) for r in vtab]
+    assert np.all(fitting.predict_table(skewed, "parallel-column") > 0)
 
 
 def test_starting_values_only_for_free_parameters(tmp_path, capsys):
