@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import os
 from dataclasses import dataclass, field
 
@@ -34,6 +35,8 @@ from . import __version__
 from .atomic import atomic_write, temporary_path
 from .errors import PackingError, PyetcFileError, one_line
 from .materials import MATERIAL_FIELDS, MATERIAL_NAME_RULE, is_valid_material_name
+
+log = logging.getLogger(__name__)
 
 #: Units of the material attributes: the record's fields and the derived Young's modulus.
 MATERIAL_UNITS = {**MATERIAL_FIELDS, "young": "Pa"}
@@ -596,14 +599,15 @@ def read_packing(path) -> Packing:
 
 
 def _check_summary(pk, path):
-    """PackingError naming ``path`` when a root attribute that summarises the arrays
-    (n_particles, n_contacts, porosity, coordination) disagrees with them: the arrays
-    were changed after writing, and a reader of the attributes would see another packing.
+    """Mend root attributes that summarise the arrays (n_particles, n_contacts, porosity,
+    coordination) when they disagree with them, with a warning naming ``path``.
 
-    The counts must match exactly.  Porosity and coordination are recomputed by the
-    code that wrote them from the same arrays: they agree to ~1e-16 (a different
-    summation order), so 1e-9 (of the coordination number; absolute for porosity, a
-    fraction that may be near 0) leaves a wide margin for round-off only.
+    pyetc up to 0a0dd55 wrote a packing that was read, tiled or given other contacts
+    with the summary of the file it came from; its arrays are sound (validated), so
+    the attributes are recomputed from them rather than the file refused.  The counts
+    must match exactly; porosity and coordination agree to ~1e-16 when written from
+    the same arrays (a different summation order), so 1e-9 (of the coordination
+    number; absolute for porosity, a fraction that may be near 0) is round-off only.
     """
     computed = {"n_particles": (pk.n_particles, 0.0), "n_contacts": (len(pk.contacts), 0.0),
                 "porosity": (pk.porosity(), 1e-9),
@@ -617,8 +621,9 @@ def _check_summary(pk, path):
         except (TypeError, ValueError):
             ok = False
         if not ok:
-            raise PackingError(f"{path}: the root attribute {key} is {stored!r}, the arrays "
-                               f"give {value!r}")
+            log.warning("%s: the root attribute %s is %r, the arrays give %r; using the "
+                        "arrays' value", path, key, stored, value)
+            pk.attrs[key] = value
 
 
 def replace(p: Packing, **changes) -> Packing:

@@ -1,6 +1,7 @@
 """The packing file, the table reader and the command line's error behaviour."""
 
 import json
+import logging
 import subprocess
 import sys
 
@@ -761,7 +762,7 @@ def test_a_contact_list_that_does_not_belong_to_the_positions_is_refused(tmp_pat
     assert not (tmp_path / "p.h5").exists()
 
 
-def test_values_the_format_excludes_are_refused(tmp_path, capsys):
+def test_values_the_format_excludes_are_refused(tmp_path, capsys, caplog):
     import h5py
 
     from pyetc.packing import replace
@@ -790,9 +791,11 @@ def test_values_the_format_excludes_are_refused(tmp_path, capsys):
     q.contacts.normal_force[0] = np.nan     # not reported: allowed
     q.validate()
     assert not (tmp_path / "q.h5").exists()
-    # root attributes that summarise other arrays than the file's
+    # root attributes that summarise other arrays than the file's (pyetc up to 0a0dd55
+    # wrote a tiled packing with its source's counts): the arrays' values, with a warning
     good = tmp_path / "good.h5"
     p.write(good)
+    truth = read_packing(good).attrs
     for key, change, ok in (("n_particles", 1, False), ("n_contacts", -1, False),
                             ("porosity", 1e-6, False), ("coordination", 0.1, False),
                             ("porosity", 1e-13, True), ("coordination", 1e-13, True)):
@@ -801,11 +804,14 @@ def test_values_the_format_excludes_are_refused(tmp_path, capsys):
         with h5py.File(path, "r+") as f:
             stored = (f.attrs[key] + change).item()
             f.attrs[key] = stored
+        caplog.clear()
+        with caplog.at_level(logging.WARNING, logger="pyetc.packing"):
+            back = read_packing(path).attrs[key]
         if ok:
-            read_packing(path)
+            assert not caplog.records and back == stored
             continue
-        assert main(["info", str(path)]) == 3, key
-        _one_line_error(capsys, str(path), f"root attribute {key} is {stored!r}, the arrays give")
+        assert back == pytest.approx(truth[key], rel=1e-12, abs=1e-15)
+        assert f"{path}: the root attribute {key} is {stored!r}" in caplog.text
 
 
 def test_the_conducting_material_is_one_the_packing_holds():
