@@ -80,7 +80,8 @@ def _read_rows_file(path):
     dialect = "excel-tab" if "\t" in lines[0] else "excel"
     reader = csv.DictReader(lines, dialect=dialect)
     # a misspelt column ("seeds") was ignored, and its samples ran at the default
-    unknown = [c for c in (reader.fieldnames or []) if c not in ROW_COLUMNS]
+    # an empty name is the column a trailing separator (as spreadsheets write) makes
+    unknown = [c for c in (reader.fieldnames or []) if c not in ROW_COLUMNS and c.strip()]
     if unknown:
         raise ConfigError(f"{path}: unknown column {unknown[0]!r}; a row names "
                           f"{', '.join(ROW_COLUMNS)}", field="rows_file", value=unknown[0])

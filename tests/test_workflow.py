@@ -452,6 +452,8 @@ def test_rows_files_that_name_no_sample_are_refused(tmp_path):
     rows.write_text("case,fraction,seeds\nR1,0.5,2\nR1,0.5,3\n")
     with pytest.raises(ConfigError, match=r"field 'rows_file'.*rows.csv: unknown column 'seeds'"):
         samples(dict(cfg, rows_file=str(rows)))
+    rows.write_text("case,fraction,seed,\nR1,0.5,2,\nR1,0.5,3,\n")    # a trailing comma
+    assert [s.seed for s in samples(dict(cfg, rows_file=str(rows)))] == [2, 3]
     rows.write_text("case,fraction,seed\nR1,0.5,2\nR1,0.5,2\n")
     with pytest.raises(ConfigError, match=r"field 'rows.1'.*same sample as row 0"):
         samples(dict(cfg, rows_file=str(rows)))
