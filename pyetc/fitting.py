@@ -288,20 +288,26 @@ def _row_ref(row, n):
     return f"row {n} ({label})" if label else f"row {n}"
 
 
+def _given(v):
+    """A table cell that holds a value: not missing, empty or NaN."""
+    return v not in (None, "") and not (isinstance(v, float) and np.isnan(v))
+
+
+def _has_all(row, prefix, names):
+    """Every material's ``<prefix>_<m>`` column given in ``row``."""
+    return all(row.get(f"{prefix}_{n}", "") != "" for n in names)
+
+
 def _text_label(row):
     for key in ("packing", "sample"):
-        v = row.get(key)
-        if v not in (None, "") and not (isinstance(v, float) and np.isnan(v)):
-            return str(v)
+        if _given(row.get(key)):
+            return str(row[key])
     return ""
 
 
 def _point_label(row, n):
     """A fitted or skipped point's label: its packing, else ``row N`` (its row number)."""
-    v = row.get("packing")
-    if v not in (None, "") and not (isinstance(v, float) and np.isnan(v)):
-        return str(v)
-    return f"row {n}"
+    return str(row["packing"]) if _given(row.get("packing")) else f"row {n}"
 
 
 def _num(row, key, n, *, default=None):
@@ -357,7 +363,7 @@ def _row_inputs(row, num, conductive=None):
     if cond not in names:
         raise ConfigError(f"conductive material not among {names}", field="conductive", value=cond)
     ci = names.index(cond)
-    if all(f"r_{n}" in row and row[f"r_{n}"] != "" for n in names):
+    if _has_all(row, "r", names):
         r = np.array([_finite_or_nan(row, f"r_{n}", num) for n in names])
         # a material absent from this packing has no mean radius; its fraction is 0
         present = np.array([_finite_or_nan(row, f"x_{n}", num) > 0 if f"x_{n}" in row else
@@ -377,7 +383,7 @@ def _row_inputs(row, num, conductive=None):
                           field=_row_ref(row, num))
     if np.any(r <= 0):
         raise ConfigError("radii must be > 0", field=_row_ref(row, num), value=r.tolist())
-    if all(f"x_{n}" in row and row[f"x_{n}"] != "" for n in names):
+    if _has_all(row, "x", names):
         x = np.array([_num(row, f"x_{n}", num) for n in names])
         for n, xa in zip(names, x):
             if not 0 <= xa <= 1:
@@ -391,7 +397,7 @@ def _row_inputs(row, num, conductive=None):
                               value=x.tolist())
         v = x * r ** 3 / np.sum(x * r ** 3)
     else:
-        if all(f"v_{n}" in row and row[f"v_{n}"] != "" for n in names):
+        if _has_all(row, "v", names):
             v = np.array([_num(row, f"v_{n}", num) for n in names])
         elif m == 2 and "conductive_fraction" in row:
             v = np.zeros(2)
@@ -522,7 +528,7 @@ def _model_inputs(model, row, num, conductive):
     if model == "parallel-column":
         eps = _num(row, "strain", num)
         _nonnegative(row, num, ["strain"], eps, "a compressive strain cannot be negative")
-        x_given = all(f"x_{n}" in row and row[f"x_{n}"] != "" for n in names)
+        x_given = _has_all(row, "x", names)
         extra = (eps, _coordination(row, num, names, x, x_given))
     elif model in ("hamilton-crosser", "zehner-schlunder"):
         extra = _num(row, "k_fluid", num, default=0.0)
