@@ -173,15 +173,15 @@ def run(args):
         # which field the VTK file holds: a periodic result has one per gradient
         summary["vtk"] = {"file": os.path.abspath(args.vtk), "field": "temperature",
                           "gradient_axis": args.axis if res.temperatures.ndim == 2 else None}
-        # the VTK file and the result files take their names together: a failure of any
-        # leaves all as they were
-        # the JSON, which names the arrays file, is renamed last
-        paths = [args.vtk] + (list(result_paths(args.output))[::-1] if args.output else [])
+        # the VTK file and the result files take their names together (a failure of any
+        # leaves all as they were), the JSON, which names the arrays file, last
+        json_path, h5path = result_paths(args.output) if args.output else (None, None)
+        paths = [args.vtk] + ([h5path, json_path] if args.output else [])
         with atomic_writes(paths) as tmps:
             write_points(tmps[0], packing.positions, {"temperature": T, "radius": packing.radii,
                                                       "material": packing.material})
             if args.output:
-                _write_result_files(tmps[2], tmps[1], os.path.basename(paths[1]), summary, res)
+                _write_result_files(tmps[2], tmps[1], os.path.basename(h5path), summary, res)
     elif args.output:
         write_result(args.output, summary, res)
     unit = summary["units"]

@@ -134,7 +134,7 @@ def run(args):
     except FitError as exc:
         if not (args.record_failure and args.output):
             # the fit of this table failed: say which table
-            raise FitError(f"{args.results}: {exc}") from None
+            raise with_source(exc, args.results) from None
         # the data, not the request, defeat the fit (an electrical sweep mostly below its
         # threshold leaves one row with k_eff > 0): say so in the output
         print(f"# {args.results}: model {args.model}: the fit failed: {exc}",
