@@ -83,17 +83,10 @@ def sample(wildcards):
     return SAMPLES[wildcards.sample]
 
 
-_TEMPLATE_HASHES = {}
-
-
-def deck_template_hash(wildcards):
-    """The hash of the sample's engine templates (pyetc.render.template_hash): a render
-    param, so that an edited template renders the decks again (and the packings after
-    them) rather than mix packings of two decks in one sweep."""
-    engine = sample(wildcards).engine
-    if engine not in _TEMPLATE_HASHES:
-        _TEMPLATE_HASHES[engine] = template_hash(engine)
-    return _TEMPLATE_HASHES[engine]
+# the hash of each engine's templates (pyetc.render.template_hash), a render param: an
+# edited template renders the decks again (and the packings after them) rather than
+# mix packings of two decks in one sweep
+TEMPLATE_HASHES = {e: template_hash(e) for e in sorted({s.engine for s in SAMPLES.values()})}
 
 
 def run_dir(*parts):

@@ -23,7 +23,7 @@ rule render:
         os.path.join(OUT, "logs", "render", "{sample}.log"),
     params:
         pyetc=PYETC,
-        template_hash=deck_template_hash,
+        template_hash=lambda wildcards: TEMPLATE_HASHES[sample(wildcards).engine],
     conda:
         "../envs/pyetc.yaml"
     shell:
