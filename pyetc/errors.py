@@ -59,14 +59,15 @@ def one_line(exc):
 def with_source(exc, source):
     """``exc`` naming ``source`` (a file) if it names none yet; other errors unchanged.
 
-    ConfigError gets ``source``; PackingError, SolverError and FitError get it as a
-    prefix of their message.
+    ConfigError gets ``source``; PackingError, SolverError, FitError and ModelError get
+    it as a prefix of their message.
 
     For commands that read one file and call functions that do not know its name.
     """
     if isinstance(exc, ConfigError) and not exc.source:
         return type(exc)(exc.message, source=source, field=exc.field, value=exc.value)
-    if isinstance(exc, (PackingError, SolverError, FitError)) and not str(exc).startswith(str(source)):
+    if isinstance(exc, (PackingError, SolverError, FitError, ModelError)) and \
+            not str(exc).startswith(str(source)):
         # same class, so the exit code is kept
         return type(exc)(f"{source}: {exc}")
     return exc

@@ -347,7 +347,7 @@ def check_config(config, source="config"):
                                   field=f"network.variants.{v}.conductivity.{m}", value=k)
         try:
             # the network would refuse it only after the DEM runs
-            laws.fluid_conductivity_of(var.get("law", net.get("law", "yun-evans")),
+            laws.fluid_conductivity_of(var.get("law", main_law),
                                        var.get("fluid_conductivity"))
         except ConfigError as exc:
             raise ConfigError(exc.message, source=source,
@@ -382,7 +382,7 @@ def check_config(config, source="config"):
                           field="fit.target", value=target)
     if model in ("hamilton-crosser", "zehner-schlunder") and free:
         var = variants.get(target[len("k_eff_"):], {}) if target != "k_eff" else {}
-        law = var.get("law", net.get("law", "yun-evans"))
+        law = var.get("law", main_law)
         fluid = (var.get("fluid_conductivity", net.get("fluid_conductivity", laws.AIR_CONDUCTIVITY))
                  if law == "yun-evans" else 0.0)
         if not fluid > 0:

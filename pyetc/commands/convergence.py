@@ -20,7 +20,7 @@ from ..atomic import write_json
 from ..packing import read_packing
 from ..solvers import DIRECT_LIMIT, METHODS, check_rtol
 from ._options import parse_assignments
-from .etc import PROVENANCE_KEYS, add_network_arguments
+from .etc import add_network_arguments, packing_provenance
 
 NAME = "convergence"
 HELP = "time each solver at several tolerances on one packing against a reference k_eff"
@@ -118,7 +118,7 @@ def run(args):
     out["boundary"], out["axis"] = args.boundary, args.axis
     out["packing_file"] = os.path.abspath(args.packing)
     out["network"] = net.params
-    out["provenance"] = {k: packing.attrs.get(k) for k in PROVENANCE_KEYS if k in packing.attrs}
+    out["provenance"] = packing_provenance(packing)
     out["provenance"]["convergence_pyetc_version"] = __version__
     for row in out["rows"]:
         print(f"{row['solver']:>13} rtol {row['rtol']:<8g} ktol {row['ktol']:<8g} {row['time']:8.4f} s  "

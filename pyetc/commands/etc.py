@@ -27,6 +27,12 @@ PROVENANCE_KEYS = ("engine", "engine_version", "template_hash", "seed", "scene_n
                    "pyetc_version")
 
 
+def packing_provenance(packing):
+    """What made ``packing`` (the :data:`PROVENANCE_KEYS` it records), for a result's
+    ``provenance``."""
+    return {k: packing.attrs[k] for k in PROVENANCE_KEYS if k in packing.attrs}
+
+
 def add_network_arguments(p):
     """The packing and the network's options (law, radius, conductivities, boundary)."""
     p.add_argument("packing", help="packing HDF5 file")
@@ -78,7 +84,7 @@ def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conduct
     summary["units"] = net.params["units"]
     summary["solver_settings"] = {"solver": solver, "rtol": rtol, "ktol": ktol or 0.0}
     summary["metrics"] = packing_metrics(packing, epsilon=epsilon, conductive=conductive)
-    summary["provenance"] = {k: packing.attrs.get(k) for k in PROVENANCE_KEYS if k in packing.attrs}
+    summary["provenance"] = packing_provenance(packing)
     summary["provenance"]["etc_pyetc_version"] = __version__
     return res, net, summary
 

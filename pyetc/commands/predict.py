@@ -22,7 +22,7 @@ from ..analytic import parallel_column as pc
 from ..errors import ConfigError, ModelError
 from .. import atomic
 from ..packing import read_packing
-from .etc import PROVENANCE_KEYS
+from .etc import packing_provenance
 from ._options import NON_NEGATIVE, POSITIVE, parse_assignments
 
 NAME = "predict"
@@ -212,7 +212,7 @@ def run(args):
                           "strain": args.strain, "strain_method": args.strain_method,
                           "pressure": args.pressure, "fluid_conductivity": args.fluid_conductivity,
                           "sphericity": args.sphericity, "conductivity": cond}
-    result["provenance"] = {k: packing.attrs.get(k) for k in PROVENANCE_KEYS if k in packing.attrs}
+    result["provenance"] = packing_provenance(packing)
     # of every conductivity and tensor in the result; strains and fractions are 1
     result["units"] = {"conductivity": "W/(m K)", "pressure": "Pa", "strain": "1"}
     _print(result, args.packing)

@@ -21,8 +21,8 @@ import os
 
 from .. import __version__
 from ..atomic import write_json
-from ..errors import ConfigError, ModelError
-from .etc import PROVENANCE_KEYS
+from ..errors import ConfigError, ModelError, with_source
+from .etc import packing_provenance
 
 NAME = "validate"
 HELP = "compare the network laws with a continuum (FEM / voxel) reference"
@@ -141,7 +141,7 @@ def run(args):
         except ModelError as exc:
             if not args.packing:
                 raise
-            raise ModelError(f"{args.packing}: {exc}") from None
+            raise with_source(exc, args.packing) from None
         _print(records[-1])
     if args.output:
         # what made each record, as the other commands' outputs say it
@@ -156,7 +156,6 @@ def run(args):
         if getattr(args, "packing", None):
             prov["packing_file"] = os.path.abspath(args.packing)
             # what made the packing, as the other commands copy it
-            prov["packing"] = {k: packing.attrs[k] for k in PROVENANCE_KEYS
-                               if k in packing.attrs}
+            prov["packing"] = packing_provenance(packing)
         write_json(args.output, [{**r, "provenance": prov} for r in records])
     return 0
