@@ -477,6 +477,13 @@ DATASET_SHAPES = {
 INTEGER_DATASETS = ("particles/id", "particles/material", "contacts/i", "contacts/j")
 
 
+def integral(values):
+    """Mask of the values that are finite integers a float holds exactly (|v| <= 2^53:
+    above it a float no longer holds every integer)."""
+    v = np.asarray(values, float)
+    return np.isfinite(v) & (v == np.round(v)) & (np.abs(v) <= 2.0 ** 53)
+
+
 def _dataset(f, name, path):
     """Dataset ``name`` of the open packing file ``f`` as an array, refused with a
     PyetcFileError naming ``path``, the dataset and what it holds unless it has the
@@ -500,8 +507,7 @@ def _dataset(f, name, path):
     if name in INTEGER_DATASETS and a.dtype.kind not in "iu":
         if a.dtype.kind != "f":
             raise PyetcFileError(f"{where} has dtype {a.dtype}, expected integers")
-        # above 2^53 a float no longer holds every integer
-        ok = np.isfinite(a) & (a == np.round(a)) & (np.abs(a) <= 2.0 ** 53)
+        ok = integral(a)
         if not np.all(ok):
             k = int(np.flatnonzero(~ok)[0])
             raise PyetcFileError(f"{where} must hold integers; element {k} is {float(a[k])!r}")

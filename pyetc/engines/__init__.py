@@ -34,6 +34,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ConfigError, DumpFormatError, NoEquilibriumError, PyetcFileError
+from ..packing import integral
 from ..render import read_sidecar
 from ..textfiles import read_json_object, read_text
 
@@ -103,7 +104,7 @@ def integer_column(values, name, path):
     Above 2^53 a float no longer holds every integer, so such ids are refused too.
     """
     v = np.asarray(values, float)
-    ok = np.isfinite(v) & (v == np.round(v)) & (np.abs(v) <= 2.0 ** 53)
+    ok = integral(v)
     if not np.all(ok):
         k = int(np.flatnonzero(~ok)[0])
         raise DumpFormatError(f"column '{name}' must hold integers; row {k + 1} has "
