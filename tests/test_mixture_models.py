@@ -215,3 +215,48 @@ def test_limits_of_a_single_phase_and_bad_shape_parameters():
         mm.hamilton_crosser(1.0, 2.0, 0.3, float("nan"))
     with pytest.raises(ModelError, match="too small"):
         mm.zehner_schlunder(1.0, 0.1, 1e-300)
+
+
+def test_bruggeman_scales_with_the_conductivities_at_any_magnitude():
+    # b*b and 8 k1 k2 under- and overflowed beyond about 1e+-154: equal phases of
+    # 1e-170 gave 0.25 of their conductivity, 1e160 gave inf
+    ref = mm.bruggeman(2.0, 0.5, 0.3)
+    for s in (1e-300, 1e-170, 1e-20, 1.0, 1e20, 1e160, 1e300):
+        assert mm.bruggeman(s, s, 0.5) == pytest.approx(s, rel=1e-14)
+        assert mm.bruggeman(2 * s, 0.5 * s, 0.3) == pytest.approx(s * ref, rel=1e-14)
+        # two phases (closed form) agree with the same mixture split into three
+        two = mm.bruggeman_multiphase([2 * s, 0.5 * s], [0.7, 0.3])
+        three = mm.bruggeman_multiphase([2 * s, 0.5 * s, 0.5 * s], [0.7, 0.1, 0.2])
+        assert two == pytest.approx(three, rel=1e-12)
+    assert mm.bruggeman(0.0, 0.0, 0.5) == 0.0
+    assert mm.bruggeman(1e300, 0.0, 0.2) == pytest.approx(1e300 * (3 * 0.8 - 1) / 2, rel=1e-14)
+
+
+def test_chan_tien_refuses_non_finite_sizes():
+    # NaN <= 0 is False: a NaN radius gave NaN, an infinite one inf or 0
+    nan, inf = float("nan"), float("inf")
+    for a, r in ((1e-5, nan), (nan, 1e-3), (inf, 1e-3), (1e-5, inf), (1e-5, [1e-3, nan])):
+        with pytest.raises(ModelError, match="finite radius"):
+            mm.chan_tien(1.0, a, r)
+    # arrays of radii work, element by element, and bad ones are a ModelError
+    r = np.array([1e-3, 2e-3])
+    a = mm.chan_tien_contact_radius(r, 1e5, 7.6e10, 0.31)
+    assert a == pytest.approx([mm.chan_tien_contact_radius(x, 1e5, 7.6e10, 0.31) for x in r])
+    assert np.all(mm.chan_tien(1.0, a, r) > 0)
+    with pytest.raises(ModelError, match="radius > 0"):
+        mm.chan_tien_contact_radius(np.array([1e-3, -1e-3]), 1e5, 7.6e10, 0.31)
+
+
+def test_zehner_schlunder_against_hs_for_a_solid_poorer_than_its_fluid():
+    # docs/mixture-models.md: for k_s < k_f ZS exceeds the HS upper bound, by at most
+    # about 0.11 % (e 0.9, k_s/k_f near 0.8); for k_s >= k_f it never does
+    worst = 0.0
+    for e in (0.1, 0.2, 0.4, 0.6, 0.9):
+        for ratio in np.geomspace(1e-4, 1e4, 161):
+            zs = mm.zehner_schlunder(ratio, 1.0, e)
+            hi = mm.hashin_shtrikman([ratio, 1.0], [1 - e, e])[1]
+            excess = zs / hi - 1
+            if ratio >= 1:
+                assert excess <= 1e-9, (e, ratio)
+            worst = max(worst, excess)
+    assert 5e-4 < worst < 1.5e-3

@@ -151,13 +151,19 @@ def bruggeman(k1, k2, v2):
     k1, k2 = _cond(k1, k2)
     v2 = _frac(v2)
     v1 = 1.0 - v2
+    # k is homogeneous of degree 1 in (k1, k2): solve for k / max(k1, k2), as the
+    # multiphase root does, since b*b and 8 k1 k2 under- or overflow beyond about
+    # 1e+-154 (equal phases of 1e-170 gave a quarter of their conductivity)
+    scale = np.maximum(k1, k2)
+    s = np.where(scale > 0, scale, 1.0)
+    k1, k2 = k1 / s, k2 / s
     b = (3 * v1 - 1) * k1 + (3 * v2 - 1) * k2
     root = np.sqrt(b * b + 8 * k1 * k2)
     # for b < 0 the sum b + root cancels (a 1e16 contrast lost every digit): there
     # the same root is 2 k1 k2/(root - b), which has no cancellation
     with np.errstate(divide="ignore", invalid="ignore"):
-        out = np.where(b >= 0, 0.25 * (b + root),
-                       _safe_div(2 * k1 * k2, root - b))
+        out = s * np.where(b >= 0, 0.25 * (b + root),
+                           _safe_div(2 * k1 * k2, root - b))
     return out if out.ndim else float(out)
 
 
@@ -278,10 +284,14 @@ def chan_tien(k_solid, contact_radius, radius, lattice="sc"):
     """
     L = _lattice(lattice)
     (ks,) = _cond(k_solid)
-    if np.any(np.asarray(radius) <= 0) or np.any(np.asarray(contact_radius) < 0):
-        raise ModelError("Chan & Tien needs radius > 0 and contact radius >= 0")
-    na_over_nl = (L["NA_r2"] / L["NL_r"]) / np.asarray(radius, dtype=float)
-    return ks * np.asarray(contact_radius, dtype=float) * na_over_nl / (CHAN_TIEN_CONSTANT * L["S"])
+    r, a = np.asarray(radius, dtype=float), np.asarray(contact_radius, dtype=float)
+    # written so that NaN fails too (NaN <= 0 is False)
+    if not (np.all(np.isfinite(r)) and np.all(r > 0) and np.all(np.isfinite(a)) and np.all(a >= 0)):
+        raise ModelError("Chan & Tien needs a finite radius > 0 and a finite contact radius >= 0 "
+                         f"(got radius {r.tolist()}, contact radius {a.tolist()})")
+    na_over_nl = (L["NA_r2"] / L["NL_r"]) / r
+    out = ks * a * na_over_nl / (CHAN_TIEN_CONSTANT * L["S"])
+    return out if out.ndim else float(out)
 
 
 def chan_tien_contact_radius(radius, pressure, young, poisson, lattice="sc"):
@@ -290,13 +300,16 @@ def chan_tien_contact_radius(radius, pressure, young, poisson, lattice="sc"):
     F = S_F p/N_A, a = (3 F (1 - nu^2) r/(4 E))^(1/3) for identical spheres.
     """
     L = _lattice(lattice)
-    if not all(np.isfinite(v) for v in (pressure, young, poisson, radius)) or \
-            pressure < 0 or young <= 0 or radius <= 0:
+    pressure, young, poisson, radius = (np.asarray(v, dtype=float)
+                                        for v in (pressure, young, poisson, radius))
+    if not all(np.all(np.isfinite(v)) for v in (pressure, young, poisson, radius)) or \
+            np.any(pressure < 0) or np.any(young <= 0) or np.any(radius <= 0):
         raise ModelError("need finite pressure >= 0, Young's modulus > 0, radius > 0")
-    if not -1 < poisson <= 0.5:
-        raise ModelError(f"Poisson ratio must lie in (-1, 0.5] (got {poisson!r})")
+    if not np.all((poisson > -1) & (poisson <= 0.5)):
+        raise ModelError(f"Poisson ratio must lie in (-1, 0.5] (got {poisson.tolist()!r})")
     F = L["SF"] * pressure * radius ** 2 / L["NA_r2"]
-    return (3.0 * F * (1 - poisson ** 2) * radius / (4.0 * young)) ** (1.0 / 3.0)
+    out = (3.0 * F * (1 - poisson ** 2) * radius / (4.0 * young)) ** (1.0 / 3.0)
+    return out if out.ndim else float(out)
 
 
 def _lattice(name):
