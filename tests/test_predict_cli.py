@@ -64,6 +64,13 @@ def test_predict_errors(packing_file, capsys):
     assert "sand" in capsys.readouterr().err
     rc = main(["predict", str(packing_file), "--strain", "-0.1"])
     assert rc == 2
+    # the sphericity's (0, 1] was checked only inside Hamilton-Crosser, so without
+    # the classic models 7 was accepted and recorded
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["predict", str(packing_file), "--model", "parallel-column", "--sphericity", "7"])
+    assert exc.value.code == 2
+    assert "--sphericity" in capsys.readouterr().err
 
 
 def test_fit_cli(tmp_path, capsys):

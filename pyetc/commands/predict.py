@@ -23,7 +23,7 @@ from ..errors import ConfigError, ModelError
 from .. import atomic
 from ..packing import read_packing
 from .etc import packing_provenance
-from ._options import NON_NEGATIVE, POSITIVE, parse_assignments
+from ._options import NON_NEGATIVE, number, parse_assignments
 
 NAME = "predict"
 HELP = "analytic ETC predictions (parallel-column, contact-list, bounds, classic models)"
@@ -48,7 +48,8 @@ def add_arguments(p):
                    help="mean stress in Pa for stress-hertz (default: from the packing's stress)")
     p.add_argument("--fluid-conductivity", type=NON_NEGATIVE, default=0.0,
                    help="pore-fluid conductivity for the classic models, W/(m K) (default 0: solid only)")
-    p.add_argument("--sphericity", type=POSITIVE, default=1.0, help="Hamilton-Crosser sphericity")
+    p.add_argument("--sphericity", type=number(0.0, high=1.0), default=1.0,
+                   help="Hamilton-Crosser sphericity, in (0, 1]")
     p.add_argument("-o", "--output", help="write the predictions as JSON (atomically)")
 
 
