@@ -181,8 +181,9 @@ def packing_metrics(packing, *, epsilon=0.5, conductive=None):
         "conductive_volume_fraction": (1 - n) * frac,
         "fabric": F.tolist(),
         "fabric_deviator": dev,
-        # what C isotropic normals give by sampling alone: sqrt(3/2) sqrt(2/(3C)) = 1/sqrt(C)
-        # (the |F - I/3| of pyetc predict, eq. 24, is this norm over sqrt(3/2))
+        # what C isotropic normals give by sampling alone, in root mean square:
+        # sqrt(3/2) sqrt(2/(3C)) = 1/sqrt(C) (the |F - I/3| of pyetc predict, eq. 24, is
+        # this norm over sqrt(3/2); the mean is 0.95 of it)
         "fabric_deviator_isotropic": float(1 / np.sqrt(touch.sum())) if touch.any() else None,
         "rattlers": int(np.sum(np.bincount(np.concatenate([ci, cj]), minlength=packing.n_particles) == 0)),
         "spanning_cluster": span,

@@ -844,3 +844,19 @@ def test_etc_records_its_wall_temperatures_and_what_the_vtk_file_holds(tmp_path)
                  "--vtk", str(tmp_path / "t.vtk"), "-o", str(tmp_path / "q.json")]) == 0
     q = json.loads((tmp_path / "q.json").read_text())
     assert q["vtk"]["gradient_axis"] == "x" and q["axis"] == "xyz"
+
+
+def test_isotropic_fabric_reads_its_sampling_value_in_root_mean_square():
+    # eq. 24: sqrt(2/(3C)) is the RMS of |F - I/3| for C isotropic normals, and the
+    # mean is 0.9515 of it (chi with 5 degrees of freedom over sqrt(5))
+    from pyetc.analytic.inputs import fabric_anisotropy
+
+    rng = np.random.default_rng(24)
+    for c in (50, 400):
+        ratios = []
+        for _ in range(1500):
+            n = rng.normal(size=(c, 3))
+            ratios.append(fabric_anisotropy(n / np.linalg.norm(n, axis=1)[:, None])["ratio"])
+        ratios = np.asarray(ratios)
+        assert np.sqrt(np.mean(ratios ** 2)) == pytest.approx(1.0, abs=0.03)
+        assert np.mean(ratios) == pytest.approx(0.9515, abs=0.03)

@@ -178,10 +178,12 @@ def fabric_tensor(normals):
 
 
 def fabric_anisotropy(normals):
-    """Deviator norm |F - I/3| (Frobenius) and its expectation sqrt(2/(3C)) for isotropic normals.
+    """Deviator norm |F - I/3| (Frobenius) and its isotropic sampling value sqrt(2/(3C)) (eq. 24).
 
-    The expectation is for C independent isotropic unit vectors:
-    E|F - I/3|^2 = (1 - 1/3)/C.
+    For C independent isotropic unit vectors E|F - I/3|^2 = (1 - 1/3)/C, so
+    ``isotropic_expectation`` is the norm's root mean square. Its mean is 0.9515 of
+    that (a chi with the deviator's 5 degrees of freedom, over sqrt(5)): an isotropic
+    packing gives a ``ratio`` of about 0.95, and 1 in root mean square.
 
     Returns
     -------

@@ -180,7 +180,7 @@ def _print(result, source):
     if "fabric_anisotropy" in meas:
         fa = meas["fabric_anisotropy"]
         print(f"  {'fabric |dev F|':18s} {fa['deviator_norm']:.4g} "
-              f"(isotropic sampling {fa['isotropic_expectation']:.4g})")
+              f"(isotropic sampling, rms {fa['isotropic_expectation']:.4g})")
     print("predictions (W/(m K); diagonal xx, yy, zz):")
     for name, p in result["predictions"].items():
         if name == "classic":
