@@ -12,13 +12,41 @@ import os
 import shutil
 import tempfile
 
-from .errors import PyetcFileError
+from .errors import ConfigError, PyetcFileError
 
 
 def _cannot_write(path, exc, where=None):
     """The error for an output that cannot be written, naming the output (not a temporary)."""
     detail = f"{exc.strerror or exc}: {where}" if where else f"{exc.strerror or exc}"
     return PyetcFileError(f"{path}: cannot write the output here ({detail})")
+
+
+def same_file(a, b):
+    """Whether two paths name one file, through symbolic or hard links.
+
+    The real paths are compared, so an output that does not exist yet is compared
+    by name; when both exist, their device and inode decide (a hard link).
+    """
+    a, b = os.fspath(a), os.fspath(b)
+    if os.path.realpath(a) == os.path.realpath(b):
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:                 # one of them does not exist (yet)
+        return False
+
+
+def refuse_replacing(output, inputs, field="output"):
+    """Raise ConfigError if ``output`` names one of ``inputs`` (a mapping path -> what).
+
+    Called before any work, so that an output name that would replace what the
+    command reads (say ``pyetc convergence P.h5 -o P.h5``) costs nothing and
+    destroys nothing.
+    """
+    for path, what in inputs.items():
+        if path and same_file(output, path):
+            raise ConfigError(f"the output would replace {what} {path}; choose another name",
+                              field=field, value=os.fspath(output))
 
 
 def temporary_path(path, suffix=None):

@@ -407,3 +407,38 @@ def test_a_rename_that_fails_midway_puts_back_what_was_renamed(tmp_path, monkeyp
             for t in tmps:
                 open(t, "w").write("new")
     assert {f.name: f.read_text() for f in tmp_path.iterdir()} == old   # no v.vtk, no temporaries
+
+
+@pytest.mark.parametrize("link", ["same", "symlink", "hardlink"])
+def test_no_output_may_replace_the_input_it_is_made_from(tmp_path, capsys, link):
+    # pyetc convergence P.h5 -o P.h5 replaced the packing with its study (exit 0), as
+    # predict, fit and validate did; etc compared absolute paths, so a link got past
+    packing = tmp_path / "p.h5"
+    synthetic.simple_cubic(3, periodic=True).write(packing)
+    table = tmp_path / "t.csv"
+    table.write_text("packing,k_glass,r_glass,v_glass,porosity,z,strain,k_eff\n"
+                     "p0,1.1,1e-4,1.0,0.4,4.0,1e-4,0.02\np1,1.1,1e-4,1.0,0.4,5.0,1e-4,0.03\n")
+
+    def alias(path, name):
+        if link == "same":
+            return path
+        other = tmp_path / name
+        (os.symlink if link == "symlink" else os.link)(path, other)
+        return other
+
+    before = {p: p.read_bytes() for p in (packing, table)}
+    p_alias, t_alias = alias(packing, "alias.h5"), alias(table, "alias.csv")
+    for argv in (["predict", str(packing), "-o", str(p_alias)],
+                 ["convergence", str(packing), "--solvers", "direct", "-o", str(p_alias)],
+                 ["validate", "random", "--packing", str(packing), "-o", str(p_alias)],
+                 ["fit", str(table), "-o", str(t_alias)],
+                 ["etc", str(p_alias), "--vtk", str(packing)]):
+        assert main(argv) == 2, argv
+        _one_line_error(capsys, "replace" if argv[0] != "etc" else "overwrite",
+                        "input packing" if argv[0] != "fit" else "results table")
+    # the result's companion arrays file res.h5 is the packing under another name
+    res_h5 = packing if link == "same" else alias(packing, "res.h5")
+    assert main(["etc", str(packing), "-o", str(res_h5.with_suffix(".json"))]) == 2
+    _one_line_error(capsys, "companion arrays file", "input packing")
+    for p, data in before.items():
+        assert p.read_bytes() == data

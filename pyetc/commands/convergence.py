@@ -16,7 +16,7 @@ from ..errors import ConfigError, PackingError, SolverError, with_source
 from ..laws import split_law_params
 from ..etc import measure
 from ..network import build_network
-from ..atomic import write_json
+from ..atomic import refuse_replacing, write_json
 from ..packing import read_packing
 from ..solvers import DIRECT_LIMIT, METHODS, check_rtol
 from ._options import parse_assignments
@@ -100,6 +100,9 @@ def run(args):
     for v in ktols:
         if not 0 < v < 1:
             raise ConfigError("each tolerance must lie in (0, 1)", field="ktols", value=v)
+    if args.output:
+        # before any work: the study's JSON replaced the packing it was made from
+        refuse_replacing(args.output, {args.packing: "the input packing"})
     epsilon, chi = split_law_params(parse_assignments(args.param, "param"))
     conductivity = parse_assignments(args.conductivity, "conductivity")
     packing = read_packing(args.packing)

@@ -13,7 +13,7 @@ from ..errors import ConfigError, PackingError, SolverError, with_source
 from ..laws import AIR_CONDUCTIVITY, LAWS, RADIUS_CHOICES, split_law_params
 from ..metrics import packing_metrics
 from ..network import build_network
-from ..atomic import atomic_writes, json_text
+from ..atomic import atomic_writes, json_text, refuse_replacing, same_file
 from ..packing import read_packing
 from ..solvers import METHODS
 from ._options import add_conductive_argument, parse_assignments
@@ -100,9 +100,11 @@ def result_paths(path, packing_path=None):
         raise ConfigError("the result is a JSON file (its arrays go to a companion .h5 beside it); "
                           "name it RESULT.json", field="output", value=path)
     h5path = base + ".h5"
-    if packing_path and os.path.abspath(h5path) == os.path.abspath(packing_path):
+    if packing_path and same_file(h5path, packing_path):
         raise ConfigError(f"the result's companion arrays file {h5path} would overwrite the input "
                           "packing; choose another output name", field="output", value=path)
+    if packing_path:
+        refuse_replacing(path, {packing_path: "the input packing"})
     return path, h5path
 
 
@@ -153,15 +155,16 @@ def run(args):
         result_paths(args.output, args.packing)      # before any work: refuse a bad name
     if args.vtk:
         # the VTK file may replace neither the packing nor the result's own two files
-        taken = {os.path.abspath(args.packing): "the input packing"}
+        taken = [(args.packing, "the input packing")]
         if args.output:
             json_path, h5path = result_paths(args.output)
-            taken[os.path.abspath(json_path)] = "the result JSON"
-            taken[os.path.abspath(h5path)] = "the result's arrays file"
-        what = taken.get(os.path.abspath(args.vtk))
-        if what:
-            raise ConfigError(f"the VTK file would overwrite {what}; choose another name",
-                              field="vtk", value=args.vtk)
+            taken += [(json_path, "the result JSON"), (h5path, "the result's arrays file")]
+        # through links too: a symbolic link to the packing as its name got past a
+        # comparison of absolute paths
+        for path, what in taken:
+            if same_file(args.vtk, path):
+                raise ConfigError(f"the VTK file would overwrite {what}; choose another name",
+                                  field="vtk", value=args.vtk)
     packing = read_packing(args.packing)
     try:
         res, net, summary = compute(packing, law=args.law, params=params, radius=args.radius,

@@ -11,6 +11,7 @@ import sys
 
 from .. import __version__
 from ..aggregate import network_suffix, parse_cell
+from ..atomic import refuse_replacing
 from ..errors import ConfigError, FitError, with_source
 from ..fitting import COLUMNS, MODELS, fit_table, read_results_csv
 from ._options import POSITIVE, parse_assignments
@@ -91,6 +92,8 @@ def run(args):
         return 0
     if not args.results:
         raise ConfigError("give the results CSV", field="results")
+    if args.output:
+        refuse_replacing(args.output, {args.results: "the results table"})
     table = read_results_csv(args.results)
     rows = select_rows(table, args.where, args.results)
     # the selected rows' numbers in the file, for messages (--where drops rows)

@@ -21,6 +21,7 @@ from ..analytic import mixture_models as mm
 from ..analytic import parallel_column as pc
 from ..errors import ConfigError, ModelError
 from .. import atomic
+from ..atomic import refuse_replacing
 from ..packing import read_packing
 from .etc import packing_provenance
 from ._options import NON_NEGATIVE, number, parse_assignments
@@ -201,6 +202,8 @@ def write_json(path, obj):
 
 
 def run(args):
+    if args.output:
+        refuse_replacing(args.output, {args.packing: "the input packing"})
     packing = read_packing(args.packing)
     cond = parse_assignments(args.conductivity, "conductivity")
     result = predict(packing, models=args.model or ("all",), conductivities=cond or None,

@@ -20,7 +20,7 @@ import math
 import os
 
 from .. import __version__
-from ..atomic import write_json
+from ..atomic import refuse_replacing, write_json
 from ..errors import ConfigError, ModelError, with_source
 from .etc import packing_provenance
 
@@ -126,6 +126,8 @@ def run(args):
             _print(records[-1])
     else:
         packing = None
+        if args.packing and args.output:
+            refuse_replacing(args.output, {args.packing: "the input packing"})
         if args.packing:
             from ..packing import read_packing
             packing = read_packing(args.packing)

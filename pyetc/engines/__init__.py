@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..atomic import same_file
 from ..errors import ConfigError, DumpFormatError, NoEquilibriumError, PyetcFileError
 from ..packing import integral
 from ..render import read_sidecar
@@ -398,14 +399,13 @@ def pack(scene, output, *, np_=1, workdir=None, keep_workdir=False, timeout=None
     if output.is_dir():
         raise PyetcFileError(f"{output}: is a directory (the packing file is written here)")
     log_path = output.with_suffix(".log")
-    real = os.path.realpath
-    if real(output) == real(log_path):
+    if same_file(output, log_path):
         # the log would be replaced by the packing, or deleted with a failed one
         raise ConfigError("the engine log is written to OUTPUT with the suffix .log; give "
                           "the packing another suffix (.h5)", field="output", value=str(output))
     if scene.source:
         for path, what in ((output, "packing"), (log_path, "engine log")):
-            if real(path) == real(scene.source):
+            if same_file(path, scene.source):
                 # a failed run removes the output: the scene itself would be lost
                 raise ConfigError(f"the {what} would replace the scene file; choose another "
                                   f"output name", field="output", value=str(output))
