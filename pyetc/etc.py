@@ -145,7 +145,10 @@ def fixed_conductance(n, i, j, H, free):
 def _nothing_conducts(res, temps, note):
     """The result of a network with no conducting path: k_eff = 0 with a note, never NaN."""
     res.note = note
-    res.k_eff = res.k_planes = 0.0
+    res.k_eff = 0.0
+    if res.boundary == "walls":
+        # planes are measured between walls only; a periodic k_planes stays NaN (null)
+        res.k_planes = 0.0
     res.temperatures = temps
     return res
 

@@ -442,3 +442,26 @@ def test_no_output_may_replace_the_input_it_is_made_from(tmp_path, capsys, link)
     _one_line_error(capsys, "companion arrays file", "input packing")
     for p, data in before.items():
         assert p.read_bytes() == data
+
+
+def test_periodic_results_record_no_planes_and_no_flux_tolerance(tmp_path, capsys):
+    # a periodic cell measures no planes: k_planes was 0.0 when no cluster wrapped and
+    # null when one did; and --ktol, which it cannot use, was recorded as used
+    gap, touching = tmp_path / "gap.h5", tmp_path / "touch.h5"
+    synthetic.simple_cubic(4, overlap=-0.2e-3, periodic=True).write(gap)
+    synthetic.simple_cubic(4, periodic=True).write(touching)
+    for packing in (gap, touching):
+        out = tmp_path / (packing.stem + "-result.json")
+        assert main(["etc", str(packing), "--law", "bob", "--boundary", "periodic",
+                     "-o", str(out)]) == 0
+        d = json.loads(out.read_text())
+        assert d["k_planes"] is None
+        assert d["solver_settings"]["ktol"] is None
+    assert json.loads((tmp_path / "gap-result.json").read_text())["k_eff"] == 0.0
+    walls = tmp_path / "walls.json"
+    assert main(["etc", str(gap), "--law", "bob", "-o", str(walls)]) == 0
+    d = json.loads(walls.read_text())
+    assert d["k_eff"] == 0.0 and d["k_planes"] == 0.0 and d["solver_settings"]["ktol"] == 1e-8
+    capsys.readouterr()
+    assert main(["etc", str(touching), "--boundary", "periodic", "--ktol", "0.5"]) == 2
+    _one_line_error(capsys, "ktol", "0.5", "walls")

@@ -57,9 +57,10 @@ def add_arguments(p):
     p.add_argument("--solver", choices=METHODS, default="auto",
                    help="sparse solver (docs/network.md, Solvers)")
     p.add_argument("--rtol", type=float, default=1e-10, help="iterative solver residual tolerance")
-    p.add_argument("--ktol", type=float, default=1e-8,
-                   help="walls: stop an iterative solver once inlet and outlet heat flows agree "
-                        "to this relative tolerance (bounds the k_eff error; 0 to disable)")
+    p.add_argument("--ktol", type=float, default=None,
+                   help="walls only: stop an iterative solver once inlet and outlet heat flows "
+                        "agree to this relative tolerance (bounds the k_eff error; 0 to disable; "
+                        "default 1e-8)")
     add_conductive_argument(p)
     p.add_argument("-o", "--output", help="result JSON (arrays go to the companion .h5)")
     p.add_argument("--vtk", help="write particle temperatures as a VTK point file (periodic: "
@@ -82,7 +83,9 @@ def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conduct
     summary["network"] = net.params
     # of k_eff, k_planes and the tensor: S/m for the electrical law
     summary["units"] = net.params["units"]
-    summary["solver_settings"] = {"solver": solver, "rtol": rtol, "ktol": ktol or 0.0}
+    # a periodic cell has no inlet and outlet flows to compare: no ktol was used
+    summary["solver_settings"] = {"solver": solver, "rtol": rtol,
+                                  "ktol": (ktol or 0.0) if boundary == "walls" else None}
     summary["metrics"] = packing_metrics(packing, epsilon=epsilon, conductive=conductive)
     summary["provenance"] = packing_provenance(packing)
     summary["provenance"]["etc_pyetc_version"] = __version__
@@ -165,12 +168,18 @@ def run(args):
             if same_file(args.vtk, path):
                 raise ConfigError(f"the VTK file would overwrite {what}; choose another name",
                                   field="vtk", value=args.vtk)
+    if args.ktol is not None and args.boundary == "periodic":
+        # recorded and silently unused otherwise: a periodic solve stops on its residual
+        raise ConfigError("--ktol is for walls (it compares inlet and outlet heat flows, which "
+                          "a periodic cell has not); a periodic solve stops on --rtol",
+                          field="ktol", value=args.ktol)
     packing = read_packing(args.packing)
     try:
         res, net, summary = compute(packing, law=args.law, params=params, radius=args.radius,
                                     fluid_conductivity=args.fluid_conductivity, conductivity=cond,
                                     boundary=args.boundary, axis=args.axis, solver=args.solver,
-                                    rtol=args.rtol, ktol=args.ktol, conductive=args.conductive)
+                                    rtol=args.rtol, ktol=1e-8 if args.ktol is None else args.ktol,
+                                    conductive=args.conductive)
     except (ConfigError, PackingError, SolverError) as exc:
         raise with_source(exc, args.packing) from None
     summary["packing_file"] = os.path.abspath(args.packing)
