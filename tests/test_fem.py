@@ -339,6 +339,18 @@ def test_richardson_order_bounds_tame_near_zero_order():
     assert slow.order is None and slow.order_used == 1.0
     # without bounds a non-shrinking sequence is still left unextrapolated
     assert richardson(h3, [1.0, 0.9, 0.7999]).extrapolated == 0.7999
+    # uneven levels with an order in (0, 1e-3) take the lower bound too, continuously:
+    # they took the upper one (an extrapolation jump, and an error estimate 3 x small)
+    h = [3.0, 2.0, 1.0]
+    used, ext = [], []
+    for p in (0.0, 2e-4, 5e-4, 9e-4, 1.1e-3, 2e-3):
+        # v = 1 - 0.01 (h^p - 1)/p, whose limit at p = 0 is 1 - 0.01 ln h
+        res = richardson(h, [1.0 - 0.01 * ((x ** p - 1) / p if p else math.log(x)) for x in h],
+                         order_bounds=(1.0, 2.0))
+        used.append(res.order_used)
+        ext.append(res.extrapolated)
+    assert used == [1.0] * 6
+    assert np.ptp(ext) < 1e-4
 
 
 # --------------------------------------------------------------- DEM packing

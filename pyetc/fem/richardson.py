@@ -137,13 +137,15 @@ def richardson(h, values, *, assumed_order=None, order_bounds=None):
     if p is None and not (monotone and order_bounds is not None):
         return RefinementStudy(h, v, None, v[-1], abs(d2))
     if p is None:
-        # monotone, but no order in (1e-3, 20): differences that do not shrink (order
-        # <= 0; the ratio at order 0 is ln(h1/h2) / ln(h2/h3)) take the lower bound, as a
-        # small positive order does (the clamped value was the finest value at order 0
-        # and a full step beyond it at 0.001); faster than order 20 takes the upper one
+        # monotone, but no order in (1e-3, 20): an order below 1e-3 (differences that
+        # do not shrink included) takes the lower bound, as a small positive order does;
+        # faster than order 20 takes the upper one. The ratio d1/d2 rises with the
+        # order, so its value at the bracket's lower end decides (the value at order 0,
+        # ln(h1/h2)/ln(h2/h3), sent orders in (0, 1e-3) of uneven levels to the upper
+        # bound: a jump in the extrapolation, and an error estimate 3 x too small)
         h1, h2, h3 = h[-3:]
-        at_zero = math.log(h1 / h2) / math.log(h2 / h3)
-        pu = order_bounds[0] if d1 / d2 <= at_zero else order_bounds[1]
+        at_lower_end = (h1 ** 1e-3 - h2 ** 1e-3) / (h2 ** 1e-3 - h3 ** 1e-3)
+        pu = order_bounds[0] if d1 / d2 <= at_lower_end else order_bounds[1]
     else:
         pu = p if order_bounds is None else min(max(p, order_bounds[0]), order_bounds[1])
     ext = v[-1] + d2 / (q ** pu - 1.0)
