@@ -205,7 +205,8 @@ def render(out, command):
     if out.get("lattice"):
         parts += ["### Cubic lattices (voxel FV on 1/8 cell, k_eff/k)", "",
                   "Network values from k = c H / s with c = 1, 2, 4 (SC, BCC, FCC); "
-                  "`H/(2ka)` is the uniform link conductance that reproduces the continuum k_eff.", "",
+                  "`H/(2ka)` is the uniform link conductance that reproduces the continuum k_eff; "
+                  "`delta/d` is the overlap over the centre distance.", "",
                   _err_table(out["lattice"], [["lattice", "a/r", "delta/d", "H/(2ka)"],
                                               lambda r: [r["case"], f"{r['a_over_r']:g}",
                                                          f"{r['overlap_over_d']:.4f}",

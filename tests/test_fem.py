@@ -605,8 +605,11 @@ def test_lattice_chain_rows_are_the_chain_case_rows():
     # not the isotropic expression (which gave a third of it)
     from pyetc.fem.study import chain_case, lattice_case
 
-    lat = {r["model"]: r["rel_error"] for r in lattice_case("chain", 0.3, level="coarse")["rows"]}
-    fem = {r["model"]: r["rel_error"] for r in chain_case(0.3, level="coarse")["rows"]}
+    lat_rec, fem_rec = lattice_case("chain", 0.3, level="coarse"), chain_case(0.3, level="coarse")
+    lat = {r["model"]: r["rel_error"] for r in lat_rec["rows"]}
+    fem = {r["model"]: r["rel_error"] for r in fem_rec["rows"]}
+    # one geometry, one overlap over the centre distance (the chain's was over 2 r)
+    assert fem_rec["overlap_over_d"] == pytest.approx(lat_rec["overlap_over_d"], rel=1e-12)
     assert set(lat) == set(fem) and "parallel-column c=2" in lat
     ratios = np.array([(1 + lat[m]) / (1 + fem[m]) for m in fem])
     np.testing.assert_allclose(ratios, ratios[0], rtol=1e-12)
@@ -707,3 +710,43 @@ def test_a_conducting_path_winds_around_the_periodic_cell():
     assert not conducts_along_z(lattice, np.where(np.arange(27) % 3 == 0, 0.0, 1.0))
     # one across x does not
     assert conducts_along_z(lattice, np.where(np.arange(27) < 9, 0.0, 1.0))
+
+
+def test_validate_checks_every_input_before_the_first_solve(tmp_path, dem_packing, capsys):
+    # the ratios were checked one solve at a time (0.3 solved, then 0.7 refused with
+    # no field named), and a packing's conductivities only after its voxel study
+    from dataclasses import replace
+
+    from pyetc.cli import main
+    from pyetc.packing import write_packing
+
+    for argv, needles in (
+            (["validate", "lattice", "sc", "--ratios", "0.3", "0.7"], ("--ratios", "0.7")),
+            (["validate", "chain", "--ratios", "0.2", "1.0"], ("--ratios", "1.0")),
+            (["validate", "pair", "--ratios", "0.2", "0.99", "--radii", "1", "1.2"],
+             ("--ratios", "0.99", "too large")),
+            (["validate", "pair", "--ratios", "0.2", "--radii", "1", "-1"], ("--radii",))):
+        assert main(argv + ["--level", "fine"]) == 2, argv
+        out, err = capsys.readouterr()
+        assert out == "" and all(n in err for n in needles), err
+    (name, props), = dem_packing.materials
+    for value, needle in ((float("nan"), "nan"), (-0.25, "-0.25"), (None, "nan")):
+        p = dict(props)
+        if value is None:
+            p.pop("conductivity")
+        else:
+            p["conductivity"] = value
+        path = tmp_path / f"k{value}.h5"
+        write_packing(replace(dem_packing, materials=[(name, p)]), path)
+        assert main(["validate", "random", "--packing", str(path), "--levels", "60", "120",
+                     "240"]) == 2
+        err = capsys.readouterr().err
+        assert str(path) in err and f"materials.{name}" in err and needle in err, err
+    insulating = replace(
+        dem_packing, material=(np.arange(dem_packing.n_particles) % 5 == 0).astype(int),
+        materials=[(name, props), ("insulator", {**props, "conductivity": 0.0})])
+    path = tmp_path / "insulating.h5"
+    write_packing(insulating, path)
+    assert main(["validate", "random", "--packing", str(path), "--levels", "60", "120", "240"]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "materials.insulator" in err and "> 0" in err, err

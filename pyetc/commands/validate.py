@@ -99,22 +99,42 @@ def _print(rec):
         print(f"    Yun-Evans chi matching the observed-order value: {rec['chi_fit_free_order']:.3f}")
 
 
+def _check_ratios(args):
+    """Refuse any --ratios value the case cannot take, naming it, before any solve.
+
+    A study of several ratios stopped at the first bad one after solving the ones
+    before it (minutes at --level fine), with a message naming neither.
+    """
+    from ..fem import axisym, lattice
+
+    if args.case == "pair":
+        for name, values in (("--radii", args.radii), ("--conductivities", args.conductivities)):
+            if not all(math.isfinite(v) and v > 0 for v in values):
+                raise ConfigError(f"{name} must be two positive numbers", field=name,
+                                  value=values)
+    for ar in args.ratios:
+        try:
+            if not (math.isfinite(ar) and 0.0 < ar < 1.0):
+                raise ModelError("a/r must lie in (0, 1)")
+            if args.case == "pair":
+                axisym.check_pair(ar * min(args.radii), args.radii, args.conductivities)
+            elif args.case == "lattice":
+                lattice.lattice_geometry(args.kind, ar)
+        except ModelError as exc:
+            raise ConfigError(str(exc), field="--ratios", value=ar) from None
+
+
 def run(args):
     from ..fem import study
 
     records = []
+    if args.case in ("chain", "pair", "lattice"):
+        _check_ratios(args)             # every one before the first solve
     if args.case == "chain":
         for ar in args.ratios:
             records.append(study.chain_case(ar, level=args.level))
             _print(records[-1])
     elif args.case == "pair":
-        for name, values in (("--radii", args.radii), ("--conductivities", args.conductivities)):
-            if not all(math.isfinite(v) and v > 0 for v in values):
-                raise ConfigError(f"{name} must be two positive numbers", field=name,
-                                  value=values)
-        for ar in args.ratios:
-            if not 0.0 < ar < 1.0:
-                raise ConfigError("a/r must lie in (0, 1)", field="--ratios", value=ar)
         for ar in args.ratios:
             records.append(study.pair_case(ar, radii=tuple(args.radii),
                                            conductivities=tuple(args.conductivities),
@@ -140,7 +160,7 @@ def run(args):
             records.append(study.random_case(packing, level=args.level, levels=args.levels,
                                              seed=args.seed, fit_chi=not args.no_chi_fit,
                                              cut_bridges=args.cut_bridges))
-        except ModelError as exc:
+        except (ModelError, ConfigError) as exc:
             if not args.packing:
                 raise
             raise with_source(exc, args.packing) from None

@@ -338,6 +338,35 @@ def _solve(pts, conn, conductivity, bottom_z, top_z, top_rho=None):
     return q, float(abs(q_top - q_bot) / abs(q_top)), int(basis.N), int(mesh.nelements)
 
 
+def check_pair(a, radii, conductivities):
+    """Refuse a pair geometry :func:`pair_conductance` cannot solve; return it as floats.
+
+    Cheap (no mesh), so that a study of several discs checks every one before the
+    first solve.
+
+    Returns
+    -------
+    (r_A, r_B, k_A, k_B, a) : floats
+    """
+    if len(radii) != 2 or len(conductivities) != 2:
+        raise ModelError(f"a pair needs two radii and two conductivities, got radii={radii!r}, "
+                         f"conductivities={conductivities!r}")
+    require_positive(a=a, r_A=radii[0], r_B=radii[1], k_A=conductivities[0], k_B=conductivities[1])
+    ra, rb = (float(x) for x in radii)
+    ka, kb = (float(x) for x in conductivities)
+    a = float(a)
+    if not (0.0 < a < min(ra, rb)) or not (ka > 0 and kb > 0):
+        raise ModelError(f"a pair needs 0 < a < min(r_A, r_B) and k > 0, got a={a!r}, "
+                         f"radii={radii!r}, conductivities={conductivities!r}")
+    if math.sqrt(ra * ra - a * a) + math.sqrt(rb * rb - a * a) <= max(ra, rb):
+        # the two neighbours of the smaller sphere in A B A B would overlap each other
+        raise ModelError(f"a = {a!r} is too large for radii {ra!r}, {rb!r}: in the alternating "
+                         f"chain the pair stands for, the larger spheres on either side of the "
+                         f"smaller one would overlap (needs sqrt(r_A^2 - a^2) + sqrt(r_B^2 - a^2) "
+                         f"> max(r_A, r_B))")
+    return ra, rb, ka, kb, a
+
+
 def pair_conductance(a, radii, conductivities, *, factor=1.0):
     """Link conductance of two different spheres sharing a contact disc (axisymmetric P2 FEM).
 
@@ -366,25 +395,10 @@ def pair_conductance(a, radii, conductivities, *, factor=1.0):
     -------
     PairResult
     """
-    if len(radii) != 2 or len(conductivities) != 2:
-        raise ModelError(f"a pair needs two radii and two conductivities, got radii={radii!r}, "
-                         f"conductivities={conductivities!r}")
-    require_positive(a=a, r_A=radii[0], r_B=radii[1], k_A=conductivities[0], k_B=conductivities[1],
-              factor=factor)
-    ra, rb = (float(x) for x in radii)
-    ka, kb = (float(x) for x in conductivities)
-    a = float(a)
-    if not (0.0 < a < min(ra, rb)) or not (ka > 0 and kb > 0):
-        raise ModelError(f"a pair needs 0 < a < min(r_A, r_B) and k > 0, got a={a!r}, "
-                         f"radii={radii!r}, conductivities={conductivities!r}")
+    require_positive(factor=factor)
+    ra, rb, ka, kb, a = check_pair(a, radii, conductivities)
     t0 = time.perf_counter()
     ha, hb = math.sqrt(ra * ra - a * a), math.sqrt(rb * rb - a * a)
-    if ha + hb <= max(ra, rb):
-        # the two neighbours of the smaller sphere in A B A B would overlap each other
-        raise ModelError(f"a = {a!r} is too large for radii {ra!r}, {rb!r}: in the alternating "
-                         f"chain the pair stands for, the larger spheres on either side of the "
-                         f"smaller one would overlap (needs sqrt(r_A^2 - a^2) + sqrt(r_B^2 - a^2) "
-                         f"> max(r_A, r_B))")
     pts, conn = _mesh_pair(a, ra, rb, factor)
     # quadrature points are interior to elements, and no element straddles the disc
     q, mismatch, n_dofs, n_el = _solve(pts, conn, lambda z: np.where(z < ha, ka, kb),

@@ -2,7 +2,7 @@
 
 The default of ``pyetc validate random`` when no packing file is given (the
 DEM packing of the validation is ``tests/data/fem/rubber40.h5``).  It has
-larger contacts than a DEM packing may have under the engine's 5 % overlap
+larger contacts than a DEM packing may have under the engine's 10 % overlap
 limit (median a_g/r = 0.25), so its voxel reference is cheaper.  N spheres are
 placed at random in a periodic cube whose size gives a chosen *nominal* solid
 fraction phi_n = N (4/3) pi r^3 / V above random close packing (about 0.64),

@@ -15,7 +15,8 @@ import time
 import numpy as np
 
 from .. import laws
-from ..errors import ModelError
+from ..errors import ConfigError, ModelError
+from ..network import material_conductivities
 from . import compare
 from ._checks import require_positive
 from .axisym import chain_study, pair_study
@@ -75,7 +76,8 @@ def chain_case(a_over_r, *, level="fine", radius=1.0, conductivity=1.0, chis=com
         preds[f"parallel-column c={c:g}"] = _column_link(r, k, delta, c)
     return {
         "case": "chain", "a_over_r": a_over_r, "radius": r, "conductivity": k,
-        "overlap_over_d": delta / (2 * r), "reference": H_ref, "quantity": "H (W/K)",
+        # over the centre distance d, as the lattice records give it
+        "overlap_over_d": delta / d, "reference": H_ref, "quantity": "H (W/K)",
         "reference_over_bob": H_ref / (2 * k * a),
         "study": study.as_dict(), "wall_time_reference": t_fem, "wall_time_laws": t_law,
         "rows": compare.compare_rows(H_ref, preds),
@@ -297,7 +299,9 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
                                   polydispersity=polydispersity, seed=seed)
     if not np.all(packing.periodic):
         raise ModelError("the random-packing reference needs a packing periodic on all axes")
-    k_mat = np.array([float(props.get("conductivity", 1.0)) for _, props in packing.materials])
+    # checked before the voxel study (a missing or NaN conductivity was found only by
+    # the network laws after it, or read as "no conducting path")
+    k_mat = material_conductivities(packing)
     k_sphere = k_mat[packing.material]
     # one material: k scales the solve; several: each sphere carries its own k
     # (cells owned by the sphere nearest in power distance, harmonic mean across faces)
@@ -307,6 +311,12 @@ def random_case(packing=None, *, level="fine", levels=None, chis=compare.CHI_VAL
         raise ModelError("the packing has no conducting path along z (no cluster of "
                          "overlapping spheres with k > 0 winds around the cell along z): "
                          "the reference and every law are 0")
+    # a path of other spheres is not enough: the voxel scheme takes positive sphere
+    # conductivities only (SphereGeometry refused them after the laws, naming none)
+    if np.any(k_sphere == 0):
+        name = packing.material_names[int(packing.material[np.argmax(k_sphere == 0)])]
+        raise ConfigError("the voxel reference needs every sphere's conductivity > 0",
+                          field=f"materials.{name}", value=0.0)
     uniform = bool(np.all(k_sphere == k_sphere[0]))
     k = float(k_sphere[0]) if uniform else 1.0
     geom = SphereGeometry(packing.positions, packing.radii, packing.box_lo, packing.box_hi,
