@@ -128,3 +128,15 @@ def test_a_tensile_packing_loses_only_the_stress_prediction(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["predict", str(f), "--pressure", "-1"])
     assert exc.value.code == 2 and "--pressure" in capsys.readouterr().err
+
+
+def test_predict_names_the_packing_in_model_errors(tmp_path, capsys):
+    # the models do not know the file: "material(s) [...] have no valid conductivity"
+    # named no packing
+    p = sc_lattice(3)
+    p.materials = [(name, {**props, "conductivity": float("nan")}) for name, props in p.materials]
+    path = tmp_path / "nan.h5"
+    write_packing(p, path)
+    assert main(["predict", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "no valid conductivity" in err, err

@@ -19,7 +19,7 @@ from .. import __version__
 from ..analytic import inputs as inp
 from ..analytic import mixture_models as mm
 from ..analytic import parallel_column as pc
-from ..errors import ConfigError, ModelError
+from ..errors import ConfigError, ModelError, PackingError, with_source
 from .. import atomic
 from ..atomic import refuse_replacing
 from ..packing import read_packing
@@ -206,10 +206,14 @@ def run(args):
         refuse_replacing(args.output, {args.packing: "the input packing"})
     packing = read_packing(args.packing)
     cond = parse_assignments(args.conductivity, "conductivity")
-    result = predict(packing, models=args.model or ("all",), conductivities=cond or None,
-                     radius=args.radius, strain=args.strain, strain_method=args.strain_method,
-                     pressure=args.pressure, fluid_conductivity=args.fluid_conductivity,
-                     sphericity=args.sphericity)
+    try:
+        result = predict(packing, models=args.model or ("all",), conductivities=cond or None,
+                         radius=args.radius, strain=args.strain, strain_method=args.strain_method,
+                         pressure=args.pressure, fluid_conductivity=args.fluid_conductivity,
+                         sphericity=args.sphericity)
+    except (ModelError, ConfigError, PackingError) as exc:
+        # name the packing, as etc and validate do (the models do not know it)
+        raise with_source(exc, args.packing) from None
     result["packing"] = os.path.abspath(args.packing)
     # the options that shaped the predictions, and where the packing came from
     result["settings"] = {"models": list(args.model or ("all",)), "radius": args.radius,
