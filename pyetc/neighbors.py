@@ -71,6 +71,57 @@ def spatial_order(positions, cell):
     return np.argsort(code, kind="stable")
 
 
+def check_periodic_cell(radii, lengths, periodic, *, rel_gap=0.0, abs_gap=0.0):
+    """Refuse a periodic cell too small for the minimum-image convention at a cutoff.
+
+    Parameters
+    ----------
+    radii : (N,) array, m
+        At least one radius.
+    lengths : (3,) array
+        Cell edge lengths, m.
+    periodic : (3,) bool
+    rel_gap, abs_gap : float
+        The pair cutoff, as in :func:`find_pairs`.
+
+    Returns
+    -------
+    float
+        The largest pair cutoff (centre distance), m.
+
+    Raises
+    ------
+    PackingError
+        A periodic edge is not more than twice the largest pair cutoff, or not more
+        than the largest sphere's reach to its own image.
+    """
+    r = np.asarray(radii, float)
+    L = np.asarray(lengths, float)
+    per = np.asarray(periodic, bool)
+    # the minimum-image convention holds when every pair cutoff is below half the cell:
+    # the largest is that of the two largest spheres (r_big, r_next), not twice the
+    # largest (one big sphere among small ones fits a cell under four of its radii)
+    r_big, r_next = (np.sort(r)[::-1][:2] if r.size > 1 else (r[0], r[0]))
+    cut_max = r_big + r_next + max(rel_gap * 2 * r_big * r_next / (r_big + r_next), abs_gap)
+    bad = per & (L <= 2 * cut_max) if r.size > 1 else np.zeros(3, bool)
+    if np.any(bad):
+        ax = int(np.flatnonzero(bad)[0])
+        raise PackingError(
+            f"periodic box length {L[ax]:.4g} m along axis {'xyz'[ax]} is not more than twice the "
+            f"largest pair cutoff {cut_max:.4g} m; the minimum-image convention fails")
+    # a sphere within its cutoff of its own image would contact itself, which a contact
+    # list cannot hold
+    self_cut = 2 * r_big + max(rel_gap * r_big, abs_gap)
+    bad = per & (L <= self_cut)
+    if np.any(bad):
+        ax = int(np.flatnonzero(bad)[0])
+        raise PackingError(
+            f"periodic box length {L[ax]:.4g} m along axis {'xyz'[ax]} is not more than the "
+            f"largest sphere's diameter and cutoff {self_cut:.4g} m: it reaches its own "
+            f"image and the minimum-image convention fails")
+    return cut_max
+
+
 def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_gap=0.0):
     """All particle pairs whose surfaces are closer than a cutoff.
 
@@ -105,27 +156,7 @@ def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_g
     if n == 0:
         z = np.zeros(0, np.int64)
         return z, z, np.zeros((0, 3)), np.zeros(0)
-    # the minimum-image convention holds when every pair cutoff is below half the cell:
-    # the largest is that of the two largest spheres (r_big, r_next), not twice the
-    # largest (one big sphere among small ones fits a cell under four of its radii)
-    r_big, r_next = (np.sort(r)[::-1][:2] if n > 1 else (r[0], r[0]))
-    cut_max = r_big + r_next + max(rel_gap * 2 * r_big * r_next / (r_big + r_next), abs_gap)
-    bad = per & (L <= 2 * cut_max) if n > 1 else np.zeros(3, bool)
-    if np.any(bad):
-        ax = int(np.flatnonzero(bad)[0])
-        raise PackingError(
-            f"periodic box length {L[ax]:.4g} m along axis {'xyz'[ax]} is not more than twice the "
-            f"largest pair cutoff {cut_max:.4g} m; the minimum-image convention fails")
-    # a sphere within its cutoff of its own image would contact itself, which a contact
-    # list cannot hold
-    self_cut = 2 * r_big + max(rel_gap * r_big, abs_gap)
-    bad = per & (L <= self_cut)
-    if np.any(bad):
-        ax = int(np.flatnonzero(bad)[0])
-        raise PackingError(
-            f"periodic box length {L[ax]:.4g} m along axis {'xyz'[ax]} is not more than the "
-            f"largest sphere's diameter and cutoff {self_cut:.4g} m: it reaches its own "
-            f"image and the minimum-image convention fails")
+    cut_max = check_periodic_cell(r, L, per, rel_gap=rel_gap, abs_gap=abs_gap)
     if n < 2:
         z = np.zeros(0, np.int64)
         return z, z, np.zeros((0, 3)), np.zeros(0)

@@ -14,7 +14,7 @@ import scipy.sparse as sp
 
 from . import laws
 from .errors import ConfigError, PackingError
-from .neighbors import find_pairs, round_off_overlap
+from .neighbors import check_periodic_cell, find_pairs, round_off_overlap
 
 
 #: Smallest particle-to-fluid conductivity ratio for which the yun-evans law is used
@@ -171,9 +171,9 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
         if rel_gap == 0:
             raise
         # the cell holds its contacts, only not this cutoff: the option is at fault
-        # (it was an "inconsistent packing", exit 3)
-        find_pairs(packing.positions, packing.radii, packing.box_lo, packing.box_hi,
-                   packing.periodic)
+        # (it was an "inconsistent packing", exit 3); checking the cell at no gap needs
+        # no second search
+        check_periodic_cell(packing.radii, packing.box_hi - packing.box_lo, packing.periodic)
         raise ConfigError(f"the periodic cell is too small for the effective zone of this "
                           f"epsilon ({exc}); lower it", field="epsilon", value=epsilon) from None
     ri, rj = packing.radii[i], packing.radii[j]
