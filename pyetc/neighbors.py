@@ -12,6 +12,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .errors import PackingError
+from .packing import wrap_into_cell
 
 #: Radii within this ratio share a class (one KD-tree each).
 CLASS_RATIO = 1.6
@@ -164,8 +165,7 @@ def find_pairs(positions, radii, box_lo, box_hi, periodic, *, rel_gap=0.0, abs_g
     y = x - lo
     span = np.ptp(x, axis=0) + 1.0
     boxsize = np.where(per, L, 3.0 * (np.abs(y).max(axis=0) + span) + 4 * cut_max)
-    y = np.where(per, np.mod(y, L), y - y.min(axis=0) * (~per))
-    y = np.where(per & (y >= L), 0.0, y)  # mod can round to exactly L
+    y = np.where(per, wrap_into_cell(y, L), y - y.min(axis=0) * (~per))
     cls = _radius_classes(r)
     labels = np.unique(cls)
     members = [np.flatnonzero(cls == c) for c in labels]

@@ -51,6 +51,28 @@ FORMAT_NAME = "pyetc-packing"
 FORMAT_VERSION = 1
 
 
+def wrap_into_cell(offsets, lengths):
+    """Offsets from a periodic cell's lower corner, wrapped into the cell.
+
+    Parameters
+    ----------
+    offsets : (..., 3) array
+        Positions relative to the cell's lower corner, m.
+    lengths : (3,) array
+        Cell edge lengths, m.
+
+    Returns
+    -------
+    (..., 3) array
+        ``offsets`` modulo ``lengths``, every component in [0, L) (on all three axes;
+        the caller keeps the offsets along axes that do not wrap).
+    """
+    u = np.mod(offsets, lengths)
+    # mod rounds a tiny negative offset up to exactly L, outside the cell (a KD-tree
+    # with that box size refuses it)
+    return np.where(u >= lengths, 0.0, u)
+
+
 @dataclass
 class Contacts:
     """A contact (or near-contact) list.
@@ -212,10 +234,9 @@ class Packing:
 
     def wrapped_positions(self):
         """Centres moved into [lo, hi) along periodic axes (unchanged along the others)."""
-        lo, L = self.box_lo, self.box_lengths
-        u = np.mod(self.positions - lo, L)
-        u = np.where(u >= L, 0.0, u)     # mod rounds a tiny negative offset up to exactly L
-        return np.where(self.periodic, lo + u, self.positions)
+        lo = self.box_lo
+        return np.where(self.periodic, lo + wrap_into_cell(self.positions - lo, self.box_lengths),
+                        self.positions)
 
     def minimum_image(self, d):
         """Apply the minimum-image convention to separation vectors ``d`` (..., 3)."""

@@ -56,6 +56,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import ModelError, SolverError
+from ..packing import wrap_into_cell
 from .richardson import richardson
 
 
@@ -97,9 +98,7 @@ class SphereGeometry:
             # one copy each inside the cell: the grid builder looks one image either way,
             # so a centre stored a box length (or more) away made another reference, and
             # a centre a rounding error below lo wrapped to exactly hi (a KD-tree error)
-            L = self.hi - self.lo
-            y = np.mod(self.centres - self.lo, L)
-            self.centres = self.lo + np.where(y >= L, 0.0, y)
+            self.centres = self.lo + wrap_into_cell(self.centres - self.lo, self.hi - self.lo)
         if self.conductivities is not None:
             k = np.broadcast_to(np.asarray(self.conductivities, float), (len(self.centres),))
             if not np.all(np.isfinite(k) & (k > 0)):
@@ -321,8 +320,7 @@ def bridge_cells(geom, n_z):
     x = geom.centres - geom.lo
     box = L if geom.periodic else None
     if geom.periodic:
-        x = np.mod(x, L)
-        x = np.where(x >= L, 0.0, x)      # mod can round to exactly L
+        x = wrap_into_cell(x, L)
     r = geom.radii
     pairs, sep = _pairs_within(x, box, 2.0 * float(r.max()) + 2.0 * float(dx.max()))
     mask = np.zeros(tuple(n), bool)
