@@ -209,6 +209,27 @@ def network_suffix(column):
     return ""
 
 
+def table_units(rows, column):
+    """The units that result column ``column`` has in ``rows``, as the table records them.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Table rows.
+    column : str
+        A result column (``k_eff``, ``k_planes_<variant>``, ...); its unit is column
+        ``units<suffix>`` (:func:`network_suffix`).
+
+    Returns
+    -------
+    list of str
+        The distinct units, sorted: one for a table of one law (S/m for the electrical
+        law); a row without a unit (a table without unit columns) is thermal, W/(m K).
+    """
+    suffix = network_suffix(column)
+    return sorted({str(r.get("units" + suffix) or "W/(m K)") for r in rows})
+
+
 #: Text columns: identifiers and model names that can look like numbers (a template
 #: hash of 16 decimal digits, an engine version "2.10") and must stay as written.
 TEXT_COLUMNS = {"sample", "packing", "study", "engine", "case", "law", "solver", "engine_version",

@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .aggregate import characteristic_fraction, network_suffix  # noqa: E402
+from .aggregate import characteristic_fraction, table_units  # noqa: E402
 from .atomic import atomic_write  # noqa: E402
 
 
@@ -50,8 +50,7 @@ def unit_of(rows, key):
     """The unit of conductivity column ``key`` as the table records it: ``units`` for
     k_eff and k_planes, ``units_<variant>`` for a variant's (S/m for the electrical law).
     """
-    suffix = network_suffix(key)
-    units = sorted({str(r.get("units" + suffix) or "W/(m K)") for r in rows})
+    units = table_units(rows, key)
     return units[0] if len(units) == 1 else " or ".join(units)
 
 

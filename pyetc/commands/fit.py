@@ -10,7 +10,7 @@ import os
 import sys
 
 from .. import __version__
-from ..aggregate import network_suffix, parse_cell
+from ..aggregate import network_suffix, parse_cell, table_units
 from ..atomic import refuse_replacing
 from ..errors import ConfigError, FitError, with_source
 from ..fitting import COLUMNS, MODELS, fit_table, read_results_csv
@@ -117,9 +117,7 @@ def run(args):
                  **({"k_eff_err": r[err]} if err in r else {}),
                  **({"k_fluid": r[fluid]} if fluid in r else {})} for r in rows]
     free = [f for f in args.free.split(",") if f.strip()]
-    # the fitted column's unit, as the table records it (S/m for the electrical law);
-    # a table without unit columns is thermal
-    units = sorted({str(r.get("units" + suffix) or "W/(m K)") for r in rows})
+    units = table_units(rows, args.target)
     if len(units) > 1:
         raise ConfigError(f"the rows mix units {units}; fit one law at a time",
                           source=args.results, field="units" + suffix, value=units[0])
