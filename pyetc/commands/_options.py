@@ -1,9 +1,11 @@
-"""Shared parsing helpers for sub-commands (not a command itself)."""
+"""Shared helpers for sub-commands: parsing options, checking the paths they name (not a
+command itself)."""
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 
 from ..errors import ConfigError
 
@@ -73,3 +75,18 @@ def add_conductive_argument(p):
                    help="material the metrics count as conductive (F, V, spanning cluster); "
                         "default the packing's conductive_material (from its scene), else "
                         "the best conductor it holds")
+
+
+def is_inside(path, directory):
+    """Whether ``path`` is ``directory`` or lies below it, links resolved.
+
+    Parameters
+    ----------
+    path, directory : path-like
+
+    Returns
+    -------
+    bool
+    """
+    directory = os.path.realpath(directory)
+    return os.path.commonpath([os.path.realpath(path), directory]) == directory

@@ -8,6 +8,7 @@ from ..engines import import_run
 from ..errors import ConfigError
 from ..readers.table import read_table
 from ..textfiles import read_yaml
+from ._options import is_inside
 
 NAME = "import"
 HELP = "import LIGGGHTS or YADE dumps, or a particle table (x y z r [material])"
@@ -45,11 +46,6 @@ def _materials_file(path):
     return data
 
 
-def _inside(path, directory):
-    return os.path.commonpath([os.path.realpath(path), os.path.realpath(directory)]) == \
-        os.path.realpath(directory)
-
-
 def _is_hdf5(path):
     import h5py
 
@@ -62,7 +58,7 @@ def _is_hdf5(path):
 def run(args):
     out, src = os.path.abspath(args.output), os.path.abspath(args.source)
     if os.path.exists(out) and os.path.exists(src) and (
-            os.path.samefile(out, src) or (os.path.isdir(src) and _inside(out, src)
+            os.path.samefile(out, src) or (os.path.isdir(src) and is_inside(out, src)
                                            and not _is_hdf5(out))):
         # the packing would replace the table, or a dump of the run, it is made from
         raise ConfigError("the output would replace an input file; choose another name",

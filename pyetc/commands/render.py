@@ -9,6 +9,7 @@ from ..engines import ENGINES, driver
 from ..errors import ConfigError
 from ..render import SIDECAR
 from ..scene import load_scene
+from ._options import is_inside
 
 NAME = "render"
 HELP = "render the LIGGGHTS or YADE deck of a scene into a directory"
@@ -31,8 +32,7 @@ def _check_output_directory(out, scene_path):
     """
     if not os.path.isdir(out):
         return
-    real = os.path.realpath(out)
-    if os.path.commonpath([os.path.realpath(scene_path), real]) == real:
+    if is_inside(scene_path, out):
         raise ConfigError("the output directory holds the scene file and would be replaced "
                           "by the deck; choose another directory", field="output", value=out)
     if os.listdir(out) and not os.path.isfile(os.path.join(out, SIDECAR)):
