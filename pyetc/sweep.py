@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 from .errors import ConfigError, with_source
 from .scene import scene_from_dict
+from .textfiles import read_text
 
 #: Densest solid fraction expected of a packing (size ratio 4 mixtures reach 0.69).
 DENSEST_SOLID_FRACTION = 0.70
@@ -71,8 +72,8 @@ ROW_COLUMNS = ("case", "fraction", "seed", "particles", "engine")
 def _read_rows_file(path):
     if not os.path.exists(path):
         raise ConfigError("no such rows file", field="rows_file", value=path)
-    with open(path, newline="", encoding="utf-8-sig") as fh:
-        text = fh.read()
+    text = read_text(path, what="rows file",
+                     error=lambda msg: ConfigError(msg, field="rows_file", value=path))
     lines = [line for line in text.splitlines() if line.strip()]
     if not lines:
         raise ConfigError("the rows file is empty; it needs a header (case, fraction, ...) "
