@@ -89,19 +89,23 @@ _FIELD_RANGES = {
 
 
 #: What a material name must be (:func:`is_valid_material_name`).
-MATERIAL_NAME_RULE = "non-empty text without '/' (and not '.' or '..')"
+MATERIAL_NAME_RULE = ("non-empty text without '/', '&' or control characters such as a "
+                      "newline (and not '.' or '..')")
 
 
 def is_valid_material_name(name):
     """True when ``name`` can name a material (:data:`MATERIAL_NAME_RULE`).
 
     Names are HDF5 groups of the packing file (``/materials/<name>``): a '/' would
-    nest them, and '.' and '..' are not group names.  One rule for scenes, material
-    files, sidecars and packings, so a scene is refused before its engine run rather
-    than the packing after it.
+    nest them, and '.' and '..' are not group names.  They are also written into
+    the LIGGGHTS deck's comments, where a newline starts a command of the name's
+    choosing (``shell ...`` ran) and a trailing '&' joins the next command to the
+    comment; control characters would break the results table's header too.  One
+    rule for scenes, material files, sidecars and packings, so a scene is refused
+    before its engine run rather than the packing after it.
     """
     return (isinstance(name, str) and bool(name.strip()) and "/" not in name
-            and name not in (".", ".."))
+            and "&" not in name and name.isprintable() and name not in (".", ".."))
 
 
 def young_modulus(shear_modulus, poisson):

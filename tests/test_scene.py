@@ -239,10 +239,13 @@ def test_a_sequence_or_mapping_key_is_a_yaml_error(tmp_path, key):
     assert str(p) in str(info.value) and "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("name", ["a/b", ".", "..", "", "  "])
+@pytest.mark.parametrize("name", ["a/b", ".", "..", "", "  ", "glass\nshell touch INJECTED",
+                                  "rubber &", "a\tb", "a\rb"])
 def test_material_names_a_packing_cannot_hold_are_refused(name):
     # they passed the scene and failed after the engine run, in Packing.validate,
-    # naming a temporary directory
+    # naming a temporary directory; a newline in a name ran the command after it in the
+    # LIGGGHTS deck (whose comments name the materials), a trailing '&' swallowed the
+    # next command
     d = scene(materials={name: {"preset": "glass-bead"}},
               components=[{"material": name, "volume_fraction": 1.0,
                            "diameter": {"value": 3.0e-4}}])
