@@ -651,6 +651,14 @@ def scene_from_dict(data, *, source=None, engine=None):
             f"the packed box (about {edge:.3g} m wide) is smaller than {MIN_BOX_DIAMETERS} largest "
             f"diameters ({scene.d_max():.3g} m); raise the particle count",
             source=source, field="particles", value=scene.particles)
+    dt = scene.timestep()
+    if not (math.isfinite(dt) and dt > 0):
+        # a density scale of 1e-300 makes the masses, and so the step, underflow to 0:
+        # the decks' step arithmetic then divided by zero (a traceback from render)
+        raise SceneError(f"the time step comes out as {dt!r} s; the density scale is too "
+                         "small for the materials", source=source,
+                         field="engine_options.density_scale",
+                         value=data["engine_options"].get("density_scale", 1.0))
     return scene
 
 

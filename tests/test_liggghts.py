@@ -314,6 +314,24 @@ def test_exit_codes_are_described():
     assert "SIGKILL" in describe_exit(137)
 
 
+def test_a_limit_beyond_the_timers_range_is_no_limit(tmp_path):
+    # threading.Timer dies of an OverflowError beyond TIMEOUT_MAX (292 years): a
+    # traceback from its thread, and the run went on unlimited (the runner, not an engine)
+    import threading
+
+    from pyetc.engines.runner import run_engine
+
+    died = []
+    old, threading.excepthook = threading.excepthook, died.append
+    try:
+        out = run_engine(["sh", "-c", "echo done"], cwd=tmp_path, log_path=tmp_path / "x.log",
+                         timeout=1e300, engine="sh")
+    finally:
+        threading.excepthook = old
+    assert died == [] and out["returncode"] == 0
+    assert "done" in (tmp_path / "x.log").read_text()
+
+
 @pytest.mark.engine
 @engine
 def test_pressure_not_reached_is_no_equilibrium(tmp_path):

@@ -130,6 +130,8 @@ def test_same_seed_same_particles():
     ({"materials": {"glass": {"density": 2500}}}, "materials.glass"),
     ({"engine_options": {"density_scale": "fast"}}, "engine_options.density_scale"),
     ({"engine_options": {"density_scale": 0}}, "engine_options.density_scale"),
+    # schema-valid, but the masses and the step underflow to 0 (render divided by it)
+    ({"engine_options": {"density_scale": 1e-300}}, "engine_options.density_scale"),
     # the name is part of file names: "." and ".." are directories
     ({"name": ".."}, "name"),
     ({"name": ".hidden"}, "name"),

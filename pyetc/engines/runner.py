@@ -156,7 +156,9 @@ def run_engine(cmd, *, cwd, log_path, timeout, engine, error_patterns=(), env=No
             timed_out.set()
             stop_group(proc)
 
-        timer = threading.Timer(timeout, killer)
+        # beyond TIMEOUT_MAX (292 years) the timer's thread died of an OverflowError and
+        # the run went on without a limit, printing a traceback; such a limit is none
+        timer = threading.Timer(min(timeout, threading.TIMEOUT_MAX), killer)
         timer.start()
         try:
             for line in proc.stdout:
