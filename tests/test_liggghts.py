@@ -314,6 +314,25 @@ def test_exit_codes_are_described():
     assert "SIGKILL" in describe_exit(137)
 
 
+def test_a_failed_render_leaves_no_earlier_log_beside_the_output(tmp_path):
+    # an earlier run's packing was removed but its log stayed, as if this run's
+    import copy
+
+    from pyetc.errors import SceneError
+
+    out = tmp_path / "m.h5"
+    out.write_bytes(b"an earlier packing")
+    out.with_suffix(".log").write_text("LIGGGHTS (3.8.0) ... an earlier, successful run\n")
+    raw = copy.deepcopy(small_scene(particles=150).raw)
+    raw["compression"]["initial_solid_fraction"] = 0.5        # the cloud cannot be placed
+    scene = scene_from_dict(raw)                   # valid: the failure is the render's
+    with pytest.raises(SceneError, match="initial_solid_fraction"):
+        pack(scene, out)
+    assert not out.exists()
+    log = out.with_suffix(".log").read_text()
+    assert "earlier" not in log and "rendering the deck" in log
+
+
 def test_a_limit_beyond_the_timers_range_is_no_limit(tmp_path):
     # threading.Timer dies of an OverflowError beyond TIMEOUT_MAX (292 years): a
     # traceback from its thread, and the run went on unlimited (the runner, not an engine)
