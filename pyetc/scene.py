@@ -359,7 +359,9 @@ class Scene:
         return float(sum(c.volume_fraction for c in self.components if c.material == cond))
 
     def sample_particles(self):
-        """Diameters (m) and material indices of all particles, seeded and shuffled.
+        """Diameters (m) and material indices of all particles, seeded, component by component.
+
+        Drawn with ``default_rng(seed)`` in scene order, not shuffled (docs/scene.md).
 
         Returns
         -------
