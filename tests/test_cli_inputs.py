@@ -129,7 +129,11 @@ def test_run_checks_the_deck_directory_before_touching_it(tmp_path, capsys):
     # nor may the log replace the scene or the deck (--log scene.yaml overwrote the scene)
     scene_copy = tmp_path / "scene.yaml"
     scene_copy.write_text(EXAMPLE.read_text())
-    for log, needle in ((scene_copy, "replace the scene"), (deck / "in.packing", "must be a .log"),
+    # a hard link to the scene: the log is written in place, truncating the scene
+    hard = tmp_path / "scene-link.log"
+    os.link(scene_copy, hard)
+    for log, needle in ((scene_copy, "replace the scene"), (hard, "replace the scene"),
+                        (deck / "in.packing", "must be a .log"),
                         (deck / "state.txt", "must be a .log"), (deck, "not a directory")):
         assert main(["run", str(scene_copy), str(deck), "--log", str(log)]) == 2
         _one_line_error(capsys, needle)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ..atomic import same_file
 from ..engines import ENGINES, run_deck
 from ..errors import ConfigError
 from ..scene import load_scene
@@ -28,7 +29,8 @@ def add_arguments(p):
 def _check_log(log, scene_path, workdir):
     """Refuse a log path that would replace the scene or a file of the deck."""
     real = os.path.realpath(log)
-    if real == os.path.realpath(scene_path):
+    # a hard link too: the log is written in place, which would truncate the scene
+    if same_file(log, scene_path):
         raise ConfigError("the engine log would replace the scene file; choose another name",
                           field="log", value=log)
     if os.path.isdir(real):
