@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import copy
 import math
+import unicodedata
 
 from .errors import SceneError
 
@@ -105,7 +106,9 @@ def is_valid_material_name(name):
     before its engine run rather than the packing after it.
     """
     return (isinstance(name, str) and bool(name.strip()) and "/" not in name
-            and "&" not in name and name.isprintable() and name not in (".", ".."))
+            and "&" not in name and name not in (".", "..")
+            # control characters, and the line and paragraph separators Python splits on
+            and not any(unicodedata.category(c) in ("Cc", "Zl", "Zp") for c in name))
 
 
 def young_modulus(shear_modulus, poisson):

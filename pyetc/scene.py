@@ -657,10 +657,11 @@ def scene_from_dict(data, *, source=None, engine=None):
     if not (math.isfinite(dt) and dt > 0):
         # a density scale of 1e-300 makes the masses, and so the step, underflow to 0:
         # the decks' step arithmetic then divided by zero (a traceback from render)
-        raise SceneError(f"the time step comes out as {dt!r} s; the density scale is too "
-                         "small for the materials", source=source,
-                         field="engine_options.density_scale",
-                         value=data["engine_options"].get("density_scale", 1.0))
+        scale = data["engine_options"].get("density_scale", 1.0)
+        field, value = (("engine_options.density_scale", scale) if scale != "auto" and scale < 1
+                        else ("materials", {n: m.get("density") for n, m in materials.items()}))
+        raise SceneError(f"the time step comes out as {dt!r} s: the particles' masses (density "
+                         "x density scale) underflow", source=source, field=field, value=value)
     return scene
 
 

@@ -132,6 +132,8 @@ def test_same_seed_same_particles():
     ({"engine_options": {"density_scale": 0}}, "engine_options.density_scale"),
     # schema-valid, but the masses and the step underflow to 0 (render divided by it)
     ({"engine_options": {"density_scale": 1e-300}}, "engine_options.density_scale"),
+    ({"materials": {"glass": {"preset": "glass-bead", "density": 1e-300},
+                    "rubber": {"preset": "rubber", "density": 1e-300}}}, "field 'materials'"),
     # the name is part of file names: "." and ".." are directories
     ({"name": ".."}, "name"),
     ({"name": ".hidden"}, "name"),
@@ -242,7 +244,7 @@ def test_a_sequence_or_mapping_key_is_a_yaml_error(tmp_path, key):
 
 
 @pytest.mark.parametrize("name", ["a/b", ".", "..", "", "  ", "glass\nshell touch INJECTED",
-                                  "rubber &", "a\tb", "a\rb"])
+                                  "rubber &", "a\tb", "a\rb", "a\u2028b"])
 def test_material_names_a_packing_cannot_hold_are_refused(name):
     # they passed the scene and failed after the engine run, in Packing.validate,
     # naming a temporary directory; a newline in a name ran the command after it in the
@@ -254,9 +256,10 @@ def test_material_names_a_packing_cannot_hold_are_refused(name):
     with pytest.raises(SceneError, match="material name cannot be used") as err:
         scene_from_dict(d, source="bad.yaml")
     assert str(err.value).startswith(f"bad.yaml: field 'materials.{name}'")
-    d["materials"] = {"glass bead": {"preset": "glass-bead"}}
-    d["components"][0]["material"] = "glass bead"
-    assert scene_from_dict(d).material_names == ["glass bead"]
+    for ok in ("glass bead", "glass\xa0bead", "Glas-K\u00fcgelchen", "Gummi\xadgranulat"):
+        d["materials"] = {ok: {"preset": "glass-bead"}}
+        d["components"][0]["material"] = ok
+        assert scene_from_dict(d).material_names == [ok]
 
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "glass-rubber-R4-F40.yaml"

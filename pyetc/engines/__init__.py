@@ -417,11 +417,11 @@ def pack(scene, output, *, np_=1, workdir=None, keep_workdir=False, timeout=None
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
-    # from here on the log beside the output is this run's, even if it fails before
-    # the engine starts (a failed render left an earlier run's log, as if it were this one)
-    log_path.write_text(f"# pyetc {__version__}: packing scene {scene.name!r} into {output}; "
-                        "rendering the deck\n")
     try:
+        # from here on the log beside the output is this run's, even if it fails before
+        # the engine starts (a failed render left an earlier run's log, as if this one's)
+        log_path.write_text(f"# pyetc {__version__}: packing scene {scene.name!r} into "
+                            f"{output}; rendering the deck\n")
         drv.render(scene, workdir)
         run_deck(scene, workdir, np_=np_, timeout=timeout, log_path=log_path)
         packing = finalize(scene, workdir, output, log_path=log_path, t_start=t0)
