@@ -248,15 +248,16 @@ def test_chan_tien_refuses_non_finite_sizes():
 
 
 def test_zehner_schlunder_against_hs_for_a_solid_poorer_than_its_fluid():
-    # docs/mixture-models.md: for k_s < k_f ZS exceeds the HS upper bound, by at most
-    # about 0.11 % (e 0.9, k_s/k_f near 0.8); for k_s >= k_f it never does
-    worst = 0.0
-    for e in (0.1, 0.2, 0.4, 0.6, 0.9):
-        for ratio in np.geomspace(1e-4, 1e4, 161):
+    # docs/mixture-models.md: for k_s < k_f ZS exceeds the HS upper bound, by up to
+    # 0.11 % at e 0.9 and about 0.2 % at e 0.975; for k_s >= k_f never from e 0.03 on,
+    # and by at most 3e-5 below
+    worst = {}
+    for e in (0.005, 0.01, 0.03, 0.1, 0.2, 0.4, 0.6, 0.9, 0.95, 0.975):
+        for ratio in np.geomspace(1e-4, 1e4, 321):
             zs = mm.zehner_schlunder(ratio, 1.0, e)
             hi = mm.hashin_shtrikman([ratio, 1.0], [1 - e, e])[1]
             excess = zs / hi - 1
             if ratio >= 1:
-                assert excess <= 1e-9, (e, ratio)
-            worst = max(worst, excess)
-    assert 5e-4 < worst < 1.5e-3
+                assert excess <= (1e-9 if e >= 0.03 else 3.5e-5), (e, ratio)
+            worst[e] = max(worst.get(e, 0.0), excess)
+    assert 5e-4 < worst[0.9] < 1.2e-3 and 1.5e-3 < max(worst.values()) < 2.2e-3

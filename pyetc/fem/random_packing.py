@@ -1,9 +1,10 @@
 """A small dense random packing of overlapping spheres made without a DEM engine.
 
 The default of ``pyetc validate random`` when no packing file is given (the
-DEM packing of the validation is ``tests/data/fem/rubber40.h5``).  It has
-larger contacts than a DEM packing may have under the engine's 10 % overlap
-limit (median a_g/r = 0.25), so its voxel reference is cheaper.  N spheres are
+DEM packing of the validation is ``tests/data/fem/rubber40.h5``).  Its contacts
+are larger than the DEM packings' (median a_g/r = 0.25 and overlaps up to 0.2 r,
+where the most loaded contact of an R_D 4 packing at 10 kPa indents about 6 % of
+the bead radius), so its voxel reference is cheaper.  N spheres are
 placed at random in a periodic cube whose size gives a chosen *nominal* solid
 fraction phi_n = N (4/3) pi r^3 / V above random close packing (about 0.64),
 and the harmonic overlap energy E = sum_c delta_c^2 / 2 is minimised
