@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import copy
 import math
+import numbers
 import unicodedata
 
 from .errors import SceneError
@@ -139,8 +140,11 @@ def resolve_material(name, spec, *, source=None):
                          f"unquoted 01 or 1.5 as one); quote the name to keep it as written",
                          source=source, field=f"materials.{name}", value=name)
     if not is_valid_material_name(name):
+        # escaped in the field, so that a name with a newline keeps the error on one line
+        shown = (name.encode("unicode_escape").decode("ascii") if isinstance(name, str)
+                 else name)
         raise SceneError(f"material name cannot be used: it must be {MATERIAL_NAME_RULE}",
-                         source=source, field=f"materials.{name}", value=name)
+                         source=source, field=f"materials.{shown}", value=name)
     spec = dict(spec or {})
     preset = spec.pop("preset", None)
     if preset is not None:
@@ -164,7 +168,10 @@ def resolve_material(name, spec, *, source=None):
     for key, (ok, rule) in _FIELD_RANGES.items():
         v = record[key]
         try:
-            fine = math.isfinite(float(v)) and ok(float(v))
+            # a number, as a scene's schema requires: float() also took True (1.0) and
+            # the text '1e3' from a --materials file
+            fine = (isinstance(v, numbers.Real) and not isinstance(v, bool)
+                    and math.isfinite(float(v)) and ok(float(v)))
         except (TypeError, ValueError):
             fine = False
         if not fine:

@@ -515,6 +515,9 @@ def _dataset(f, name, path):
     """
     import h5py
 
+    if name not in f:
+        # h5py's KeyError text ("Unable to synchronously open object ...") named no path
+        raise PyetcFileError(f"{path}: packing file lacks the dataset /{name}")
     ds = f[name]
     where = f"{path}: damaged packing file: /{name}"
     if not isinstance(ds, h5py.Dataset):
@@ -648,8 +651,9 @@ def _check_summary(pk, path):
         except (TypeError, ValueError):
             ok = False
         if not ok:
-            log.warning("%s: the root attribute %s is %r, the arrays give %r; using the "
-                        "arrays' value", path, key, stored, value)
+            log.warning("%s: the root attribute %s is %r, the arrays give %s; using the "
+                        "arrays' value", path, key, stored, repr(float(value)) if isinstance(
+                            value, float) else value)
             pk.attrs[key] = value
 
 

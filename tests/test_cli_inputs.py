@@ -87,6 +87,20 @@ def test_table_rows_are_checked_line_by_line(tmp_path, capsys):
                  str(tmp_path / "u.h5")]) == 2
     err = _one_line_error(capsys, "materials.glass.density")
     assert err.split("error: ")[1].startswith(str(mats)), err
+    # a boolean or a quoted number, which a scene's schema refuses, was read as 1.0 / 1000
+    for bad in ("true", "'1e3'"):
+        mats.write_text(f"glass: {{preset: glass-bead, density: {bad}}}\n")
+        assert main(["import", "table", str(table), "--materials", str(mats), "-o",
+                     str(tmp_path / "u.h5")]) == 2
+        _one_line_error(capsys, "materials.glass.density")
+    # a name with a newline: the error stays on one line
+    mats.write_text('"gla\\nss": {preset: glass-bead}\n')
+    plain = tmp_path / "plain.csv"
+    plain.write_text("0 0 0 1e-4\n1e-3 0 0 1e-4\n")
+    assert main(["import", "table", str(plain), "--materials", str(mats), "--material",
+                 "gla\nss", "-o", str(tmp_path / "u.h5")]) == 2
+    _one_line_error(capsys, "material name cannot be used")
+    assert not (tmp_path / "u.h5").exists()
 
 
 def test_engine_imports_refuse_table_options_and_wrong_directories(tmp_path, capsys):

@@ -812,6 +812,15 @@ def test_values_the_format_excludes_are_refused(tmp_path, capsys, caplog):
             continue
         assert back == pytest.approx(truth[key], rel=1e-12, abs=1e-15)
         assert f"{path}: the root attribute {key} is {stored!r}" in caplog.text
+        assert "np.float64" not in caplog.text         # the arrays' value as a plain number
+    # a missing dataset is named by its path (it was h5py's "Unable to synchronously
+    # open object (object 'area' doesn't exist)")
+    path = tmp_path / "noarea.h5"
+    path.write_bytes(good.read_bytes())
+    with h5py.File(path, "r+") as f:
+        del f["contacts/area"]
+    with pytest.raises(PyetcFileError, match="lacks the dataset /contacts/area"):
+        read_packing(path)
 
 
 def test_the_conducting_material_is_one_the_packing_holds():

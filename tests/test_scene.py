@@ -255,7 +255,9 @@ def test_material_names_a_packing_cannot_hold_are_refused(name):
                            "diameter": {"value": 3.0e-4}}])
     with pytest.raises(SceneError, match="material name cannot be used") as err:
         scene_from_dict(d, source="bad.yaml")
-    assert str(err.value).startswith(f"bad.yaml: field 'materials.{name}'")
+    shown = name.encode("unicode_escape").decode("ascii")      # one line: "\\n", not a newline
+    assert str(err.value).startswith(f"bad.yaml: field 'materials.{shown}'")
+    assert "\n" not in str(err.value)
     for ok in ("glass bead", "glass\xa0bead", "Glas-K\u00fcgelchen", "Gummi\xadgranulat"):
         d["materials"] = {ok: {"preset": "glass-bead"}}
         d["components"][0]["material"] = ok
