@@ -41,7 +41,8 @@ def add_network_arguments(p):
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="law parameter: epsilon=0.5, chi=0.8 (all pairs), chi.glass-rubber=0.5")
     p.add_argument("--radius", choices=RADIUS_CHOICES, default=None,
-                   help="contact radius: hertz (sqrt(R* delta)), lens (geometric), engine (reported area)")
+                   help="contact radius: hertz (sqrt(R* delta)), lens (geometric), engine (reported "
+                        "area); default per law: lens for liggghts, hertz for the others")
     p.add_argument("--fluid-conductivity", type=float, default=None,
                    help="interstitial fluid conductivity, W/(m K); 0 for vacuum (yun-evans only; "
                         f"default air {AIR_CONDUCTIVITY:g})")
@@ -58,9 +59,9 @@ def add_arguments(p):
                    help="sparse solver (docs/network.md, Solvers)")
     p.add_argument("--rtol", type=float, default=1e-10, help="iterative solver residual tolerance")
     p.add_argument("--ktol", type=float, default=None,
-                   help="walls only: stop an iterative solver once inlet and outlet heat flows "
-                        "agree to this relative tolerance (bounds the k_eff error; 0 to disable; "
-                        "default 1e-8)")
+                   help="walls only: stop a CG solver (amg, amg-sa, jacobi) once inlet and outlet "
+                        "heat flows agree to this relative tolerance (bounds the k_eff error; 0 to "
+                        "disable; default 1e-8); direct and gauss-seidel stop on --rtol")
     add_conductive_argument(p)
     p.add_argument("-o", "--output", help="result JSON (arrays go to the companion .h5)")
     p.add_argument("--vtk", help="write particle temperatures as a VTK point file (periodic: "

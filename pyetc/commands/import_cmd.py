@@ -18,10 +18,14 @@ def add_arguments(p):
     p.add_argument("kind", choices=("liggghts", "yade", "table"))
     p.add_argument("source", help="run directory of an engine, or the table file")
     p.add_argument("-o", "--output", required=True, help="packing HDF5 file to write")
-    p.add_argument("--material", help="table: material of every particle (preset name or --materials key)")
+    p.add_argument("--material", help="table: material of every particle (preset name, or glass, "
+                                      "chrome, steel for glass-bead, chrome-ball, chrome-ball, or "
+                                      "a --materials key)")
     p.add_argument("--materials", help="table: YAML file of material records, as in a scene")
     p.add_argument("--box", nargs=6, type=float, metavar=("XLO", "XHI", "YLO", "YHI", "ZLO", "ZHI"),
-                   help="table: box in m (default: bounding box of the particles)")
+                   help="table: box in m (default: bounding box of the particles); write a "
+                        "negative corner without an exponent (-0.001, not -1e-3), which "
+                        "argparse would take for an option")
     p.add_argument("--periodic", action="store_true", help="table: the box is periodic")
     p.add_argument("--scene", help="liggghts/yade: the scene the run was made from; checks the "
                    "target pressure, overlaps and particle count, and records provenance")

@@ -13,8 +13,9 @@ HELP = "make a compressed packing of a scene with LIGGGHTS or YADE"
 def add_arguments(p):
     p.add_argument("scene", help="scene YAML file")
     p.add_argument("-o", "--output", required=True,
-                   help="packing HDF5 file to write; the engine log goes beside it as "
-                        "OUTPUT.log (on failure no OUTPUT is left, not even an earlier one)")
+                   help="packing HDF5 file to write; the engine log goes beside it, OUTPUT "
+                        "with the suffix .log (p.h5: p.log; on failure no OUTPUT is left, not even "
+                        "an earlier one)")
     p.add_argument("--engine", choices=ENGINES, help="override the scene's engine")
     p.add_argument("--np", type=COUNT, default=1, dest="np_",
                    help="MPI ranks for LIGGGHTS / OpenMP threads for YADE (default 1)")

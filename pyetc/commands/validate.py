@@ -56,7 +56,7 @@ def add_arguments(parser):
     p = sub.add_parser("random", help="periodic random packing (voxel FV)")
     p.add_argument("--packing", help="periodic pyetc packing HDF5 file (each material's conductivity is used); "
                                      "default: a generated 30-sphere soft-sphere packing")
-    p.add_argument("--seed", type=int, default=1, help="seed of the generated packing")
+    p.add_argument("--seed", type=int, default=1, help="seed of the generated packing (default: 1)")
     p.add_argument("--levels", type=int, nargs="+", metavar="N",
                    help="cells along z of each refinement level, at least three (overrides "
                         "--level; small DEM contacts need finer grids than the presets)")
