@@ -6,7 +6,11 @@ memory is that size's own), the script times: reading the packing file,
 building the Yun-Evans network (edges within epsilon R_ij), pruning and
 solving with the default solver (``auto``: Jacobi-CG stopped when inlet and
 outlet heat flows agree, above the direct-solver limit), at base contrast
-(glass 1.124 / rubber 0.25 W/m K) and at contrast 1e6 (rubber 1.124e-6).
+(glass 1.124 / rubber 0.25 W/m K) and at contrast 1e6.  A contrast other than the
+packing's own raises the glass conductivity to contrast x rubber's (2.5e5 W/m K at
+1e6), rubber and air unchanged: every edge of the base network is kept (lowering
+rubber below air made yun-evans set every rubber edge to 0), so the rows of a size
+solve the same graph and differ only in the conductance spread (H max/min).
 The accuracy of k_eff is measured against a tighter reference solve of the
 same network.  At 3e4 particles the same network is also solved by a plain
 direct sparse factorisation and by Gauss-Seidel relaxation (the classic
@@ -31,6 +35,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -72,6 +77,19 @@ def reps_for(n_target, n_base):
     return best
 
 
+def contrast_conductivities(packing, contrast):
+    """Conductivity overrides giving glass/rubber = ``contrast`` (None: the packing's own).
+
+    The glass is raised (rubber and air unchanged), so the yun-evans law keeps every
+    edge of the base network: a rubber below air's conductivity gets no conductance.
+    """
+    names = list(packing.material_names)
+    k = dict(zip(names, packing.material_property("conductivity")))
+    if abs(k["glass"] / k["rubber"] / contrast - 1) < 0.01:
+        return None
+    return {"glass": float(contrast * k["rubber"])}
+
+
 def one(path, contrast, compare):
     """Child process: time one packing file; print a JSON line."""
     from threadpoolctl import threadpool_limits
@@ -85,11 +103,18 @@ def one(path, contrast, compare):
     p = read_packing(path)
     out["n"] = p.n_particles
     out["t_read"] = time.perf_counter() - t0
-    cond = {"rubber": 1.124e-6} if contrast > 1e3 else None
+    cond = contrast_conductivities(p, contrast)
     t1 = time.perf_counter()
-    net = build_network(p, "yun-evans", conductivity=cond)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        net = build_network(p, "yun-evans", conductivity=cond)
     out["t_network"] = time.perf_counter() - t1
     out["edges"] = net.n_edges
+    out["zero_edges"] = net.params["n_zero_edges"]
+    out["conductivity"] = net.params["conductivity"]
+    out["h_ratio"] = float(net.H.max() / net.H.min())
+    out["note"] = net.params.get("note", "")
+    out["warnings"] = [str(w.message) for w in caught]
     t2 = time.perf_counter()
     # the default route: Jacobi-CG stopped by the flux balance (falls back to AMG)
     r = solve_walls(p, net, method="auto", rtol=1e-12, ktol=KTOL)
@@ -158,10 +183,17 @@ def main():
                 res = json.loads(line[-1][7:])
                 res["contrast"] = contrast
                 res["reps"] = reps
+                for msg in ([res["note"]] if res["note"] else []) + res["warnings"]:
+                    print(f"  network note/warning: {msg}", flush=True)
+                same = [r for r in results if r["n"] == res["n"]]
+                if same and res["edges"] != same[0]["edges"]:
+                    raise SystemExit(f"N={res['n']}: contrast {contrast:g} has {res['edges']} edges, "
+                                     f"contrast {same[0]['contrast']:g} {same[0]['edges']}: the "
+                                     "rows would not solve the same network")
                 results.append(res)
                 print(f"  N={res['n']} contrast {contrast:g}: total {res['t_total']:.2f} s "
                       f"(read {res['t_read']:.2f}, network {res['t_network']:.2f}, solve "
-                      f"{res['t_solve']:.2f}), error {res['rel_error']:.1e}, "
+                      f"{res['t_solve']:.2f}), edges {res['edges']}, H max/min {res['h_ratio']:.3g}, error {res['rel_error']:.1e}, "
                       f"peak {res['peak_rss_gb']:.2f} GB", flush=True)
     lines = [f"Date {datetime.date.today()}, machine: {machine()}.",
              f"Command: `.venv/bin/python benchmarks/bench_network.py --sizes {args.sizes}`.",
@@ -170,11 +202,20 @@ def main():
              f"walls along z, default solver (`auto`: Jacobi-CG stopped when inlet and outlet heat flows agree to {KTOL:g}); "
              "k_eff error against classical-AMG CG at rtol 1e-13 on the same network; "
              "peak memory of the whole process (read, network, solve).",
+             "Contrast = glass/rubber conductivity; " + "; ".join(
+                 f"{c:g}: " + ", ".join(f"{m} {k:g}" for m, k in cd.items()) + " W/(m K)"
+                 for c, cd in {r["contrast"]: r["conductivity"] for r in results}.items())
+             + ", air 0.026.  The high contrast raises the glass, not lowers the rubber, so "
+             "rubber stays above air and every edge of the base network is kept: the rows of "
+             "one N solve the same graph (equal edge counts, checked by the script) and differ "
+             "in the conductance spread H max/min.",
+             *[f"Network note (contrast {r['contrast']:g}, N {r['n']}): {m}" for r in results
+               for m in ([r["note"]] if r["note"] else []) + r["warnings"]],
              "",
-             "| N | contrast | edges | read (s) | network (s) | prune+solve (s) | total (s) | AMG iterations | k_eff error | flux balance | peak memory (GB) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| N | contrast | edges | H max/min | read (s) | network (s) | prune+solve (s) | total (s) | AMG iterations | k_eff error | flux balance | peak memory (GB) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
-        lines.append(f"| {r['n']} | {r['contrast']:g} | {r['edges']} | {r['t_read']:.2f} | "
+        lines.append(f"| {r['n']} | {r['contrast']:g} | {r['edges']} | {r['h_ratio']:.3g} | {r['t_read']:.2f} | "
                      f"{r['t_network']:.2f} | {r['t_solve']:.2f} | {r['t_total']:.2f} | "
                      f"{r['iterations']} | {r['rel_error']:.1e} | {r['flux_balance']:.1e} | "
                      f"{r['peak_rss_gb']:.2f} |")
