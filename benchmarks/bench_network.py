@@ -90,7 +90,33 @@ def contrast_conductivities(packing, contrast):
     return {"glass": float(contrast * k["rubber"])}
 
 
-def one(path, contrast, compare):
+#: the solves of the comparison table: (method, rtol, ktol); Gauss-Seidel's rtol is its
+#: stopping test on the largest temperature change per sweep (relative to the
+#: temperature range, pyetc/solvers.py), not a residual
+COMPARE = (("direct", 0.0, None), ("amg", 1e-8, None),
+           ("amg", 1e-12, KTOL), ("amg-sa", 1e-12, KTOL),
+           ("jacobi", 1e-8, None), ("jacobi", 1e-12, KTOL),
+           ("gauss-seidel", 1e-6, None), ("gauss-seidel", 1e-8, None),
+           ("gauss-seidel", 1e-10, None))
+
+
+def warm_up(path):
+    """Untimed solves of a small packing with every method the timed rows use, so the
+    first timed row carries no first-call costs (imports, pyamg set-up code, caches)."""
+    from pyetc.etc import solve_walls
+    from pyetc.network import build_network
+    from pyetc.packing import read_packing
+
+    p = read_packing(path)
+    net = build_network(p, "yun-evans")
+    for method, rtol, ktol in (("auto", 1e-12, KTOL), *COMPARE):
+        if method == "gauss-seidel" and rtol < 1e-6:
+            continue
+        for m in ([method, "jacobi"] if method == "auto" else [method]):
+            solve_walls(p, net, method=m, rtol=rtol or 1e-10, ktol=ktol)
+
+
+def one(path, contrast, compare, warmup=None):
     """Child process: time one packing file; print a JSON line."""
     from threadpoolctl import threadpool_limits
 
@@ -98,6 +124,8 @@ def one(path, contrast, compare):
     from pyetc.network import build_network
     from pyetc.packing import read_packing
 
+    if warmup:
+        warm_up(warmup)
     out = {}
     t0 = time.perf_counter()
     p = read_packing(path)
@@ -122,6 +150,7 @@ def one(path, contrast, compare):
     out["t_total"] = time.perf_counter() - t0
     out["k_eff"] = r.k_eff
     out["iterations"] = r.iterations
+    out["solver"] = r.solver
     out["flux_balance"] = r.flux_balance
     out["times"] = r.times
     out["peak_rss_gb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6
@@ -130,15 +159,11 @@ def one(path, contrast, compare):
     out["rel_error"] = abs(r.k_eff - ref.k_eff) / ref.k_eff
     if compare:
         rows = []
-        for method, rtol, ktol in (("direct", 0.0, None), ("amg", 1e-8, None),
-                                   ("amg", 1e-12, KTOL), ("amg-sa", 1e-12, KTOL),
-                                   ("jacobi", 1e-8, None), ("jacobi", 1e-12, KTOL),
-                                   ("gauss-seidel", 1e-6, None), ("gauss-seidel", 1e-8, None),
-                                   ("gauss-seidel", 1e-10, None)):
+        for method, rtol, ktol in COMPARE:
             ts = time.perf_counter()
             with threadpool_limits(1):
                 rr = solve_walls(p, net, method=method, rtol=rtol or 1e-10, ktol=ktol)
-            rows.append({"method": method, "rtol": rtol, "ktol": ktol or 0.0,
+            rows.append({"method": method, "solver": rr.solver, "rtol": rtol, "ktol": ktol or 0.0,
                          "time": time.perf_counter() - ts, "iterations": rr.iterations,
                          "rel_error": abs(rr.k_eff - ref.k_eff) / ref.k_eff})
         out["compare"] = rows
@@ -153,15 +178,17 @@ def main():
     ap.add_argument("--one", help=argparse.SUPPRESS)
     ap.add_argument("--contrast", type=float, default=4.5, help=argparse.SUPPRESS)
     ap.add_argument("--compare", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--warmup", help=argparse.SUPPRESS)
     ap.add_argument("--no-write", action="store_true", help="do not update docs/benchmarks.md")
     args = ap.parse_args()
     if args.one:
-        one(args.one, args.contrast, args.compare)
+        one(args.one, args.contrast, args.compare, args.warmup)
         return
     from pyetc.packing import read_packing
     from pyetc.synthetic import tile
 
-    base = read_packing(base_packing(args.packing))
+    base_path = base_packing(args.packing)
+    base = read_packing(base_path)
     results = []
     with tempfile.TemporaryDirectory(dir=ROOT / "benchmarks") as tmp:
         for s in args.sizes.split(","):
@@ -171,7 +198,8 @@ def main():
             tile(base, reps).write(path)
             for contrast in (float(c) for c in args.contrasts.split(",")):
                 compare = abs(np.log10(target / 3e4)) < 0.2
-                cmd = [sys.executable, __file__, "--one", str(path), "--contrast", str(contrast)]
+                cmd = [sys.executable, __file__, "--one", str(path), "--contrast", str(contrast),
+                       "--warmup", str(base_path)]
                 if compare:
                     cmd.append("--compare")
                 print("running", " ".join(cmd[2:]), flush=True)
@@ -201,7 +229,10 @@ def main():
              f"(`{SCENE.relative_to(ROOT)}`), tiled periodically; Yun-Evans law (epsilon 0.5, air), "
              f"walls along z, default solver (`auto`: Jacobi-CG stopped when inlet and outlet heat flows agree to {KTOL:g}); "
              "k_eff error against classical-AMG CG at rtol 1e-13 on the same network; "
-             "peak memory of the whole process (read, network, solve).",
+             "peak memory of the whole process (read, network, solve).  Each size runs in a "
+             "fresh process that first solves the 3000-particle base packing, untimed, with "
+             "every method it then times (warm-up: imports and first-call costs stay out of "
+             "the rows).",
              "Contrast = glass/rubber conductivity; " + "; ".join(
                  f"{c:g}: " + ", ".join(f"{m} {k:g}" for m, k in cd.items()) + " W/(m K)"
                  for c, cd in {r["contrast"]: r["conductivity"] for r in results}.items())
@@ -212,24 +243,28 @@ def main():
              *[f"Network note (contrast {r['contrast']:g}, N {r['n']}): {m}" for r in results
                for m in ([r["note"]] if r["note"] else []) + r["warnings"]],
              "",
-             "| N | contrast | edges | H max/min | read (s) | network (s) | prune+solve (s) | total (s) | AMG iterations | k_eff error | flux balance | peak memory (GB) |",
+             "| N | contrast | edges | H max/min | read (s) | network (s) | prune+solve (s) | total (s) | solver, iterations | k_eff error | flux balance | peak memory (GB) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         lines.append(f"| {r['n']} | {r['contrast']:g} | {r['edges']} | {r['h_ratio']:.3g} | {r['t_read']:.2f} | "
                      f"{r['t_network']:.2f} | {r['t_solve']:.2f} | {r['t_total']:.2f} | "
-                     f"{r['iterations']} | {r['rel_error']:.1e} | {r['flux_balance']:.1e} | "
+                     f"{r['solver']}, {r['iterations']} | {r['rel_error']:.1e} | {r['flux_balance']:.1e} | "
                      f"{r['peak_rss_gb']:.2f} |")
     for r in results:
         if "compare" in r:
             lines += ["", f"Same network, N = {r['n']}, contrast {r['contrast']:g}: solvers compared "
                       "in one run (speed-up relative to Gauss-Seidel at the first tolerance whose "
                       "k_eff error is at most 1e-6).", "",
-                      "| solver | residual tolerance | flux-balance tolerance | prune+solve (s) | iterations/sweeps | k_eff error |",
+                      "| solver | residual tolerance (GS: max change, see below) | flux-balance tolerance | prune+solve (s) | solver used, iterations/sweeps | k_eff error |",
                       "|---|---|---|---|---|---|"]
             gs = [c for c in r["compare"] if c["method"] == "gauss-seidel" and c["rel_error"] <= 1e-6]
             for c in r["compare"]:
                 lines.append(f"| {c['method']} | {c['rtol']:g} | {c['ktol']:g} | {c['time']:.3f} | "
-                             f"{c['iterations']} | {c['rel_error']:.1e} |")
+                             f"{c['solver']}, {c['iterations']} | {c['rel_error']:.1e} |")
+            lines += ["", "For Gauss-Seidel the tolerance is not a residual: it sweeps until the "
+                      "largest temperature change of a sweep is below it times the temperature "
+                      "range (pyetc/solvers.py); the other methods stop on the relative residual "
+                      "||b - A x|| / ||b|| (direct: none, refined to round-off)."]
             fast = min((c for c in r["compare"] if c["method"] != "gauss-seidel"
                         and c["rel_error"] <= 1e-6), key=lambda c: c["time"])
             if gs:
