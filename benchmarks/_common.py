@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import datetime
 import os
 import platform
 import re
+import shlex
+import subprocess
+import sys
 from pathlib import Path
 
 
@@ -25,6 +29,42 @@ def machine():
     except (OSError, ValueError, IndexError):
         pass
     return f"{cpu}, {os.cpu_count()} cores{mem}, {platform.system()} {platform.release()}, Python {platform.python_version()}"
+
+
+def git_commit(root=None):
+    """Short commit of the checkout, with " + local changes" when the tree is not clean."""
+    root = Path(root or Path(__file__).resolve().parent.parent)
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, check=True,
+                              capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=root, check=True,
+                               capture_output=True, text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown (not a git checkout)"
+    return head + (" + local changes" if dirty else "")
+
+
+def command_line(argv=None):
+    """The command as run: the script path relative to the repository and every option."""
+    argv = list(sys.argv if argv is None else argv)
+    root = Path(__file__).resolve().parent.parent
+    script = Path(argv[0]).resolve() if argv else Path("?")
+    try:
+        script = script.relative_to(root)
+    except ValueError:
+        pass
+    return " ".join(["python", shlex.quote(str(script)), *(shlex.quote(a) for a in argv[1:])])
+
+
+def provenance(argv=None):
+    """Lines recording when, where, from which commit and with which command a run was made."""
+    try:
+        load = ", load average %.2f at the start" % os.getloadavg()[0]
+    except OSError:
+        load = ""
+    return [f"Date {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, "
+            f"commit {git_commit()}, machine: {machine()}{load}.",
+            f"Command: `{command_line(argv)}`."]
 
 
 def replace_section(path, title, body):

@@ -27,7 +27,6 @@ Writes the tables to docs/benchmarks.md (section "Network: assembly and solve").
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
 import os
 import resource
@@ -43,7 +42,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from benchmarks._common import machine, replace_section  # noqa: E402
+from benchmarks._common import provenance, replace_section  # noqa: E402
 
 SCENE = ROOT / "benchmarks" / "scenes" / "bench-R4-F60.yaml"
 SECTION = "Network: assembly and solve"
@@ -187,6 +186,7 @@ def main():
     from pyetc.packing import read_packing
     from pyetc.synthetic import tile
 
+    prov = provenance()  # before the run: the commit and load it started from
     base_path = base_packing(args.packing)
     base = read_packing(base_path)
     results = []
@@ -223,13 +223,21 @@ def main():
                       f"(read {res['t_read']:.2f}, network {res['t_network']:.2f}, solve "
                       f"{res['t_solve']:.2f}), edges {res['edges']}, H max/min {res['h_ratio']:.3g}, error {res['rel_error']:.1e}, "
                       f"peak {res['peak_rss_gb']:.2f} GB", flush=True)
-    lines = [f"Date {datetime.date.today()}, machine: {machine()}.",
-             f"Command: `.venv/bin/python benchmarks/bench_network.py --sizes {args.sizes}`.",
-             f"Base packing: {base.n_particles} particles from LIGGGHTS "
-             f"(`{SCENE.relative_to(ROOT)}`), tiled periodically; Yun-Evans law (epsilon 0.5, air), "
+    try:
+        shown = base_path.resolve().relative_to(ROOT)
+    except ValueError:
+        shown = base_path
+    lines = [*prov,
+             f"Base packing: `{shown}`, {base.attrs.get('n_particles', base.n_particles)} particles, "
+             f"scene {base.attrs.get('scene_name', '?')} (scene_digest "
+             f"{base.attrs.get('scene_digest', '?')}), {base.attrs.get('engine', '?')} "
+             f"{base.attrs.get('engine_version', '')}, porosity {base.porosity():.4f}; "
+             f"tiled periodically; Yun-Evans law (epsilon 0.5, air), "
              f"walls along z, default solver (`auto`: Jacobi-CG stopped when inlet and outlet heat flows agree to {KTOL:g}); "
              "k_eff error against classical-AMG CG at rtol 1e-13 on the same network; "
-             "peak memory of the whole process (read, network, solve).  Each size runs in a "
+             "peak memory of the whole process (read, network, solve).  A walls solve runs "
+             "in temperatures above the cold wall and an iterative one starts from the cold "
+             "wall's temperature (docs/network.md, \"Flux-balance stopping\").  Each size runs in a "
              "fresh process that first solves the 3000-particle base packing, untimed, with "
              "every method it then times (warm-up: imports and first-call costs stay out of "
              "the rows).",
