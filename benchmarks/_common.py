@@ -67,16 +67,31 @@ def provenance(argv=None):
             f"Command: `{command_line(argv)}`."]
 
 
-def replace_section(path, title, body):
-    """Replace (or append) the ``## title`` section of a markdown file with ``body``."""
+def markers(name):
+    """The begin and end markers of the block a script generates in a markdown file."""
+    return f"<!-- begin generated: {name} -->", f"<!-- end generated: {name} -->"
+
+
+def replace_block(path, name, body, title=None):
+    """Replace the text between the ``name`` markers of a markdown file with ``body``.
+
+    Only the marked block changes; the prose and the hand-written subsections around it
+    are kept.  Without the markers a new block is appended at the end of the file, under
+    ``## title`` when given (it never replaces a section).  A file with one marker but
+    not the other, or with a marker twice, is refused unchanged.
+    """
     path = Path(path)
+    begin, end = markers(name)
     text = path.read_text() if path.exists() else "# Benchmarks\n\nMeasured speed and accuracy; each section says how to reproduce it.\n"
-    block = f"## {title}\n\n{body.rstrip()}\n"
-    pat = re.compile(rf"^## {re.escape(title)}\n.*?(?=^## |\Z)", re.S | re.M)
-    if pat.search(text):
-        text = pat.sub(lambda m: block + "\n", text)
+    block = f"{begin}\n{body.strip()}\n{end}"
+    nb, ne = text.count(begin), text.count(end)
+    if nb == ne == 1 and text.index(begin) < text.index(end):
+        text = text[:text.index(begin)] + block + text[text.index(end) + len(end):]
+    elif nb == ne == 0:
+        text = text.rstrip() + "\n\n" + (f"## {title}\n\n" if title else "") + block + "\n"
     else:
-        text = text.rstrip() + "\n\n" + block
-    tmp = path.with_suffix(".md.tmp")
+        raise SystemExit(f"{path}: the markers of the generated block {name!r} are broken "
+                         f"({nb} begin, {ne} end); fix them by hand, nothing written")
+    tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(text.rstrip() + "\n")
     os.replace(tmp, path)

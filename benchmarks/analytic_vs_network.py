@@ -12,7 +12,8 @@ expression models) with
 
 and time each (the expression in microseconds, the network in milliseconds to
 seconds).  Writes the table to docs/benchmarks.md, section
-"Parallel-column expression against the network".
+"Parallel-column expression against the network", between the markers
+``<!-- begin generated: analytic_vs_network -->`` and its end marker.
 
 Usage::
 
@@ -33,9 +34,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from benchmarks._common import machine, replace_section  # noqa: E402
+from benchmarks._common import machine, replace_block  # noqa: E402
 
 SECTION = "Parallel-column expression against the network"
+#: name of the generated block (between markers) in docs/benchmarks.md
+BLOCK = "analytic_vs_network"
 
 #: what the table of 2026-12-12 showed (kept with the table when it is rewritten)
 SUMMARY = """What it shows (both engines agree to a few percent on every row):
@@ -200,7 +203,7 @@ def main():
     text = "\n".join(lines)
     print(text)
     if not args.no_write:
-        replace_section(ROOT / "docs" / "benchmarks.md", SECTION, text)
+        replace_block(ROOT / "docs" / "benchmarks.md", BLOCK, text, title=SECTION)
 
 
 if __name__ == "__main__":

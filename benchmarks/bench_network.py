@@ -21,7 +21,9 @@ Usage::
 
     .venv/bin/python benchmarks/bench_network.py [--packing P.h5] [--sizes 3e3,3e4,3e5,1e6]
 
-Writes the tables to docs/benchmarks.md (section "Network: assembly and solve").
+Writes the tables to docs/benchmarks.md, section "Network: assembly and solve",
+between the markers ``<!-- begin generated: bench_network -->`` and
+``<!-- end generated: bench_network -->`` (nothing outside them changes).
 """
 
 from __future__ import annotations
@@ -42,10 +44,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from benchmarks._common import provenance, replace_section  # noqa: E402
+from benchmarks._common import provenance, replace_block  # noqa: E402
 
 SCENE = ROOT / "benchmarks" / "scenes" / "bench-R4-F60.yaml"
 SECTION = "Network: assembly and solve"
+#: name of the generated block (between markers) in docs/benchmarks.md
+BLOCK = "bench_network"
 #: flux-balance tolerance of the timed solves; the k_eff error is measured, not assumed
 KTOL = 1e-7
 
@@ -288,7 +292,7 @@ def main():
     text = "\n".join(lines)
     print(text)
     if not args.no_write:
-        replace_section(ROOT / "docs" / "benchmarks.md", SECTION, text)
+        replace_block(ROOT / "docs" / "benchmarks.md", BLOCK, text, title=SECTION)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,10 @@ For every (mixture, N, configuration, seed) the deck is rendered and run on one
 core; the table reports wall time, steps, porosity, coordination number and the
 final mean stress, so one can see that a lever changes the cost but not the
 static state (compare with the spread over seeds).  The markdown table replaces
-the section '## Packing: LIGGGHTS' of docs/benchmarks.md (created if missing).
+the block between ``<!-- begin generated: bench_packing_liggghts -->`` and
+``<!-- end generated: bench_packing_liggghts -->`` of docs/benchmarks.md (appended at
+the end, under its own heading, if missing); the hand-written subsections of
+'## Packing: LIGGGHTS' are never touched.
 
 Usage (from the repository root)::
 
@@ -79,6 +82,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from benchmarks._common import replace_block  # noqa: E402
 from pyetc.engines import liggghts as drv  # noqa: E402
 from pyetc.etc import solve_periodic  # noqa: E402
 from pyetc.network import build_network  # noqa: E402
@@ -149,7 +153,10 @@ CONFIGS = {
     "phi0.25": ({}, {}, {"initial_solid_fraction": 0.25}),
     "phi0.3": ({}, {}, {"initial_solid_fraction": 0.3}),
 }
-SECTION = "## Packing: LIGGGHTS"
+#: the generated block of docs/benchmarks.md (between its markers) and the heading it
+#: gets when the script appends it
+BLOCK = "bench_packing_liggghts"
+TITLE = "Packing: LIGGGHTS, latest run of bench_packing_liggghts.py"
 
 
 def mixture_scene(mix, n, seed, engine_options=None, tolerance=0.01, boundary="periodic",
@@ -259,18 +266,6 @@ def table(rows):
     return "\n".join(out)
 
 
-def write_section(path, text):
-    path = Path(path)
-    old = path.read_text() if path.exists() else "# Benchmarks\n"
-    pat = re.compile(rf"^{re.escape(SECTION)}\n.*?(?=^## |\Z)", re.S | re.M)
-    new = text.rstrip() + "\n\n"
-    if pat.search(old):
-        old = pat.sub(lambda m: new, old)
-    else:
-        old = old.rstrip() + "\n\n" + new
-    path.write_text(old)
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 3000])
@@ -313,7 +308,6 @@ def main(argv=None):
     cmd = "python benchmarks/bench_packing_liggghts.py " + " ".join(argv if argv is not None
                                                                      else sys.argv[1:])
     text = "\n".join([
-        SECTION, "",
         f"- date: {datetime.date.today().isoformat()}",
         f"- machine: {machine()}",
         f"- LIGGGHTS {drv.version()}, one MPI rank per run; {args.jobs} run(s) at once",
@@ -324,7 +318,7 @@ def main(argv=None):
         "", table(rows), "", args.note,
     ])
     if not args.no_write:
-        write_section(args.out, text)
+        replace_block(args.out, BLOCK, text, title=TITLE)
     print(text)
 
 

@@ -35,9 +35,11 @@ in vacuum and ``yun-evans`` in air); ``benchmarks/summarize_packing.py`` turns t
 JSON into tables with the shift of each case against a reference in units of the
 seed spread.  ``--jobs 2`` runs two packings at once (one per core).
 
-The results go to ``docs/benchmarks.md`` under ``## Packing: YADE`` (only
-that section is replaced; the file is re-read right before writing) and to
-a JSON file next to it.
+The results go to ``docs/benchmarks.md`` between the markers
+``<!-- begin generated: bench_packing_yade -->`` and
+``<!-- end generated: bench_packing_yade -->`` (appended at the end, under its own
+heading, if missing; the hand-written subsections of ``## Packing: YADE`` are never
+touched; the file is re-read right before writing) and to a JSON file.
 
 Examples
 --------
@@ -71,6 +73,7 @@ ROOT = Path(__file__).resolve().parent.parent
 # points to (a benchmark run from a snapshot copy must measure the snapshot's code)
 sys.path.insert(0, str(ROOT))
 
+from benchmarks._common import replace_block  # noqa: E402
 from pyetc.engines import check_packing, overlap_fraction  # noqa: E402
 from pyetc.engines import yade as Y  # noqa: E402
 from pyetc.errors import EngineError, PackingError  # noqa: E402
@@ -79,7 +82,10 @@ from pyetc.network import build_network  # noqa: E402
 from pyetc.scene import scene_from_dict  # noqa: E402
 
 DOC = ROOT / "docs" / "benchmarks.md"
-SECTION = "## Packing: YADE"
+#: the generated block of docs/benchmarks.md (between its markers) and the heading it
+#: gets when the script appends it
+BLOCK = "bench_packing_yade"
+TITLE = "Packing: YADE, latest run of bench_packing_yade.py"
 
 #: Lever settings: ``density`` is the glass density factor (None: the scene's,
 #: no scaling; "auto": :meth:`pyetc.scene.Scene.density_scales`), ``servo`` are
@@ -280,21 +286,14 @@ def table(rows):
 
 def write_section(rows, command):
     machine = f"{platform.node()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores"
-    body = (f"{SECTION}\n\n"
-            f"Date: {datetime.date.today().isoformat()}. Machine: {machine}. YADE {Y.version()}, "
+    body = (f"Date: {datetime.date.today().isoformat()}. Machine: {machine}. YADE {Y.version()}, "
             f"one thread (-j1). Command: `{command}`.\n"
             f"CPU = user+sys time of the YADE process; wall time is larger when the other core "
             f"is busy (it was, with LIGGGHTS runs).  Target 10 kPa, tolerance 1 %, "
             f"unbalanced force < 1e-3 after a servo-free relaxation.\n\n"
             + table(rows))
     DOC.parent.mkdir(parents=True, exist_ok=True)
-    text = DOC.read_text() if DOC.exists() else "# Benchmarks\n"
-    pat = re.compile(r"^## Packing: YADE\n.*?(?=^## |\Z)", re.S | re.M)
-    if pat.search(text):
-        text = pat.sub(lambda m: body + "\n", text)
-    else:
-        text = text.rstrip("\n") + "\n\n" + body
-    DOC.write_text(text)
+    replace_block(DOC, BLOCK, body, title=TITLE)
 
 
 def main(argv=None):
