@@ -249,14 +249,14 @@ def fmt(vals, digits):
 
 
 def table(rows):
-    out = ["| mixture | N | config | seeds | wall (s) | CPU (s) | steps | µs CPU/(particle step) "
+    out = ["| mixture | N | config | seeds ok/run | wall (s) | CPU (s) | steps | µs CPU/(particle step) "
            "| porosity | Z | P (Pa) | k solid (W/m/K) | k air (W/m/K) | failed |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for (mix, n, cfg), res in rows.items():
         ok = [r for r in res if "error" not in r]
         bad = [r["error"] for r in res if "error" in r]
         out.append("| " + " | ".join([
-            mix, str(n), cfg, str(len(res)),
+            mix, str(n), cfg, f"{len(ok)}/{len(res)}",
             fmt([r["wall"] for r in ok], 1), fmt([r["cpu"] for r in ok], 1),
             fmt([r["steps"] for r in ok], 0),
             fmt([r["us"] for r in ok], 2),
@@ -312,15 +312,37 @@ def main(argv=None):
         f"- machine: {machine()}",
         f"- LIGGGHTS {drv.version()}, one MPI rank per run; {args.jobs} run(s) at once",
         f"- command: `{cmd.strip()}`",
-        f"- 10 kPa target, tolerance {args.tolerance:.0%}, boundary {args.boundary}, unbalanced "
-        "force ratio < 1e-3 after relaxation;",
-        "  mean ± standard deviation over seeds; porosity and Z from the dumped geometry.",
+        f"- boundary {args.boundary}, timeout {args.timeout:g} s per run; " + settings(args),
+        "  mean ± standard deviation over the seeds that succeeded (seeds ok/run); porosity "
+        "and Z from the dumped geometry.",
         "", table(rows), "", args.note,
     ])
+    print(text)
+    failed = sum("error" in r for r in results.values())
+    if failed:
+        # the means of the table are over the runs that succeeded only: not a result
+        print(f"{failed} of {len(results)} runs failed; docs/benchmarks.md not written",
+              file=sys.stderr)
+        return 1
     if not args.no_write:
         replace_block(args.out, BLOCK, text, title=TITLE)
-    print(text)
+    return 0
+
+
+def settings(args):
+    """The compression settings the run's configurations used, read from their scenes."""
+    seen = {}
+    for cfg in args.configs:
+        _, eng, comp, *mats = CONFIGS[cfg]
+        c = mixture_scene(args.mixtures[0], args.sizes[0], args.seeds[0], eng, args.tolerance,
+                          args.boundary, comp, *mats).compression
+        key = (float(c["pressure"]), float(c["tolerance"]), float(c["unbalanced"]))
+        seen.setdefault(key, []).append(cfg)
+    parts = [f"target {p / 1e3:g} kPa, pressure tolerance {t * 100:g} %, unbalanced force "
+             f"ratio < {u:g} after relaxation" + (f" ({', '.join(c)})" if len(seen) > 1 else "")
+             for (p, t, u), c in seen.items()]
+    return "; ".join(parts) + ";"
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -59,8 +59,6 @@ import concurrent.futures
 import datetime
 import json
 import os
-import platform
-import re
 import sys
 import tempfile
 import time
@@ -73,7 +71,7 @@ ROOT = Path(__file__).resolve().parent.parent
 # points to (a benchmark run from a snapshot copy must measure the snapshot's code)
 sys.path.insert(0, str(ROOT))
 
-from benchmarks._common import replace_block  # noqa: E402
+from benchmarks._common import command_line, git_commit, machine, replace_block  # noqa: E402
 from pyetc.engines import check_packing, overlap_fraction  # noqa: E402
 from pyetc.engines import yade as Y  # noqa: E402
 from pyetc.errors import EngineError, PackingError  # noqa: E402
@@ -284,16 +282,43 @@ def table(rows):
     return head + "\n".join(lines) + "\n"
 
 
-def write_section(rows, command):
-    machine = f"{platform.node()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores"
-    body = (f"Date: {datetime.date.today().isoformat()}. Machine: {machine}. YADE {Y.version()}, "
-            f"one thread (-j1). Command: `{command}`.\n"
-            f"CPU = user+sys time of the YADE process; wall time is larger when the other core "
-            f"is busy (it was, with LIGGGHTS runs).  Target 10 kPa, tolerance 1 %, "
-            f"unbalanced force < 1e-3 after a servo-free relaxation.\n\n"
+def settings(rows, args):
+    """The run's settings as the rows' scenes and cases had them (not assumed)."""
+    seen = {}
+    for r in rows:
+        cfg = CASES[r["case"]]
+        c = lee_scene(r["N"], r["R_D"], r["F"], r["seed"], phi0=cfg["phi0"],
+                      tolerance=r["tolerance"], timestep_factor=cfg.get("tf"),
+                      unbalanced=cfg.get("unbalanced")).compression
+        key = (cfg.get("threads", 1), float(c["pressure"]), float(c["tolerance"]),
+               float(c["unbalanced"]))
+        seen.setdefault(key, set()).add(r["case"])
+    return "; ".join(
+        f"{th} thread{'s' if th > 1 else ''} (-j{th}), target {p / 1e3:g} kPa, tolerance "
+        f"{t * 100:g} %, unbalanced force < {u:g} after a servo-free relaxation"
+        + (f" ({', '.join(sorted(cs))})" if len(seen) > 1 else "")
+        for (th, p, t, u), cs in sorted(seen.items())) + "."
+
+
+def section_text(rows, args, command):
+    try:
+        load = f" Load average {os.getloadavg()[0]:.2f} at the end of the run."
+    except OSError:
+        load = ""
+    ok = sum(r["status"] == "ok" for r in rows)
+    return (f"Date: {datetime.date.today().isoformat()}, commit {git_commit()}. Machine: "
+            f"{machine()}. YADE {Y.version()}; {args.jobs} run(s) at once. Command: "
+            f"`{command}`.\n"
+            f"Settings: {settings(rows, args)}  Timeout {args.timeout:g} s per run.  "
+            f"CPU = user+sys time of the YADE process; wall time is larger when other jobs "
+            f"share the cores.{load}  Rows: this run's only ({ok}/{len(rows)} ok); "
+            f"earlier runs are kept in the JSON file, not tabulated.\n\n"
             + table(rows))
+
+
+def write_section(text):
     DOC.parent.mkdir(parents=True, exist_ok=True)
-    replace_block(DOC, BLOCK, body, title=TITLE)
+    replace_block(DOC, BLOCK, text, title=TITLE)
 
 
 def main(argv=None):
@@ -310,6 +335,7 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=1,
                     help="runs at once, one YADE process each (at most the idle cores)")
     args = ap.parse_args(argv)
+    run_id = f"{datetime.datetime.now().isoformat(timespec='seconds')} pid {os.getpid()}"
     rows = []
     if args.json.exists():
         rows = json.loads(args.json.read_text())
@@ -322,14 +348,26 @@ def main(argv=None):
         for fut in concurrent.futures.as_completed(futures):
             r = fut.result()
             r["jobs"] = args.jobs
+            r["run_id"] = run_id
+            r["date"] = datetime.datetime.now().isoformat(timespec="seconds")
             print(json.dumps(r), flush=True)
             rows = [x for x in rows if key(x) != key(r)] + [r]
             args.json.write_text(json.dumps(rows, indent=1))
-    rows.sort(key=key)
+    # tabulate this run's rows only: the JSON file also holds earlier runs, made on
+    # other dates, commits and machines than the header would say
+    mine = sorted((r for r in rows if r.get("run_id") == run_id), key=key)
+    text = section_text(mine, args, command_line(
+        [sys.argv[0]] + (list(argv) if argv is not None else sys.argv[1:])))
+    print(text)
+    failed = [r for r in mine if r["status"] != "ok"]
+    if failed:
+        print(f"{len(failed)} of {len(mine)} runs failed; docs/benchmarks.md not written",
+              file=sys.stderr)
+        raise SystemExit(1)
     if not args.no_doc:
-        write_section(rows, "python benchmarks/bench_packing_yade.py " + " ".join(sys.argv[1:]))
-    return rows
+        write_section(text)
+    return mine
 
 
 if __name__ == "__main__":
-    main()
+    main()  # exits 1 (SystemExit) when a run failed
