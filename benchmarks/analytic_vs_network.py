@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import datetime
 import sys
 import time
 from pathlib import Path
@@ -34,30 +33,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from benchmarks._common import machine, replace_block  # noqa: E402
+from benchmarks._common import provenance, replace_block  # noqa: E402
 
 SECTION = "Parallel-column expression against the network"
 #: name of the generated block (between markers) in docs/benchmarks.md
 BLOCK = "analytic_vs_network"
-
-#: what the table of 2026-12-12 showed (kept with the table when it is rewritten)
-SUMMARY = """What it shows (both engines agree to a few percent on every row):
-
-- The contact-list (affine) form, evaluated on the packing's own contacts, is the most
-  accurate prediction: +5.6 % for monodisperse glass, +10-12 % for the mixtures at
-  R_D <= 1, +36 % at R_D 4, always above the network (it is an upper bound).  The
-  monodisperse network is 0.947 of it on every axis (the physics spec expected 0.97-0.99
-  for dense packings; these frictional packings at 10 kPa have Z about 4 with rattlers).
-- The closed form from measured phi, Z_ab and the strain estimated from the mean overlap
-  is +11-12 % for monodisperse glass but +74-110 % for glass/rubber at R_D <= 1: the
-  affine assumption (one strain shared by glass and rubber contacts) fails for a
-  soft/stiff mixture, as docs/parallel-column.md section 11 predicts; the soft rubber
-  overlaps set the strain and the stiff glass contacts are credited with it.
-- The stress-controlled Hertz variant (uniform mean force) stays within +14-43 %.
-- The series-parallel estimate is 7-32 % below the network; it is no rigorous bound.
-- Cost: the closed form takes 0.1-0.5 ms with analytic size distributions (1-2 ms with
-  the packing's measured radii), the contact-list form about 0.5 ms, the network 8-16 ms
-  for 800-1500 particles, and the DEM packing 20-300 s."""
 
 GLASS = {"uniform": [2.12e-4, 3.0e-4]}
 CASES = {
@@ -139,6 +119,59 @@ def compare(packing):
     return out
 
 
+def _span(values, fmt, unit=""):
+    """'a to b unit' (or 'a unit' when equal) of the values, formatted with ``fmt``."""
+    values = [v for v in values if v == v]  # a packing made before has no DEM time: NaN
+    if not values:
+        return "n/a"
+    lo, hi = min(values), max(values)
+    a, b = format(lo, fmt), format(hi, fmt)
+    return (a if a == b else f"{a} to {b}") + unit
+
+
+def summary(rows):
+    """What the table shows, every number computed from its rows."""
+    def e(r, key):
+        return 100 * (r[key] - r["network"]) / r["network"]
+
+    mono = [r for r in rows if r["case"] == "mono"]
+    mix = [r for r in rows if r["case"] != "mono"]
+    out = ["What it shows (computed from the rows above):", ""]
+    by_case = {}
+    for r in rows:
+        by_case.setdefault(r["case"], []).append(r["network"])
+    spread = [100 * (max(v) - min(v)) / min(v) for v in by_case.values() if len(v) > 1]
+    if spread:
+        out.append(f"- The network k_eff of the engines differs by {_span(spread, '.1f', ' %')} "
+                   "per case.")
+    for key, name in (("contact_list", "contact-list (affine) form"),
+                      ("closed", "closed form (measured phi, Z_ab, strain from the mean overlap)"),
+                      ("stress_hertz", "stress-controlled Hertz variant"),
+                      ("series_parallel", "series-parallel estimate")):
+        parts = []
+        if mono:
+            parts.append(f"{_span([e(r, key) for r in mono], '+.1f', ' %')} for monodisperse glass")
+        for case in sorted({r["case"] for r in mix}):
+            sel = [r for r in mix if r["case"] == case]
+            parts.append(f"{_span([e(r, key) for r in sel], '+.1f', ' %')} at {case}")
+        above = sum(r[key] > r["network"] for r in rows)
+        out.append(f"- The {name}: " + ", ".join(parts)
+                   + f" against the network; above it on {above} of {len(rows)} rows.")
+    if mono:
+        out.append("- The monodisperse network is "
+                   f"{_span([r['network'] / r['contact_list'] for r in mono], '.3f')} of the "
+                   "contact-list form (mean of the diagonal).")
+    out.append(
+        f"- Cost per evaluation: the closed form {_span([1e3 * r['t_closed_uniform'] for r in rows], '.2f', ' ms')} "
+        f"with analytic size distributions and {_span([1e3 * r['t_closed'] for r in rows], '.2f', ' ms')} "
+        f"with the packing's measured radii, the contact-list form "
+        f"{_span([1e3 * r['t_contact_list'] for r in rows], '.1f', ' ms')}, the network "
+        f"{_span([1e3 * r['t_network'] for r in rows], '.1f', ' ms')} for "
+        f"{_span([r['n'] for r in rows], 'd')} particles, and the DEM packing "
+        f"{_span([r['t_dem'] for r in rows], '.0f', ' s')}.")
+    return "\n".join(out)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--engines", default="liggghts,yade")
@@ -151,6 +184,7 @@ def main():
     from pyetc.packing import read_packing
     from pyetc.scene import scene_from_dict
 
+    prov = provenance()  # before the run: the commit it started from
     wd = Path(args.workdir)
     wd.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -179,8 +213,7 @@ def main():
     def err(a, b):
         return f"{(a - b) / b:+.1%}"
 
-    lines = [f"Date {datetime.date.today()}, machine: {machine()}.",
-             "Command: `.venv/bin/python benchmarks/analytic_vs_network.py`.",
+    lines = [*prov,
              "Solid-phase conduction only: network law `bob` with the Hertz radius, vacuum, "
              "periodic cell, k_eff = tr(k)/3; glass 1.124 and rubber 0.25 W/m K; 10 kPa; "
              "F = 0.5 for the mixtures.  Errors are (model - network)/network; times are per "
@@ -190,7 +223,8 @@ def main():
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "failed" in r:
-            lines.append(f"| {r['case']} | {r['engine']} | packing failed: {r['failed'][:80]} |" + " |" * 15)
+            # 17 columns: case, engine, the message, 14 empty cells
+            lines.append(f"| {r['case']} | {r['engine']} | packing failed: {r['failed'][:80]} |" + " |" * 14)
             continue
         lines.append(
             f"| {r['case']} | {r['engine']} | {r['n']} | {r['phi']:.3f} | {r['Z']:.2f} | "
@@ -199,9 +233,16 @@ def main():
             f"{err(r['series_parallel'], r['network'])} | {err(r['closed_uniform'], r['network'])} | "
             f"{1e3 * r['t_network']:.1f} | {1e6 * r['t_closed']:.0f} | {1e6 * r['t_closed_uniform']:.0f} | "
             f"{1e3 * r['t_contact_list']:.1f} | {r['t_dem']:.0f} |")
-    lines += ["", SUMMARY]
+    good = [r for r in rows if "failed" not in r]
+    if good:
+        lines += ["", summary(good)]
     text = "\n".join(lines)
     print(text)
+    failed = [r for r in rows if "failed" in r]
+    if failed:
+        print(f"{len(failed)} of {len(rows)} packings failed; docs/benchmarks.md not written",
+              file=sys.stderr)
+        raise SystemExit(1)
     if not args.no_write:
         replace_block(ROOT / "docs" / "benchmarks.md", BLOCK, text, title=SECTION)
 
