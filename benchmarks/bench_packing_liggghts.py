@@ -38,6 +38,8 @@ cap0.5, cap1, cap3, cap4, cap8
     servo jam cap of 0.5 / 1 / 3 / 4 / 8 Hertz contact strains per update (default 2);
 plain, damp0.3, damp3
     no viscous damping, 3e-5 / dt0, 3e-4 / dt0 (default 1e-4 / dt0);
+tf0.5+damp0.3
+    damp0.3 with timestep_factor 0.5;
 ds10, ds100
     glass density x10 / x100 (scene engine_options.density_scale);
 rubber0.1, rubber0.01, rubber10, rubber100
@@ -105,6 +107,9 @@ CONFIGS = {
     "plain": ({"damping_per_step": 0.0}, {}, {}),
     "damp0.3": ({"damping_per_step": 3e-5}, {}, {}),
     "damp3": ({"damping_per_step": 3e-4}, {}, {}),
+    # damp0.3 at timestep_factor 0.5 (removed in f841aac; docs/benchmarks.md's 2026-12-12
+    # commands use it)
+    "tf0.5+damp0.3": ({"damping_per_step": 3e-5}, {"timestep_factor": 0.5}, {}),
     "ds10": ({}, {"density_scale": 10.0}, {}),
     "ds100": ({}, {"density_scale": 100.0}, {}),
     "tf0.17": ({}, {"timestep_factor": 0.17}, {}),
