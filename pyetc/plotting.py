@@ -29,21 +29,52 @@ def _save(fig, path):
 
 
 def _groups(rows, key="case"):
+    """Rows by (case, engine), and by requested particle count where a case has several.
+
+    Samples of one case at two particle counts (a ``rows:`` sweep) are no replicates
+    of each other: they were averaged as if they were seeds. The label is then
+    "case N<count>".
+    """
+    counts = {}
+    for r in rows:
+        counts.setdefault((r[key], r.get("engine", "")), set()).add(r.get("particles_requested"))
     out = {}
     for r in rows:
-        out.setdefault((r[key], r.get("engine", "")), []).append(r)
+        g = (r[key], r.get("engine", ""))
+        label = r[key] if len(counts[g]) == 1 else f"{r[key]} N{r.get('particles_requested')}"
+        out.setdefault((label, g[1]), []).append(r)
     return out
 
 
+def _replicates(rows, xkey, ykey, by="F_nominal"):
+    """Replicate statistics of ykey, and of xkey, over the rows sharing ``by``.
+
+    Returns x mean, x sample SD, y mean, y sample SD and the replicate count n per
+    value of ``by`` (sorted; rows whose ykey is not finite are left out). A sample SD
+    needs n >= 2: with one replicate it is NaN (no error bar), not 0. ``xkey`` may
+    differ from ``by``: V is measured per packing, so replicates of one F have
+    different V, and grouping on V made each seed its own point with no spread.
+    """
+    keys = sorted({round(float(r[by]), 6) for r in rows if _finite(r.get(ykey))})
+    out = {k: [] for k in ("xm", "xs", "ym", "ys", "n")}
+    for k in keys:
+        rs = [r for r in rows if round(float(r[by]), 6) == k and _finite(r.get(ykey))]
+        xs = np.array([float(r[xkey]) for r in rs])
+        ys = np.array([float(r[ykey]) for r in rs])
+        n = len(rs)
+        out["xm"].append(xs.mean())
+        out["xs"].append(xs.std(ddof=1) if n > 1 else np.nan)
+        out["ym"].append(ys.mean())
+        out["ys"].append(ys.std(ddof=1) if n > 1 else np.nan)
+        out["n"].append(n)
+    return tuple(np.array(out[k], dtype=float if k != "n" else int) for k in ("xm", "xs", "ym", "ys", "n"))
+
+
 def _mean_spread(rows, xkey, ykey):
-    """Mean and sample standard deviation (n - 1) of ykey over replicates sharing xkey."""
-    xs = sorted({round(float(r[xkey]), 6) for r in rows if _finite(r.get(ykey))})
-    mean, std = [], []
-    for x in xs:
-        ys = [float(r[ykey]) for r in rows if round(float(r[xkey]), 6) == x and _finite(r.get(ykey))]
-        mean.append(np.mean(ys))
-        std.append(np.std(ys, ddof=1) if len(ys) > 1 else 0.0)
-    return np.array(xs), np.array(mean), np.array(std)
+    """Mean and sample standard deviation (n - 1; NaN for one replicate) of ykey over
+    the replicates sharing xkey (a nominal value: F)."""
+    x, _, m, s, _ = _replicates(rows, xkey, ykey, by=xkey)
+    return x, m, s
 
 
 def unit_of(rows, key):
@@ -70,19 +101,23 @@ def k_vs_fraction(rows, path, *, xkey="F_nominal", ykey="k_eff", xlabel="conduct
     ylabel = ylabel or f"{ykey} ({unit_of(rows, ykey)})"
     fig, ax = plt.subplots(figsize=(6, 4.2))
     table = []
+    nmax = 0
     for (case, engine), rs in sorted(_groups(rows).items()):
-        x, m, s = _mean_spread(rs, xkey, ykey)
+        # replicates are the seeds of one nominal F, also when x is the measured V
+        x, xs, m, s, n = _replicates(rs, xkey, ykey, by="F_nominal")
         if not x.size:
             continue
+        nmax = max(nmax, int(n.max()))
         lab = f"{case} ({engine}, R_D {np.nanmean([float(r['size_ratio']) for r in rs]):.2g})"
-        ax.errorbar(x, m, yerr=s, marker="o", capsize=3, label=lab)
+        ax.errorbar(x, m, yerr=s, xerr=None if xkey == "F_nominal" else xs, marker="o",
+                    capsize=3, label=lab)
         fch = characteristic_fraction(x, m)
         table.append({"case": case, "engine": engine, "characteristic_fraction": fch})
         if xkey == "F_nominal" and np.isfinite(fch):
             ax.axvline(fch, ls=":", lw=1, color=ax.lines[-1].get_color())
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    ax.set_title(title)
+    ax.set_title(title if nmax > 1 else f"{title} (one seed: no spread)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     _save(fig, path)
@@ -273,6 +308,41 @@ def fit_panel(fit_json, path):
     _save(fig, path)
 
 
+def particle_count_deviation(rows):
+    """Seed-mean k_eff deviation of each particle count from the largest one.
+
+    Rows are the convergence study's samples (table rows). Seeds of one requested
+    count are averaged (k_eff and the stage times) before the deviation is taken:
+    measured against one seed at N_max, the other seeds' scatter read as an N effect.
+
+    Returns
+    -------
+    points : list of dict
+        Per count below the largest: ``particles``, ``seeds``, ``deviation``
+        |<k>(N) - <k>(N_max)| / <k>(N_max), ``t_dem`` and ``t_network`` (s, means).
+        Empty with fewer than two counts.
+    n_max, n_ref : int
+        The largest count and its number of seeds (None, 0 when empty).
+    """
+    per_n = {}
+    for r in rows:
+        per_n.setdefault(int(float(r.get("particles_requested") or r["n_particles"])), []).append(r)
+    if len(per_n) < 2:
+        return [], None, 0
+
+    def mean(rs, key):
+        return float(np.mean([float(r.get(key) or 0.0) for r in rs]))
+
+    counts = sorted(per_n)
+    ref = mean(per_n[counts[-1]], "k_eff")
+    points = [{"particles": n, "seeds": len(per_n[n]),
+               "deviation": abs(mean(per_n[n], "k_eff") - ref) / ref,
+               "t_dem": mean(per_n[n], "t_dem_engine"),
+               "t_network": mean(per_n[n], "t_network_solve") + mean(per_n[n], "t_network_build")}
+              for n in counts[:-1]]
+    return points, counts[-1], len(per_n[counts[-1]])
+
+
 def speed_error_panel(conv_jsons, n_rows, path):
     """Time per stage against k_eff deviation: solver settings, and particle counts."""
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
@@ -298,21 +368,20 @@ def speed_error_panel(conv_jsons, n_rows, path):
     axs[0].set_xlabel("solve time (s)")
     axs[0].set_ylabel("|k_eff - k_ref| / k_ref")
     axs[0].set_title("solvers: speed against error")
-    if len(n_rows or ()) < 2:
+    points, n_max, n_ref = particle_count_deviation(n_rows or ())
+    if not points:
         axs[1].text(0.5, 0.5, "one particle count only: nothing to compare\n"
                     "(convergence.particles in the config)", ha="center", va="center",
                     transform=axs[1].transAxes)
     else:
-        n_rows = sorted(n_rows, key=lambda r: float(r["n_particles"]))
-        ref = float(n_rows[-1]["k_eff"])
-        for stage, key in (("DEM", "t_dem_engine"), ("network", "t_network_solve")):
-            t = [float(r[key]) + (float(r.get("t_network_build", 0)) if stage == "network" else 0)
-                 for r in n_rows]
-            e = [abs(float(r["k_eff"]) - ref) / ref for r in n_rows]
-            axs[1].loglog(t[:-1], np.maximum(e[:-1], 1e-6), marker="o", label=stage)
-            for ti, ei, r in zip(t[:-1], e[:-1], n_rows[:-1]):
-                axs[1].annotate(f"N={int(float(r['n_particles']))}", (ti, max(ei, 1e-6)), fontsize=7)
-        axs[1].set_title(f"particle count: deviation from N={int(float(n_rows[-1]['n_particles']))}")
+        e = [p["deviation"] for p in points]
+        for stage in ("DEM", "network"):
+            t = [p[f"t_{stage.lower()}"] for p in points]
+            axs[1].loglog(t, np.maximum(e, 1e-6), marker="o", label=stage)
+            for ti, ei, p in zip(t, e, points):
+                axs[1].annotate(f"N={p['particles']} ({p['seeds']} seed{'s' * (p['seeds'] > 1)})",
+                                (ti, max(ei, 1e-6)), fontsize=7)
+        axs[1].set_title(f"particle count: deviation from N={n_max} (mean of {n_ref} seed(s))")
     axs[1].set_xlabel("time per stage (s)")
     axs[1].set_ylabel("|k_eff(N) - k_eff(N_max)| / k_eff(N_max)")
     for a in axs:
@@ -377,6 +446,11 @@ def models_panel(rows, path, ykey="k_eff"):
         if unit != "W/(m K)":
             ax.text(0.5, 0.05, f"{ykey} is in {unit}: the thermal models are not drawn",
                     ha="center", transform=ax.transAxes, fontsize=7)
+        zero = int(np.sum(m <= 0))
+        if zero:
+            # k = 0 (no spanning path) has no place on a log axis: say so, not vanish
+            ax.text(0.5, 0.12, f"{zero} F value(s) with network k = 0 (no spanning path) "
+                    "not drawn", ha="center", transform=ax.transAxes, fontsize=7)
         ax.set_yscale("log")
         ax.set_xlabel("conductive fraction F")
         ax.set_ylabel(f"k ({unit})")

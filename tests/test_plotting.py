@@ -89,3 +89,43 @@ def test_panels_without_an_adiabatic_network_say_so(figures, tmp_path):
     thresholds = plotting.percolation_panel(rows, tmp_path / "p.png", kkey="k_eff_adiabatic")
     assert [t["threshold_F"] for t in thresholds] == [0.2]
     assert figures[-1].axes[0].get_ylabel().startswith("k_eff_adiabatic")
+
+
+def test_replicates_of_one_fraction_are_averaged_at_their_mean_volume_fraction():
+    # V is measured per packing: grouped on V, every seed was its own point, spread 0
+    rows = _rows(seeds=(1, 2, 3))
+    for r in rows:
+        r["V"] = 0.6 * r["F_nominal"] + 0.001 * r["k_eff"]          # differs between seeds
+    x, xs, m, s, n = plotting._replicates(rows, "V", "k_eff", by="F_nominal")
+    assert list(n) == [3, 3, 3]
+    np.testing.assert_allclose(s, np.std([0.01, 0.02, 0.03], ddof=1))
+    np.testing.assert_allclose(x, [np.mean([r["V"] for r in rows if r["F_nominal"] == f])
+                                   for f in (0.2, 0.6, 1.0)])
+    assert np.all(xs > 0)
+    # one seed: no spread (NaN, no error bar), not a spread of 0
+    x, m, s = plotting._mean_spread(_rows(seeds=(1,)), "F_nominal", "k_eff")
+    assert np.all(np.isnan(s))
+
+
+def test_two_particle_counts_of_a_case_are_not_replicates():
+    # a rows: sweep with R1 at N 600 and 1200 averaged the two as if they were seeds
+    rows = _rows(seeds=(1,))
+    for r in rows:
+        r["particles_requested"] = 600
+    more = [dict(r, particles_requested=1200, k_eff=r["k_eff"] + 0.05) for r in rows]
+    groups = plotting._groups(rows + more)
+    assert sorted(groups) == [("R1 N1200", "liggghts"), ("R1 N600", "liggghts")]
+    assert sorted(plotting._groups(rows)) == [("R1", "liggghts")]
+
+
+def test_the_particle_count_deviation_averages_the_seeds_first():
+    # measured against the last seed at N_max, the other seed's scatter was an N effect
+    rows = [{"particles_requested": n, "n_particles": n, "seed": s, "k_eff": k,
+             "t_dem_engine": 10.0 * n / 600, "t_network_solve": 0.1, "t_network_build": 0.2}
+            for n, s, k in ((600, 1, 1.00), (600, 2, 1.04), (1200, 1, 0.98), (1200, 2, 1.02))]
+    points, n_max, n_ref = plotting.particle_count_deviation(rows)
+    assert (n_max, n_ref) == (1200, 2) and len(points) == 1
+    assert points[0]["particles"] == 600 and points[0]["seeds"] == 2
+    assert points[0]["deviation"] == pytest.approx(0.02 / 1.0)
+    assert points[0]["t_network"] == pytest.approx(0.3)
+    assert plotting.particle_count_deviation(rows[:2]) == ([], None, 0)
