@@ -23,7 +23,6 @@ def main(log):
         w = csv.DictWriter(fh, fieldnames=["case", "engine", "characteristic_fraction"])
         w.writeheader()
         w.writerows(chf)
-    variants = list(sm.params.variants)
     # the variant that makes the insulator adiabatic, found by what it does
     # (sweep.adiabatic_variant): the first variant was plotted under this title before
     variant = sm.params.adiabatic or None
@@ -39,9 +38,9 @@ def main(log):
         kkey = None
     plotting.percolation_panel(main, sm.output.perc, kkey=kkey)
     plotting.fit_panel(sm.input.fit, sm.output.fit)
-    # the expression models solid conduction: compare it with the solid-only network if run
-    plotting.models_panel(main, sm.output.models,
-                          ykey="k_eff_solid" if "solid" in variants else "k_eff")
+    # the network the fit compares with the expression (fit.target, which the config
+    # check requires to be a table column), not a variant picked by its name "solid"
+    plotting.models_panel(main, sm.output.models, ykey=sm.config["fit"].get("target", "k_eff"))
     conv_rows = [r for r in rows if r["sample"] in conv_ids]
     plotting.speed_error_panel(list(sm.input.convergence), conv_rows, sm.output.speed)
     with atomic_write(sm.output.table) as tmp:
