@@ -20,14 +20,17 @@ def pair_coordination(material, i, j, n_materials):
     """Mean number of partners of material b per particle of material a, (M, M).
 
     Z_ab = (number of a-b edge ends on a particles) / (number of a particles).
-    The total coordination of material a is the row sum.
+    The total coordination of material a is the row sum. The row of a material with
+    no particles is NaN, undefined (it read 0: a glass Z of 0 at F = 0, where there is
+    no glass), as the table's r_<m> of such a material is.
     """
     counts = np.bincount(material, minlength=n_materials).astype(float)
     z = np.zeros((n_materials, n_materials))
     np.add.at(z, (material[i], material[j]), 1.0)
     np.add.at(z, (material[j], material[i]), 1.0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(counts[:, None] > 0, z / np.where(counts[:, None] > 0, counts[:, None], 1), 0.0)
+        return np.where(counts[:, None] > 0, z / np.where(counts[:, None] > 0, counts[:, None], 1),
+                        np.nan)
 
 
 def fabric_tensor(branch):
