@@ -869,3 +869,12 @@ def test_isotropic_fabric_reads_its_sampling_value_in_root_mean_square():
         ratios = np.asarray(ratios)
         assert np.sqrt(np.mean(ratios ** 2)) == pytest.approx(1.0, abs=0.03)
         assert np.mean(ratios) == pytest.approx(0.9515, abs=0.03)
+
+
+def test_the_coordination_of_an_absent_material_is_undefined():
+    # it was 0: Fig. 7b would draw a glass Z of 0 at F = 0, where there is no glass
+    from pyetc.metrics import pair_coordination
+
+    z = pair_coordination(np.array([0, 0, 0]), np.array([0, 1]), np.array([1, 2]), 2)
+    np.testing.assert_allclose(z[0], [4 / 3, 0.0])
+    assert np.all(np.isnan(z[1]))
