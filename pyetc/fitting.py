@@ -223,7 +223,10 @@ def least_squares_fit(func, x0, y, *, names, sigma=None, relative=False, bounds=
         cov[np.ix_(inner, inner)] = (Vt.T / s ** 2) @ Vt
     pred = np.asarray(func(sol.x), dtype=float)
     res = y - pred
-    dof = n - p
+    # a parameter held on its bound is no estimate (its covariance is that with it held
+    # there, docs): it spends no degree of freedom (n - p made the others' errors
+    # sqrt((n - p + 1)/(n - p)) too large)
+    dof = n - int(inner.sum())
     if sigma is None:
         wres = res * w if w is not None else res
         cov = cov * float(np.sum(wres ** 2)) / dof
@@ -255,9 +258,15 @@ def read_results_csv(path):
     """Rows of a results CSV as a list of dicts (numbers parsed; other cells kept as text)."""
     path = os.fspath(path)
     text = read_text(path, what="results file", error=lambda msg: ConfigError(msg, source=path))
-    rows = list(csv.DictReader(text.splitlines()))
+    reader = csv.DictReader(text.splitlines())
+    rows = list(reader)
     if not rows:
         raise ConfigError("results table has no rows", source=path)
+    names = [f for f in reader.fieldnames or [] if f]
+    twice = sorted({f for f in names if names.count(f) > 1})
+    if twice:
+        # DictReader keeps the last of two same-named columns: the fit took it unseen
+        raise ConfigError("the header names a column twice", source=path, field=twice[0])
     out = []
     for n, row in enumerate(rows, 1):
         d = {}
@@ -363,7 +372,9 @@ def _row_inputs(row, num, conductive=None):
     if cond not in names:
         raise ConfigError(f"conductive material not among {names}", field="conductive", value=cond)
     ci = names.index(cond)
-    if _has_all(row, "r", names):
+    # the columns, not their cells: an absent material's radius may be empty (docs), and
+    # an empty one of a present material is named below
+    if all(f"r_{n}" in row for n in names):
         r = np.array([_finite_or_nan(row, f"r_{n}", num) for n in names])
         # a material absent from this packing has no mean radius; its fraction is 0
         present = np.array([_finite_or_nan(row, f"x_{n}", num) > 0 if f"x_{n}" in row else
@@ -731,14 +742,24 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     # rows with k_eff = 0 (no spanning cluster: no scale to compare with)
     # each row keeps its number in the file through the filter: after a skipped row
     # the kept rows' places are not their numbers, and a message must name the cell
+    if rows and not any("k_eff" in r for r in rows):
+        # the required column (docs): without it every row was "skipped" and the table
+        # recorded as a fit the data defeat
+        raise ConfigError("the table has no k_eff column (the network result to fit)",
+                          field="k_eff")
     skipped = []
     keep = []
     seen = {}
     for num, r in zip(nums, rows):
         v = _finite_or_nan(r, "k_eff", num)
+        if np.isinf(v):
+            # no network gives an infinite conductivity: a damaged cell, not a missing one
+            raise ConfigError("k_eff must be finite", field=f"{_row_ref(r, num)}: k_eff",
+                              value=v)
         has_err = "k_eff_err" in r and r["k_eff_err"] not in ("", None)
         packing = r.get("packing")
-        if packing not in (None, "") and packing in seen:
+        # NaN (an empty pandas cell) is no label: rows without one are not one packing
+        if _given(packing) and packing in seen:
             first, v0 = seen[packing]
             if not (v == v0 or (np.isnan(v) and np.isnan(v0))):
                 raise ConfigError(f"names the packing of row {first} with another k_eff "
@@ -748,7 +769,7 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
             # is one measurement: counted once per row, it weighed two or three times
             skipped.append((str(packing), "the packing of an earlier row"))
             continue
-        if packing not in (None, ""):
+        if _given(packing):
             seen[packing] = (num, v)
         if not np.isfinite(v):
             skipped.append((_point_label(r, num), "k_eff missing or not finite"))
@@ -767,7 +788,14 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
                        f"({len(skipped)} skipped)")
     y = np.array([_num(r, "k_eff", num) for num, r in zip(nums, rows)])
     sig = None
-    if all("k_eff_err" in r and r["k_eff_err"] not in ("", None) for r in rows):
+    given = ["k_eff_err" in r and _given(r["k_eff_err"]) for r in rows]
+    if any(given) and not all(given):
+        # a partly filled column was dropped without a word, its bad values unchecked
+        num, r = next((num, r) for num, r, g in zip(nums, rows, given) if not g)
+        raise ConfigError("k_eff_err is given for some rows but not this one: give every "
+                          "fitted row a standard error, or none", field=f"{_row_ref(r, num)}: "
+                          "k_eff_err")
+    if all(given):
         sig = np.array([_num(r, "k_eff_err", num) for num, r in zip(nums, rows)])
         for num, r, s in zip(nums, rows, sig):
             if not s > 0:

@@ -83,6 +83,11 @@ def test_a_parameter_pushed_onto_its_bound_is_reported_as_such():
     # c is still estimated, with the bound parameter held where it ended
     assert np.isfinite(res.stderr["c"]) and 0 < res.stderr["c"] < 0.05 * res.params["c"]
     assert res.to_dict()["at_bound"] == {"f_glass_rubber": {"side": "lower", "bound": 1e-9}}
+    # ... exactly as when it is held there: it spends no degree of freedom (dof n - 2 made
+    # c's error sqrt(29/28) too large)
+    held = fitting.fit_table(rows, "parallel-column", ["c"], fixed={"f_glass_rubber": 1e-9})
+    assert res.dof == held.dof == 29
+    assert res.stderr["c"] == pytest.approx(held.stderr["c"], rel=1e-4)
     # a fit inside its range has no such entry
     assert fitting.fit_table(synthetic_rows(rng, {"c": 1.0}), "parallel-column", ["c"]).at_bound == {}
     # the only free parameter on its bound: spheres (sphericity 1) under a network below
@@ -521,3 +526,52 @@ def test_starting_values_only_for_free_parameters(tmp_path, capsys):
     # a free parameter's starting value is used
     assert main(["fit", str(path), "--free", "c,f_glass_rubber", "--initial",
                  "f_glass_rubber=0.5"]) == 0
+
+
+def test_tables_the_fit_would_misread_are_refused(tmp_path):
+    # each was accepted: the last of two k_eff columns fitted unseen; no k_eff column
+    # recorded as a failed fit; an infinite k_eff skipped as missing; a partly filled
+    # k_eff_err dropped with its negative value unchecked
+    rng = np.random.default_rng(5)
+    rows = synthetic_rows(rng, {"c": 1.2})[:6]
+    path = tmp_path / "dup.csv"
+    names = list(rows[0])
+    with open(path, "w", newline="") as fh:
+        fh.write(",".join(names + ["k_eff"]) + "\n")
+        for r in rows:
+            fh.write(",".join(str(r[n]) for n in names) + ",0.5\n")
+    with pytest.raises(ConfigError, match="names a column twice") as err:
+        fitting.read_results_csv(path)
+    assert "k_eff" in str(err.value) and str(path) in str(err.value)
+    with pytest.raises(ConfigError, match="no k_eff column"):
+        fitting.fit_table([{k: v for k, v in r.items() if k != "k_eff"} for r in rows],
+                          "parallel-column", ["c"])
+    bad = [dict(r) for r in rows]
+    bad[2]["k_eff"] = float("inf")
+    with pytest.raises(ConfigError, match="row 3 .*k_eff"):
+        fitting.fit_table(bad, "parallel-column", ["c"])
+    part = [dict(r, k_eff_err=0.001) for r in rows]
+    part[0]["k_eff_err"] = -0.001
+    part[1]["k_eff_err"] = ""
+    with pytest.raises(ConfigError, match="row 2 .*k_eff_err"):
+        fitting.fit_table(part, "parallel-column", ["c"])
+
+
+def test_rows_without_a_label_or_an_absent_radius_are_fitted(tmp_path):
+    # an empty pandas label (NaN) made rows "one packing"; an empty r_<m> of a material
+    # absent from its packing was refused although the docs allow it
+    pd = pytest.importorskip("pandas")
+    rng = np.random.default_rng(6)
+    rows = synthetic_rows(rng, {"c": 1.2})[:6]
+    df = pd.DataFrame(rows)
+    df.loc[[1, 2], "packing"] = None
+    res = fitting.fit_table(df, "parallel-column", ["c"])
+    assert len(res.observed) == 6 and not res.skipped
+    table = [{"packing": f"p{i}", "k_glass": 1.124, "k_rubber": 0.25, "r_glass": 1.3e-4,
+              "r_rubber": 1.4e-4, "x_glass": x, "x_rubber": 1 - x, "porosity": 0.4,
+              "strain": 3e-4, "z": 4.5, "k_eff": 0.02 + 0.05 * x}
+             for i, x in enumerate((0.3, 0.6, 1.0))]
+    table[2]["r_rubber"] = ""
+    path = write_csv(tmp_path / "absent.csv", table)
+    res = fitting.fit_table(fitting.read_results_csv(path), "parallel-column", ["c"])
+    assert len(res.observed) == 3
