@@ -717,6 +717,17 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     overlap = set(free) & set(fixed)
     if overlap:
         raise ConfigError("parameter both free and fixed", field="free", value=sorted(overlap))
+    # f_a_b and f_b_a are one factor (the pair's): named twice, one value overwrote the
+    # other and was still printed as fixed, or both were free and not separable
+    names = material_names(rows[0])
+    pairs = {}
+    for nm in list(free) + list(fixed):
+        hit = [frozenset((a, b)) for a in names for b in names if nm == f"f_{a}_{b}"]
+        if hit:
+            if hit[0] in pairs:
+                raise ConfigError(f"{pairs[hit[0]]} and {nm} are one pair factor; name it once",
+                                  field="free" if nm in free else "set", value=nm)
+            pairs[hit[0]] = nm
     # a starting value is for a free parameter: one for a misspelt or a fixed name
     # was ignored, and the fit ran from the default as if it had been used
     for nm in initial or {}:

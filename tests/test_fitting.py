@@ -575,3 +575,16 @@ def test_rows_without_a_label_or_an_absent_radius_are_fitted(tmp_path):
     path = write_csv(tmp_path / "absent.csv", table)
     res = fitting.fit_table(fitting.read_results_csv(path), "parallel-column", ["c"])
     assert len(res.observed) == 3
+
+
+def test_a_pair_factor_is_named_once():
+    # f_glass_rubber and f_rubber_glass are one factor: both were accepted, one value
+    # overwriting the other while the printout called it fixed
+    rows = synthetic_rows(np.random.default_rng(7), {"c": 1.2})
+    for free, fixed in ((["c", "f_glass_rubber"], {"f_rubber_glass": 0.5}),
+                        (["c"], {"f_glass_rubber": 0.5, "f_rubber_glass": 2.0}),
+                        (["f_glass_rubber", "f_rubber_glass"], {})):
+        with pytest.raises(ConfigError, match="one pair factor"):
+            fitting.fit_table(rows, "parallel-column", free, fixed=fixed)
+    res = fitting.fit_table(rows, "parallel-column", ["c"], fixed={"f_rubber_glass": 1.0})
+    assert res.params["c"] == pytest.approx(1.2, rel=0.05)
