@@ -393,7 +393,11 @@ def _row_inputs(row, num, conductive=None):
         raise ConfigError("need r_<material> for every material, or size_ratio for two",
                           field=_row_ref(row, num))
     if np.any(r <= 0):
-        raise ConfigError("radii must be > 0", field=_row_ref(row, num), value=r.tolist())
+        # name the cell: a radius column, or the size ratio the radii came from
+        bad = int(np.flatnonzero(r <= 0)[0])
+        col = f"r_{names[bad]}" if all(f"r_{n}" in row for n in names) else "size_ratio"
+        raise ConfigError("radii must be > 0", field=f"{_row_ref(row, num)}: {col}",
+                          value=float(r[bad]))
     if _has_all(row, "x", names):
         x = np.array([_num(row, f"x_{n}", num) for n in names])
         for n, xa in zip(names, x):
@@ -420,8 +424,11 @@ def _row_inputs(row, num, conductive=None):
             raise ConfigError("need x_<m> or v_<m> for every material, or conductive_fraction",
                               field=_row_ref(row, num))
         if np.any(v < 0) or np.any(v > 1):
-            raise ConfigError("volume fractions must lie in [0, 1]", field=_row_ref(row, num),
-                              value=v.tolist())
+            bad = int(np.flatnonzero((v < 0) | (v > 1))[0])
+            col = f"v_{names[bad]}" if _has_all(row, "v", names) else "conductive_fraction"
+            raise ConfigError("volume fractions must lie in [0, 1]",
+                              field=f"{_row_ref(row, num)}: {col}",
+                              value=float(v[bad] if col != "conductive_fraction" else v[ci]))
         # shares of the solid volume: a row whose shares do not add up is damaged (it
         # was renormalised without a word; the mixture models refuse it)
         if abs(v.sum() - 1) > 1e-6:
@@ -501,7 +508,10 @@ def _coordination(row, num, names, x, x_given=True):
             raise ConfigError("coordination missing or not finite",
                               field=f"{_row_ref(row, num)}: z_{names[a]}_{names[b]}")
         if np.any(Z < 0):
-            raise ConfigError("coordination must be >= 0", field=_row_ref(row, num), value=Z.tolist())
+            a, b = np.argwhere(Z < 0)[0]
+            raise ConfigError("coordination must be >= 0",
+                              field=f"{_row_ref(row, num)}: z_{names[a]}_{names[b]}",
+                              value=float(Z[a, b]))
         return np.nan_to_num(Z, nan=0.0)
     z = _num(row, "z", num)
     _nonnegative(row, num, ["z"], z, "a coordination number cannot be negative")

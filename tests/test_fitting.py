@@ -588,3 +588,21 @@ def test_a_pair_factor_is_named_once():
             fitting.fit_table(rows, "parallel-column", free, fixed=fixed)
     res = fitting.fit_table(rows, "parallel-column", ["c"], fixed={"f_rubber_glass": 1.0})
     assert res.params["c"] == pytest.approx(1.2, rel=0.05)
+
+
+def test_row_errors_name_the_column():
+    # "radii must be > 0", "volume fractions must lie in [0, 1]" and "coordination must be
+    # >= 0" named the row only, with the whole vector or matrix as the value
+    rows = synthetic_rows(np.random.default_rng(8), {"c": 1.0})
+    for change, column, value in (({"size_ratio": -4.0}, "size_ratio", "-4.0"),
+                                  ({"conductive_fraction": 1.5}, "conductive_fraction", "1.5"),
+                                  ({"z_glass_rubber": -1.0}, "z_", "-")):
+        bad = [dict(r) for r in rows]
+        bad[3].update(change)
+        with pytest.raises(ConfigError) as err:
+            fitting.fit_table(bad, "parallel-column", ["c"])
+        assert f"row 4 (p3): {column}" in str(err.value) and value in str(err.value), err.value
+    bad = [dict(r, r_glass=1e-4, r_rubber=1e-4) for r in rows]
+    bad[0]["r_rubber"] = -1e-4
+    with pytest.raises(ConfigError, match=r"row 1 \(p0\): r_rubber.*-0.0001"):
+        fitting.fit_table(bad, "parallel-column", ["c"])
