@@ -231,6 +231,7 @@ def temperature_profile(packing, etc_h5, path, *, title=""):
         k_eff = float(f.attrs["k_eff"])
         summary = json.loads(f.attrs["summary"]) if "summary" in f.attrs else {}
         unit = str(f.attrs.get("units", "W/(m K)"))
+    periodic = summary.get("boundary") == "periodic"
     axis = summary.get("axis") if summary.get("axis") in ("x", "y", "z") else "z"
     a = "xyz".index(axis)
     across = 0 if a != 0 else 2                      # the horizontal of the projection
@@ -241,11 +242,19 @@ def temperature_profile(packing, etc_h5, path, *, title=""):
     ok = np.isfinite(T)
     sc = axs[0].scatter(packing.positions[ok, across] * 1e3, h[ok] * 1e3, c=T[ok], s=8,
                         cmap="coolwarm")
-    fig.colorbar(sc, ax=axs[0], label="V" if unit == "S/m" else "T (degC)")
+    # a periodic result holds the field of a unit mean gradient (K or V per 1 K/m or
+    # 1 V/m), not wall temperatures in degC, and measures no planes
+    field = ("V" if unit == "S/m" else "T (K)") + " per unit mean gradient" if periodic else \
+        ("V" if unit == "S/m" else "T (degC)")
+    fig.colorbar(sc, ax=axs[0], label=field)
     axs[0].set_xlabel(f"{'xyz'[across]} (mm)")
     axs[0].set_ylabel(f"{axis} (mm)")
-    axs[0].set_title("temperature of conducting particles")
-    if zs is not None:
+    axs[0].set_title("periodic cell: field of a unit mean gradient" if periodic
+                     else "temperature of conducting particles")
+    if periodic:
+        axs[1].text(0.5, 0.5, f"periodic cell: no planes (k_eff = tr(k)/3 = {k_eff:.4g} {unit})",
+                    ha="center", va="center", transform=axs[1].transAxes, fontsize=8)
+    elif zs is not None:
         axs[1].plot(prof, zs * 1e3, marker=".")
         axs[1].axvline(k_eff, ls="--", color="k", label=f"k_eff (flux) {k_eff:.4g}")
         axs[1].legend(fontsize=8)

@@ -129,3 +129,27 @@ def test_the_particle_count_deviation_averages_the_seeds_first():
     assert points[0]["deviation"] == pytest.approx(0.02 / 1.0)
     assert points[0]["t_network"] == pytest.approx(0.3)
     assert plotting.particle_count_deviation(rows[:2]) == ([], None, 0)
+
+
+def test_a_periodic_temperature_figure_says_what_its_field_is(figures, tmp_path):
+    # it read "T (degC)" over a unit-gradient field, with an empty planes panel
+    from pyetc import synthetic
+    from pyetc.cli import main
+    from pyetc.packing import read_packing
+
+    packing = tmp_path / "p.h5"
+    synthetic.simple_cubic(4, periodic=True).write(packing)
+    for boundary in ("periodic", "walls"):
+        out = tmp_path / f"{boundary}.json"
+        assert main(["etc", str(packing), "--law", "bob", "--boundary", boundary,
+                     "-o", str(out)]) == 0
+        plotting.temperature_profile(read_packing(packing), out.with_suffix(".h5"),
+                                     tmp_path / f"{boundary}.png")
+        fig = figures[-1]
+        labels = [ax.get_ylabel() for ax in fig.axes]
+        texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+        if boundary == "periodic":
+            assert "T (K) per unit mean gradient" in labels
+            assert any("no planes" in t for t in texts)
+        else:
+            assert "T (degC)" in labels and not texts
