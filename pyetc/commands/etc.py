@@ -39,7 +39,10 @@ def add_network_arguments(p):
     p.add_argument("--law", default="yun-evans", choices=sorted(LAWS),
                    help="pair conductance law (docs/network.md N4-N9)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                   help="law parameter: epsilon=0.5, chi=0.8 (all pairs), chi.glass-rubber=0.5")
+                   help="law parameter: epsilon=0.5, chi=0.8 (all pairs), chi.glass-rubber=0.5; "
+                        "epsilon is the effective zone of the near contacts (yun-evans) and of "
+                        "the metrics' zone coordination, for every law (a law without near "
+                        "contacts records the network's epsilon as 0)")
     p.add_argument("--radius", choices=RADIUS_CHOICES, default=None,
                    help="contact radius: hertz (sqrt(R* delta)), lens (geometric), engine (reported "
                         "area); default per law: lens for liggghts, hertz for the others")
