@@ -262,7 +262,8 @@ def read_results_csv(path):
     rows = list(reader)
     if not rows:
         raise ConfigError("results table has no rows", source=path)
-    names = [f for f in reader.fieldnames or [] if f]
+    # as the row keys are read: stripped, and empty names (a trailing comma) left out
+    names = [f.strip() for f in reader.fieldnames or [] if f and f.strip()]
     twice = sorted({f for f in names if names.count(f) > 1})
     if twice:
         # DictReader keeps the last of two same-named columns: the fit took it unseen
@@ -372,18 +373,26 @@ def _row_inputs(row, num, conductive=None):
     if cond not in names:
         raise ConfigError(f"conductive material not among {names}", field="conductive", value=cond)
     ci = names.index(cond)
-    # the columns, not their cells: an absent material's radius may be empty (docs), and
-    # an empty one of a present material is named below
+    def present(n):
+        # a material absent from this packing has fraction 0 and no mean radius; the
+        # first fraction cell given decides (an empty x_<m> cell said "absent")
+        for col in (f"x_{n}", f"v_{n}"):
+            if _given(row.get(col)):
+                return _finite_or_nan(row, col, num) > 0
+        return True
+
+    radii = None
+    # the columns, not their cells: an absent material's radius may be empty (docs)
     if all(f"r_{n}" in row for n in names):
-        r = np.array([_finite_or_nan(row, f"r_{n}", num) for n in names])
-        # a material absent from this packing has no mean radius; its fraction is 0
-        present = np.array([_finite_or_nan(row, f"x_{n}", num) > 0 if f"x_{n}" in row else
-                            _finite_or_nan(row, f"v_{n}", num) > 0 if f"v_{n}" in row else True
-                            for n in names])
-        if np.any(~np.isfinite(r) & present):
-            bad = names[int(np.flatnonzero(~np.isfinite(r) & present)[0])]
+        radii = np.array([_finite_or_nan(row, f"r_{n}", num) for n in names])
+        missing = ~np.isfinite(radii) & np.array([present(n) for n in names])
+        if np.any(missing) and not (m == 2 and "size_ratio" in row):
+            bad = names[int(np.flatnonzero(missing)[0])]
             raise ConfigError("radius is not finite", field=f"{_row_ref(row, num)}: r_{bad}")
-        r = np.where(np.isfinite(r), r, 1.0)
+        if np.any(missing):
+            radii = None                  # a present material's radius empty: the size ratio
+    if radii is not None:
+        r = np.where(np.isfinite(radii), radii, 1.0)
     elif m == 2 and "size_ratio" in row:
         r = np.ones(2)
         r[1 - ci] = _num(row, "size_ratio", num)
@@ -777,7 +786,7 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
             # no network gives an infinite conductivity: a damaged cell, not a missing one
             raise ConfigError("k_eff must be finite", field=f"{_row_ref(r, num)}: k_eff",
                               value=v)
-        has_err = "k_eff_err" in r and r["k_eff_err"] not in ("", None)
+        has_err = "k_eff_err" in r and _given(r["k_eff_err"])
         packing = r.get("packing")
         # NaN (an empty pandas cell) is no label: rows without one are not one packing
         if _given(packing) and packing in seen:

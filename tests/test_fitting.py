@@ -606,3 +606,30 @@ def test_row_errors_name_the_column():
     bad[0]["r_rubber"] = -1e-4
     with pytest.raises(ConfigError, match=r"row 1 \(p0\): r_rubber.*-0.0001"):
         fitting.fit_table(bad, "parallel-column", ["c"])
+
+
+def test_radius_cells_and_error_cells_are_read_as_given():
+    # an empty x_<m> cell made a present material "absent", and its empty radius became
+    # 1 m; names differing by spaces got past the duplicate check; a NaN k_eff_err counted
+    # as given on a k_eff = 0 row
+    rows = synthetic_rows(np.random.default_rng(9), {"c": 1.3})[:8]
+    for r in rows:
+        r.update({"r_glass": 1.3e-4, "r_rubber": 1.3e-4 * r["size_ratio"], "x_glass": "",
+                  "x_rubber": "", "v_glass": r["conductive_fraction"],
+                  "v_rubber": 1 - r["conductive_fraction"]})
+    ref = fitting.fit_table(rows, "parallel-column", ["c"])
+    rows[1]["r_rubber"] = ""                # falls back on the size ratio, as before
+    res = fitting.fit_table(rows, "parallel-column", ["c"])
+    assert res.params["c"] == pytest.approx(ref.params["c"], rel=1e-6)
+    assert res.predicted[1] == pytest.approx(ref.predicted[1], rel=1e-9)
+    nan_err = [dict(r, k_eff_err=float("nan")) for r in rows]
+    nan_err[0]["k_eff"] = 0.0
+    res = fitting.fit_table(nan_err, "parallel-column", ["c"])   # skipped, as with "" cells
+    assert len(res.observed) == len(rows) - 1
+
+
+def test_header_names_that_differ_by_spaces_are_one_name(tmp_path):
+    path = tmp_path / "t.csv"
+    path.write_text("packing,k_eff, k_eff,\np0,0.1,0.2,\n")
+    with pytest.raises(ConfigError, match="names a column twice"):
+        fitting.read_results_csv(path)
