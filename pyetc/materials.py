@@ -109,7 +109,8 @@ def is_valid_material_name(name):
     return (isinstance(name, str) and bool(name.strip()) and "/" not in name
             and "&" not in name and name not in (".", "..")
             # control characters, and the line and paragraph separators Python splits on
-            and not any(unicodedata.category(c) in ("Cc", "Zl", "Zp") for c in name))
+            # and lone surrogates, which no file can encode (UTF-8 refuses them)
+            and not any(unicodedata.category(c) in ("Cc", "Cs", "Zl", "Zp") for c in name))
 
 
 def young_modulus(shear_modulus, poisson):

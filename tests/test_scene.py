@@ -355,3 +355,12 @@ def test_a_narrow_lognormal_truncation_samples_quickly():
     assert lognormal_kept_share(0.13) > LOGNORMAL_KEPT_MIN
     d, _ = s.sample_particles()
     assert np.all(np.abs(np.log(d / 3e-4)) <= 0.13 * 0.2)
+
+
+def test_a_lone_surrogate_in_a_material_name_is_refused():
+    # no file can encode it: the scene loaded, then render and the HDF5 writer raised
+    d = scene(materials={"gla\ud800ss": {"preset": "glass-bead"}},
+              components=[{"material": "gla\ud800ss", "volume_fraction": 1.0,
+                           "diameter": {"value": 3.0e-4}}])
+    with pytest.raises(SceneError, match="material name cannot be used"):
+        scene_from_dict(d, source="bad.yaml")
