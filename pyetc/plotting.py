@@ -41,7 +41,9 @@ def _groups(rows, key="case"):
     out = {}
     for r in rows:
         g = (r[key], r.get("engine", ""))
-        label = r[key] if len(counts[g]) == 1 else f"{r[key]} N{r.get('particles_requested')}"
+        n = r.get("particles_requested")
+        label = r[key] if len(counts[g]) == 1 else \
+            f"{r[key]} N{int(float(n)) if _finite(n) else '?'}"
         out.setdefault((label, g[1]), []).append(r)
     return out
 
@@ -55,10 +57,13 @@ def _replicates(rows, xkey, ykey, by="F_nominal"):
     differ from ``by``: V is measured per packing, so replicates of one F have
     different V, and grouping on V made each seed its own point with no spread.
     """
-    keys = sorted({round(float(r[by]), 6) for r in rows if _finite(r.get(ykey))})
+    def usable(r):
+        return _finite(r.get(ykey)) and _finite(r.get(xkey)) and _finite(r.get(by))
+
+    keys = sorted({round(float(r[by]), 6) for r in rows if usable(r)})
     out = {k: [] for k in ("xm", "xs", "ym", "ys", "n")}
     for k in keys:
-        rs = [r for r in rows if round(float(r[by]), 6) == k and _finite(r.get(ykey))]
+        rs = [r for r in rows if usable(r) and round(float(r[by]), 6) == k]
         xs = np.array([float(r[xkey]) for r in rs])
         ys = np.array([float(r[ykey]) for r in rs])
         n = len(rs)
@@ -335,17 +340,21 @@ def particle_count_deviation(rows):
     """
     per_n = {}
     for r in rows:
-        per_n.setdefault(int(float(r.get("particles_requested") or r["n_particles"])), []).append(r)
+        n = r.get("particles_requested")
+        n = n if _finite(n) else r.get("n_particles")
+        if _finite(n) and _finite(r.get("k_eff")):
+            per_n.setdefault(int(float(n)), []).append(r)
     if len(per_n) < 2:
         return [], None, 0
 
     def mean(rs, key):
-        return float(np.mean([float(r.get(key) or 0.0) for r in rs]))
+        vals = [float(r[key]) for r in rs if _finite(r.get(key))]
+        return float(np.mean(vals)) if vals else 0.0
 
     counts = sorted(per_n)
     ref = mean(per_n[counts[-1]], "k_eff")
     points = [{"particles": n, "seeds": len(per_n[n]),
-               "deviation": abs(mean(per_n[n], "k_eff") - ref) / ref,
+               "deviation": abs(mean(per_n[n], "k_eff") - ref) / ref if ref else float("nan"),
                "t_dem": mean(per_n[n], "t_dem_engine"),
                "t_network": mean(per_n[n], "t_network_solve") + mean(per_n[n], "t_network_build")}
               for n in counts[:-1]]

@@ -153,3 +153,22 @@ def test_a_periodic_temperature_figure_says_what_its_field_is(figures, tmp_path)
             assert any("no planes" in t for t in texts)
         else:
             assert "T (degC)" in labels and not texts
+
+
+def test_labels_counts_and_deviations_survive_table_values():
+    # read_table gives particles_requested as a float ("R1 N1200.0"); an empty V made
+    # _replicates raise; a k_eff of 0 at N_max divided by zero
+    rows = _rows(seeds=(1,))
+    for r in rows:
+        r["particles_requested"] = 600.0
+    more = [dict(r, particles_requested=1200.0) for r in rows]
+    assert sorted(plotting._groups(rows + more)) == [("R1 N1200", "liggghts"),
+                                                      ("R1 N600", "liggghts")]
+    for r in rows:
+        r["V"] = 0.5 * r["F_nominal"]
+    rows[0]["V"] = ""
+    x, xs, m, s, n = plotting._replicates(rows, "V", "k_eff")
+    assert list(n) == [1, 1]
+    zero = [{"particles_requested": n, "k_eff": 0.0, "t_dem_engine": 1.0} for n in (600, 1200)]
+    points, _, _ = plotting.particle_count_deviation(zero)
+    assert np.isnan(points[0]["deviation"])
