@@ -64,7 +64,7 @@ def add_arguments(p):
     p.add_argument("--ktol", type=float, default=None,
                    help="walls only: stop a CG solver (amg, amg-sa, jacobi) once inlet and outlet "
                         "heat flows agree to this relative tolerance (bounds the k_eff error; 0 to "
-                        "disable; default 1e-8); direct and gauss-seidel stop on --rtol")
+                        "disable; default 1e-8); direct solves exactly, gauss-seidel stops on --rtol")
     add_conductive_argument(p)
     p.add_argument("-o", "--output", help="result JSON (arrays go to the companion .h5)")
     p.add_argument("--vtk", help="write particle temperatures as a VTK point file (periodic: "
