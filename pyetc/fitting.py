@@ -527,21 +527,23 @@ def _coordination(row, num, names, x, x_given=True):
     return z
 
 
+def _pair_indices(key, names):
+    """The (a, b) material index pairs a pair factor name ``f_<a>_<b>`` can mean."""
+    return [(ia, ib) for ia, a in enumerate(names) for ib, b in enumerate(names)
+            if key == f"f_{a}_{b}"]
+
+
 def _pair_factor_matrix(params, names):
     m = len(names)
     F = np.ones((m, m))
     for key, val in params.items():
-        mt = re.fullmatch(r"f_(.+)", key)
-        if not mt:
+        if not re.fullmatch(r"f_(.+)", key):
             continue
-        hit = False
-        for ia, a in enumerate(names):
-            for ib, b in enumerate(names):
-                if mt.group(1) in (f"{a}_{b}",):
-                    F[ia, ib] = F[ib, ia] = val
-                    hit = True
-        if not hit:
+        hits = _pair_indices(key, names)
+        if not hits:
             raise ConfigError(f"pair factor names no material pair of {names}", field=key)
+        for ia, ib in hits:
+            F[ia, ib] = F[ib, ia] = val
     return F
 
 
@@ -741,7 +743,7 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
     names = material_names(rows[0])
     pairs = {}
     for nm in list(free) + list(fixed):
-        hit = [frozenset((a, b)) for a in names for b in names if nm == f"f_{a}_{b}"]
+        hit = [frozenset(ab) for ab in _pair_indices(nm, names)]
         if hit:
             if hit[0] in pairs:
                 raise ConfigError(f"{pairs[hit[0]]} and {nm} are one pair factor; name it once",
