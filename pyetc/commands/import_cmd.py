@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 
+from ..atomic import same_file
 from ..engines import import_run
 from ..errors import ConfigError
 from ..readers.table import read_table
@@ -68,7 +69,7 @@ def run(args):
         raise ConfigError("the output would replace an input file; choose another name",
                           field="output", value=args.output)
     for opt, given in (("materials", args.materials), ("scene", args.scene)):
-        if given and os.path.exists(out) and os.path.exists(given) and os.path.samefile(out, given):
+        if given and os.path.exists(given) and same_file(out, given):
             # the HDF5 packing would overwrite the YAML it is made with
             raise ConfigError(f"the output would replace the --{opt} file {given}; choose "
                               "another name", field="output", value=args.output)
