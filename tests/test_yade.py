@@ -448,6 +448,16 @@ def test_missing_rows_raise(tmp_path):
         Y.read_output(d)
 
 
+def test_self_contact_names_the_contacts_file(tmp_path):
+    d = _copy_data(tmp_path)
+    arr = np.load(d / Y.CONTACTS_OUT)
+    arr[0, 1] = arr[0, 0]
+    np.save(d / Y.CONTACTS_OUT, arr)
+    with pytest.raises(DumpFormatError, match="to itself") as info:
+        Y.read_output(d)
+    assert str(info.value).startswith(str(d / Y.CONTACTS_OUT))
+
+
 def test_lost_particles_raise(tmp_path):
     d = _copy_data(tmp_path)
     arr = np.load(d / Y.PARTICLES_OUT)

@@ -672,6 +672,11 @@ def read_output(workdir, *, scene=None):
     except KeyError as exc:
         raise DumpFormatError(f"a contact names particle id {exc} that is not in {ppath.name}",
                               path=cpath) from None
+    # caught here rather than by Packing.validate, which would name the particles file
+    same = np.flatnonzero(ci == cj)
+    if same.size:
+        raise DumpFormatError(f"a contact joins particle id {int(ids[ci[same[0]]])} to itself",
+                              path=cpath)
     branch = C[:, 5:8]
     # YADE's branch (pos2 + hSize cellDist - pos1) is already the shortest image for
     # touching spheres in a cell wider than two diameters; enforce it anyway
