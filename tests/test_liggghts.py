@@ -879,7 +879,12 @@ def test_damaged_sidecar_is_dump_format_error(recorded, text, needle):
     assert drv.META in str(info.value)
 
 
-def test_a_contact_listed_twice_must_be_the_same_contact(recorded):
+@pytest.mark.parametrize("column, label", [
+    (13, "overlaps"),
+    # copies that agreed in overlap were read as the first, whatever their force or area
+    (6, "normal forces"), (12, "contact areas"),
+])
+def test_a_contact_listed_twice_must_be_the_same_contact(recorded, column, label):
     """MPI ranks may each list a pair: the copies agree and are read once.  Two listings
     with different overlaps were read as the first one, silently."""
     path = recorded / drv.CONTACT_DUMP
@@ -890,9 +895,10 @@ def test_a_contact_listed_twice_must_be_the_same_contact(recorded):
     swapped = " ".join([first[1], first[0]] + first[2:])
     path.write_text("\n".join(lines[:3] + [str(n + 1)] + lines[4:] + [swapped]) + "\n")
     assert len(drv.read_output(recorded).contacts) == n
-    other = " ".join(first[:-1] + [repr(1.5 * float(first[-1]))])
-    path.write_text("\n".join(lines[:3] + [str(n + 1)] + lines[4:] + [other]) + "\n")
-    with pytest.raises(DumpFormatError, match="listed twice with different overlaps"):
+    other = list(first)
+    other[column] = repr(1.5 * abs(float(first[column])) + 1e-9)
+    path.write_text("\n".join(lines[:3] + [str(n + 1)] + lines[4:] + [" ".join(other)]) + "\n")
+    with pytest.raises(DumpFormatError, match=f"listed twice with different {label}"):
         drv.read_output(recorded)
 
 

@@ -730,18 +730,21 @@ def read_output(workdir, *, scene=None):
         # each pair once (newton off writes a pair once; guard MPI/periodic duplicates)
         key = a * ids.size + b
         _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-        delta = cd["delta"]
-        # a duplicate is a copy of the same contact; one with another overlap is a
-        # damaged dump, not a choice to make by keeping the first
-        off = np.abs(delta - delta[first][inverse]) > 1e-6 * np.abs(delta[first][inverse])
-        if np.any(off):
-            k = int(np.flatnonzero(off)[0])
-            raise DumpFormatError(f"contact {int(id1[k])}-{int(id2[k])} is listed twice with "
-                                  f"different overlaps ({float(delta[first][inverse][k])!r} "
-                                  f"and {float(delta[k])!r})", path=workdir / CONTACT_DUMP)
+        fn = np.stack([cd["fnx"], cd["fny"], cd["fnz"]], axis=1)
+        # a duplicate is a copy of the same contact; one with another overlap, force
+        # or area is a damaged dump, not a choice to make by keeping the first
+        for label, col in (("overlaps", cd["delta"]), ("normal forces", np.linalg.norm(fn, axis=1)),
+                           ("contact areas", cd["contact_area"])):
+            ref = col[first][inverse]
+            off = np.abs(col - ref) > 1e-6 * np.abs(ref)
+            if np.any(off):
+                k = int(np.flatnonzero(off)[0])
+                raise DumpFormatError(f"contact {int(id1[k])}-{int(id2[k])} is listed twice with "
+                                      f"different {label} ({float(ref[k])!r} and "
+                                      f"{float(col[k])!r})", path=workdir / CONTACT_DUMP)
         first = np.sort(first)
         a, b = a[first], b[first]
-        fn = np.stack([cd["fnx"], cd["fny"], cd["fnz"]], axis=1)[first]
+        fn = fn[first]
         branch = pk.minimum_image(pos[b] - pos[a])
         pk.contacts = Contacts(a, b, cd["delta"][first], branch,
                                normal_force=np.linalg.norm(fn, axis=1),
