@@ -3,10 +3,10 @@
 Two boundary kinds:
 
 ``walls``
-    fixed temperatures on the particles within one own radius of the bottom and
-    top boundary along a chosen axis (Lee et al. 2015); k_eff by boundary flux
-    (eq. M1) and by the harmonic mean over cross-sectional planes (eq. M2),
-    whose per-plane values are the conductivity profile;
+    fixed temperatures on the particles whose centre lies within one own radius
+    of the bottom and top boundary along a chosen axis (Lee et al. 2015); k_eff by
+    boundary flux (eq. M1) and by the harmonic mean over cross-sectional planes
+    (eq. M2), whose per-plane values are the conductivity profile;
 ``periodic``
     an imposed mean gradient on a periodic cell, T_i = -g . x_i + t_i with
     periodic t (eq. M3), giving the full 3x3 tensor (eq. M4).
@@ -65,6 +65,8 @@ class EtcResult:
     #: walls: the temperatures the two boundary sets were held at (degC or K, as given)
     t_hot: float = float("nan")
     t_cold: float = float("nan")
+    #: walls: the boundary band, in own radii (:func:`boundary_sets`); NaN for periodic
+    band: float = float("nan")
     note: str = ""
     times: dict = field(default_factory=dict)
 
@@ -172,12 +174,19 @@ def _counts(n, i, j, keep_node):
     return rattlers, floating
 
 
-def boundary_sets(positions, radii, lo, hi, ax, band=2.0):
+#: Default boundary band of the walls, in own radii (docs/network.md, M0): the
+#: particles a boundary plane cuts or touches.  A band of 2 (surface within one radius
+#: of the plane) held spheres deep inside a bed of large ones and read R_D 4 mixtures
+#: 35-64 % above their periodic conductivity, one-size beds 5 %.
+BAND = 1.0
+
+
+def boundary_sets(positions, radii, lo, hi, ax, band=BAND):
     """Bottom and top boundary particles along axis ``ax`` (eq. M0).
 
     A particle belongs to a boundary set when its centre lies within ``band``
-    radii of the boundary plane, i.e. its surface is within one own radius of
-    it for the default band of 2.
+    own radii of the boundary plane: for the default band of 1, the particles
+    that the plane cuts or touches.
     """
     z = positions[:, ax]
     # a relative slack of 1e-9 keeps particles that touch the boundary exactly
@@ -187,7 +196,7 @@ def boundary_sets(positions, radii, lo, hi, ax, band=2.0):
     return bottom, top
 
 
-def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
+def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=BAND,
                 n_planes=N_PLANES, method="auto", rtol=1e-10, ktol=None):
     """Fixed-temperature walls along ``axis``: k_eff by flux and by planes.
 
@@ -239,7 +248,7 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=2.0,
     if np.any(bottom & top):
         raise PackingError(f"the box is too thin along {axis}: a particle touches both boundaries")
     res = EtcResult(boundary="walls", axis=axis, k_eff=0.0, n_nodes=n, t_hot=float(t_hot),
-                    t_cold=float(t_cold))
+                    t_cold=float(t_cold), band=float(band))
     area = float(np.prod(np.delete(L, ax)))
     res.area = area
     res.length = _band_distance(x[:, ax], bottom, top)

@@ -438,6 +438,26 @@ def test_liggghts_law_records_the_lens_radius_it_uses():
     assert not np.allclose(bob.a, lens.a)           # a_H and a_g do differ here
 
 
+@pytest.mark.parametrize("name", ["mono-glass-liggghts.h5", "R4-glass-rubber-liggghts.h5"])
+def test_walls_on_a_periodic_packing_read_its_periodic_conductivity(name):
+    """The walls' boundary band (eq. M0) decides how far held particles reach into the
+    bed.  A band of two radii held rubber spheres of R_D 4 a third of the height deep:
+    walls read 47-59 % above the periodic diagonal (one-size glass 5-7 %), so the
+    walls k_eff of the size-ratio study grew with R_D through the measurement alone.
+    With the particles the face cuts (band 1) both are within 15 % on every axis (R_D 4
+    y +13 %: its cell is 2.5-2.7 rubber diameters wide) and 6 % on average."""
+    from pathlib import Path
+
+    from pyetc.packing import read_packing
+
+    p = read_packing(Path(__file__).parent / "data" / "packings" / name)
+    net = build_network(p, "bob", radius="hertz")
+    K = np.diag(solve_periodic(p, net).tensor)
+    walls = np.array([solve_walls(p, net, axis=a).k_eff for a in "xyz"])
+    assert np.all(np.abs(walls / K - 1) < 0.15)
+    assert abs(np.mean(walls / K) - 1) < 0.07
+
+
 def test_walls_length_ignores_band_particles_outside_the_spanning_cluster():
     # a column of 12 spheres joins the walls; a floating 3x3x3 cube sits with its
     # bottom layer inside the bottom band. Exact: 11 contacts in series over 11 spacings,
@@ -446,7 +466,7 @@ def test_walls_length_ignores_band_particles_outside_the_spanning_cluster():
     s = 2 * r - 1e-5
     L = 12 * s
     g = np.stack(np.meshgrid(*[np.arange(3)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    cube = (g + [1.0, 1.0, 0.9]) * s       # bottom layer at 0.9 s: in the band (centre < 2r)
+    cube = (g + [1.0, 1.0, 0.45]) * s      # bottom layer at 0.45 s: in the band (centre < r)
     col = np.column_stack([np.full(12, 6.5 * s), np.full(12, 6.5 * s), (np.arange(12) + 0.5) * s])
     pos = np.vstack([cube, col])
     mat = [synthetic._material("glass", 1.0)]

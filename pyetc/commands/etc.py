@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from .. import __version__
-from ..etc import measure
+from ..etc import BAND, measure
 from ..errors import ConfigError, PackingError, SolverError, with_source
 from ..laws import AIR_CONDUCTIVITY, LAWS, RADIUS_CHOICES, split_law_params
 from ..metrics import packing_metrics
@@ -58,6 +58,10 @@ def add_network_arguments(p):
 
 def add_arguments(p):
     add_network_arguments(p)
+    p.add_argument("--band", type=float, default=None, metavar="RADII",
+                   help="walls only: hold the particles whose centre lies within RADII own radii "
+                        f"of a boundary face (default {BAND:g}: those the face cuts or touches; "
+                        "docs/network.md, M0)")
     p.add_argument("--solver", choices=METHODS, default="auto",
                    help="sparse solver (docs/network.md, Solvers)")
     p.add_argument("--rtol", type=float, default=1e-10, help="iterative solver residual tolerance")
@@ -73,7 +77,7 @@ def add_arguments(p):
 
 def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conductivity=None,
             conductivity=None, boundary="walls", axis="z", solver="auto", rtol=1e-10, ktol=1e-8,
-            conductive=None):
+            conductive=None, band=BAND):
     """Network + solve + metrics for one packing; returns (result, network, summary dict)."""
     epsilon, chi = split_law_params(params)
     t0 = time.perf_counter()
@@ -81,7 +85,7 @@ def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conduct
                         fluid_conductivity=fluid_conductivity, conductivity=conductivity)
     t_net = time.perf_counter() - t0
     res = measure(packing, net, boundary=boundary, axis=axis, method=solver, rtol=rtol,
-                  ktol=ktol or None)
+                  ktol=ktol or None, **({"band": band} if boundary == "walls" else {}))
     res.times["network"] = t_net
     summary = res.summary()
     summary["network"] = net.params
@@ -177,13 +181,18 @@ def run(args):
         raise ConfigError("--ktol is for walls (it compares inlet and outlet heat flows, which "
                           "a periodic cell has not); a periodic solve stops on --rtol",
                           field="ktol", value=args.ktol)
+    if args.band is not None and args.boundary == "periodic":
+        raise ConfigError("--band is for walls (it picks the particles held at the boundary "
+                          "temperatures); a periodic cell has no boundary", field="band",
+                          value=args.band)
     packing = read_packing(args.packing)
     try:
         res, net, summary = compute(packing, law=args.law, params=params, radius=args.radius,
                                     fluid_conductivity=args.fluid_conductivity, conductivity=cond,
                                     boundary=args.boundary, axis=args.axis, solver=args.solver,
                                     rtol=args.rtol, ktol=1e-8 if args.ktol is None else args.ktol,
-                                    conductive=args.conductive)
+                                    conductive=args.conductive,
+                                    band=BAND if args.band is None else args.band)
     except (ConfigError, PackingError, SolverError) as exc:
         raise with_source(exc, args.packing) from None
     summary["packing_file"] = os.path.abspath(args.packing)

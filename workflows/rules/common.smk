@@ -105,9 +105,12 @@ def network_args(variant=None, solve=True):
     if law != "yun-evans":
         params.pop("epsilon", None)
         params = {k: v for k, v in params.items() if not k.startswith("chi")}
-    args = [f"--law {law}", f"--radius {net['radius']}",
-            f"--boundary {var.get('boundary', net['boundary'])}",
+    boundary = var.get("boundary", net["boundary"])
+    args = [f"--law {law}", f"--radius {net['radius']}", f"--boundary {boundary}",
             f"--axis {net['axis']}"]
+    if boundary == "walls" and solve:
+        # the boundary band changes k_eff: a params change, so Snakemake re-solves
+        args.append(f"--band {net['band']}")
     if law == "yun-evans":
         # the one law with a fluid path (the others refuse k_f > 0)
         fluid = var.get("fluid_conductivity", net.get("fluid_conductivity", AIR_CONDUCTIVITY))

@@ -104,6 +104,8 @@ properties:
       fluid_conductivity: {type: number, minimum: 0, description: "W/(m K); yun-evans only (default air, 0.026)"}
       boundary: {enum: [walls, periodic], default: walls}
       axis: {enum: [x, y, z], default: z}
+      # pyetc etc --band (walls): centres within this many own radii of a face are held
+      band: {type: number, exclusiveMinimum: 0, default: 1.0, description: "walls boundary band, own radii (docs/network.md M0)"}
       solver: {enum: [auto, direct, amg, jacobi, gauss-seidel], default: auto}
       # at least solvers.RTOL_MIN: double precision resolves no smaller residual
       rtol: {type: number, minimum: 1.0e-15, exclusiveMaximum: 1, default: 1.0e-10}
