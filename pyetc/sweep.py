@@ -354,6 +354,16 @@ def check_config(config, source="config"):
             raise ConfigError(exc.message, source=source,
                               field=f"network.variants.{v}.fluid_conductivity",
                               value=exc.value) from None
+    if config.get("boundary", "periodic") == "walls":
+        # a periodic solve needs a packing periodic along x, y and z: every network
+        # stage would fail after the DEM runs
+        for field, bnd in [("network.boundary", net.get("boundary", "walls"))] + [
+                (f"network.variants.{v}.boundary", var.get("boundary"))
+                for v, var in variants.items()]:
+            if bnd == "periodic":
+                raise ConfigError("a periodic network needs periodic packings; the sweep packs "
+                                  "between walls (boundary: walls)", source=source, field=field,
+                                  value=bnd)
     engines = {s.engine for s in samples(config)}
     if net.get("radius") == "engine" and "yade" in engines:
         # YADE reports no contact area; the network stage would refuse every YADE packing

@@ -121,6 +121,10 @@ SOLID = {"solid": {"law": "bob", "fluid_conductivity": 0.0, "boundary": "periodi
      "network.variants.solid.params.chi"),
     ({"fit": {"model": "hamilton-crosser", "free": ["sphericity"], "target": "k_eff_solid"}},
      "fit.model"),
+    # packings between walls and a periodic network: every network job failed after the DEM
+    ({"boundary": "walls"}, "field 'network.variants.solid.boundary'"),
+    ({"boundary": "walls", "network": {"boundary": "periodic"}, "fit": {"free": ["c"]}},
+     "field 'network.boundary'"),
 ])
 def test_invalid_configs_are_refused_before_any_job(change, key, tmp_path):
     cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
