@@ -141,6 +141,19 @@ def test_invalid_configs_are_refused_before_any_job(change, key, tmp_path):
     assert not (tmp_path / "out").exists()  # nothing ran
 
 
+def test_a_config_key_written_twice_is_refused(tmp_path):
+    # Snakemake's YAML loader kept the second seeds: line (and a second entry of a case)
+    # and dropped the first without a word
+    path = tmp_path / "twice.yaml"
+    path.write_text((ROOT / "tests/workflow_tiny.yaml").read_text()
+                    + f"seeds: [1, 2]\nout: {tmp_path / 'out'}\n")
+    r = snakemake("--cores", "1", "--configfile", str(path))
+    assert r.returncode != 0
+    assert f"invalid config: {path}" in r.stdout + r.stderr
+    assert "'seeds' appears twice" in r.stdout + r.stderr
+    assert not (tmp_path / "out").exists()
+
+
 def test_quoted_numbers_in_text_fields_stay_text(tmp_path):
     # coerce_numbers made the title "2024" and a label "4" floats, which the schema
     # then refused; what YAML 1.1 leaves as text (1.0e4, 1e-3) still becomes a number

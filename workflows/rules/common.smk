@@ -11,6 +11,7 @@ from snakemake.utils import validate
 from pyetc.errors import ConfigError, with_source
 from pyetc.laws import AIR_CONDUCTIVITY
 from pyetc.render import template_hash
+from pyetc.textfiles import read_yaml
 from pyetc.sweep import (adiabatic_variant, check_config, convergence_samples as sweep_convergence_samples,
                          samples, scene_dict, schema_error, shared_packings)
 from pyetc.yamlio import coerce_numbers, load_yaml
@@ -25,6 +26,15 @@ with open(CONFIG_SCHEMA) as _fh:
 # errors name the config file(s) the sweep was read from
 CONFIG_SOURCE = ", ".join(map(str, getattr(workflow, "overwrite_configfiles", None)
                               or getattr(workflow, "configfiles", None) or [])) or "config"
+# Snakemake's loader keeps the last of a key written twice (a second cases: entry or
+# seeds: line replaced the first without a word); pyetc's loader refuses it
+for _path in (getattr(workflow, "overwrite_configfiles", None)
+              or getattr(workflow, "configfiles", None) or []):
+    try:
+        read_yaml(_path, what="config file",
+                  error=lambda msg, _p=str(_path): ConfigError(msg, source=_p))
+    except ConfigError as exc:
+        raise WorkflowError(f"invalid config: {exc}")
 try:
     validate(config, schema="../schemas/config.schema.yaml", set_default=True)
 except WorkflowError as exc:
