@@ -172,3 +172,26 @@ def test_labels_counts_and_deviations_survive_table_values():
     zero = [{"particles_requested": n, "k_eff": 0.0, "t_dem_engine": 1.0} for n in (600, 1200)]
     points, _, _ = plotting.particle_count_deviation(zero)
     assert np.isnan(points[0]["deviation"])
+
+
+def _convergence_json(path, n, errors=(1e-4, 1e-6)):
+    """A pyetc convergence result of ``n`` particles: AMG at two tolerances."""
+    path.write_text(json.dumps({"n_particles": n, "rows": [
+        {"solver": "amg", "rtol": e, "ktol": 0.0, "time": 0.1 / e ** 0.1, "rel_error": e}
+        for e in errors]}))
+    return path
+
+
+def test_a_speed_figure_without_a_convergence_study_says_so(figures, tmp_path):
+    # the percolation config has no convergence: the left panel was blank, the right
+    # one said "one particle count only"
+    plotting.speed_error_panel([], [], tmp_path / "s.png")
+    for ax in figures[-1].axes:
+        assert not ax.lines
+        assert ["no convergence study" in t.get_text() for t in ax.texts] == [True]
+    # a study of one count: the solvers are drawn, the right panel has one count only
+    plotting.speed_error_panel([_convergence_json(tmp_path / "c.json", 600)],
+                               [{"particles_requested": 600, "k_eff": 1.0}], tmp_path / "s.png")
+    left, right = figures[-1].axes
+    assert left.lines and not left.texts
+    assert "one particle count only" in right.texts[0].get_text()
