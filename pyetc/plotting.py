@@ -367,9 +367,16 @@ def speed_error_panel(conv_jsons, n_rows, path):
     # colour by solver, marker by particle count, line by stopping test
     colours = {"direct": "C0", "amg": "C1", "amg-sa": "C5", "jacobi": "C2", "gauss-seidel": "C3"}
     markers = "o^sDv<>"
-    for n_index, cj in enumerate(conv_jsons):
+    studies = []
+    for cj in conv_jsons:
         with open(cj) as fh:
-            c = json.load(fh)
+            studies.append(json.load(fh))
+    # one marker per particle count: the seeds of one count share it (a marker per
+    # file gave each seed its own, against the caption); one legend entry per series
+    marker_of = {n: markers[k % len(markers)]
+                 for k, n in enumerate(sorted({c["n_particles"] for c in studies}))}
+    labelled = set()
+    for c in studies:
         by = {}
         for r in c["rows"]:
             if _finite(r["rel_error"]):
@@ -380,9 +387,11 @@ def speed_error_panel(conv_jsons, n_rows, path):
                     (-float(tol), r["time"], max(r["rel_error"], 1e-16)))
         for (solver, stop), pts in sorted(by.items()):
             _, t, e = zip(*sorted(pts))
-            axs[0].loglog(t, e, marker=markers[n_index % len(markers)],
+            label = f"{solver}{' ktol' if stop == 'ktol' else ''} (N={c['n_particles']})"
+            axs[0].loglog(t, e, marker=marker_of[c["n_particles"]],
                           ls="-" if stop == "rtol" else "--", color=colours.get(solver, "C7"),
-                          label=f"{solver}{' ktol' if stop == 'ktol' else ''} (N={c['n_particles']})")
+                          label="_" + label if label in labelled else label)
+            labelled.add(label)
     axs[0].set_xlabel("solve time (s)")
     axs[0].set_ylabel("|k_eff - k_ref| / k_ref")
     axs[0].set_title("solvers: speed against error")

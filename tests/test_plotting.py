@@ -195,3 +195,15 @@ def test_a_speed_figure_without_a_convergence_study_says_so(figures, tmp_path):
     left, right = figures[-1].axes
     assert left.lines and not left.texts
     assert "one particle count only" in right.texts[0].get_text()
+
+
+def test_the_seeds_of_one_particle_count_share_a_marker(figures, tmp_path):
+    # the marker was per convergence file, so two seeds of N=600 had two markers
+    # (the caption: one marker per particle count), and two legend entries
+    files = [_convergence_json(tmp_path / f"c{n}_{s}.json", n, (1e-4 * s, 1e-6 * s))
+             for n, s in ((600, 1), (600, 2), (1200, 1))]
+    plotting.speed_error_panel(files, [], tmp_path / "s.png")
+    lines = figures[-1].axes[0].get_lines()
+    assert [ln.get_marker() for ln in lines] == ["o", "o", "^"]
+    assert [ln.get_label() for ln in lines if not ln.get_label().startswith("_")] == \
+        ["amg (N=600)", "amg (N=1200)"]
