@@ -421,7 +421,8 @@ def speed_error_panel(conv_jsons, n_rows, path):
     axs[1].set_ylabel("|k_eff(N) - k_eff(N_max)| / k_eff(N_max)")
     for a in axs:
         a.grid(alpha=0.3, which="both")
-        a.legend(fontsize=7)
+        if a.get_legend_handles_labels()[0]:     # an empty panel says why instead
+            a.legend(fontsize=7)
     _save(fig, path)
 
 

@@ -207,3 +207,17 @@ def test_the_seeds_of_one_particle_count_share_a_marker(figures, tmp_path):
     assert [ln.get_marker() for ln in lines] == ["o", "o", "^"]
     assert [ln.get_label() for ln in lines if not ln.get_label().startswith("_")] == \
         ["amg (N=600)", "amg (N=1200)"]
+
+
+def test_an_empty_speed_panel_draws_no_legend_and_no_warning(figures, tmp_path):
+    # legend() on a panel with nothing labelled printed matplotlib's "No artists with
+    # labels found" UserWarning on the console of every sweep without a study
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        plotting.speed_error_panel([], [], tmp_path / "s.png")
+        plotting.speed_error_panel([_convergence_json(tmp_path / "c.json", 600)], [],
+                                   tmp_path / "s.png")
+    left, right = figures[-1].axes
+    assert left.get_legend() is not None and right.get_legend() is None
