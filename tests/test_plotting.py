@@ -221,3 +221,26 @@ def test_an_empty_speed_panel_draws_no_legend_and_no_warning(figures, tmp_path):
                                    tmp_path / "s.png")
     left, right = figures[-1].axes
     assert left.get_legend() is not None and right.get_legend() is None
+
+
+def test_an_electrical_temperature_figure_and_its_caption_are_in_volts(figures, tmp_path):
+    # the caption said the walls are held at 5 / 1 degC under a colour bar in volts
+    from pathlib import Path
+
+    from pyetc import synthetic
+    from pyetc.cli import main
+    from pyetc.packing import read_packing
+
+    packing = tmp_path / "p.h5"
+    synthetic.simple_cubic(4, periodic=True).write(packing)
+    out = tmp_path / "e.json"
+    assert main(["etc", str(packing), "--law", "electrical", "--boundary", "walls",
+                 "-o", str(out)]) == 0
+    plotting.temperature_profile(read_packing(packing), out.with_suffix(".h5"), tmp_path / "t.png")
+    labels = [ax.get_ylabel() for ax in figures[-1].axes]
+    assert "V" in labels and "T (degC)" not in labels
+    assert figures[-1].axes[1].get_xlabel() == "plane conductivity (S/m)"
+    caption = " ".join((Path(plotting.__file__).parents[1] / "workflows" / "report" /
+                        "temperature.rst").read_text().split())
+    assert "5 degC at the high end and 1 degC at the low end" in caption
+    assert "5 V and 1 V for the electrical law" in caption
