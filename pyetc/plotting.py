@@ -48,6 +48,21 @@ def _groups(rows, key="case"):
     return out
 
 
+def case_labels(config):
+    """The legend name of each case that gives one: ``cases.<name>.label`` of a sweep config."""
+    return {name: str(c["label"]) for name, c in config.get("cases", {}).items()
+            if isinstance(c, dict) and c.get("label") not in (None, "")}
+
+
+def _name(group, rs, labels):
+    """The legend name of a group of :func:`_groups`: its case's label where ``labels``
+    (:func:`case_labels`) gives one, the case key otherwise; the particle count of a
+    case run at several counts stays ("Case 1 N600")."""
+    case = str(rs[0]["case"])
+    label = (labels or {}).get(case)
+    return f"{label}{group[len(case):]}" if label and group.startswith(case) else group
+
+
 def _replicates(rows, xkey, ykey, by="F_nominal"):
     """Replicate statistics of ykey, and of xkey, over the rows sharing ``by``.
 
@@ -98,10 +113,11 @@ def _finite(v):
 
 
 def k_vs_fraction(rows, path, *, xkey="F_nominal", ykey="k_eff", xlabel="conductive fraction F",
-                  title="network ETC", ylabel=None):
+                  title="network ETC", ylabel=None, labels=None):
     """k against F (or V) per size-ratio case, mean and replicate spread (Lee et al. Figs. 4-5).
 
     The y label names the column's unit as the table records it, unless ``ylabel``.
+    ``labels``: case -> legend name (:func:`case_labels`); the returned table keeps the key.
     """
     ylabel = ylabel or f"{ykey} ({unit_of(rows, ykey)})"
     fig, ax = plt.subplots(figsize=(6, 4.2))
@@ -113,7 +129,8 @@ def k_vs_fraction(rows, path, *, xkey="F_nominal", ykey="k_eff", xlabel="conduct
         if not x.size:
             continue
         nmax = max(nmax, int(n.max()))
-        lab = f"{case} ({engine}, R_D {np.nanmean([float(r['size_ratio']) for r in rs]):.2g})"
+        rd = np.nanmean([float(r["size_ratio"]) for r in rs])
+        lab = f"{_name(case, rs, labels)} ({engine}, R_D {rd:.2g})"
         ax.errorbar(x, m, yerr=s, xerr=None if xkey == "F_nominal" else xs, marker="o",
                     capsize=3, label=lab)
         fch = characteristic_fraction(x, m)
@@ -129,9 +146,10 @@ def k_vs_fraction(rows, path, *, xkey="F_nominal", ykey="k_eff", xlabel="conduct
     return table
 
 
-def coordination_panel(rows, path, variant="adiabatic", conductive=None):
+def coordination_panel(rows, path, variant="adiabatic", conductive=None, labels=None):
     """Adiabatic-insulator k and the conductive phase's coordination within the effective
-    zone (Fig. 7); ``conductive`` names its material (default: the best conductor).
+    zone (Fig. 7); ``conductive`` names its material (default: the best conductor), and
+    ``labels`` the cases in the legends (:func:`case_labels`).
 
     ``variant`` is the network variant with the insulator adiabatic
     (:func:`pyetc.sweep.adiabatic_variant`); None when the sweep has none, and the
@@ -147,16 +165,17 @@ def coordination_panel(rows, path, variant="adiabatic", conductive=None):
     key = f"k_eff_{variant}" if variant else None
     for g, ((case, engine), rs) in enumerate(sorted(_groups(rows).items())):
         colour = f"C{g % 10}"                 # one colour per case, in both panels
+        name = _name(case, rs, labels)
         if key and any(_finite(r.get(key)) for r in rs):
             x, m, s = _mean_spread(rs, "F_nominal", key)
             axs[0].errorbar(x, m, yerr=s, marker="o", capsize=3, color=colour,
-                            label=f"{case} ({engine})")
+                            label=f"{name} ({engine})")
         if cond:
             x, m, s = _mean_spread(rs, "F_nominal", f"zzone_{cond}_{cond}")
             axs[1].errorbar(x, m, yerr=s, marker="s", capsize=3, color=colour,
-                            label=f"{case} ({engine}) zone")
+                            label=f"{name} ({engine}) zone")
             x, m, s = _mean_spread(rs, "F_nominal", f"z_{cond}_{cond}")
-            axs[1].plot(x, m, ls="--", marker=".", color=colour, label=f"{case} ({engine}) direct")
+            axs[1].plot(x, m, ls="--", marker=".", color=colour, label=f"{name} ({engine}) direct")
     axs[0].set_xlabel("conductive fraction F")
     if key:
         axs[0].set_ylabel(f"k_eff, {variant} ({unit_of(rows, key)})")
@@ -181,13 +200,15 @@ def _materials(row):
     return [k[2:] for k in row if k.startswith("k_") and not k.startswith(("k_eff", "k_planes", "k_fluid"))]
 
 
-def percolation_panel(rows, path, kkey="k_eff"):
+def percolation_panel(rows, path, kkey="k_eff", labels=None):
     """Conductivity, connected conducting particles and threshold against F (Figs. 10-12).
 
     The particle count is that of the same network as ``kkey``: ``n_spanning_<v>`` for
     ``k_eff_<v>`` (a variant such as the adiabatic insulator), ``n_spanning`` for the
     main network.  ``kkey`` None: the sweep has no network of the conducting phase alone
     (no adiabatic-insulator variant, a thermal main network), and the panels say so.
+    ``labels`` names the cases in the legends (:func:`case_labels`); the returned
+    thresholds keep the case key.
     """
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
     thresholds = []
@@ -200,10 +221,11 @@ def percolation_panel(rows, path, kkey="k_eff"):
     else:
         nkey = "n_spanning" + kkey[len("k_eff"):] if kkey.startswith("k_eff") else "n_spanning"
     for (case, engine), rs in sorted(_groups(rows).items()):
+        name = _name(case, rs, labels)
         x, m, s = _mean_spread(rs, "F_nominal", kkey)
-        axs[0].errorbar(x, m, yerr=s, marker="o", capsize=3, label=f"{case} ({engine})")
+        axs[0].errorbar(x, m, yerr=s, marker="o", capsize=3, label=f"{name} ({engine})")
         x2, n, ns = _mean_spread(rs, "F_nominal", nkey)
-        axs[1].errorbar(x2, n, yerr=ns, marker="s", capsize=3, label=f"{case} ({engine})")
+        axs[1].errorbar(x2, n, yerr=ns, marker="s", capsize=3, label=f"{name} ({engine})")
         pos = x[m > 0]
         thr = float(pos.min()) if pos.size else float("nan")
         thresholds.append({"case": case, "engine": engine, "threshold_F": thr})
@@ -465,8 +487,9 @@ MODEL_COLUMNS = {
 }
 
 
-def models_panel(rows, path, ykey="k_eff"):
-    """Network k_eff (column ``ykey``, ideally a solid-only law) against the analytic models."""
+def models_panel(rows, path, ykey="k_eff", labels=None):
+    """Network k_eff (column ``ykey``, ideally a solid-only law) against the analytic models,
+    one panel per case, titled with its label where ``labels`` gives one (:func:`case_labels`)."""
     groups = sorted(_groups(rows).items())
     fig, axs = plt.subplots(1, max(len(groups), 1), figsize=(4.2 * max(len(groups), 1), 4),
                             squeeze=False)
@@ -490,7 +513,7 @@ def models_panel(rows, path, ykey="k_eff"):
         ax.set_yscale("log")
         ax.set_xlabel("conductive fraction F")
         ax.set_ylabel(f"k ({unit})")
-        ax.set_title(f"{case} ({engine})")
+        ax.set_title(f"{_name(case, rs, labels)} ({engine})")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=6)
     _save(fig, path)

@@ -244,3 +244,72 @@ def test_an_electrical_temperature_figure_and_its_caption_are_in_volts(figures, 
                         "temperature.rst").read_text().split())
     assert "5 degC at the high end and 1 degC at the low end" in caption
     assert "5 V and 1 V for the electrical law" in caption
+
+
+def _legend(ax):
+    return list(ax.get_legend_handles_labels()[1])
+
+
+def test_the_legends_name_a_case_by_its_config_label(figures, tmp_path):
+    # cases.<name>.label was accepted by the schema and set in every shipped config,
+    # but no figure read it: the legends said "R1"
+    from pathlib import Path
+
+    from pyetc.yamlio import load_yaml
+
+    config = load_yaml((Path(plotting.__file__).parents[1] / "workflows/config/demo.yaml").read_text())
+    assert plotting.case_labels(config)["R1"] == "Case 1, R_D ~ 1"
+    labels = {"R1": "Case 1"}
+    rows = _rows()
+    table = plotting.k_vs_fraction(rows, tmp_path / "k.png", labels=labels)
+    assert _legend(figures[-1].axes[0]) == ["Case 1 (liggghts, R_D 1)"]
+    assert [t["case"] for t in table] == ["R1"]                 # the CSV keeps the key
+    plotting.coordination_panel(rows, tmp_path / "c.png", labels=labels)
+    assert _legend(figures[-1].axes[0]) == ["Case 1 (liggghts)"]
+    assert _legend(figures[-1].axes[1]) == ["Case 1 (liggghts) direct", "Case 1 (liggghts) zone"]
+    thresholds = plotting.percolation_panel(rows, tmp_path / "p.png", kkey="k_eff_adiabatic",
+                                            labels=labels)
+    assert _legend(figures[-1].axes[0]) == ["Case 1 (liggghts)"]
+    assert [t["case"] for t in thresholds] == ["R1"]
+    plotting.models_panel(rows, tmp_path / "m.png", labels=labels)
+    assert figures[-1].axes[0].get_title() == "Case 1 (liggghts)"
+    # no label: the case key; a case at two particle counts keeps its count
+    plotting.k_vs_fraction(rows, tmp_path / "k.png")
+    assert _legend(figures[-1].axes[0]) == ["R1 (liggghts, R_D 1)"]
+    more = [dict(r, particles_requested=n) for n in (600, 1200) for r in _rows(seeds=(1,))]
+    plotting.k_vs_fraction(more, tmp_path / "k.png", labels=labels)
+    assert _legend(figures[-1].axes[0]) == ["Case 1 N1200 (liggghts, R_D 1)",
+                                            "Case 1 N600 (liggghts, R_D 1)"]
+
+
+def test_the_report_script_passes_the_case_labels_to_the_figures(figures, tmp_path):
+    # workflows/scripts/figures.py, run as Snakemake runs it, on a small table
+    import runpy
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from pyetc.aggregate import write_table
+
+    write_table([dict(r, V=0.6 * r["F_nominal"]) for r in _rows()], tmp_path / "table.csv")
+    fit = tmp_path / "fit.json"
+    fit.write_text(json.dumps({"model": "parallel-column", "params": {"c": 1.0},
+                               "stderr": {"c": 0.1}, "r2": 0.9, "settings": {},
+                               "points": [{"label": "a", "observed": 1.0, "predicted": 1.1,
+                                           "standardized": 0.5, "flagged": False}]}))
+    names = ("k_F", "k_V", "chf", "coord", "perc", "fit", "models", "speed", "table")
+    sm = SimpleNamespace(
+        input=SimpleNamespace(table=str(tmp_path / "table.csv"), fit=str(fit), convergence=[]),
+        output=SimpleNamespace(**{n: str(tmp_path / f"{n}.out") for n in names}),
+        params=SimpleNamespace(convergence_ids=[], adiabatic="adiabatic"),
+        log=[str(tmp_path / "figures.log")],
+        config={"cases": {"R1": {"diameter": {}, "label": "Case 1, R_D ~ 1"}},
+                "conductive": {"material": "glass"}, "network": {"law": "yun-evans"},
+                "fit": {}})
+    script = Path(plotting.__file__).parents[1] / "workflows" / "scripts" / "figures.py"
+    runpy.run_path(str(script), init_globals={"snakemake": sm})
+    assert (tmp_path / "figures.log").read_text() == "done\n"
+    k_F, k_V, coord, perc = figures[:4]
+    for fig in (k_F, k_V, coord, perc):
+        assert _legend(fig.axes[0])[0].startswith("Case 1, R_D ~ 1 (liggghts")
+    assert "case,engine" in (tmp_path / "chf.out").read_text()
+    assert "\nR1,liggghts," in (tmp_path / "chf.out").read_text()

@@ -56,7 +56,7 @@ properties:
       required: [diameter]
       properties:
         diameter: {type: object}
-        label: {type: string}
+        label: {type: string, description: "name of the case in the report figures' legends and panel titles (the case key without one)"}
         engine_options: {type: object}
         compression: {type: object}
   fractions:
