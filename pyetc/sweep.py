@@ -205,15 +205,46 @@ def scene_dict(config, sample):
     return scene
 
 
+def _canonical(value):
+    """Numbers as floats, mappings as sorted JSON keys: 1.0e4 and 10000, or the same keys
+    in another order, give one text."""
+    if isinstance(value, dict):
+        return {str(k): _canonical(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_canonical(v) for v in value]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def scene_fingerprint(config, sample):
+    """What a sample's scene stands for, as one text: the scene rule's tracked param.
+
+    The scene of :func:`scene_dict` without ``engine_options.timeout`` (a wall-clock
+    limit, passed to the engine run by the dem rule, which makes no other packing),
+    numbers as floats and keys sorted (:func:`_canonical`), so that Snakemake re-makes a
+    packing when its scene changes, and not when the config is reformatted, its keys
+    re-ordered or the timeout raised after some runs timed out.
+    """
+    scene = scene_dict(config, sample)
+    scene["engine_options"].pop("timeout", None)
+    return json.dumps(_canonical(scene), sort_keys=True)
+
+
 def packing_key(config, sample):
-    """What a sample's packing depends on: its scene without the name, as sorted JSON.
+    """What a sample's packing depends on: its scene fingerprint without the name.
 
     Two samples with the same key describe one physical system (the name enters the
     rendered deck only as a comment), so one packing serves both.
     """
-    scene = scene_dict(config, sample)
+    scene = json.loads(scene_fingerprint(config, sample))
     scene.pop("name")
     return json.dumps(scene, sort_keys=True)
+
+
+def engine_timeout(config, sample):
+    """The engine's wall-clock limit of a sample's DEM run, s (a case may override it)."""
+    return float(scene_dict(config, sample)["engine_options"].get("timeout", 3600))
 
 
 def shared_packings(config, samples):

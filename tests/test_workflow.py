@@ -325,6 +325,24 @@ def test_tiny_sweep_end_to_end(tmp_path):
     counts = job_counts(r.stdout + r.stderr)
     made_liggghts = {row["packing"] for row in rows if row["engine"] == "liggghts"}
     assert counts.get("render") == counts.get("dem") == len(made_liggghts)
+    # 7. the same sweep written otherwise (keys re-ordered, 10000 for 1.0e4) with a
+    # longer engine timeout makes nothing again: the scene param was the dict as
+    # written, so each of these re-ran every packing; the timeout reaches the engine
+    same = yaml.safe_load(fixed.read_text())
+    same["compression"] = {"tolerance": 0.02, "pressure": 10000}
+    same["engine_options"] = {"timeout": 1200}
+    same = dict(reversed(list(same.items())))
+    (tmp_path / "same.yaml").write_text(yaml.safe_dump(same, sort_keys=False))
+    r = snakemake("-n", "-p", "--configfile", str(tmp_path / "same.yaml"))
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "Nothing to be done" in r.stdout + r.stderr
+    # ... while a change of the scene re-makes every packing, under the new timeout
+    same["compression"]["tolerance"] = 0.03
+    (tmp_path / "same.yaml").write_text(yaml.safe_dump(same, sort_keys=False))
+    r = snakemake("-n", "-p", "--configfile", str(tmp_path / "same.yaml"))
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert job_counts(r.stdout + r.stderr).get("dem") == len({row["packing"] for row in rows})
+    assert "--timeout 1200 " in r.stdout + r.stderr
 
 
 @pytest.mark.parametrize("profile", ["local", "slurm"])

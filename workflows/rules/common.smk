@@ -1,6 +1,7 @@
 # Shared helpers: config validation (schema + every scene), the sample table, paths.
 import dataclasses
 import json
+import math
 import os
 import re
 import shlex
@@ -13,7 +14,8 @@ from pyetc.laws import AIR_CONDUCTIVITY
 from pyetc.render import template_hash
 from pyetc.textfiles import read_yaml
 from pyetc.sweep import (adiabatic_variant, check_config, convergence_samples as sweep_convergence_samples,
-                         samples, scene_dict, schema_error, shared_packings)
+                         engine_timeout, samples, scene_dict, scene_fingerprint, schema_error,
+                         shared_packings)
 from pyetc.yamlio import coerce_numbers, load_yaml
 
 report: "../report/workflow.rst"
@@ -142,8 +144,13 @@ def convergence_samples():
 
 def dem_runtime(wildcards):
     """Minutes a DEM job may take: the engine timeout of its scene (a case may override it)."""
-    opts = scene_dict(config, sample(wildcards))["engine_options"]
-    return int(float(opts.get("timeout", 3600)) / 60) + 5
+    return int(engine_timeout(config, sample(wildcards)) / 60) + 5
+
+
+def dem_timeout(wildcards):
+    """The engine timeout, whole s: a resource, not a param, so that raising it re-runs
+    only the packings that are missing (params changes re-run the finished ones too)."""
+    return int(math.ceil(engine_timeout(config, sample(wildcards))))
 
 
 def dem_threads(wildcards):

@@ -28,8 +28,10 @@ rule dem:
         tasks=lambda wildcards: dem_threads(wildcards),
         cpus_per_task=1,
         mpi=lambda wildcards: "mpirun" if dem_threads(wildcards) > 1 else "",
+        engine_timeout_s=lambda wildcards: dem_timeout(wildcards),
     params:
         pyetc=PYETC,
     shell:
         "rm -rf {output:q} && cp -r {input.deck:q} {output:q} && "
-        "{params.pyetc} run {input.scene:q} {output:q} --np {threads} --log {log.engine:q} > {log.pyetc:q} 2>&1"
+        "{params.pyetc} run {input.scene:q} {output:q} --np {threads} "
+        "--timeout {resources.engine_timeout_s} --log {log.engine:q} > {log.pyetc:q} 2>&1"

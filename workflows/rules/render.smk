@@ -8,8 +8,10 @@ rule scene:
         os.path.join(OUT, "logs", "scene", "{sample}.log"),
     conda:
         "../envs/pyetc.yaml"
+    # tracked by Snakemake: the scene without its timeout, numbers and keys canonical
+    # (sweep.scene_fingerprint); the script writes the whole scene
     params:
-        scene=lambda wildcards: scene_dict(config, sample(wildcards)),
+        scene=lambda wildcards: scene_fingerprint(config, sample(wildcards)),
     script:
         "../scripts/scene.py"
 
