@@ -455,6 +455,24 @@ def test_material_names_with_spaces_reach_pyetc_as_one_word(tmp_path):
     assert fit and fit[0][fit[0].index("--free") + 1] == "c,f_soda glass_rubber"
 
 
+def test_epsilon_reaches_every_law_for_the_zone_coordination(tmp_path):
+    # dropped for laws other than yun-evans, while pyetc etc's metrics zone reads it for
+    # every law: the electrical sweep's z_zone columns used 0.5 whatever the config said
+    import shlex
+
+    cfg = yaml.safe_load((ROOT / "workflows/config/percolation.yaml").read_text())
+    cfg["network"]["params"] = {"epsilon": 0.3}
+    cfg["out"] = str(tmp_path / "out")
+    path = tmp_path / "e.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    r = snakemake("-n", "-p", "--configfile", str(path))
+    assert r.returncode == 0, r.stdout + r.stderr
+    etc = [shlex.split(line) for line in (r.stdout + r.stderr).splitlines()
+           if " -m pyetc.cli etc " in line]
+    assert etc and all("--law" in w and w[w.index("--law") + 1] == "electrical" for w in etc)
+    assert all("epsilon=0.3" in w for w in etc)
+
+
 def test_a_sweep_sample_at_f_0_has_f_0():
     # the scene of rubber alone declared glass unused: its F was that of the best
     # conductor in use, rubber, 1.0 (in the packing's attributes and figure titles)

@@ -115,7 +115,7 @@ def network_args(variant=None, solve=True):
     law = var.get("law", net["law"])
     params = {**net["params"], **var.get("params", {})}
     if law != "yun-evans":
-        params.pop("epsilon", None)
+        # epsilon stays: the metrics' zone coordination reads it for every law
         params = {k: v for k, v in params.items() if not k.startswith("chi")}
     boundary = var.get("boundary", net["boundary"])
     args = [f"--law {law}", f"--radius {net['radius']}", f"--boundary {boundary}",
