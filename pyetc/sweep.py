@@ -74,7 +74,10 @@ def _read_rows_file(path):
         raise ConfigError("no such rows file", field="rows_file", value=path)
     text = read_text(path, what="rows file",
                      error=lambda msg: ConfigError(msg, field="rows_file", value=path))
-    lines = [line for line in text.splitlines() if line.strip()]
+    # blank lines dropped (a leading one would be read as the header), each row's own
+    # line number kept for its errors
+    numbered = [(n, line) for n, line in enumerate(text.splitlines(), 1) if line.strip()]
+    lines = [line for _, line in numbered]
     if not lines:
         raise ConfigError("the rows file is empty; it needs a header (case, fraction, ...) "
                           "and one line per sample", field="rows_file", value=path)
@@ -86,7 +89,11 @@ def _read_rows_file(path):
     if unknown:
         raise ConfigError(f"{path}: unknown column {unknown[0]!r}; a row names "
                           f"{', '.join(ROW_COLUMNS)}", field="rows_file", value=unknown[0])
-    rows = list(reader)
+    rows = []
+    for row in reader:
+        # an empty cell is a value not given (the config's default), as an absent column
+        rows.append((f"rows_file {path} line {numbered[reader.line_num - 1][0]}",
+                     {k: v for k, v in row.items() if k and v not in (None, "")}))
     if not rows:
         # no rows would have run the whole cross product instead
         raise ConfigError("the rows file has a header but no rows", field="rows_file", value=path)
@@ -96,25 +103,36 @@ def _read_rows_file(path):
 def samples(config):
     """All samples of a (validated) config, in a stable order, without duplicates."""
     out = []
-    rows = list(config.get("rows") or [])
+    rows = [(f"rows.{k}", row) for k, row in enumerate(config.get("rows") or [])]
     if config.get("rows_file"):
         rows += _read_rows_file(config["rows_file"])
     if rows:
         first_row = {}
-        for k, row in enumerate(rows):
+        for k, row in rows:
+            # a row without a seed (engine) takes the first of seeds (engines): the rest
+            # of a longer list would be dropped without a word
+            for key, listed in (("seed", "seeds"), ("engine", "engines")):
+                if key not in row and len(config[listed]) > 1:
+                    raise ConfigError(f"the row gives no {key} and {listed} lists "
+                                      f"{len(config[listed])}: a row takes one; give each row "
+                                      f"its {key}, or list one", field=k, value=dict(row))
             try:
                 s = Sample(engine=str(row.get("engine", config["engines"][0])),
                            case=str(row["case"]), fraction=float(row["fraction"]),
                            particles=int(row.get("particles", config["particles"])),
                            seed=int(row.get("seed", config["seeds"][0])))
             except KeyError as exc:
-                raise ConfigError(f"row lacks {exc}", field=f"rows.{k}") from None
+                raise ConfigError(f"row lacks {exc}", field=k) from None
             except ValueError as exc:
-                raise ConfigError(f"bad value ({exc})", field=f"rows.{k}") from None
+                raise ConfigError(f"bad value ({exc})", field=k, value=dict(row)) from None
+            if s.case not in config["cases"]:
+                raise ConfigError(f"unknown case; the config defines {sorted(config['cases'])}",
+                                  field=f"{k}.case", value=s.case)
+            _fractions_ok([s.fraction], f"{k}.fraction")
             # a repeated row was one sample: the replicate it was meant to be did not run
             if s.id in first_row:
-                raise ConfigError(f"the same sample as row {first_row[s.id]} (give replicates "
-                                  "their own seed)", field=f"rows.{k}", value=s.id)
+                raise ConfigError(f"the same sample as {first_row[s.id]} (give replicates "
+                                  "their own seed)", field=k, value=s.id)
             first_row[s.id] = k
             out.append(s)
     else:
@@ -124,12 +142,6 @@ def samples(config):
                 for f in config["fractions"]:
                     for seed in config["seeds"]:
                         out.append(Sample(engine, case, float(f), int(config["particles"]), int(seed)))
-    where = "rows" if rows else "cases"
-    for s in out:
-        if s.case not in config["cases"]:
-            raise ConfigError(f"unknown case; the config defines {sorted(config['cases'])}",
-                              field=f"{where}.case", value=s.case)
-        _fractions_ok([s.fraction], f"{where}.fraction")
     # the convergence study's extra particle counts are not the sweep's samples: the
     # figures and the fit leave them out (table.csv column ``study``)
     main_ids = {s.id for s in out}

@@ -99,8 +99,8 @@ SOLID = {"solid": {"law": "bob", "fluid_conductivity": 0.0, "boundary": "periodi
     # a repeated seed, fraction or row was one sample: the replicate asked for vanished
     ({"seeds": [1, 1]}, "field 'seeds'"),
     ({"fractions": [0.5, 0.5, 1.0]}, "field 'fractions'"),
-    ({"rows": [{"case": "R1", "fraction": 0.5}, {"case": "R1", "fraction": 0.5}]},
-     "field 'rows.1'"),
+    ({"rows": [{"case": "R1", "fraction": 0.5, "engine": "yade"},
+               {"case": "R1", "fraction": 0.5, "engine": "yade"}]}, "field 'rows.1'"),
     # a convergence study of no samples ran nothing, without a word
     ({"convergence": {"case": "R1", "fraction": 0.5, "particles": [300], "seeds": []}},
      "field 'convergence.seeds'"),
@@ -493,6 +493,7 @@ def test_rows_files_that_name_no_sample_are_refused(tmp_path):
 
     cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
     cfg.pop("convergence")
+    cfg["engines"] = ["liggghts"]       # rows without an engine take the one listed
     rows = tmp_path / "rows.csv"
     for text, needle in (("", "empty"), ("\n\n", "empty"), ("case,fraction\n", "no rows")):
         rows.write_text(text)
@@ -508,5 +509,6 @@ def test_rows_files_that_name_no_sample_are_refused(tmp_path):
     rows.write_text("case,fraction,seed,\nR1,0.5,2,\nR1,0.5,3,\n")    # a trailing comma
     assert [s.seed for s in samples(dict(cfg, rows_file=str(rows)))] == [2, 3]
     rows.write_text("case,fraction,seed\nR1,0.5,2\nR1,0.5,2\n")
-    with pytest.raises(ConfigError, match=r"field 'rows.1'.*same sample as row 0"):
+    with pytest.raises(ConfigError, match=r"field 'rows_file \S*rows.csv line 3'.*same sample "
+                                          r"as rows_file \S*rows.csv line 2"):
         samples(dict(cfg, rows_file=str(rows)))
