@@ -121,6 +121,10 @@ SOLID = {"solid": {"law": "bob", "fluid_conductivity": 0.0, "boundary": "periodi
      "network.variants.solid.params.chi"),
     ({"fit": {"model": "hamilton-crosser", "free": ["sphericity"], "target": "k_eff_solid"}},
      "fit.model"),
+    ({"convergence": {"case": "R1", "fraction": 0.5, "particles": [300],
+                      "solvers": ["amg", "amg"]}}, "convergence.solvers"),
+    ({"convergence": {"case": "R1", "fraction": 0.5, "particles": [300],
+                      "rtols": [1.0e-6, 1.0e-6]}}, "convergence.rtols"),
     # packings between walls and a periodic network: every network job failed after the DEM
     ({"boundary": "walls"}, "field 'network.variants.solid.boundary'"),
     ({"boundary": "walls", "network": {"boundary": "periodic"}, "fit": {"free": ["c"]}},

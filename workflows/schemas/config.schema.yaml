@@ -170,10 +170,13 @@ properties:
         type: array
         items: {enum: [auto, direct, amg, amg-sa, jacobi, gauss-seidel]}
         minItems: 1
+        # a repeated solver or tolerance timed the same solve twice
+        uniqueItems: true
         default: [direct, amg, jacobi, gauss-seidel]
       rtols:
         type: array
         items: {type: number, minimum: 1.0e-15, exclusiveMaximum: 1}
         minItems: 1
+        uniqueItems: true
         default: [1.0e-4, 1.0e-6, 1.0e-8, 1.0e-10]
     required: [case, fraction, particles]
