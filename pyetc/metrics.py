@@ -75,7 +75,9 @@ def spanning_cluster(packing, conducting, axis=2, i=None, j=None):
     conducting : (N,) bool
         Mask of conducting particles.
     axis : int
-        Axis along which spanning is tested (bottom to top band of one radius).
+        Axis along which spanning is tested, between the walls' boundary sets
+        (:func:`pyetc.etc.boundary_sets`: centres within one own radius of a face), so
+        that a cluster spans exactly when the walls find a conducting path.
 
     Returns
     -------
@@ -101,9 +103,11 @@ def spanning_cluster(packing, conducting, axis=2, i=None, j=None):
     ncomp, lab = connected_components(adj, directed=False)
     lab = np.where(conducting, lab, -1)
     sizes = np.bincount(lab[lab >= 0], minlength=ncomp)
-    r = packing.radii
-    bottom = conducting & ((x - packing.box_lo[axis]) <= 2 * r)
-    top = conducting & ((packing.box_hi[axis] - x) <= 2 * r)
+    from .etc import BAND, boundary_sets
+
+    bottom, top = boundary_sets(pos, packing.radii, packing.box_lo, packing.box_hi, axis, BAND)
+    bottom &= conducting
+    top &= conducting
     hb = np.zeros(ncomp, bool)
     ht = np.zeros(ncomp, bool)
     hb[lab[bottom]] = True
@@ -115,7 +119,7 @@ def spanning_cluster(packing, conducting, axis=2, i=None, j=None):
             "n_conducting": int(conducting.sum())}
 
 
-def packing_metrics(packing, *, epsilon=0.5, conductive=None):
+def packing_metrics(packing, *, epsilon=0.5, conductive=None, axis="z"):
     """All scalar metrics of a packing as a JSON-friendly dict.
 
     Parameters
@@ -127,6 +131,9 @@ def packing_metrics(packing, *, epsilon=0.5, conductive=None):
         Name of the conducting material (default: the packing's ``conductive_material``
         attribute, which a scene records, else the highest ``conductivity`` among the
         materials present).
+    axis : {'x', 'y', 'z'}
+        Axis along which the conducting cluster must span (``spanning_cluster``): the
+        heat-flow axis of the walls (``pyetc etc --axis``).
 
     Notes
     -----
@@ -167,7 +174,12 @@ def packing_metrics(packing, *, epsilon=0.5, conductive=None):
     vol = 4 / 3 * np.pi * packing.radii ** 3
     frac = float(vol[packing.material == cmat].sum() / vol.sum())
     n = packing.porosity()
-    span = spanning_cluster(packing, packing.material == cmat, i=ci, j=cj)
+    if axis not in ("x", "y", "z"):
+        raise ConfigError("axis must be x, y or z", field="axis", value=axis)
+    # along the heat axis: it was always z, so --axis x reported a bed conducting along
+    # x as not spanning
+    span = dict(spanning_cluster(packing, packing.material == cmat, axis="xyz".index(axis),
+                                 i=ci, j=cj), axis=axis)
     counts = np.bincount(packing.material, minlength=nm)
     out = {
         "n_particles": packing.n_particles,

@@ -458,6 +458,28 @@ def test_walls_on_a_periodic_packing_read_its_periodic_conductivity(name):
     assert abs(np.mean(walls / K) - 1) < 0.07
 
 
+def test_the_spanning_flag_follows_the_heat_axis_and_the_walls_band():
+    from pyetc.commands.etc import compute
+    from pyetc.metrics import spanning_cluster
+    from pyetc.packing import replace
+
+    # conducting layers along x: heat flows along x, not along z (the flag tested z)
+    p = synthetic.simple_cubic(4, periodic=False, layers=(1.0, 0.0))
+    res, _, summary = compute(p, law="bob", axis="x", conductive="a")
+    span = summary["metrics"]["spanning_cluster"]
+    assert res.k_eff > 0 and span["spanning"] and span["axis"] == "x"
+    assert not compute(p, law="bob", axis="z", conductive="a")[2]["metrics"][
+        "spanning_cluster"]["spanning"]
+    # a chain whose bottom sphere lies 1.5 radii above the bottom face: no particle
+    # in the walls' band, k_eff = 0, and no spanning cluster (the flag's band was 2 r)
+    c = synthetic.chain([1e-3] * 6, overlap=1e-6)
+    lifted = replace(c, box_lo=c.box_lo - [0, 0, 0.5e-3])
+    res = solve_walls(lifted, build_network(lifted, "bob"))
+    assert res.k_eff == 0.0
+    assert not spanning_cluster(lifted, np.ones(6, bool))["spanning"]
+    assert spanning_cluster(c, np.ones(6, bool))["spanning"]
+
+
 def test_walls_length_ignores_band_particles_outside_the_spanning_cluster():
     # a column of 12 spheres joins the walls; a floating 3x3x3 cube sits with its
     # bottom layer inside the bottom band. Exact: 11 contacts in series over 11 spacings,

@@ -94,7 +94,8 @@ def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conduct
     # a periodic cell has no inlet and outlet flows to compare: no ktol was used
     summary["solver_settings"] = {"solver": solver, "rtol": rtol,
                                   "ktol": (ktol or 0.0) if boundary == "walls" else None}
-    summary["metrics"] = packing_metrics(packing, epsilon=epsilon, conductive=conductive)
+    summary["metrics"] = packing_metrics(packing, epsilon=epsilon, conductive=conductive,
+                                         axis=axis)
     summary["provenance"] = packing_provenance(packing)
     summary["provenance"]["etc_pyetc_version"] = __version__
     return res, net, summary
