@@ -215,8 +215,9 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=BAND,
         Passed to :func:`pyetc.solvers.solve`.
     ktol : float, optional
         Also stop an iterative solver when the inlet and outlet heat flows agree
-        to ``ktol`` (relative) in two successive iterations; the error of k_eff
-        is then below ``ktol`` (docs/benchmarks.md measures it).
+        to ``ktol`` (relative) in two successive iterations; k_eff is then within
+        a few ``ktol``, the temperatures and planes less accurate (docs/network.md,
+        "Flux-balance stopping"; docs/benchmarks.md measures it).
 
     Returns
     -------

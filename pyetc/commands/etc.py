@@ -67,7 +67,8 @@ def add_arguments(p):
     p.add_argument("--rtol", type=float, default=1e-10, help="iterative solver residual tolerance")
     p.add_argument("--ktol", type=float, default=None,
                    help="walls only: stop a CG solver (amg, amg-sa, jacobi) once inlet and outlet "
-                        "heat flows agree to this relative tolerance (bounds the k_eff error; 0 to "
+                        "heat flows agree to this relative tolerance (k_eff then within a few ktol, "
+                        "temperatures and k_planes less accurate: --solver direct for them; 0 to "
                         "disable; default 1e-8); direct solves exactly, gauss-seidel stops on --rtol")
     add_conductive_argument(p)
     p.add_argument("-o", "--output", help="result JSON (arrays go to the companion .h5)")
