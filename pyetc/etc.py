@@ -266,9 +266,11 @@ def solve_walls(packing, net, *, axis="z", t_hot=5.0, t_cold=1.0, band=BAND,
     res.times["prune"] = time.perf_counter() - t0
     if not (bottom.any() and top.any()):
         side = " and ".join(s for s, b in (("bottom", bottom), ("top", top)) if not b.any())
-        return _nothing_conducts(res, temps, f"no particle lies within {band:g} radii of the "
-                                 f"{side} face of the box along {axis} (a box larger than the "
-                                 f"bed?); k_eff = 0")
+        why = ("a lattice layer on the periodic face? Its centres wrap to the bottom set: "
+               "use a larger --band, or --boundary periodic" if packing.periodic[ax] else
+               "a box larger than the bed?")
+        return _nothing_conducts(res, temps, f"no particle's centre lies within {band:g} radii "
+                                 f"of the {side} face of the box along {axis} ({why}); k_eff = 0")
     if not keep.any():
         return _nothing_conducts(res, temps, "no spanning cluster: no conducting path joins "
                                  "the two boundaries; k_eff = 0")

@@ -66,7 +66,7 @@ def contact_angle_histogram(branch, axis=2, bins=18):
     return edges, counts, expected
 
 
-def spanning_cluster(packing, conducting, axis=2, i=None, j=None):
+def spanning_cluster(packing, conducting, axis=2, i=None, j=None, band=None):
     """Largest cluster of conducting particles in direct contact and whether it spans.
 
     Parameters
@@ -78,6 +78,8 @@ def spanning_cluster(packing, conducting, axis=2, i=None, j=None):
         Axis along which spanning is tested, between the walls' boundary sets
         (:func:`pyetc.etc.boundary_sets`: centres within one own radius of a face), so
         that a cluster spans exactly when the walls find a conducting path.
+    band : float, optional
+        The walls' boundary band in own radii (default :data:`pyetc.etc.BAND`).
 
     Returns
     -------
@@ -105,7 +107,8 @@ def spanning_cluster(packing, conducting, axis=2, i=None, j=None):
     sizes = np.bincount(lab[lab >= 0], minlength=ncomp)
     from .etc import BAND, boundary_sets
 
-    bottom, top = boundary_sets(pos, packing.radii, packing.box_lo, packing.box_hi, axis, BAND)
+    bottom, top = boundary_sets(pos, packing.radii, packing.box_lo, packing.box_hi, axis,
+                                BAND if band is None else band)
     bottom &= conducting
     top &= conducting
     hb = np.zeros(ncomp, bool)
@@ -119,7 +122,7 @@ def spanning_cluster(packing, conducting, axis=2, i=None, j=None):
             "n_conducting": int(conducting.sum())}
 
 
-def packing_metrics(packing, *, epsilon=0.5, conductive=None, axis="z"):
+def packing_metrics(packing, *, epsilon=0.5, conductive=None, axis="z", band=None):
     """All scalar metrics of a packing as a JSON-friendly dict.
 
     Parameters
@@ -134,6 +137,9 @@ def packing_metrics(packing, *, epsilon=0.5, conductive=None, axis="z"):
     axis : {'x', 'y', 'z'}
         Axis along which the conducting cluster must span (``spanning_cluster``): the
         heat-flow axis of the walls (``pyetc etc --axis``).
+    band : float, optional
+        The walls' boundary band for the same test (``pyetc etc --band``; default
+        :data:`pyetc.etc.BAND`).
 
     Notes
     -----
@@ -178,8 +184,11 @@ def packing_metrics(packing, *, epsilon=0.5, conductive=None, axis="z"):
         raise ConfigError("axis must be x, y or z", field="axis", value=axis)
     # along the heat axis: it was always z, so --axis x reported a bed conducting along
     # x as not spanning
+    from .etc import BAND
+
+    band = BAND if band is None else float(band)
     span = dict(spanning_cluster(packing, packing.material == cmat, axis="xyz".index(axis),
-                                 i=ci, j=cj), axis=axis)
+                                 i=ci, j=cj, band=band), axis=axis, band=band)
     counts = np.bincount(packing.material, minlength=nm)
     out = {
         "n_particles": packing.n_particles,

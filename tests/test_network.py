@@ -478,6 +478,22 @@ def test_the_spanning_flag_follows_the_heat_axis_and_the_walls_band():
     assert res.k_eff == 0.0
     assert not spanning_cluster(lifted, np.ones(6, bool))["spanning"]
     assert spanning_cluster(c, np.ones(6, bool))["spanning"]
+    # --band 2 holds the lifted end sphere: the walls conduct, and the flag follows
+    res, _, summary = compute(lifted, law="bob", band=2.0)
+    span = summary["metrics"]["spanning_cluster"]
+    assert res.k_eff > 0 and res.band == 2.0 and span["spanning"] and span["band"] == 2.0
+
+
+def test_a_lattice_layer_on_a_periodic_face_is_named_when_a_face_holds_nothing():
+    from pyetc.fem import compare
+
+    # sites at z = 0: the layer on the face wraps to the bottom set, the top band of one
+    # radius holds nothing; the note blamed "a box larger than the bed"
+    p = compare.lattice_packing("sc", 2e-3, 1.0005e-3)
+    res = solve_walls(p, build_network(p, "bob"))
+    assert res.k_eff == 0.0 and "lattice layer on the periodic face" in res.note
+    assert "top face" in res.note and "bottom" not in res.note.split("face")[0]
+    assert solve_walls(p, build_network(p, "bob"), band=2.0).k_eff > 0
 
 
 def test_walls_length_ignores_band_particles_outside_the_spanning_cluster():

@@ -96,7 +96,7 @@ def compute(packing, *, law="yun-evans", params=None, radius=None, fluid_conduct
     summary["solver_settings"] = {"solver": solver, "rtol": rtol,
                                   "ktol": (ktol or 0.0) if boundary == "walls" else None}
     summary["metrics"] = packing_metrics(packing, epsilon=epsilon, conductive=conductive,
-                                         axis=axis)
+                                         axis=axis, band=band)
     summary["provenance"] = packing_provenance(packing)
     summary["provenance"]["etc_pyetc_version"] = __version__
     return res, net, summary
@@ -186,6 +186,10 @@ def run(args):
     if args.band is not None and args.boundary == "periodic":
         raise ConfigError("--band is for walls (it picks the particles held at the boundary "
                           "temperatures); a periodic cell has no boundary", field="band",
+                          value=args.band)
+    if args.band is not None and not (np.isfinite(args.band) and args.band > 0):
+        # before the packing is read: it named the packing as the culprit
+        raise ConfigError("the boundary band must be a positive number of radii", field="band",
                           value=args.band)
     packing = read_packing(args.packing)
     try:
