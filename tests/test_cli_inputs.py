@@ -483,3 +483,20 @@ def test_periodic_results_record_no_planes_and_no_flux_tolerance(tmp_path, capsy
     capsys.readouterr()
     assert main(["etc", str(touching), "--boundary", "periodic", "--ktol", "0.5"]) == 2
     _one_line_error(capsys, "ktol", "0.5", "walls")
+
+
+def test_band_is_for_walls_and_checked_before_the_packing_is_read(tmp_path, capsys):
+    p = tmp_path / "sc.h5"
+    synthetic.simple_cubic(4).write(p)
+    out = tmp_path / "r.json"
+    assert main(["etc", str(p), "--law", "bob", "--band", "2", "-o", str(out)]) == 0
+    assert json.loads(out.read_text())["band"] == 2.0
+    assert main(["etc", str(p), "--law", "bob", "-o", str(out)]) == 0
+    assert json.loads(out.read_text())["band"] == 1.0
+    capsys.readouterr()
+    assert main(["etc", str(p), "--boundary", "periodic", "--band", "2"]) == 2
+    _one_line_error(capsys, "band", "walls")
+    # named the packing file as the culprit after reading it and building the network
+    for bad in ("0", "-1", "nan"):
+        assert main(["etc", str(tmp_path / "absent.h5"), "--band", bad]) == 2
+        assert "absent.h5" not in _one_line_error(capsys, "band", "positive")
