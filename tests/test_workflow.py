@@ -477,6 +477,29 @@ def test_epsilon_reaches_every_law_for_the_zone_coordination(tmp_path):
     assert all("epsilon=0.3" in w for w in etc)
 
 
+def test_network_commands_do_not_depend_on_how_the_config_spells_them(tmp_path):
+    # band 1 and 1.0, fluid 0 and 0.0, params in another order: other params, so every
+    # network was re-solved after a reformatting of the config
+    cfg = yaml.safe_load((ROOT / "workflows/config/lee2015.yaml").read_text())
+    cfg["out"] = str(tmp_path / "out")
+
+    def commands(c, name):
+        path = tmp_path / name
+        path.write_text(yaml.safe_dump(c, sort_keys=False))
+        r = snakemake("-n", "-p", "--configfile", str(path))
+        assert r.returncode == 0, r.stdout + r.stderr
+        return sorted(line for line in (r.stdout + r.stderr).splitlines()
+                      if " -m pyetc.cli etc " in line or " -m pyetc.cli convergence " in line)
+
+    before = commands(cfg, "a.yaml")
+    net = cfg["network"]
+    net["band"] = 1
+    net["params"] = dict(reversed(list(net["params"].items())))
+    net["variants"]["solid"]["fluid_conductivity"] = 0
+    net["variants"]["adiabatic"]["conductivity"] = {"rubber": 0}
+    assert commands(cfg, "b.yaml") == before and before
+
+
 def test_a_sweep_sample_at_f_0_has_f_0():
     # the scene of rubber alone declared glass unused: its F was that of the best
     # conductor in use, rubber, 1.0 (in the packing's attributes and figure titles)

@@ -14,13 +14,13 @@ import time
 from .. import __version__
 from ..errors import ConfigError, PackingError, SolverError, with_source
 from ..laws import split_law_params
-from ..etc import measure
+from ..etc import BAND, measure
 from ..network import build_network
 from ..atomic import refuse_replacing, write_json
 from ..packing import read_packing
 from ..solvers import DIRECT_LIMIT, METHODS, check_rtol
 from ._options import parse_assignments
-from .etc import add_network_arguments, packing_provenance
+from .etc import add_network_arguments, check_band, packing_provenance
 
 NAME = "convergence"
 HELP = "time each solver at several tolerances on one packing against a reference k_eff"
@@ -38,10 +38,12 @@ def add_arguments(p):
                         "test stops the solve")
 
 
-def study(packing, net, *, solvers, rtols, ktols=(), boundary="walls", axis="z"):
+def study(packing, net, *, solvers, rtols, ktols=(), boundary="walls", axis="z", band=BAND):
     """Rows of (solver, rtol, ktol, time, k_eff, relative error) for one network."""
     ref_method = "direct" if net.n <= 4 * DIRECT_LIMIT else "amg"
-    ref = measure(packing, net, boundary=boundary, axis=axis, method=ref_method, rtol=1e-13)
+    walls = {"band": band} if boundary == "walls" else {}
+    ref = measure(packing, net, boundary=boundary, axis=axis, method=ref_method, rtol=1e-13,
+                  **walls)
     rows = []
     settings = []
     for solver in solvers:
@@ -57,7 +59,7 @@ def study(packing, net, *, solvers, rtols, ktols=(), boundary="walls", axis="z")
             # the error against the reference is what the study measures: no balance check
             r = measure(packing, net, boundary=boundary, axis=axis, method=solver,
                         rtol=1e-10 if solver == "direct" else rtol, ktol=ktol or None,
-                        check_balance=False)
+                        check_balance=False, **walls)
             err = abs(r.k_eff - ref.k_eff) / abs(ref.k_eff) if ref.k_eff else abs(r.k_eff)
             row = {"solver": solver, "rtol": rtol, "ktol": ktol, "time": time.perf_counter() - t0,
                    "k_eff": r.k_eff, "rel_error": err, "iterations": r.iterations,
@@ -100,6 +102,7 @@ def run(args):
     for v in ktols:
         if not 0 < v < 1:
             raise ConfigError("each tolerance must lie in (0, 1)", field="ktols", value=v)
+    check_band(args)
     if args.output:
         # before any work: the study's JSON replaced the packing it was made from
         refuse_replacing(args.output, {args.packing: "the input packing"})
@@ -113,12 +116,14 @@ def run(args):
                             conductivity=conductivity)
         t_net = time.perf_counter() - t0
         out = study(packing, net, solvers=solvers, rtols=rtols, ktols=ktols,
-                    boundary=args.boundary, axis=args.axis)
+                    boundary=args.boundary, axis=args.axis,
+                    band=BAND if args.band is None else args.band)
     except (ConfigError, PackingError, SolverError) as exc:
         # name the packing, as pyetc etc does (the network and the study do not know it)
         raise with_source(exc, args.packing) from None
     out["network_time"] = t_net
     out["boundary"], out["axis"] = args.boundary, args.axis
+    out["band"] = (BAND if args.band is None else args.band) if args.boundary == "walls" else None
     out["packing_file"] = os.path.abspath(args.packing)
     out["network"] = net.params
     out["provenance"] = packing_provenance(packing)

@@ -54,14 +54,26 @@ def add_network_arguments(p):
     p.add_argument("--boundary", choices=("walls", "periodic"), default="walls",
                    help="hot and cold boundary sets along --axis, or the periodic cell's tensor")
     p.add_argument("--axis", choices=("x", "y", "z"), default="z", help="heat-flow axis (walls)")
-
-
-def add_arguments(p):
-    add_network_arguments(p)
     p.add_argument("--band", type=float, default=None, metavar="RADII",
                    help="walls only: hold the particles whose centre lies within RADII own radii "
                         f"of a boundary face (default {BAND:g}: those the face cuts or touches; "
                         "docs/network.md, M0)")
+
+
+def check_band(args):
+    """Refuse a --band that a periodic cell cannot use or that selects nothing, before any
+    work (afterwards the error named the packing as the culprit)."""
+    if args.band is not None and args.boundary == "periodic":
+        raise ConfigError("--band is for walls (it picks the particles held at the boundary "
+                          "temperatures); a periodic cell has no boundary", field="band",
+                          value=args.band)
+    if args.band is not None and not (np.isfinite(args.band) and args.band > 0):
+        raise ConfigError("the boundary band must be a positive number of radii", field="band",
+                          value=args.band)
+
+
+def add_arguments(p):
+    add_network_arguments(p)
     p.add_argument("--solver", choices=METHODS, default="auto",
                    help="sparse solver (docs/network.md, Solvers)")
     p.add_argument("--rtol", type=float, default=1e-10, help="iterative solver residual tolerance")
@@ -183,14 +195,7 @@ def run(args):
         raise ConfigError("--ktol is for walls (it compares inlet and outlet heat flows, which "
                           "a periodic cell has not); a periodic solve stops on --rtol",
                           field="ktol", value=args.ktol)
-    if args.band is not None and args.boundary == "periodic":
-        raise ConfigError("--band is for walls (it picks the particles held at the boundary "
-                          "temperatures); a periodic cell has no boundary", field="band",
-                          value=args.band)
-    if args.band is not None and not (np.isfinite(args.band) and args.band > 0):
-        # before the packing is read: it named the packing as the culprit
-        raise ConfigError("the boundary band must be a positive number of radii", field="band",
-                          value=args.band)
+    check_band(args)
     packing = read_packing(args.packing)
     try:
         res, net, summary = compute(packing, law=args.law, params=params, radius=args.radius,

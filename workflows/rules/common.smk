@@ -120,21 +120,24 @@ def network_args(variant=None, solve=True):
     boundary = var.get("boundary", net["boundary"])
     args = [f"--law {law}", f"--radius {net['radius']}", f"--boundary {boundary}",
             f"--axis {net['axis']}"]
-    if boundary == "walls" and solve:
+    if boundary == "walls":
         # the boundary band changes k_eff: a params change, so Snakemake re-solves
-        args.append(f"--band {net['band']}")
+        args.append(f"--band {float(net['band'])!r}")
     if law == "yun-evans":
         # the one law with a fluid path (the others refuse k_f > 0)
         fluid = var.get("fluid_conductivity", net.get("fluid_conductivity", AIR_CONDUCTIVITY))
-        args.append(f"--fluid-conductivity {fluid}")
+        args.append(f"--fluid-conductivity {float(fluid)!r}")
     if solve:
-        args += [f"--solver {net['solver']}", f"--rtol {net['rtol']}"]
+        args += [f"--solver {net['solver']}", f"--rtol {float(net['rtol'])!r}"]
         # F, V and the spanning cluster of the sweep's conductive material, also where
         # a sample holds none of it (F = 0: the best conductor present was rubber)
         args.append(f"--conductive {shlex.quote(config['conductive']['material'])}")
-    args += [f"--param {shlex.quote(f'{k}={v}')}" for k, v in params.items()]
+    # numbers as floats and entries sorted: the same settings written otherwise (0 for
+    # 0.0, another key order) are the same params and re-solve nothing
+    args += [f"--param {shlex.quote(f'{k}={float(v)!r}')}" for k, v in sorted(params.items())]
     # material names may hold spaces ("glass bead"): quoted for the shell
-    args += [f"--conductivity {shlex.quote(f'{m}={k}')}" for m, k in var.get("conductivity", {}).items()]
+    args += [f"--conductivity {shlex.quote(f'{m}={float(k)!r}')}"
+             for m, k in sorted(var.get("conductivity", {}).items())]
     return " ".join(args)
 
 
