@@ -194,6 +194,7 @@ def run_one(mix, n, config, seed, timeout, tolerance=0.01, boundary="periodic"):
     opts, eng, comp, *mats = CONFIGS[config]
     scene = mixture_scene(mix, n, seed, eng, tolerance, boundary, comp, *mats)
     work = Path(tempfile.mkdtemp(prefix="bench-liggghts-"))
+    keep = False
     try:
         drv.render(scene, work, options=opts)
         t0 = time.monotonic()
@@ -203,7 +204,10 @@ def run_one(mix, n, config, seed, timeout, tolerance=0.01, boundary="periodic"):
         try:
             info = drv.run(scene, work, timeout=timeout, log_path=work / "log.txt")
         except EngineError as exc:
-            return {"error": type(exc).__name__, "wall": time.monotonic() - t0}
+            # the work directory (deck, log) is kept: the failure message points to it
+            keep = True
+            return {"error": type(exc).__name__, "message": " ".join(str(exc).split()),
+                    "log": str(exc.log or work / "log.txt"), "wall": time.monotonic() - t0}
         ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = (ru1.ru_utime + ru1.ru_stime) - (ru0.ru_utime + ru0.ru_stime)
         p = drv.read_output(work, scene=scene)
@@ -213,7 +217,16 @@ def run_one(mix, n, config, seed, timeout, tolerance=0.01, boundary="periodic"):
                 "Z": p.coordination(), "P": info["pressure"], "unb": info["unbalanced"],
                 "k_solid": k_solid, "k_air": k_air}
     finally:
-        shutil.rmtree(work, ignore_errors=True)
+        if not keep:
+            shutil.rmtree(work, ignore_errors=True)
+
+
+def failure_report(results):
+    """Lines naming each failed run, its error and the log it left (kept on disk)."""
+    return [f"failed: {mix} N {n} {cfg} seed {seed}: {r.get('message', r['error'])}"
+            + ("" if r.get("log") is None or r["log"] in r.get("message", "")
+               else f" (see log: {r['log']})")
+            for (mix, n, cfg, seed), r in results.items() if "error" in r]
 
 
 def conductivities(packing):
@@ -323,10 +336,11 @@ def main(argv=None):
         "", table(rows), "", args.note,
     ])
     print(text)
-    failed = sum("error" in r for r in results.values())
+    failed = failure_report(results)
     if failed:
         # the means of the table are over the runs that succeeded only: not a result
-        print(f"{failed} of {len(results)} runs failed; docs/benchmarks.md not written",
+        print("\n".join(failed), file=sys.stderr)
+        print(f"{len(failed)} of {len(results)} runs failed; docs/benchmarks.md not written",
               file=sys.stderr)
         return 1
     if not args.no_write:

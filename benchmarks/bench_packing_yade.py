@@ -59,6 +59,7 @@ import concurrent.futures
 import datetime
 import json
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -222,7 +223,9 @@ def run_case(n, rd, f_glass, seed, case, timeout, tolerance=0.01):
                       timestep_factor=cfg.get("tf"), unbalanced=cfg.get("unbalanced"))
     row = {"N": n, "R_D": rd, "F": f_glass, "seed": seed, "case": case, "tolerance": tolerance}
     # render/run/read/check as pack() does, with the lever's settings
-    with tempfile.TemporaryDirectory(prefix="bench-yade-") as tmp:
+    # a failed run's directory (script, log) is kept: the failure message points to it
+    tmp = tempfile.mkdtemp(prefix="bench-yade-")
+    try:
         t0 = time.monotonic()
         try:
             Y.render(scene, tmp, servo=dict(cfg["servo"]), density_scale=cfg["density"])
@@ -230,9 +233,12 @@ def run_case(n, rd, f_glass, seed, case, timeout, tolerance=0.01):
             info = Y.run(scene, tmp, np=cfg.get("threads", 1), timeout=timeout,
                          log_path=Path(tmp) / "yade.log")
             p = Y.read_output(tmp, scene=scene)
-            check_packing(p, scene)
+            check_packing(p, scene, log_path=Path(tmp) / "yade.log")
         except EngineError as exc:
+            tmp = None
             row.update(status="failed: " + str(exc).splitlines()[0][:80],
+                       message=" ".join(str(exc).split()),
+                       log=str(exc.log) if exc.log else None,
                        wall=time.monotonic() - t0, cpu=float("nan"))
             return row
         row.update(status="ok", wall=time.monotonic() - t0, cpu=info["cpu"],
@@ -242,6 +248,9 @@ def run_case(n, rd, f_glass, seed, case, timeout, tolerance=0.01):
                    stress=np.diag(p.stress).tolist(), overlap=overlap_fraction(p),
                    unbalanced=float(p.attrs["yade_unbalanced"]),
                    k_solid=_k_eff(p, "bob"), k_air=_k_eff(p, "yun-evans"))
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
     return row
 
 
@@ -316,6 +325,18 @@ def section_text(rows, args, command):
             + table(rows))
 
 
+def failure_report(rows):
+    """Lines naming each failed run, its error and the log it left (kept on disk)."""
+    out = []
+    for r in rows:
+        msg = r.get("message") or r["status"]
+        log = r.get("log")
+        out.append(f"failed: N {r['N']} R_D {r['R_D']:g} F {r['F']:g} seed {r['seed']} "
+                   f"{r['case']}: {msg}"
+                   + ("" if not log or log in msg else f" (see log: {log})"))
+    return out
+
+
 def write_section(text):
     DOC.parent.mkdir(parents=True, exist_ok=True)
     replace_block(DOC, BLOCK, text, title=TITLE)
@@ -361,6 +382,7 @@ def main(argv=None):
     print(text)
     failed = [r for r in mine if r["status"] != "ok"]
     if failed:
+        print("\n".join(failure_report(failed)), file=sys.stderr)
         print(f"{len(failed)} of {len(mine)} runs failed; docs/benchmarks.md not written",
               file=sys.stderr)
         raise SystemExit(1)

@@ -1,0 +1,48 @@
+"""Tests of the packing benchmark scripts' failure path, with the engines patched out.
+
+A failed run must leave its log on disk and the scripts' final message must name the
+run and that log (the work directories used to be deleted, so the "see log" path of a
+timeout pointed to nothing).
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from benchmarks import bench_packing_liggghts as BL
+from benchmarks import bench_packing_yade as BY
+from pyetc.errors import EngineTimeoutError
+
+
+def _timeout(engine):
+    def run(scene, workdir, *, np=1, timeout, log_path):
+        Path(log_path).write_text("step 1\n")
+        raise EngineTimeoutError(f"timed out after {timeout:g} s", log=log_path, engine=engine)
+    return run
+
+
+def test_liggghts_failed_run_keeps_its_log(monkeypatch, tmp_path):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.setattr(BL.drv, "run", _timeout("liggghts"))
+    r = BL.run_one("R1-F40", 50, "default", 1, 3.0)
+    assert r["error"] == "EngineTimeoutError"
+    assert Path(r["log"]).read_text() == "step 1\n"
+    lines = BL.failure_report({("R1-F40", 50, "default", 1): r})
+    assert len(lines) == 1
+    assert "R1-F40 N 50 default seed 1" in lines[0] and r["log"] in lines[0]
+    assert lines[0].count(r["log"]) == 1
+
+
+def test_yade_failed_run_keeps_its_log(monkeypatch, tmp_path):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.setattr(BY.Y, "run", _timeout("yade"))
+    r = BY.run_case(50, 1.0, 0.4, 1, "default", 3.0)
+    assert r["status"].startswith("failed: yade: timed out after 3 s")
+    assert Path(r["log"]).read_text() == "step 1\n"
+    json.dumps(r)  # the row goes to the JSON file
+    (line,) = BY.failure_report([r])
+    assert "N 50 R_D 1 F 0.4 seed 1 default" in line and line.count(r["log"]) == 1
