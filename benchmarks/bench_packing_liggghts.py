@@ -302,6 +302,9 @@ def main(argv=None):
     ap.add_argument("--no-write", action="store_true",
                     help="print the table only; leave docs/benchmarks.md alone")
     args = ap.parse_args(argv)
+    for mix in args.mixtures:
+        # an unknown name stops here, not in a worker after the other runs have been made
+        mixture_scene(mix, args.sizes[0], args.seeds[0])
     keys = [(mix, n, cfg, seed) for mix in args.mixtures for n in args.sizes
             for cfg in args.configs for seed in args.seeds]
     jobs = [(mix, n, cfg, seed, args.timeout, args.tolerance, args.boundary)

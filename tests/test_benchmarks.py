@@ -37,6 +37,12 @@ def test_liggghts_failed_run_keeps_its_log(monkeypatch, tmp_path):
     assert lines[0].count(r["log"]) == 1
 
 
+def test_liggghts_unknown_mixture_stops_before_any_run(monkeypatch):
+    monkeypatch.setattr(BL, "run_one", lambda *a, **k: pytest.fail("a run was started"))
+    with pytest.raises(SystemExit, match="unknown mixture 'F100'"):
+        BL.main(["--mixtures", "R1-F40", "F100", "--no-write"])
+
+
 def test_yade_failed_run_keeps_its_log(monkeypatch, tmp_path):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     monkeypatch.setattr(BY.Y, "run", _timeout("yade"))
