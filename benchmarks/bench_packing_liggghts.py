@@ -84,7 +84,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from benchmarks._common import replace_block  # noqa: E402
+from benchmarks._common import command_line, replace_block  # noqa: E402
 from pyetc.engines import liggghts as drv  # noqa: E402
 from pyetc.etc import solve_periodic  # noqa: E402
 from pyetc.network import build_network  # noqa: E402
@@ -326,8 +326,8 @@ def main(argv=None):
     rows = {}
     for key in keys:
         rows.setdefault(key[:3], []).append(results[key])
-    cmd = "python benchmarks/bench_packing_liggghts.py " + " ".join(argv if argv is not None
-                                                                     else sys.argv[1:])
+    # shell-quoted, so that a --note with spaces can be pasted back
+    cmd = command_line([sys.argv[0]] + (list(argv) if argv is not None else sys.argv[1:]))
     text = "\n".join([
         f"- date: {datetime.date.today().isoformat()}",
         f"- machine: {machine()}",
