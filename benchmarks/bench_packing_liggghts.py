@@ -61,7 +61,8 @@ vacuum and ``yun-evans`` in air), so a lever can be judged by what pyetc compute
 shift of every lever against a reference in units of the seed spread.
 
 Mixtures are named R<rubber>-F<percent glass by volume>, rubber R1 (0.25-0.3 mm),
-R4 (0.85-1.13 mm), R025 (0.112 mm), R013 (0.13 mm); F100 is glass only, F0 rubber only.
+R4 (0.85-1.13 mm), R025 (0.112 mm), R013 (0.13 mm); F100 is glass only (the rubber name is
+still required, e.g. R1-F100, but no rubber enters the scene), F0 rubber only.
 """
 
 from __future__ import annotations
