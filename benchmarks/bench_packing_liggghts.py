@@ -89,7 +89,7 @@ from benchmarks._common import command_line, replace_block  # noqa: E402
 from pyetc.engines import liggghts as drv  # noqa: E402
 from pyetc.etc import solve_periodic  # noqa: E402
 from pyetc.network import build_network  # noqa: E402
-from pyetc.errors import EngineError  # noqa: E402
+from pyetc.errors import ConfigError, EngineError  # noqa: E402
 from pyetc.scene import scene_from_dict  # noqa: E402
 
 RUBBER = {"R1": [2.5e-4, 3.0e-4], "R4": [8.5e-4, 1.13e-3], "R025": [1.12e-4, 1.12e-4],
@@ -238,7 +238,14 @@ def conductivities(packing):
     """
     k = []
     for law in ("bob", "yun-evans"):
-        k.append(solve_periodic(packing, build_network(packing, law)).k_eff)
+        try:
+            k.append(solve_periodic(packing, build_network(packing, law)).k_eff)
+        except ConfigError as exc:
+            # a cell that holds its contacts but not the law's effective zone (a small
+            # N of fine rubber): no k_eff for this law, shown as '-'
+            if exc.field != "epsilon":
+                raise
+            k.append(None)
     return k
 
 

@@ -75,7 +75,7 @@ sys.path.insert(0, str(ROOT))
 from benchmarks._common import command_line, git_commit, machine, replace_block  # noqa: E402
 from pyetc.engines import check_packing, overlap_fraction  # noqa: E402
 from pyetc.engines import yade as Y  # noqa: E402
-from pyetc.errors import EngineError, PackingError  # noqa: E402
+from pyetc.errors import ConfigError, EngineError, PackingError  # noqa: E402
 from pyetc.etc import solve_periodic  # noqa: E402
 from pyetc.network import build_network  # noqa: E402
 from pyetc.scene import scene_from_dict  # noqa: E402
@@ -261,6 +261,12 @@ def _k_eff(packing, law):
         return solve_periodic(packing, build_network(packing, law)).k_eff
     except PackingError:
         return None
+    except ConfigError as exc:
+        # since f757295 a cell that holds its contacts but not the law's effective zone is
+        # an option error naming epsilon (N 1000, R_D 0.25: a 0.72 mm cell, yun-evans)
+        if exc.field == "epsilon":
+            return None
+        raise
 
 
 def _run_star(args):

@@ -15,7 +15,7 @@ import pytest
 
 from benchmarks import bench_packing_liggghts as BL
 from benchmarks import bench_packing_yade as BY
-from pyetc.errors import EngineTimeoutError
+from pyetc.errors import ConfigError, EngineTimeoutError
 
 
 def _timeout(engine):
@@ -52,3 +52,26 @@ def test_yade_failed_run_keeps_its_log(monkeypatch, tmp_path):
     json.dumps(r)  # the row goes to the JSON file
     (line,) = BY.failure_report([r])
     assert "N 50 R_D 1 F 0.4 seed 1 default" in line and line.count(r["log"]) == 1
+
+
+def _too_small(packing, law):
+    if law == "yun-evans":
+        raise ConfigError("the periodic cell is too small for the effective zone of this "
+                          "epsilon (...); lower it", field="epsilon", value=0.5)
+    raise ConfigError("unknown law", field="law", value=law)
+
+
+def test_k_eff_of_a_cell_too_small_for_the_law_is_none(monkeypatch):
+    # N 1000 at R_D 0.25 (YADE): a 0.72 mm cell holds its contacts but not yun-evans'
+    # zone; the ConfigError crashed the script after every run had been made
+    monkeypatch.setattr(BY, "build_network", _too_small)
+    monkeypatch.setattr(BL, "build_network", _too_small)
+    assert BY._k_eff(None, "yun-evans") is None
+    with pytest.raises(ConfigError, match="unknown law"):
+        BY._k_eff(None, "bob")
+    with pytest.raises(ConfigError, match="unknown law"):
+        BL.conductivities(None)
+    monkeypatch.setattr(BL, "solve_periodic", lambda p, net: type("R", (), {"k_eff": 1.0}))
+    monkeypatch.setattr(BL, "build_network", lambda p, law: _too_small(p, law)
+                        if law == "yun-evans" else None)
+    assert BL.conductivities(None) == [1.0, None]
