@@ -80,6 +80,7 @@ import statistics
 import sys
 import tempfile
 import time
+import traceback
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -321,7 +322,15 @@ def main(argv=None):
     with concurrent.futures.ProcessPoolExecutor(max(1, args.jobs)) as pool:
         futures = {pool.submit(_run_star, job): key for key, job in zip(keys, jobs)}
         for fut in concurrent.futures.as_completed(futures):
-            (mix, n, cfg, seed), r = futures[fut], fut.result()
+            (mix, n, cfg, seed) = futures[fut]
+            try:
+                r = fut.result()
+            except Exception as exc:  # noqa: BLE001
+                # an unexpected error (a bug) in one run: record it as failed and keep the
+                # other runs, instead of a traceback once every run has been made
+                traceback.print_exception(exc)
+                r = {"error": type(exc).__name__, "message": " ".join(str(exc).split()),
+                     "wall": float("nan")}
             results[(mix, n, cfg, seed)] = r
             print(mix, n, cfg, seed, r, flush=True)
             if args.json:

@@ -63,6 +63,7 @@ import shutil
 import sys
 import tempfile
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
@@ -371,9 +372,19 @@ def main(argv=None):
     jobs = [(n, rd, f, seed, case, args.timeout, args.tolerance) for n in args.n
             for rd in args.rd for f in args.f for seed in args.seeds for case in args.cases]
     with concurrent.futures.ProcessPoolExecutor(max(1, args.jobs)) as pool:
-        futures = [pool.submit(_run_star, job) for job in jobs]
+        futures = {pool.submit(_run_star, job): job for job in jobs}
         for fut in concurrent.futures.as_completed(futures):
-            r = fut.result()
+            try:
+                r = fut.result()
+            except Exception as exc:  # noqa: BLE001
+                # an unexpected error (a bug) in one run: record it as failed and keep the
+                # other runs' rows, instead of a traceback once every run has been made
+                traceback.print_exception(exc)
+                n, rd, f, seed, case, _, tol = futures[fut]
+                msg = f"{type(exc).__name__}: " + " ".join(str(exc).split())
+                r = {"N": n, "R_D": rd, "F": f, "seed": seed, "case": case, "tolerance": tol,
+                     "status": "failed: " + msg[:80], "message": msg,
+                     "wall": float("nan"), "cpu": float("nan")}
             r["jobs"] = args.jobs
             r["run_id"] = run_id
             r["date"] = datetime.datetime.now().isoformat(timespec="seconds")

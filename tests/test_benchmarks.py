@@ -75,3 +75,33 @@ def test_k_eff_of_a_cell_too_small_for_the_law_is_none(monkeypatch):
     monkeypatch.setattr(BL, "build_network", lambda p, law: _too_small(p, law)
                         if law == "yun-evans" else None)
     assert BL.conductivities(None) == [1.0, None]
+
+
+def test_an_unexpected_error_in_one_run_keeps_the_other_rows(monkeypatch, tmp_path, capsys):
+    # the pool's workers are forked: the patched functions are theirs too
+    def run_case(n, rd, f, seed, case, timeout, tolerance=0.01):
+        if rd == 0.25:
+            raise ValueError("a bug")
+        return {"N": n, "R_D": rd, "F": f, "seed": seed, "case": case,
+                "tolerance": tolerance, "status": "failed: yade: timed out", "wall": 1.0,
+                "cpu": float("nan")}
+    monkeypatch.setattr(BY, "run_case", run_case)
+    monkeypatch.setattr(BY.Y, "version", lambda: "test")
+    out = tmp_path / "rows.json"
+    with pytest.raises(SystemExit) as info:
+        BY.main(["--n", "1000", "--rd", "1", "0.25", "--cases", "default", "--json", str(out),
+                 "--no-doc"])
+    assert info.value.code == 1
+    rows = json.loads(out.read_text())
+    assert sorted(r["R_D"] for r in rows) == [0.25, 1.0]
+    err = capsys.readouterr().err
+    assert "failed: N 1000 R_D 0.25 F 0.4 seed 1 default: ValueError: a bug" in err
+
+    def run_one(mix, n, config, seed, timeout, tolerance=0.01, boundary="periodic"):
+        raise ValueError("a bug")
+    monkeypatch.setattr(BL, "run_one", run_one)
+    monkeypatch.setattr(BL.drv, "version", lambda: "test")
+    assert BL.main(["--sizes", "1000", "--configs", "default", "--seeds", "1", "2",
+                    "--no-write"]) == 1
+    err = capsys.readouterr().err
+    assert "failed: R1-F40 N 1000 default seed 2: a bug" in err
