@@ -275,7 +275,8 @@ def _run_star(args):
 
 
 def _k(row, key):
-    return f"{row[key]:.4f}" if key in row else "-"
+    # None: no k_eff, the cell too small for the law (_k_eff)
+    return f"{row[key]:.4f}" if row.get(key) is not None else "-"
 
 
 def table(rows):

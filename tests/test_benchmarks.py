@@ -105,3 +105,13 @@ def test_an_unexpected_error_in_one_run_keeps_the_other_rows(monkeypatch, tmp_pa
                     "--no-write"]) == 1
     err = capsys.readouterr().err
     assert "failed: R1-F40 N 1000 default seed 2: a bug" in err
+
+
+def test_yade_table_shows_a_missing_k_eff_as_a_dash():
+    row = {"N": 1000, "R_D": 0.25, "F": 0.4, "seed": 1, "case": "default", "status": "ok",
+           "density_scale": 1.0, "timestep": 6.35e-8, "wall": 33.5, "cpu": 32.4,
+           "steps": 17087, "porosity": 0.38, "Z": 4.2, "stress": [1e4, 1e4, 1e4],
+           "overlap": 1e-3, "k_solid": 0.0123, "k_air": None}
+    line = BY.table([row]).splitlines()[-1]
+    assert line.endswith("| 0.0123 | - |")
+    assert line.count("|") == 18
