@@ -601,6 +601,28 @@ def test_walls_pack_reaches_target_wall_stress(packed_walls):
 
 @pytest.mark.engine
 @engine
+def test_walls_hold_the_particles_pressed_against_them(packed_walls):
+    """A packing between real walls: the walls' boundary sets (band of one radius) are
+    the particles that touch each wall, whose centres lie r - overlap from it."""
+    from pyetc.etc import boundary_sets, solve_walls
+    from pyetc.network import build_network
+
+    s, work, p = packed_walls
+    net = build_network(p, "bob", radius="hertz")
+    for ax, name in enumerate("xyz"):
+        bottom, top = boundary_sets(p.positions, p.radii, p.box_lo, p.box_hi, ax)
+        gap_lo = p.positions[:, ax] - p.radii - p.box_lo[ax]
+        gap_hi = p.box_hi[ax] - p.positions[:, ax] - p.radii
+        # held: exactly the particles the wall presses (overlap > 0), a few per wall
+        np.testing.assert_array_equal(bottom, gap_lo < 0)
+        np.testing.assert_array_equal(top, gap_hi < 0)
+        assert bottom.sum() > 5 and top.sum() > 5
+        res = solve_walls(p, net, axis=name)
+        assert res.k_eff > 0 and res.flux_balance < 1e-8 and res.band == 1.0
+
+
+@pytest.mark.engine
+@engine
 def test_walls_stress_agrees_with_contact_virial(packed_walls):
     """Static balance of every particle (sum_i x_i (x) F_i = 0) ties the particle-particle
     virial to the wall forces: per axis, virial stress = wall stress x (L - 2 r_w) / L,
