@@ -420,6 +420,7 @@ ATTRIBUTE_UNITS = {
     "box_lo": "m", "box_hi": "m", "porosity": "1", "coordination": "1",
     "size_ratio": "1", "conductive_fraction": "1", "target_pressure": "Pa",
     "pressure_tolerance": "1", "timestep": "s", "steps": "1", "engine_wall_time": "s",
+    "engine_timeout": "s",
     "wall_time": "s", "max_overlap_fraction": "1", "contact_virial_pressure": "Pa",
     "unbalanced_engine": "1", "n_particles": "1", "n_contacts": "1", "n_requested": "1",
     "mpi_ranks": "1", "omp_threads": "1", "yade_timestep": "s", "yade_steps": "1",

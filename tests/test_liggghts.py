@@ -161,6 +161,9 @@ def test_pack_records_what_made_it(packed):
     assert a["template_hash"] == template_hash("liggghts")
     assert a["seed"] == scene.seed and a["scene_name"] == scene.name
     assert a["steps"] == json.loads(a["run_info"])["steps"] > 0
+    # the limit the run had (the scene's here; pyetc run --timeout may override it)
+    assert a["engine_timeout"] == scene.engine_options["timeout"] == 300
+    assert json.loads(a["attribute_units"])["engine_timeout"] == "s"
 
 
 def test_import_with_another_scene_is_refused(tmp_path):

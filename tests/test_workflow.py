@@ -284,6 +284,9 @@ def test_tiny_sweep_end_to_end(tmp_path):
                                                                  "t_dem", "mean_stress")}
     assert units == {"k_eff_solid": "W/(m K)", "r_glass": "m", "z": "1", "t_dem": "s",
                      "mean_stress": "Pa"}
+    # the engine timeout the dem rule passed (a resource, so raising it re-makes nothing)
+    with h5py.File(out / "runs" / made / "packing.h5") as f:
+        assert f.attrs["engine_timeout"] == 600.0
     # every JSON the pipeline wrote is standard JSON: a quantity not measured (k_planes
     # of a solid network with too few planes, the size ratio of glass alone) is null,
     # not the NaN token strict parsers refuse

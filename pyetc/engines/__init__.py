@@ -272,6 +272,9 @@ def run_deck(scene, workdir, *, np_=1, timeout=None, log_path):
     (Path(workdir) / RUN_INFO).unlink(missing_ok=True)
     info = drv.run(scene, Path(workdir), np=np_, timeout=timeout, log_path=log_path)
     info = {k: v for k, v in info.items() if k != "markers"}
+    # the limit this run had: pyetc run --timeout may override the scene's (the pipeline
+    # passes the config's, which may be newer than the scene file)
+    info["timeout"] = timeout
     # --np is MPI ranks for LIGGGHTS and OpenMP threads for YADE (one process)
     if scene.engine == "yade":
         info["mpi_ranks"], info["omp_threads"] = 1, int(np_)
@@ -345,6 +348,7 @@ def finalize(scene, workdir, output, *, log_path=None, t_start=None):
         # the step the engine really used (a driver may scale masses further)
         "timestep": float(info.get("timestep", scene.timestep())),
         "engine_wall_time": float(info.get("wall", np.nan)),
+        "engine_timeout": float(info.get("timeout", scene.engine_options["timeout"])),
         "steps": int(info.get("steps") or packing.attrs.get("steps")
                      or packing.attrs.get("yade_steps") or -1),
         "max_overlap_fraction": overlap_fraction(packing),
