@@ -13,6 +13,7 @@ from scipy.sparse.csgraph import connected_components
 import scipy.sparse as sp
 
 from .errors import ConfigError, PackingError
+from .etc import BAND, boundary_sets
 from .neighbors import find_pairs
 
 
@@ -76,8 +77,8 @@ def spanning_cluster(packing, conducting, axis=2, i=None, j=None, band=None):
         Mask of conducting particles.
     axis : int
         Axis along which spanning is tested, between the walls' boundary sets
-        (:func:`pyetc.etc.boundary_sets`: centres within one own radius of a face), so
-        that a cluster spans exactly when the walls find a conducting path.
+        (:func:`pyetc.etc.boundary_sets`: centres within ``band`` own radii of a face),
+        so that a cluster spans exactly when the walls find a conducting path.
     band : float, optional
         The walls' boundary band in own radii (default :data:`pyetc.etc.BAND`).
 
@@ -105,8 +106,6 @@ def spanning_cluster(packing, conducting, axis=2, i=None, j=None, band=None):
     ncomp, lab = connected_components(adj, directed=False)
     lab = np.where(conducting, lab, -1)
     sizes = np.bincount(lab[lab >= 0], minlength=ncomp)
-    from .etc import BAND, boundary_sets
-
     bottom, top = boundary_sets(pos, packing.radii, packing.box_lo, packing.box_hi, axis,
                                 BAND if band is None else band)
     bottom &= conducting
@@ -184,8 +183,6 @@ def packing_metrics(packing, *, epsilon=0.5, conductive=None, axis="z", band=Non
         raise ConfigError("axis must be x, y or z", field="axis", value=axis)
     # along the heat axis: it was always z, so --axis x reported a bed conducting along
     # x as not spanning
-    from .etc import BAND
-
     band = BAND if band is None else float(band)
     span = dict(spanning_cluster(packing, packing.material == cmat, axis="xyz".index(axis),
                                  i=ci, j=cj, band=band), axis=axis, band=band)
