@@ -167,7 +167,9 @@ def test_quoted_numbers_in_text_fields_stay_text(tmp_path):
     cfg = cfg.replace("title: tiny test sweep", 'title: "2024"')
     cfg = cfg.replace("R0.5: {diameter: {value: 1.3e-4}}",
                       "R0.5: {diameter: {value: 1.3e-4}, label: '4'}")
-    cfg += f"out: {tmp_path / 'out'}\n"
+    # replaced, not appended: a key written twice is refused
+    cfg = cfg.replace("out: results/tiny", f"out: {tmp_path / 'out'}")
+    assert str(tmp_path) in cfg
     path = tmp_path / "quoted.yaml"
     path.write_text(cfg)
     r = snakemake("-n", "--configfile", str(path))
