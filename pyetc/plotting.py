@@ -20,6 +20,13 @@ from .aggregate import characteristic_fraction, table_units  # noqa: E402
 from .atomic import atomic_write  # noqa: E402
 
 
+def _legend(ax, **kw):
+    """A legend for the labelled lines of ``ax``; none on a panel without any (an empty
+    panel says why in its text, and matplotlib warned 'No artists with labels found')."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kw)
+
+
 def _save(fig, path):
     # panels side by side with log axes: keep one panel's tick labels off the next
     fig.tight_layout()
@@ -141,7 +148,7 @@ def k_vs_fraction(rows, path, *, xkey="F_nominal", ykey="k_eff", xlabel="conduct
     ax.set_ylabel(ylabel)
     ax.set_title(title if nmax > 1 else f"{title} (one seed: no spread)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _legend(ax, fontsize=8)
     _save(fig, path)
     return table
 
@@ -191,8 +198,7 @@ def coordination_panel(rows, path, variant="adiabatic", conductive=None, labels=
     axs[1].set_title("coordination of the conductive phase (Fig. 7b)")
     for a in axs:
         a.grid(alpha=0.3)
-        if a.get_legend_handles_labels()[0]:     # an empty panel says why instead
-            a.legend(fontsize=7)
+        _legend(a, fontsize=7)
     _save(fig, path)
 
 
@@ -240,8 +246,7 @@ def percolation_panel(rows, path, kkey="k_eff", labels=None):
     axs[1].set_title("connected conducting particles")
     for a in axs:
         a.grid(alpha=0.3)
-        if a.get_legend_handles_labels()[0]:     # an empty panel says why instead
-            a.legend(fontsize=7)
+        _legend(a, fontsize=7)
     _save(fig, path)
     return thresholds
 
@@ -284,7 +289,7 @@ def temperature_profile(packing, etc_h5, path, *, title=""):
     elif zs is not None:
         axs[1].plot(prof, zs * 1e3, marker=".")
         axs[1].axvline(k_eff, ls="--", color="k", label=f"k_eff (flux) {k_eff:.4g}")
-        axs[1].legend(fontsize=8)
+        _legend(axs[1], fontsize=8)
     axs[1].set_xlabel(f"plane conductivity ({unit})")
     axs[1].set_ylabel(f"{axis} (mm)")
     axs[1].set_title(f"conductivity profile along the heat flow ({axis})")
@@ -332,7 +337,7 @@ def fit_panel(fit_json, path):
     pars = ", ".join(f"{k}={num(v):.3g}+/-{num(fit['stderr'][k]):.2g}"
                      for k, v in fit["params"].items())
     axs[0].set_title(f"{pars}; R^2={r2:.3f}", fontsize=9)
-    axs[0].legend(fontsize=7)
+    _legend(axs[0], fontsize=7)
     axs[1].bar(np.arange(z.size), z, color=np.where(flag, "r", "C0"))
     axs[1].axhline(0, color="k", lw=1)
     axs[1].set_xticks(np.arange(z.size))
@@ -443,8 +448,7 @@ def speed_error_panel(conv_jsons, n_rows, path):
     axs[1].set_ylabel("|k_eff(N) - k_eff(N_max)| / k_eff(N_max)")
     for a in axs:
         a.grid(alpha=0.3, which="both")
-        if a.get_legend_handles_labels()[0]:     # an empty panel says why instead
-            a.legend(fontsize=7)
+        _legend(a, fontsize=7)
     _save(fig, path)
 
 
@@ -465,7 +469,7 @@ def rose_panel(packing, path, *, title=""):
     ax.set_ylabel("count / isotropic expectation")
     F, dev = fabric_tensor(b)
     ax.set_title(f"fabric deviator {dev:.3f}")
-    ax.legend(fontsize=8)
+    _legend(ax, fontsize=8)
     ax.grid(alpha=0.3)
     ax2 = fig.add_subplot(1, 2, 2, projection="polar")
     nrm = b / np.linalg.norm(b, axis=1)[:, None]
@@ -515,5 +519,5 @@ def models_panel(rows, path, ykey="k_eff", labels=None):
         ax.set_ylabel(f"k ({unit})")
         ax.set_title(f"{_name(case, rs, labels)} ({engine})")
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=6)
+        _legend(ax, fontsize=6)
     _save(fig, path)

@@ -313,3 +313,24 @@ def test_the_report_script_passes_the_case_labels_to_the_figures(figures, tmp_pa
         assert _legend(fig.axes[0])[0].startswith("Case 1, R_D ~ 1 (liggghts")
     assert "case,engine" in (tmp_path / "chf.out").read_text()
     assert "\nR1,liggghts," in (tmp_path / "chf.out").read_text()
+
+
+def test_no_panel_draws_an_empty_legend():
+    # k_vs_fraction and the models panel called legend() on panels with nothing labelled
+    # (matplotlib's 'No artists with labels found' warning on the console)
+    import warnings
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pyetc.plotting import _legend
+
+    fig, (a, b) = plt.subplots(1, 2)
+    a.plot([0, 1], [0, 1], label="one")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _legend(a, fontsize=7)
+        _legend(b, fontsize=7)
+    assert a.get_legend() is not None and b.get_legend() is None
+    plt.close(fig)
