@@ -158,6 +158,14 @@ def test_a_config_key_written_twice_is_refused(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+def test_a_bad_config_override_is_named_as_one(tmp_path):
+    # the error blamed the config file, which was valid
+    r = snakemake("-n", "--configfile", str(ROOT / "tests/workflow_tiny.yaml"),
+                  "--config", f"out={tmp_path / 'out'}", "seeds=[1,1]")
+    assert r.returncode != 0
+    assert "(and --config out, seeds): field 'seeds'" in r.stdout + r.stderr
+
+
 def test_quoted_numbers_in_text_fields_stay_text(tmp_path):
     # coerce_numbers made the title "2024" and a label "4" floats, which the schema
     # then refused; what YAML 1.1 leaves as text (1.0e4, 1e-3) still becomes a number

@@ -28,6 +28,10 @@ with open(CONFIG_SCHEMA) as _fh:
 # errors name the config file(s) the sweep was read from
 CONFIG_SOURCE = ", ".join(map(str, getattr(workflow, "overwrite_configfiles", None)
                               or getattr(workflow, "configfiles", None) or [])) or "config"
+# a value given with --config KEY=VALUE was blamed on the config file alone
+_CLI_KEYS = sorted(getattr(getattr(workflow, "config_settings", None), "config", None) or {})
+if _CLI_KEYS:
+    CONFIG_SOURCE += f" (and --config {', '.join(map(str, _CLI_KEYS))})"
 # Snakemake's loader keeps the last of a key written twice (a second cases: entry or
 # seeds: line replaced the first without a word); pyetc's loader refuses it
 for _path in (getattr(workflow, "overwrite_configfiles", None)
