@@ -788,7 +788,7 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
             # no network gives an infinite conductivity: a damaged cell, not a missing one
             raise ConfigError("k_eff must be finite", field=f"{_row_ref(r, num)}: k_eff",
                               value=v)
-        has_err = "k_eff_err" in r and _given(r["k_eff_err"])
+        has_err = _given(r.get("k_eff_err"))
         packing = r.get("packing")
         # NaN (an empty pandas cell) is no label: rows without one are not one packing
         if _given(packing) and packing in seen:
@@ -820,7 +820,7 @@ def fit_table(table, model="parallel-column", free=("c",), *, fixed=None, initia
                        f"({len(skipped)} skipped)")
     y = np.array([_num(r, "k_eff", num) for num, r in zip(nums, rows)])
     sig = None
-    given = ["k_eff_err" in r and _given(r["k_eff_err"]) for r in rows]
+    given = [_given(r.get("k_eff_err")) for r in rows]
     if any(given) and not all(given):
         # a partly filled column was dropped without a word, its bad values unchecked
         num, r = next((num, r) for num, r, g in zip(nums, rows, given) if not g)

@@ -425,14 +425,13 @@ def speed_error_panel(conv_jsons, n_rows, path):
     # a config without a convergence study left both panels blank, or the right one
     # saying "one particle count only": the panels say why they are empty
     no_study = not conv_jsons and not n_rows
+    none = "no convergence study in this config\n(convergence: in the config)"
     if not axs[0].lines:
-        why = ("no convergence study in this config\n(convergence: in the config)" if no_study
-               else "no solve with a finite error in the convergence study")
+        why = none if no_study else "no solve with a finite error in the convergence study"
         axs[0].text(0.5, 0.5, why, ha="center", va="center", transform=axs[0].transAxes)
     points, n_max, n_ref = particle_count_deviation(n_rows or ())
     if not points:
-        axs[1].text(0.5, 0.5, "no convergence study in this config\n(convergence: in the config)"
-                    if no_study else "one particle count only: nothing to compare\n"
+        axs[1].text(0.5, 0.5, none if no_study else "one particle count only: nothing to compare\n"
                     "(convergence.particles in the config)", ha="center", va="center",
                     transform=axs[1].transAxes)
     else:

@@ -229,34 +229,40 @@ def _canonical(value):
     return value
 
 
+def _packing_scene(config, sample):
+    """The scene of :func:`scene_dict` without ``engine_options.timeout`` (a wall-clock
+    limit, passed to the engine run by the dem rule, which makes no other packing),
+    numbers as floats (:func:`_canonical`)."""
+    scene = scene_dict(config, sample)
+    scene["engine_options"].pop("timeout", None)
+    return _canonical(scene)
+
+
 def scene_fingerprint(config, sample):
     """What a sample's scene stands for, as one text: the scene rule's tracked param.
 
-    The scene of :func:`scene_dict` without ``engine_options.timeout`` (a wall-clock
-    limit, passed to the engine run by the dem rule, which makes no other packing),
-    numbers as floats and keys sorted (:func:`_canonical`), so that Snakemake re-makes a
-    packing when its scene changes, and not when the config is reformatted, its keys
-    re-ordered or the timeout raised after some runs timed out.
+    :func:`_packing_scene` with its keys sorted, so that Snakemake re-makes a packing
+    when its scene changes, and not when the config is reformatted, its keys re-ordered
+    or the timeout raised after some runs timed out.
     """
-    scene = scene_dict(config, sample)
-    scene["engine_options"].pop("timeout", None)
-    return json.dumps(_canonical(scene), sort_keys=True)
+    return json.dumps(_packing_scene(config, sample), sort_keys=True)
 
 
 def packing_key(config, sample):
-    """What a sample's packing depends on: its scene fingerprint without the name.
+    """What a sample's packing depends on: its fingerprint without the name.
 
     Two samples with the same key describe one physical system (the name enters the
     rendered deck only as a comment), so one packing serves both.
     """
-    scene = json.loads(scene_fingerprint(config, sample))
+    scene = _packing_scene(config, sample)
     scene.pop("name")
     return json.dumps(scene, sort_keys=True)
 
 
 def engine_timeout(config, sample):
-    """The engine's wall-clock limit of a sample's DEM run, s (a case may override it)."""
-    return float(scene_dict(config, sample)["engine_options"].get("timeout", 3600))
+    """The engine's wall-clock limit of a sample's DEM run, s (a case may override it;
+    the scene schema's default otherwise)."""
+    return float(scene_from_dict(scene_dict(config, sample)).engine_options["timeout"])
 
 
 def shared_packings(config, samples):

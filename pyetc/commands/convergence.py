@@ -102,7 +102,7 @@ def run(args):
     for v in ktols:
         if not 0 < v < 1:
             raise ConfigError("each tolerance must lie in (0, 1)", field="ktols", value=v)
-    check_band(args)
+    band = check_band(args)
     if args.output:
         # before any work: the study's JSON replaced the packing it was made from
         refuse_replacing(args.output, {args.packing: "the input packing"})
@@ -116,14 +116,13 @@ def run(args):
                             conductivity=conductivity)
         t_net = time.perf_counter() - t0
         out = study(packing, net, solvers=solvers, rtols=rtols, ktols=ktols,
-                    boundary=args.boundary, axis=args.axis,
-                    band=BAND if args.band is None else args.band)
+                    boundary=args.boundary, axis=args.axis, band=band)
     except (ConfigError, PackingError, SolverError) as exc:
         # name the packing, as pyetc etc does (the network and the study do not know it)
         raise with_source(exc, args.packing) from None
     out["network_time"] = t_net
     out["boundary"], out["axis"] = args.boundary, args.axis
-    out["band"] = (BAND if args.band is None else args.band) if args.boundary == "walls" else None
+    out["band"] = band if args.boundary == "walls" else None
     out["packing_file"] = os.path.abspath(args.packing)
     out["network"] = net.params
     out["provenance"] = packing_provenance(packing)

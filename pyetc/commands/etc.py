@@ -61,8 +61,9 @@ def add_network_arguments(p):
 
 
 def check_band(args):
-    """Refuse a --band that a periodic cell cannot use or that selects nothing, before any
-    work (afterwards the error named the packing as the culprit)."""
+    """The walls' band of ``--band`` (:data:`pyetc.etc.BAND` when not given); refuse one a
+    periodic cell cannot use or that selects nothing, before any work (afterwards the
+    error named the packing as the culprit)."""
     if args.band is not None and args.boundary == "periodic":
         raise ConfigError("--band is for walls (it picks the particles held at the boundary "
                           "temperatures); a periodic cell has no boundary", field="band",
@@ -70,6 +71,7 @@ def check_band(args):
     if args.band is not None and not (np.isfinite(args.band) and args.band > 0):
         raise ConfigError("the boundary band must be a positive number of radii", field="band",
                           value=args.band)
+    return BAND if args.band is None else args.band
 
 
 def add_arguments(p):
@@ -195,15 +197,14 @@ def run(args):
         raise ConfigError("--ktol is for walls (it compares inlet and outlet heat flows, which "
                           "a periodic cell has not); a periodic solve stops on --rtol",
                           field="ktol", value=args.ktol)
-    check_band(args)
+    band = check_band(args)
     packing = read_packing(args.packing)
     try:
         res, net, summary = compute(packing, law=args.law, params=params, radius=args.radius,
                                     fluid_conductivity=args.fluid_conductivity, conductivity=cond,
                                     boundary=args.boundary, axis=args.axis, solver=args.solver,
                                     rtol=args.rtol, ktol=1e-8 if args.ktol is None else args.ktol,
-                                    conductive=args.conductive,
-                                    band=BAND if args.band is None else args.band)
+                                    conductive=args.conductive, band=band)
     except (ConfigError, PackingError, SolverError) as exc:
         raise with_source(exc, args.packing) from None
     summary["packing_file"] = os.path.abspath(args.packing)
