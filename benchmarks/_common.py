@@ -97,3 +97,28 @@ def replace_block(path, name, body, title=None):
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(text.rstrip() + "\n")
     os.replace(tmp, path)
+
+
+def one_line(exc):
+    """An error's message on one line (engine messages may hold the log's tail)."""
+    return " ".join(str(exc).split())
+
+
+def failure_line(label, message, log=None):
+    """``failed: LABEL: MESSAGE``, with the log it left unless the message names it."""
+    return f"failed: {label}: {message}" + ("" if not log or log in message
+                                             else f" (see log: {log})")
+
+
+def refuse_partial(lines, total, what="runs"):
+    """Print the failed runs' ``lines`` and why nothing is written; True if any failed.
+
+    A table of the runs that succeeded only is no result: the scripts then exit 1 and
+    leave docs/benchmarks.md as it was.
+    """
+    if not lines:
+        return False
+    print("\n".join(lines), file=sys.stderr)
+    print(f"{len(lines)} of {total} {what} failed; docs/benchmarks.md not written",
+          file=sys.stderr)
+    return True

@@ -86,7 +86,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from benchmarks._common import command_line, replace_block  # noqa: E402
+from benchmarks._common import (command_line, failure_line, one_line, refuse_partial,  # noqa: E402
+                                replace_block)
 from pyetc.engines import liggghts as drv  # noqa: E402
 from pyetc.etc import solve_periodic  # noqa: E402
 from pyetc.network import build_network  # noqa: E402
@@ -208,7 +209,7 @@ def run_one(mix, n, config, seed, timeout, tolerance=0.01, boundary="periodic"):
         except EngineError as exc:
             # the work directory (deck, log) is kept: the failure message points to it
             keep = True
-            return {"error": type(exc).__name__, "message": " ".join(str(exc).split()),
+            return {"error": type(exc).__name__, "message": one_line(exc),
                     "log": str(exc.log or work / "log.txt"), "wall": time.monotonic() - t0}
         ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = (ru1.ru_utime + ru1.ru_stime) - (ru0.ru_utime + ru0.ru_stime)
@@ -225,9 +226,8 @@ def run_one(mix, n, config, seed, timeout, tolerance=0.01, boundary="periodic"):
 
 def failure_report(results):
     """Lines naming each failed run, its error and the log it left (kept on disk)."""
-    return [f"failed: {mix} N {n} {cfg} seed {seed}: {r.get('message', r['error'])}"
-            + ("" if r.get("log") is None or r["log"] in r.get("message", "")
-               else f" (see log: {r['log']})")
+    return [failure_line(f"{mix} N {n} {cfg} seed {seed}", r.get("message", r["error"]),
+                         r.get("log"))
             for (mix, n, cfg, seed), r in results.items() if "error" in r]
 
 
@@ -329,7 +329,7 @@ def main(argv=None):
                 # an unexpected error (a bug) in one run: record it as failed and keep the
                 # other runs, instead of a traceback once every run has been made
                 traceback.print_exception(exc)
-                r = {"error": type(exc).__name__, "message": " ".join(str(exc).split()),
+                r = {"error": type(exc).__name__, "message": one_line(exc),
                      "wall": float("nan")}
             results[(mix, n, cfg, seed)] = r
             print(mix, n, cfg, seed, r, flush=True)
@@ -356,12 +356,8 @@ def main(argv=None):
         "", table(rows), "", args.note,
     ])
     print(text)
-    failed = failure_report(results)
-    if failed:
-        # the means of the table are over the runs that succeeded only: not a result
-        print("\n".join(failed), file=sys.stderr)
-        print(f"{len(failed)} of {len(results)} runs failed; docs/benchmarks.md not written",
-              file=sys.stderr)
+    # the means of the table are over the runs that succeeded only: not a result
+    if refuse_partial(failure_report(results), len(results)):
         return 1
     if not args.no_write:
         replace_block(args.out, BLOCK, text, title=TITLE)

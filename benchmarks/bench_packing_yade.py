@@ -73,7 +73,8 @@ ROOT = Path(__file__).resolve().parent.parent
 # points to (a benchmark run from a snapshot copy must measure the snapshot's code)
 sys.path.insert(0, str(ROOT))
 
-from benchmarks._common import command_line, git_commit, machine, replace_block  # noqa: E402
+from benchmarks._common import (command_line, failure_line, git_commit, machine,  # noqa: E402
+                                one_line, refuse_partial, replace_block)
 from pyetc.engines import check_packing, overlap_fraction  # noqa: E402
 from pyetc.engines import yade as Y  # noqa: E402
 from pyetc.errors import ConfigError, EngineError, PackingError  # noqa: E402
@@ -238,7 +239,7 @@ def run_case(n, rd, f_glass, seed, case, timeout, tolerance=0.01):
         except EngineError as exc:
             tmp = None
             row.update(status="failed: " + str(exc).splitlines()[0][:80],
-                       message=" ".join(str(exc).split()),
+                       message=one_line(exc),
                        log=str(exc.log) if exc.log else None,
                        wall=time.monotonic() - t0, cpu=float("nan"))
             return row
@@ -335,14 +336,8 @@ def section_text(rows, args, command):
 
 def failure_report(rows):
     """Lines naming each failed run, its error and the log it left (kept on disk)."""
-    out = []
-    for r in rows:
-        msg = r.get("message") or r["status"]
-        log = r.get("log")
-        out.append(f"failed: N {r['N']} R_D {r['R_D']:g} F {r['F']:g} seed {r['seed']} "
-                   f"{r['case']}: {msg}"
-                   + ("" if not log or log in msg else f" (see log: {log})"))
-    return out
+    return [failure_line(f"N {r['N']} R_D {r['R_D']:g} F {r['F']:g} seed {r['seed']} {r['case']}",
+                         r.get("message") or r["status"], r.get("log")) for r in rows]
 
 
 def write_section(text):
@@ -382,7 +377,7 @@ def main(argv=None):
                 # other runs' rows, instead of a traceback once every run has been made
                 traceback.print_exception(exc)
                 n, rd, f, seed, case, _, tol = futures[fut]
-                msg = f"{type(exc).__name__}: " + " ".join(str(exc).split())
+                msg = f"{type(exc).__name__}: " + one_line(exc)
                 r = {"N": n, "R_D": rd, "F": f, "seed": seed, "case": case, "tolerance": tol,
                      "status": "failed: " + msg[:80], "message": msg,
                      "wall": float("nan"), "cpu": float("nan")}
@@ -398,11 +393,7 @@ def main(argv=None):
     text = section_text(mine, args, command_line(
         [sys.argv[0]] + (list(argv) if argv is not None else sys.argv[1:])))
     print(text)
-    failed = [r for r in mine if r["status"] != "ok"]
-    if failed:
-        print("\n".join(failure_report(failed)), file=sys.stderr)
-        print(f"{len(failed)} of {len(mine)} runs failed; docs/benchmarks.md not written",
-              file=sys.stderr)
+    if refuse_partial(failure_report([r for r in mine if r["status"] != "ok"]), len(mine)):
         raise SystemExit(1)
     if not args.no_doc:
         write_section(text)
