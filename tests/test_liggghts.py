@@ -644,6 +644,35 @@ def test_walls_stress_agrees_with_contact_virial(packed_walls):
     np.testing.assert_allclose(np.trace(sigma) / 3, np.trace(st["virial"]) / 3, rtol=0.02)
 
 
+@pytest.mark.engine
+@engine
+def test_a_walls_run_dump_imports_between_its_walls(packed_walls):
+    """The particle dump alone (pyetc import liggghts FILE, as for another deck's run):
+    the header box holds the walls' margin, so the packing spans the spheres' extent,
+    which is the walls' box up to the spheres' overlaps with the walls."""
+    from pyetc.readers.dump import read_particle_dump
+
+    s, work, p = packed_walls
+    run = work / "run"
+    tom = json.loads((run / drv.META).read_text())["type_of_material"]
+    d = read_particle_dump(run / drv.PARTICLE_DUMP, types=sorted(tom, key=tom.get))
+    assert not d.periodic.any() and d.attrs["engine"] == "liggghts-dump"
+    np.testing.assert_array_equal(d.ids, p.ids)
+    assert d.material_names == p.material_names
+    np.testing.assert_array_equal(d.material, p.material)
+    # the header's box is wider than the walls by the deck's margin
+    bounds = drv.read_snapshot(run / drv.PARTICLE_DUMP, "atoms", ())[0]["bounds"]
+    assert np.all(bounds[:, 0] < p.box_lo - p.radii.max()) and \
+        np.all(bounds[:, 1] > p.box_hi + p.radii.max())
+    assert np.all(np.abs(d.box_lo - p.box_lo) < 0.05 * p.radii.min())
+    assert np.all(np.abs(d.box_hi - p.box_hi) < 0.05 * p.radii.min())
+    assert abs(d.porosity() - p.porosity()) < 0.01 * p.porosity()
+    # the geometry gives the engine's contact list
+    key = lambda q: {(min(a, b), max(a, b)) for a, b in zip(q.ids[q.contacts.i].tolist(),
+                                                               q.ids[q.contacts.j].tolist())}
+    assert key(d) == key(p)
+
+
 # --------------------------------------------------------- MPI and lost atoms
 @pytest.mark.engine
 @engine

@@ -7,26 +7,33 @@ import os
 from ..atomic import same_file
 from ..engines import import_run
 from ..errors import ConfigError
+from ..readers.dump import read_particle_dump
 from ..readers.table import read_table
 from ..textfiles import read_yaml
 from ._options import is_inside
 
 NAME = "import"
-HELP = "import LIGGGHTS or YADE dumps, or a particle table (x y z r [material])"
+HELP = ("import LIGGGHTS or YADE run directories, the particle dump of any LIGGGHTS run, or a "
+        "particle table (x y z r [material])")
 
 
 def add_arguments(p):
     p.add_argument("kind", choices=("liggghts", "yade", "table"))
-    p.add_argument("source", help="run directory of an engine, or the table file")
+    p.add_argument("source", help="run directory of an engine; for liggghts also a particle dump "
+                                  "file (dump custom: id type x y z radius) of any run; or the "
+                                  "table file")
     p.add_argument("-o", "--output", required=True, help="packing HDF5 file to write")
-    p.add_argument("--material", help="table: material of every particle (preset name, or glass, "
-                                      "chrome, steel for glass-bead, chrome-ball, chrome-ball, or "
-                                      "a --materials key)")
-    p.add_argument("--materials", help="table: YAML file of material records, as in a scene")
+    p.add_argument("--material", help="table, dump: material of every particle (preset name, or "
+                                      "glass, chrome, steel for glass-bead, chrome-ball, "
+                                      "chrome-ball, or a --materials key)")
+    p.add_argument("--types", nargs="+", metavar="NAME",
+                   help="dump: material of atom type 1, 2, ... (names as for --material)")
+    p.add_argument("--materials", help="table, dump: YAML file of material records, as in a scene")
     p.add_argument("--box", nargs=6, type=float, metavar=("XLO", "XHI", "YLO", "YHI", "ZLO", "ZHI"),
-                   help="table: box in m (default: bounding box of the particles); write a "
-                        "negative corner without an exponent (-0.001, not -1e-3), which "
-                        "argparse would take for an option")
+                   help="table, dump: box in m (table default: bounding box of the particles; "
+                        "dump default: the header's box along periodic axes, the particles' "
+                        "extent along the others); write a negative corner without an "
+                        "exponent (-0.001, not -1e-3), which argparse would take for an option")
     p.add_argument("--periodic", action="store_true", help="table: the box is periodic")
     p.add_argument("--scene", help="liggghts/yade: the scene the run was made from; checks the "
                    "target pressure, overlaps and particle count, and records provenance")
@@ -76,13 +83,33 @@ def run(args):
     if args.kind == "table" and args.scene:
         raise ConfigError("--scene is for engine runs (liggghts, yade); a table takes "
                           "--material/--materials", field="scene", value=args.scene)
-    if args.kind != "table":
+    dump = args.kind == "liggghts" and os.path.isfile(src)
+    if dump:
+        for opt, given in (("scene", args.scene), ("periodic", args.periodic or None)):
+            if given is not None:
+                raise ConfigError(f"--{opt} is not for a dump file: " + (
+                    "a scene checks a pyetc run directory (state, forces)" if opt == "scene" else
+                    "its BOX BOUNDS line says which axes are periodic"), field=opt, value=given)
+        if args.types and args.material:
+            raise ConfigError("give --types or --material, not both", field="types",
+                              value=args.types)
+    elif args.types:
+        raise ConfigError("--types names the atom types of a LIGGGHTS dump file; "
+                          + ("a table names its materials in a column or with --material"
+                             if args.kind == "table" else "a run directory has its materials"),
+                          field="types", value=args.types)
+    elif args.kind != "table":
         for opt, given in (("material", args.material), ("materials", args.materials),
                            ("box", args.box), ("periodic", args.periodic or None)):
             if given is not None:
-                raise ConfigError(f"--{opt} is for tables; an engine run takes its materials "
-                                  f"and box from the run (and --scene)", field=opt, value=given)
-    if args.kind == "table":
+                raise ConfigError(f"--{opt} is for tables and dump files; an engine run "
+                                  f"directory takes its materials and box from the run (and "
+                                  f"--scene)", field=opt, value=given)
+    if dump:
+        mats = _materials_file(args.materials) if args.materials else None
+        p = read_particle_dump(args.source, types=args.types, material=args.material,
+                               materials=mats, box=args.box, materials_source=args.materials)
+    elif args.kind == "table":
         mats = _materials_file(args.materials) if args.materials else None
         p = read_table(args.source, material=args.material, materials=mats, box=args.box,
                        periodic=args.periodic, materials_source=args.materials)

@@ -34,9 +34,10 @@ import numpy as np
 from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostParticlesError,
                       NoEquilibriumError, SceneError)
 from ..packing import Contacts, Packing
+from ..readers.dump import read_snapshot
 from ..render import SIDECAR, meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
-from ..textfiles import is_number, read_text
+from ..textfiles import read_text
 from . import integer_column, mean_masses
 from .runner import FAIL_RE, run_engine, which
 
@@ -587,47 +588,6 @@ def _trace(a):
 
 
 # --------------------------------------------------------------------------- read
-def _read_dump(path, kind, required):
-    """Parse one LAMMPS-style dump snapshot; return (header dict, column names, data)."""
-    path = Path(path)
-    if not path.exists():
-        raise DumpFormatError("dump file is missing", path=path)
-    lines = path.read_text(errors="replace").splitlines()
-    count_item = "ITEM: NUMBER OF ATOMS" if kind == "atoms" else "ITEM: NUMBER OF ENTRIES"
-    data_item = "ITEM: ATOMS" if kind == "atoms" else "ITEM: ENTRIES"
-    try:
-        k = lines.index(count_item)
-        nrows = int(lines[k + 1])
-        kb = next(i for i, ln in enumerate(lines) if ln.startswith("ITEM: BOX BOUNDS"))
-        bounds = np.array([[float(x) for x in lines[kb + 1 + a].split()[:2]] for a in range(3)])
-        kd = next(i for i, ln in enumerate(lines) if ln.startswith(data_item))
-    except (ValueError, IndexError, StopIteration):
-        raise DumpFormatError(f"truncated or not a {kind} dump (header incomplete)", path=path) from None
-    cols = lines[kd][len(data_item):].split()
-    missing = [c for c in required if c not in cols]
-    if missing:
-        raise DumpFormatError(f"dump lacks column(s) {', '.join(missing)} (has {' '.join(cols)})",
-                              path=path)
-    body = [ln for ln in lines[kd + 1:] if ln.strip()]
-    if len(body) != nrows:
-        raise DumpFormatError(f"truncated: header announces {nrows} rows, found {len(body)}", path=path)
-    if nrows == 0:
-        return {"bounds": bounds}, cols, np.zeros((0, len(cols)))
-    rows = [ln.split() for ln in body]
-    bad = next((i for i, r in enumerate(rows) if len(r) != len(cols)), None)
-    if bad is not None:
-        what = "truncated" if len(rows[bad]) < len(cols) else "malformed"
-        raise DumpFormatError(f"{what}: row {bad + 1} has {len(rows[bad])} of {len(cols)} "
-                              f"columns", path=path)
-    try:
-        data = np.array(rows, dtype=float)
-    except ValueError:
-        bad = next(i for i, r in enumerate(rows) if not all(map(is_number, r)))
-        raise DumpFormatError(f"row {bad + 1} holds a non-number ({' '.join(rows[bad])[:80]})",
-                              path=path) from None
-    return {"bounds": bounds}, cols, data
-
-
 def read_output(workdir, *, scene=None):
     """Import a finished LIGGGHTS run directory as a :class:`Packing`.
 
@@ -658,7 +618,7 @@ def read_output(workdir, *, scene=None):
         raise DumpFormatError("no scene given and no material sidecar; cannot name the "
                               "materials of this run", path=meta_path)
 
-    _, cols, pdata = _read_dump(workdir / PARTICLE_DUMP, "atoms", PARTICLE_COLUMNS)
+    _, cols, pdata = read_snapshot(workdir / PARTICLE_DUMP, "atoms", PARTICLE_COLUMNS)
     col = {c: i for i, c in enumerate(cols)}
     ids = integer_column(pdata[:, col["id"]], "id", workdir / PARTICLE_DUMP)
     types = integer_column(pdata[:, col["type"]], "type", workdir / PARTICLE_DUMP)
@@ -703,7 +663,7 @@ def read_output(workdir, *, scene=None):
     lo, hi = box[:, 0], box[:, 1]
 
     contact_cols = [f"c_fc[{k}]" for k in range(1, len(CONTACT_COLUMNS) + 1)]
-    _, ccols, cdata = _read_dump(workdir / CONTACT_DUMP, "local", contact_cols)
+    _, ccols, cdata = read_snapshot(workdir / CONTACT_DUMP, "local", contact_cols)
     cc = {c: i for i, c in enumerate(ccols)}
     cd = {name: cdata[:, cc[c]] for name, c in zip(CONTACT_COLUMNS, contact_cols)}
     pk = Packing(positions=pos, radii=radii, material=material_index, materials=materials,

@@ -165,9 +165,6 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
             raise SceneError("the table has no material column; give --material NAME",
                              source=path, field="material")
         names = [material] * len(rows)
-    uniq = list(dict.fromkeys(names))
-    mats = [(u, _material_record(u, materials, path, materials_source)) for u in uniq]
-    mat_idx = np.array([uniq.index(n) for n in names])
     pos, r = xyzr[:, :3], xyzr[:, 3]
     if box is None:
         if periodic:
@@ -175,18 +172,55 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
         lo = (pos - r[:, None]).min(axis=0)
         hi = (pos + r[:, None]).max(axis=0)
     else:
-        b = np.asarray(box, float).reshape(3, 2)
-        lo, hi = b[:, 0], b[:, 1]
-        if not np.all(hi > lo):
-            raise SceneError("box needs xlo < xhi, ylo < yhi, zlo < zhi", source=path,
-                             field="box", value=list(map(float, box)))
+        lo, hi = given_box(box, path)
         outside = np.flatnonzero(np.any((pos < lo) | (pos > hi), axis=1))
         if outside.size:
             k = int(outside[0])
             raise SceneError(f"{outside.size} particle centres lie outside the box, the first on "
                              f"line {rows[k][0]} at {pos[k].tolist()}", source=path, field="box",
                              value=list(map(float, box)))
-    p = Packing(pos, r, mat_idx, mats, lo, hi, [periodic] * 3)
+    # no engine ran and nothing was seeded: no version, template hash or seed to record
+    # (a seed of -1 and empty strings read as values)
+    return spheres_packing(pos, r, names, lo, hi, [periodic] * 3, path=path,
+                           materials=materials, materials_source=materials_source,
+                           attrs={"engine": "table", "source_file": os.path.abspath(path)})
+
+
+def given_box(box, path):
+    """(lo, hi) of a box given as xlo xhi ylo yhi zlo zhi, refused unless each lo < hi."""
+    b = np.asarray(box, float).reshape(3, 2)
+    if not np.all(b[:, 1] > b[:, 0]):
+        raise SceneError("box needs xlo < xhi, ylo < yhi, zlo < zhi", source=path,
+                         field="box", value=list(map(float, box)))
+    return b[:, 0], b[:, 1]
+
+
+def spheres_packing(positions, radii, names, box_lo, box_hi, periodic, *, path, materials=None,
+                    materials_source=None, attrs=None, ids=None):
+    """A checked packing of spheres whose contacts come from their geometry.
+
+    Parameters
+    ----------
+    positions, radii : ndarray
+        Centres (N, 3) and radii (N,) in m.
+    names : sequence of str
+        Material name of each sphere: a preset, an alias or a key of ``materials``.
+    box_lo, box_hi : array_like (3,)
+    periodic : array_like of bool (3,)
+    path : str
+        File the spheres came from, named in errors.
+    materials, materials_source
+        Material records and the file they came from (see :func:`read_table`).
+    attrs : dict, optional
+        Provenance attributes of the packing.
+    ids : ndarray of int, optional
+        Particle ids (default 1..N).
+    """
+    uniq = list(dict.fromkeys(names))
+    mats = [(u, _material_record(u, materials, path, materials_source)) for u in uniq]
+    index = {u: k for k, u in enumerate(uniq)}
+    mat_idx = np.array([index[n] for n in names])
+    p = Packing(positions, radii, mat_idx, mats, box_lo, box_hi, periodic, ids=ids)
     # the volume check waits for the contacts (their lenses)
     p.validate(source=path, volumes=False)
     try:
@@ -194,7 +228,5 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
     except PackingError as exc:
         raise PackingError(f"{path}: {exc}") from None
     p.validate(source=path)      # again, with the contacts (porosity, overlaps)
-    # no engine ran and nothing was seeded: no version, template hash or seed to record
-    # (a seed of -1 and empty strings read as values)
-    p.attrs.update({"engine": "table", "source_file": os.path.abspath(path)})
+    p.attrs.update(attrs or {})
     return p

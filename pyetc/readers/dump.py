@@ -1,0 +1,284 @@
+"""LAMMPS-style text dumps: LIGGGHTS ``dump custom`` (atoms) and ``dump local`` (contacts).
+
+:func:`read_snapshot` parses the last snapshot of a dump file, for pyetc's own
+run directories (:func:`pyetc.engines.liggghts.read_output`) and for dumps of any
+LIGGGHTS run; :func:`read_particle_dump` turns a particle dump of any LIGGGHTS run
+(``pyetc import liggghts FILE``) into a packing, with the contacts derived from
+the geometry as for a particle table (docs/packing-format.md, "Importing a
+LIGGGHTS dump").
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DumpFormatError, SceneError
+from ..textfiles import is_number, read_text
+
+log = logging.getLogger("pyetc.readers")
+
+#: Position columns a particle dump may hold, in the order they are preferred:
+#: wrapped, unwrapped, scaled (fractions of the box), scaled unwrapped.
+POSITION_COLUMNS = (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs"),
+                    ("xsu", "ysu", "zsu"))
+
+#: A periodic length read from the header to fewer significant digits than this is
+#: reported: LIGGGHTS 3.8 writes the box bounds with 6, which leaves the overlap of a
+#: contact across the boundary uncertain by about 1e-6 of the box (11 % of a glass
+#: overlap at 10 kPa in tests/data/liggghts).
+PRECISE_DIGITS = 12
+
+
+def _digits(token):
+    """Significant digits of a number as written ("0.000366271" -> 6, "1.5e-3" -> 2)."""
+    mantissa = token.lower().split("e")[0].lstrip("+-").replace(".", "").lstrip("0")
+    return max(len(mantissa), 1)
+
+
+def read_snapshot(path, kind, required):
+    """Parse the last snapshot of a LAMMPS-style dump file.
+
+    Parameters
+    ----------
+    path : path
+    kind : {"atoms", "local"}
+        A per-atom dump (``ITEM: ATOMS``) or a local one (``ITEM: ENTRIES``).
+    required : sequence of str
+        Column names the data must have.
+
+    Returns
+    -------
+    header : dict
+        ``bounds`` (3, 2) in the file's units; ``boundary``, the three boundary
+        tokens of the ``BOX BOUNDS`` line (``pp``, ``ff``, ...; None when the line
+        has none); ``tilt`` (3,) for a triclinic box, else None; ``timestep`` (int or
+        None); ``digits``, the fewest significant digits of the bounds as written.
+    columns : list of str
+    data : ndarray (n, len(columns))
+
+    Raises
+    ------
+    DumpFormatError
+        The file is missing, truncated, lacks a required column or holds a
+        non-number; the message names the file.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise DumpFormatError("dump file is missing", path=path)
+    lines = read_text(path, what=f"{kind} dump",
+                      error=lambda msg: DumpFormatError(msg, path=path)).splitlines()
+    # a dump that LIGGGHTS appended to every N steps holds one snapshot per dump step;
+    # the packing is the last one
+    starts = [i for i, ln in enumerate(lines) if ln.strip() == "ITEM: TIMESTEP"]
+    start = starts[-1] if starts else 0
+    lines = lines[start:]
+    count_item = "ITEM: NUMBER OF ATOMS" if kind == "atoms" else "ITEM: NUMBER OF ENTRIES"
+    data_item = "ITEM: ATOMS" if kind == "atoms" else "ITEM: ENTRIES"
+    try:
+        timestep = int(lines[1]) if starts else None
+        k = [ln.strip() for ln in lines].index(count_item)
+        nrows = int(lines[k + 1])
+        kb = next(i for i, ln in enumerate(lines) if ln.startswith("ITEM: BOX BOUNDS"))
+        flags = lines[kb].split()[3:]
+        triclinic = flags[:3] == ["xy", "xz", "yz"]
+        if triclinic:
+            flags = flags[3:]
+        tokens = [lines[kb + 1 + a].split()[:3 if triclinic else 2] for a in range(3)]
+        bounds = np.array([[float(t) for t in row[:2]] for row in tokens])
+        tilt = np.array([float(row[2]) for row in tokens]) if triclinic else None
+        kd = next(i for i, ln in enumerate(lines) if ln.startswith(data_item))
+    except (ValueError, IndexError, StopIteration):
+        where = f" (the snapshot of step {lines[1].strip()})" if len(starts) > 1 else ""
+        raise DumpFormatError(f"truncated or not a {kind} dump (header incomplete){where}",
+                              path=path) from None
+    header = {"bounds": bounds, "boundary": tuple(flags) if len(flags) == 3 else None,
+              "tilt": tilt, "timestep": timestep,
+              "digits": min(_digits(t) for row in tokens for t in row[:2])}
+    cols = lines[kd][len(data_item):].split()
+    missing = [c for c in required if c not in cols]
+    if missing:
+        raise DumpFormatError(f"dump lacks column(s) {', '.join(missing)} (has {' '.join(cols)})",
+                              path=path)
+    body = [ln for ln in lines[kd + 1:] if ln.strip()]
+    if len(body) != nrows:
+        raise DumpFormatError(f"truncated: header announces {nrows} rows, found {len(body)}", path=path)
+    if nrows == 0:
+        return header, cols, np.zeros((0, len(cols)))
+    rows = [ln.split() for ln in body]
+    bad = next((i for i, r in enumerate(rows) if len(r) != len(cols)), None)
+    if bad is not None:
+        what = "truncated" if len(rows[bad]) < len(cols) else "malformed"
+        raise DumpFormatError(f"{what}: row {bad + 1} has {len(rows[bad])} of {len(cols)} "
+                              f"columns", path=path)
+    try:
+        data = np.array(rows, dtype=float)
+    except ValueError:
+        bad = next(i for i, r in enumerate(rows) if not all(map(is_number, r)))
+        raise DumpFormatError(f"row {bad + 1} holds a non-number ({' '.join(rows[bad])[:80]})",
+                              path=path) from None
+    return header, cols, data
+
+
+def _positions(header, cols, data, path):
+    """Centres in the box's units from the first position columns the dump has."""
+    col = {c: i for i, c in enumerate(cols)}
+    for names in POSITION_COLUMNS:
+        if all(n in col for n in names):
+            pos = data[:, [col[n] for n in names]]
+            if names[0].startswith("xs"):
+                lo, hi = header["bounds"][:, 0], header["bounds"][:, 1]
+                pos = lo + pos * (hi - lo)
+            return pos
+    raise DumpFormatError("dump has no position columns (x y z, xu yu zu, xs ys zs or "
+                          f"xsu ysu zsu; has {' '.join(cols)})", path=path)
+
+
+def read_particle_dump(path, *, types=None, material=None, materials=None, box=None,
+                       materials_source=None):
+    """A packing from the particle dump of any LIGGGHTS (or LAMMPS granular) run.
+
+    Parameters
+    ----------
+    path : path
+        ``dump custom`` text file with columns ``id``, ``type``, positions (``x y z``,
+        ``xu yu zu`` or the scaled ``xs ys zs``) and ``radius`` or ``diameter``, in SI
+        units (``units si``); of several snapshots the last is read.
+    types : sequence of str, optional
+        Material name of atom type 1, 2, ...: a preset, an alias (``glass``) or a
+        key of ``materials``.
+    material : str, optional
+        Material of every particle, for a one-material dump (instead of ``types``).
+    materials : dict, optional
+        Material records {name: {preset: ...} or explicit fields}.
+    box : sequence of 6 floats, optional
+        xlo xhi ylo yhi zlo zhi in m, instead of the header's (periodic axes) and the
+        spheres' extent (the others).
+    materials_source : path, optional
+        File ``materials`` came from, named in errors about them.
+
+    Returns
+    -------
+    pyetc.packing.Packing
+        Contacts derived from the geometry; no stress (a particle dump has no forces).
+    """
+    from .table import given_box, spheres_packing
+
+    path = os.fspath(path)
+    header, cols, data = read_snapshot(path, "atoms", ("id", "type"))
+    if header["tilt"] is not None and np.any(header["tilt"] != 0):
+        raise DumpFormatError(f"triclinic box (tilt xy xz yz = {header['tilt'].tolist()}); "
+                              "pyetc packings are orthogonal boxes", path=path)
+    if header["boundary"] is None:
+        raise DumpFormatError("the BOX BOUNDS line does not say which axes are periodic "
+                              "(no pp/ff flags)", path=path)
+    periodic = np.array([flag == "pp" for flag in header["boundary"]])
+    if not len(data):
+        raise DumpFormatError("the dump holds no particles", path=path)
+    from ..engines import integer_column
+
+    col = {c: i for i, c in enumerate(cols)}
+    ids = integer_column(data[:, col["id"]], "id", path)
+    typ = integer_column(data[:, col["type"]], "type", path)
+    order = np.argsort(ids, kind="stable")
+    data, ids, typ = data[order], ids[order], typ[order]
+    dup = ids[1:][np.diff(ids) == 0]
+    if dup.size:
+        raise DumpFormatError(f"duplicate particle id {int(dup[0])}", path=path)
+    if "radius" in col:
+        radii = data[:, col["radius"]]
+    elif "diameter" in col:
+        radii = 0.5 * data[:, col["diameter"]]
+    else:
+        raise DumpFormatError(f"dump has no radius or diameter column (has {' '.join(cols)})",
+                              path=path)
+    pos = _positions(header, cols, data, path)
+
+    if (types is None) == (material is None):
+        raise SceneError(f"name the material of each atom type (types {sorted(set(typ.tolist()))} "
+                         "in the dump): --types NAME [NAME ...] for types 1, 2, ..., or "
+                         "--material NAME for all", source=path, field="types")
+    if material is not None:
+        names = [material] * len(typ)
+    else:
+        types = list(types)
+        beyond = typ[(typ < 1) | (typ > len(types))]
+        if beyond.size:
+            raise SceneError(f"the dump has atom type {int(beyond[0])}, but --types names "
+                             f"{len(types)} type(s)", source=path, field="types", value=types)
+        names = [types[t - 1] for t in typ]
+
+    if box is None:
+        lo, hi = header["bounds"][:, 0].copy(), header["bounds"][:, 1].copy()
+        # a wall-bounded run's box holds a margin around its walls: the spheres' extent
+        # is the packing's, as for a table
+        free = ~periodic
+        lo[free] = (pos[:, free] - radii[:, None]).min(axis=0)
+        hi[free] = (pos[:, free] + radii[:, None]).max(axis=0)
+    else:
+        lo, hi = given_box(box, path)
+        _check_periodic_lengths(hi - lo, header, periodic, path)
+    # LIGGGHTS writes positions as of the last re-neighbouring: a centre may sit a
+    # little outside a periodic box, and an unwrapped one anywhere
+    span = hi - lo
+    pos = np.where(periodic, lo + np.mod(pos - lo, span), pos)
+    outside = np.flatnonzero(np.any((pos < lo) | (pos > hi), axis=1))
+    if outside.size:
+        k = int(outside[0])
+        raise SceneError(f"{outside.size} particle centres lie outside the box, the first "
+                         f"(id {int(ids[k])}) at {pos[k].tolist()}", source=path, field="box",
+                         value=np.concatenate([lo[:, None], hi[:, None]], axis=1).ravel().tolist())
+    attrs = {"engine": "liggghts-dump", "source_file": os.path.abspath(path)}
+    if header["timestep"] is not None:
+        attrs["dump_timestep"] = header["timestep"]
+    attrs["box_source"] = "--box" if box is not None else (
+        f"dump header ({header['digits']} significant digits), non-periodic axes from "
+        "the spheres' extent")
+    p = spheres_packing(pos, radii, names, lo, hi, periodic, path=path, materials=materials,
+                        materials_source=materials_source, attrs=attrs, ids=ids)
+    if box is None and periodic.any() and header["digits"] < PRECISE_DIGITS:
+        _report_box_precision(p, header, path)
+    return p
+
+
+def _last_digit(header, periodic):
+    """One unit in the last written digit of the header's periodic bounds."""
+    largest = float(np.abs(header["bounds"][periodic]).max())
+    return 10.0 ** (np.floor(np.log10(largest)) - header["digits"] + 1)
+
+
+def _check_periodic_lengths(lengths, header, periodic, path):
+    """Refuse a --box whose periodic lengths are not the header's, to its precision:
+    wrapping the centres into a wrong cell would make another packing, not an error."""
+    if not periodic.any():
+        return
+    span = header["bounds"][:, 1] - header["bounds"][:, 0]
+    slack = 2.0 * _last_digit(header, periodic) + 1e-9 * span
+    off = periodic & (np.abs(lengths - span) > slack)
+    if off.any():
+        k = int(np.flatnonzero(off)[0])
+        raise SceneError(f"the box along periodic {'xyz'[k]} is {float(lengths[k])!r} m long, "
+                         f"the dump header's {float(span[k])!r} m", source=path, field="box",
+                         value=float(lengths[k]))
+
+
+def _report_box_precision(packing, header, path):
+    """Warn when the header's periodic box is too coarse for the overlaps across it.
+
+    Each bound is off by up to half a unit in its last written digit, so a periodic
+    length, and the overlap of a contact that crosses that boundary, by up to one.
+    """
+    unit = _last_digit(header, packing.periodic)
+    c = packing.contacts
+    direct = packing.positions[c.j] - packing.positions[c.i]
+    crossing = np.any(np.abs(direct - c.branch) > 0.5 * (packing.box_hi - packing.box_lo), axis=1)
+    loose = int(np.count_nonzero(crossing & (c.overlap < 100.0 * unit)))
+    if loose:
+        log.warning("%s: the dump header gives the periodic box to %d significant digits, so "
+                    "the overlap of a contact across the boundary is uncertain by up to %.1e m, "
+                    "more than 1 %% of it for %d of the %d contacts that cross; give the exact "
+                    "box with --box", path, header["digits"], unit, loose,
+                    int(np.count_nonzero(crossing)))
