@@ -23,7 +23,7 @@ def is_number(token):
 
 
 def read_text(path, *, what, error):
-    """The whole text of ``path``.
+    """The whole text of ``path`` (gzip-compressed or not).
 
     Parameters
     ----------
@@ -44,6 +44,15 @@ def read_text(path, *, what, error):
         raise PyetcFileError(f"{path}: the {what} is a directory") from None
     except OSError as exc:
         raise PyetcFileError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
+    if data[:2] == b"\x1f\x8b":
+        # gzip: LIGGGHTS' dump custom/gz, a table saved as .csv.gz
+        import gzip
+        import zlib
+
+        try:
+            data = gzip.decompress(data)
+        except (OSError, EOFError, zlib.error) as exc:
+            raise error(f"the {what} is a damaged gzip file ({one_line(exc)})") from None
     # a NUL byte is binary (an HDF5 packing given as a scene); text is UTF-8, with or
     # without the byte-order mark spreadsheet programs write, or else Latin-1 (a
     # degree sign in a comment is still text)

@@ -234,3 +234,26 @@ def test_read_particle_dump_errors_are_the_documented_classes(tmp_path):
         read_particle_dump(DUMP)
     with pytest.raises(DumpFormatError):
         read_particle_dump(tmp_path / "missing.dump", material="glass")
+
+
+def test_gzip_compressed_dumps_and_tables_read_as_their_text(tmp_path, run_packing, capsys):
+    """LIGGGHTS' dump custom/gz writes gzip files; a table may come as .csv.gz."""
+    import gzip
+
+    gz = tmp_path / "particles.dump.gz"
+    gz.write_bytes(gzip.compress(DUMP.read_bytes()))
+    box = exact_box(run_packing)
+    p = read_particle_dump(gz, types=["glass", "rubber"], box=box)
+    assert pairs(p) == pairs(read_particle_dump(DUMP, types=["glass", "rubber"], box=box))
+    table = tmp_path / "t.csv.gz"
+    table.write_bytes(gzip.compress(b"x,y,z,r\n0,0,0,1e-4\n2e-4,0,0,1e-4\n"))
+    out = tmp_path / "t.h5"
+    assert main(["import", "table", str(table), "--material", "glass", "-o", str(out)]) == 0
+    assert read_packing(out).n_particles == 2
+    # a cut-off download: refused, naming the file
+    damaged = tmp_path / "cut.dump.gz"
+    damaged.write_bytes(gz.read_bytes()[:200])
+    assert main(["import", "liggghts", str(damaged), "--types", "glass", "rubber",
+                 "-o", str(tmp_path / "x.h5")]) == 3
+    _error(capsys, "cut.dump.gz", "damaged gzip file")
+    assert not (tmp_path / "x.h5").exists()
