@@ -39,7 +39,8 @@ def pairs(p):
 
 
 def write_dump(path, p, *, columns=("id", "type", "x", "y", "z", "radius"), bounds=None,
-               flags="pp pp pp", timestep=67000, positions=None, order=None, tilt=None):
+               flags="pp pp pp", timestep=67000, positions=None, order=None, tilt=None,
+               fmt=repr):
     """A dump custom snapshot of packing ``p`` in another layout (appended to ``path``)."""
     lo, hi = (p.box_lo, p.box_hi) if bounds is None else bounds
     pos = p.positions if positions is None else positions
@@ -56,7 +57,7 @@ def write_dump(path, p, *, columns=("id", "type", "x", "y", "z", "radius"), boun
                      + (f" {float(tilt[k])!r}" if tilt is not None else ""))
     lines.append("ITEM: ATOMS " + " ".join(columns))
     for r in rows:
-        lines.append(" ".join(repr(float(vals[c][r])) if c not in ("id", "type")
+        lines.append(" ".join(fmt(float(vals[c][r])) if c not in ("id", "type")
                               else str(int(vals[c][r])) for c in columns))
     with open(path, "a") as fh:
         fh.write("\n".join(lines) + "\n")
@@ -257,3 +258,39 @@ def test_gzip_compressed_dumps_and_tables_read_as_their_text(tmp_path, run_packi
                  "-o", str(tmp_path / "x.h5")]) == 3
     _error(capsys, "cut.dump.gz", "damaged gzip file")
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_numbers_written_with_few_digits_are_reported(tmp_path, caplog):
+    """YADE's export.text and LIGGGHTS' dump custom write 6 significant digits: on a
+    1 mm cell a centre is then rounded to 1e-8 m, against glass overlaps of 1.4e-8 m.
+    Measured on the glass packing of tests/data/packings: 45 of its 1535 contacts
+    lost (Z 3.837 -> 3.725) and the bob k_eff 4 % low; with 8 digits 2 contacts."""
+    from pyetc.readers.table import read_table
+
+    p = read_packing(Path(__file__).resolve().parent / "data" / "packings" /
+                     "mono-glass-liggghts.h5")
+    box = exact_box(p)
+    found = {}
+    for name, fmt in (("g6", "%g"), ("g8", "%.8g"), ("g17", "%.17g")):
+        table = tmp_path / f"{name}.txt"
+        table.write_text("".join(" ".join(fmt % v for v in (*x, r)) + "\n"
+                                 for x, r in zip(p.positions, p.radii)))
+        caplog.clear()
+        with caplog.at_level(logging.WARNING, logger="pyetc.readers"):
+            q = read_table(table, material="glass", box=box, periodic=True)
+        found[name] = (q, [r.getMessage() for r in caplog.records])
+    q, warned = found["g6"]
+    assert q.attrs["written_digits"] == 6 and len(warned) == 1
+    assert "written with 6 significant digits" in warned[0] and "%.10g" in warned[0]
+    assert len(q.contacts) == 1490 and len(p.contacts) == 1535
+    for name, n in (("g8", 8), ("g17", 17)):
+        q, warned = found[name]
+        assert q.attrs["written_digits"] == n and not warned, warned
+    assert len(found["g17"][0].contacts) == 1535
+    # a dump written with LIGGGHTS' default %g is reported the same way
+    caplog.clear()
+    dump = write_dump(tmp_path / "g.dump", p, fmt=lambda v: "%g" % v)
+    with caplog.at_level(logging.WARNING, logger="pyetc.readers"):
+        d = read_particle_dump(dump, material="glass", box=box)
+    assert d.attrs["written_digits"] == 6
+    assert any("written with 6 significant digits" in r.getMessage() for r in caplog.records)

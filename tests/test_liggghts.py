@@ -673,6 +673,37 @@ def test_a_walls_run_dump_imports_between_its_walls(packed_walls):
     assert key(d) == key(p)
 
 
+@pytest.mark.engine
+@engine
+def test_a_default_dump_custom_is_read_and_its_six_digits_reported(tmp_path, caplog):
+    """LIGGGHTS' dump custom without dump_modify format writes %g: two glass beads
+    pressed 2e-8 m into each other in a 1 mm cell come back rounded to 1e-9 m."""
+    import logging
+    import subprocess
+
+    from pyetc.readers.dump import read_particle_dump
+
+    deck = tmp_path / "in.t"
+    deck.write_text("\n".join([
+        "atom_style granular", "atom_modify map array sort 0 0", "boundary p p f",
+        "newton off", "communicate single vel yes", "units si",
+        "region reg block 0 0.001 0 0.001 0 0.001 units box", "create_box 1 reg",
+        "create_atoms 1 single 0.000512345678 0.000523456789 0.000534567891 units box",
+        "create_atoms 1 single 0.000762325678 0.000523456789 0.000534567891 units box",
+        "set atom * diameter 0.00025 density 2500",
+        "dump d all custom 1 t.dump id type x y z radius", "run 0", ""]))
+    run = subprocess.run([drv.EXECUTABLE, "-in", deck.name], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stdout[-2000:]
+    with caplog.at_level(logging.WARNING, logger="pyetc.readers"):
+        p = read_particle_dump(tmp_path / "t.dump", material="glass")
+    assert p.periodic.tolist() == [True, True, False]
+    assert p.attrs["written_digits"] == 6 and len(p.contacts) == 1
+    # 0.25 mm - (0.000762326 - 0.000512346) m: the written 6 digits give 2e-8 m
+    assert p.contacts.overlap[0] == pytest.approx(2.0e-8, rel=1e-6)
+    assert any("written with 6 significant digits" in r.getMessage() for r in caplog.records)
+
+
 # --------------------------------------------------------- MPI and lost atoms
 @pytest.mark.engine
 @engine

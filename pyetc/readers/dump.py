@@ -18,6 +18,8 @@ import numpy as np
 
 from ..errors import DumpFormatError, SceneError
 from ..textfiles import is_number, read_text
+from .precision import (PRECISE_DIGITS, SAMPLE_ROWS, last_digit_unit, report_rounding,
+                        significant_digits, written_digits)
 
 log = logging.getLogger("pyetc.readers")
 
@@ -25,18 +27,6 @@ log = logging.getLogger("pyetc.readers")
 #: wrapped, unwrapped, scaled (fractions of the box), scaled unwrapped.
 POSITION_COLUMNS = (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs"),
                     ("xsu", "ysu", "zsu"))
-
-#: A periodic length read from the header to fewer significant digits than this is
-#: reported: LIGGGHTS 3.8 writes the box bounds with 6, which leaves the overlap of a
-#: contact across the boundary uncertain by about 1e-6 of the box (11 % of a glass
-#: overlap at 10 kPa in tests/data/liggghts).
-PRECISE_DIGITS = 12
-
-
-def _digits(token):
-    """Significant digits of a number as written ("0.000366271" -> 6, "1.5e-3" -> 2)."""
-    mantissa = token.lower().split("e")[0].lstrip("+-").replace(".", "").lstrip("0")
-    return max(len(mantissa), 1)
 
 
 def read_snapshot(path, kind, required):
@@ -56,7 +46,9 @@ def read_snapshot(path, kind, required):
         ``bounds`` (3, 2) in the file's units; ``boundary``, the three boundary
         tokens of the ``BOX BOUNDS`` line (``pp``, ``ff``, ...; None when the line
         has none); ``tilt`` (3,) for a triclinic box, else None; ``timestep`` (int or
-        None); ``digits``, the fewest significant digits of the bounds as written.
+        None); ``digits``, the fewest significant digits of the bounds as written;
+        ``column_digits``, the digits each column was written with
+        (:func:`pyetc.readers.precision.written_digits` over the first rows).
     columns : list of str
     data : ndarray (n, len(columns))
 
@@ -97,7 +89,7 @@ def read_snapshot(path, kind, required):
                               path=path) from None
     header = {"bounds": bounds, "boundary": tuple(flags) if len(flags) == 3 else None,
               "tilt": tilt, "timestep": timestep,
-              "digits": min(_digits(t) for row in tokens for t in row[:2])}
+              "digits": min(significant_digits(t) for row in tokens for t in row[:2])}
     cols = lines[kd][len(data_item):].split()
     missing = [c for c in required if c not in cols]
     if missing:
@@ -107,8 +99,11 @@ def read_snapshot(path, kind, required):
     if len(body) != nrows:
         raise DumpFormatError(f"truncated: header announces {nrows} rows, found {len(body)}", path=path)
     if nrows == 0:
+        header["column_digits"] = {c: 17 for c in cols}
         return header, cols, np.zeros((0, len(cols)))
     rows = [ln.split() for ln in body]
+    header["column_digits"] = {c: written_digits(r[k] for r in rows[:SAMPLE_ROWS] if len(r) > k)
+                               for k, c in enumerate(cols)}
     bad = next((i for i, r in enumerate(rows) if len(r) != len(cols)), None)
     if bad is not None:
         what = "truncated" if len(rows[bad]) < len(cols) else "malformed"
@@ -124,15 +119,11 @@ def read_snapshot(path, kind, required):
 
 
 def _positions(header, cols, data, path):
-    """Centres in the box's units from the first position columns the dump has."""
+    """Centres from the first position columns the dump has, and those columns' names."""
     col = {c: i for i, c in enumerate(cols)}
     for names in POSITION_COLUMNS:
         if all(n in col for n in names):
-            pos = data[:, [col[n] for n in names]]
-            if names[0].startswith("xs"):
-                lo, hi = header["bounds"][:, 0], header["bounds"][:, 1]
-                pos = lo + pos * (hi - lo)
-            return pos
+            return data[:, [col[n] for n in names]], names
     raise DumpFormatError("dump has no position columns (x y z, xu yu zu, xs ys zs or "
                           f"xsu ysu zsu; has {' '.join(cols)})", path=path)
 
@@ -188,14 +179,24 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
     dup = ids[1:][np.diff(ids) == 0]
     if dup.size:
         raise DumpFormatError(f"duplicate particle id {int(dup[0])}", path=path)
-    if "radius" in col:
-        radii = data[:, col["radius"]]
-    elif "diameter" in col:
-        radii = 0.5 * data[:, col["diameter"]]
+    if "radius" in col or "diameter" in col:
+        size = "radius" if "radius" in col else "diameter"
+        half = 1.0 if size == "radius" else 0.5
+        radii = half * data[:, col[size]]
     else:
         raise DumpFormatError(f"dump has no radius or diameter column (has {' '.join(cols)})",
                               path=path)
-    pos = _positions(header, cols, data, path)
+    written, names = _positions(header, cols, data, path)
+    # one format writes every float column (%g by default): a column of round values,
+    # a single radius 0.000125, shows fewer digits than the format has
+    digits = max(header["column_digits"][n] for n in (*names, size))
+    position_unit = last_digit_unit(written, digits)
+    radius_unit = half * last_digit_unit(radii / half, digits)
+    pos = written
+    if names[0].startswith("xs"):
+        lo, hi = header["bounds"][:, 0], header["bounds"][:, 1]
+        pos = lo + written * (hi - lo)
+        position_unit = position_unit * (hi - lo)
 
     if (types is None) == (material is None):
         raise SceneError(f"name the material of each atom type (types {sorted(set(typ.tolist()))} "
@@ -239,6 +240,9 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
         "the spheres' extent")
     p = spheres_packing(pos, radii, names, lo, hi, periodic, path=path, materials=materials,
                         materials_source=materials_source, attrs=attrs, ids=ids)
+    p.attrs["written_digits"] = digits
+    if digits < PRECISE_DIGITS:
+        report_rounding(p, position_unit, radius_unit, digits, path)
     if box is None and periodic.any() and header["digits"] < PRECISE_DIGITS:
         _report_box_precision(p, header, path)
     return p

@@ -24,6 +24,8 @@ from ..materials import PRESETS, resolve_material
 from ..neighbors import contacts_from_geometry
 from ..packing import Packing
 from ..textfiles import is_number, read_text
+from .precision import (PRECISE_DIGITS, SAMPLE_ROWS, last_digit_unit, report_rounding,
+                        written_digits)
 
 #: Short names accepted for presets in a material column.
 ALIASES = {"glass": "glass-bead", "chrome": "chrome-ball", "steel": "chrome-ball"}
@@ -181,9 +183,18 @@ def read_table(path, *, material=None, materials=None, box=None, periodic=False,
                              value=list(map(float, box)))
     # no engine ran and nothing was seeded: no version, template hash or seed to record
     # (a seed of -1 and empty strings read as values)
-    return spheres_packing(pos, r, names, lo, hi, [periodic] * 3, path=path,
-                           materials=materials, materials_source=materials_source,
-                           attrs={"engine": "table", "source_file": os.path.abspath(path)})
+    p = spheres_packing(pos, r, names, lo, hi, [periodic] * 3, path=path,
+                        materials=materials, materials_source=materials_source,
+                        attrs={"engine": "table", "source_file": os.path.abspath(path)})
+    sample = [parts for _, parts in rows[:SAMPLE_ROWS]]
+    # one format writes every column (a single radius 0.000125 shows fewer digits)
+    digits = written_digits(parts[cols[role]] for parts in sample for role in ("x", "y", "z", size))
+    p.attrs["written_digits"] = digits
+    if digits < PRECISE_DIGITS:
+        half = 1.0 if size == "r" else 0.5
+        report_rounding(p, last_digit_unit(pos, digits), last_digit_unit(r / half, digits) * half,
+                        digits, path)
+    return p
 
 
 def given_box(box, path):
