@@ -233,6 +233,45 @@ def test_drag_damps_the_velocity_relative_to_the_cell_flow(tmp_path):
         assert force == pytest.approx(on_fluct, abs=1e-3 * abs(on_flow)), extra
 
 
+EXPORT_SCRIPT = """
+from yade import export
+O.materials.append(FrictMat(young=7e10, poisson=0.31, label="glass"))
+O.materials.append(FrictMat(young=7e7, poisson=0.49, label="rubber"))
+# two beads pressed 2e-8 m into each other, one rubber sphere touching nothing
+O.bodies.append(sphere((0.000512345678, 0.0005, 0.0005), 1.25e-4, material="glass"))
+O.bodies.append(sphere((0.000762325678, 0.0005, 0.0005), 1.25e-4, material="glass"))
+O.bodies.append(sphere((0.000512345678, 0.0009, 0.0009), 1.0e-4, material="rubber"))
+export.textExt("spheres.txt", format="x_y_z_r_matId")
+"""
+
+
+@pytest.mark.engine
+@needs_yade
+def test_a_yade_export_text_imports_as_a_table_and_its_six_digits_are_reported(tmp_path,
+                                                                               caplog):
+    """Users of their own YADE scripts export spheres with export.textExt (a '#format'
+    comment, then x y z r matId, %g): pyetc import table reads it, material ids named
+    by --materials keys, and warns that 6 digits decide a glass overlap."""
+    import logging
+
+    from pyetc.readers.table import read_table
+
+    script = tmp_path / "export.py"
+    script.write_text(EXPORT_SCRIPT)
+    proc = subprocess.run([Y.EXECUTABLE, "-x", "-n", "-j1", str(script)], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    table = tmp_path / "spheres.txt"
+    assert table.exists(), proc.stdout + proc.stderr
+    assert table.read_text().startswith("#format x_y_z_r_matId")
+    materials = {"0": {"preset": "glass-bead"}, "1": {"preset": "rubber"}}
+    with caplog.at_level(logging.WARNING, logger="pyetc.readers"):
+        p = read_table(table, materials=materials)
+    assert p.material_names == ["0", "1"] and p.material.tolist() == [0, 0, 1]
+    assert p.attrs["written_digits"] == 6 and len(p.contacts) == 1
+    assert p.contacts.overlap[0] == pytest.approx(2.0e-8, rel=1e-6)
+    assert any("written with 6 significant digits" in r.getMessage() for r in caplog.records)
+
+
 def _deck_constant(text, name):
     line = next(ln for ln in text.splitlines() if ln.startswith(name + " = "))
     return float(line.split("=", 1)[1].split("#")[0])
