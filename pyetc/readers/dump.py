@@ -186,14 +186,14 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
     else:
         raise DumpFormatError(f"dump has no radius or diameter column (has {' '.join(cols)})",
                               path=path)
-    written, names = _positions(header, cols, data, path)
+    written, pos_cols = _positions(header, cols, data, path)
     # one format writes every float column (%g by default): a column of round values,
     # a single radius 0.000125, shows fewer digits than the format has
-    digits = max(header["column_digits"][n] for n in (*names, size))
+    digits = max(header["column_digits"][c] for c in (*pos_cols, size))
     position_unit = last_digit_unit(written, digits)
     radius_unit = half * last_digit_unit(radii / half, digits)
     pos = written
-    if names[0].startswith("xs"):
+    if pos_cols[0].startswith("xs"):
         lo, hi = header["bounds"][:, 0], header["bounds"][:, 1]
         pos = lo + written * (hi - lo)
         position_unit = position_unit * (hi - lo)
