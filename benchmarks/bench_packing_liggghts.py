@@ -52,11 +52,21 @@ ds0.3, ds0.1
 glassG0.1
     glass shear modulus x0.1 (not a mass lever: it changes the material; measured to
     see which contacts set the creep time of R_D 4);
+glassG0.5, glassG0.25
+    glass shear modulus x0.5 / x0.25 (1.45e10 / 7.25e9 Pa): milder softening of the
+    material that sets the step, judged with its contact radii corrected (below);
 ub3e-3, ub1e-2
     equilibrium criterion: unbalanced force ratio below 3e-3 / 1e-2 (default 1e-3).
 
 Every run also reports the network k_eff of the packing (periodic cell; ``bob`` in
 vacuum and ``yun-evans`` in air), so a lever can be judged by what pyetc computes.
+A config that softens a material (overrides its ``shear_modulus``) also reports both
+k_eff with every contact radius corrected to the real material (``k_solid_corr``,
+``k_air_corr``): a Hertz contact under a given force has a ~ (F / E*)^(1/3), so
+a_real = a_sim (E*_sim / E*_real)^(1/3) per pair, 1/E* = (1 - nu_i^2)/E_i +
+(1 - nu_j^2)/E_j (docs/physics spec, section 6).  Only the contact radii are
+corrected: yun-evans' gaps and near contacts are the softened packing's.  For every
+other config the corrected values equal the uncorrected ones (factor 1).
 ``benchmarks/summarize_packing.py`` turns the ``--json`` rows into tables with the
 shift of every lever against a reference in units of the seed spread.
 
@@ -69,6 +79,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import dataclasses
 import datetime
 import json
 import os
@@ -86,8 +97,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
+
 from benchmarks._common import (command_line, failure_line, one_line, refuse_partial,  # noqa: E402
                                 replace_block)
+from pyetc import laws  # noqa: E402
 from pyetc.engines import liggghts as drv  # noqa: E402
 from pyetc.etc import solve_periodic  # noqa: E402
 from pyetc.network import build_network  # noqa: E402
@@ -151,6 +165,9 @@ CONFIGS = {
     "ds0.3": ({}, {"density_scale": 0.3}, {}),
     "ds0.1": ({}, {"density_scale": 0.1}, {}),
     "glassG0.1": ({}, {}, {}, {}, {"shear_modulus": 2.9e9}),
+    # milder softening of the glass (preset 2.9e10 Pa), k_eff also with corrected radii
+    "glassG0.5": ({}, {}, {}, {}, {"shear_modulus": 1.45e10}),
+    "glassG0.25": ({}, {}, {}, {}, {"shear_modulus": 7.25e9}),
     # the study's rubber (the preset's Poisson ratio 0.5 instead of the benchmarks' 0.49),
     # at the old default step (it ran as the default on 2026-12-18) and at the new one
     "p0.5": ({}, {"timestep_factor": 0.425}, {}, {"poisson": 0.5}),
@@ -161,6 +178,9 @@ CONFIGS = {
     "phi0.25": ({}, {}, {"initial_solid_fraction": 0.25}),
     "phi0.3": ({}, {}, {"initial_solid_fraction": 0.3}),
 }
+#: material fields whose override makes a config soften a material: k_eff is then also
+#: computed with the contact radii of the material without that override
+SOFTENING_FIELDS = ("shear_modulus",)
 #: the generated block of docs/benchmarks.md (between its markers) and the heading it
 #: gets when the script appends it
 BLOCK = "bench_packing_liggghts"
@@ -215,10 +235,14 @@ def run_one(mix, n, config, seed, timeout, tolerance=0.01, boundary="periodic"):
         cpu = (ru1.ru_utime + ru1.ru_stime) - (ru0.ru_utime + ru0.ru_stime)
         p = drv.read_output(work, scene=scene)
         k_solid, k_air = conductivities(p)
+        real = mixture_scene(mix, n, seed, eng, tolerance, boundary, comp,
+                             *real_overrides(mats))
+        k_solid_corr, k_air_corr = conductivities(p, real_materials=real.materials)
         return {"wall": info["wall"], "cpu": cpu, "steps": info["steps"], "porosity": p.porosity(),
                 "us": 1e6 * cpu / info["steps"] / p.n_particles,
                 "Z": p.coordination(), "P": info["pressure"], "unb": info["unbalanced"],
-                "k_solid": k_solid, "k_air": k_air}
+                "k_solid": k_solid, "k_air": k_air,
+                "k_solid_corr": k_solid_corr, "k_air_corr": k_air_corr}
     finally:
         if not keep:
             shutil.rmtree(work, ignore_errors=True)
@@ -231,16 +255,74 @@ def failure_report(results):
             for (mix, n, cfg, seed), r in results.items() if "error" in r]
 
 
-def conductivities(packing):
+def real_overrides(mats):
+    """A config's (rubber, glass) material overrides without the softening fields."""
+    return [{k: v for k, v in (m or {}).items() if k not in SOFTENING_FIELDS} for m in mats]
+
+
+def _compliance(record):
+    """(1 - nu^2) / E of a material record, E = 2 G (1 + nu), 1/Pa."""
+    nu = float(record["poisson"])
+    return (1.0 - nu * nu) / (2.0 * float(record["shear_modulus"]) * (1.0 + nu))
+
+
+def radius_factor(sim_materials, real_materials):
+    """(M, M) array of a_real / a_sim = (E*_sim / E*_real)^(1/3) per material pair.
+
+    ``sim_materials`` is the packing's list of (name, record) (the engine's, possibly
+    softened, materials); ``real_materials`` maps the same names to the real records.
+    1/E* = (1 - nu_i^2)/E_i + (1 - nu_j^2)/E_j.  Exactly 1 for a pair whose materials
+    are unchanged.
+    """
+    sim = np.array([_compliance(rec) for _, rec in sim_materials])
+    real = np.array([_compliance(real_materials[name]) for name, _ in sim_materials])
+    # E*_sim / E*_real = (1/E*_real) / (1/E*_sim)
+    ratio = (real[:, None] + real[None, :]) / (sim[:, None] + sim[None, :])
+    return np.where(ratio == 1.0, 1.0, np.cbrt(ratio))
+
+
+def rescaled_network(packing, net, scale):
+    """``net`` with its contact radii times ``scale`` (per edge) and H recomputed.
+
+    The same law, conductivities, chi and fluid as :func:`build_network` used
+    (read from ``net.params``); overlaps, gaps and near contacts are unchanged.
+    """
+    prm = net.params
+    a = net.a * scale
+    k = np.array([prm["conductivity"][name] for name in packing.material_names])
+    mi, mj = packing.material[net.i], packing.material[net.j]
+    if prm["law"] == "bob":
+        H = laws.bob(a, k[mi], k[mj])
+    elif prm["law"] == "yun-evans":
+        chi = laws.chi_matrix(packing.materials, prm["chi"])
+        H = laws.yun_evans(packing.radii[net.i], packing.radii[net.j], k[mi], k[mj], a,
+                           -net.overlap, chi=chi[mi, mj], kf=prm["fluid_conductivity"])
+    else:
+        raise ValueError(f"no radius correction for law {prm['law']!r}")
+    return dataclasses.replace(net, a=a, H=H)
+
+
+def conductivities(packing, real_materials=None):
     """Network k_eff (W/(m K)), periodic cell: 'bob' in vacuum and 'yun-evans' in air.
 
     The first is the pipeline's fitted quantity (variant ``solid``), the second its
-    default ETC; both show whether a lever changes what pyetc is used for.
+    default ETC; both show whether a lever changes what pyetc is used for.  With
+    ``real_materials`` ({name: record}), every contact radius is first corrected from
+    the packing's materials to these (:func:`radius_factor`).
     """
     k = []
     for law in ("bob", "yun-evans"):
         try:
-            k.append(solve_periodic(packing, build_network(packing, law)).k_eff)
+            net = build_network(packing, law)
+            if real_materials is not None:
+                f = radius_factor(packing.materials, real_materials)
+                scale = f[packing.material[net.i], packing.material[net.j]]
+                if np.any(scale != 1.0):
+                    # the recomputation must reproduce the law's own H at factor 1
+                    same = rescaled_network(packing, net, np.ones_like(scale))
+                    assert np.allclose(same.H, net.H, rtol=1e-12, atol=0), law
+                    net = rescaled_network(packing, net, scale)
+            k.append(solve_periodic(packing, net).k_eff)
         except ConfigError as exc:
             # a cell that holds its contacts but not the law's effective zone (a small
             # N of fine rubber): no k_eff for this law, shown as '-'
