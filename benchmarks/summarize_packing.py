@@ -4,7 +4,9 @@ Reads the raw rows that ``bench_packing_liggghts.py --json`` (JSON lines) and
 ``bench_packing_yade.py --json`` (a JSON list) write, groups them by scene class,
 N and configuration, and prints markdown: mean ± standard deviation over seeds of
 steps, CPU time, porosity, coordination number Z, mean stress P and the network
-k_eff (``bob`` in vacuum and ``yun-evans`` in air, periodic cell), then for every
+k_eff (``bob`` in vacuum and ``yun-evans`` in air, periodic cell; for a LIGGGHTS
+config that softens a material also both with the contact radii corrected to the
+real material, "corr", which equal the uncorrected ones for the others), then for every
 configuration other than the reference the shift of the mean of porosity, Z, P and
 k_eff divided by the pooled seed standard deviation of the two, sqrt((s_ref^2 +
 s^2) / 2), the relative shift of the two k_eff, and the smallest p-value of a
@@ -33,7 +35,9 @@ from pathlib import Path
 from scipy import stats
 
 #: quantities whose shift is judged against the seed spread
-STATE = ("porosity", "Z", "P", "k_solid", "k_air")
+STATE = ("porosity", "Z", "P", "k_solid", "k_air", "k_solid_corr", "k_air_corr")
+#: k_eff columns, with their relative shift in %
+K_KEYS = ("k_solid", "k_air", "k_solid_corr", "k_air_corr")
 #: the issue's criterion: these must stay within their replicate spread
 CRITERION = ("porosity", "Z", "P")
 
@@ -51,7 +55,8 @@ def load(path):
                 row["error"] = r["error"]
             else:
                 row.update(steps=r["steps"], cpu=r["cpu"], porosity=r["porosity"], Z=r["Z"],
-                           P=r["P"], k_solid=r.get("k_solid"), k_air=r.get("k_air"))
+                           P=r["P"], k_solid=r.get("k_solid"), k_air=r.get("k_air"),
+                           k_solid_corr=r.get("k_solid_corr"), k_air_corr=r.get("k_air_corr"))
         else:  # YADE script
             row = {"class": f"R{r['R_D']:g}-F{round(100 * r['F'])}", "N": r["N"],
                    "config": r["case"], "seed": r["seed"]}
@@ -82,10 +87,11 @@ def summarize(rows, ref):
     groups = {}
     for r in rows:
         groups.setdefault((r["class"], r["N"], r["config"]), []).append(r)
-    digits = {"steps": 0, "cpu": 1, "porosity": 4, "Z": 2, "P": 0, "k_solid": 5, "k_air": 4}
+    digits = {"steps": 0, "cpu": 1, "porosity": 4, "Z": 2, "P": 0, "k_solid": 5, "k_air": 4,
+              "k_solid_corr": 5, "k_air_corr": 4}
     out = ["| class | N | config | seeds | steps | CPU (s) | porosity | Z | P (Pa) "
-           "| k solid (W/m/K) | k air (W/m/K) | failed |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "| k solid (W/m/K) | k air (W/m/K) | k solid corr | k air corr | failed |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for (cls, n, cfg), g in sorted(groups.items()):
         bad = [r["error"] for r in g if "error" in r]
         out.append("| " + " | ".join(
@@ -94,8 +100,9 @@ def summarize(rows, ref):
     out += ["", f"Shift of the mean against `{ref}` in pooled seed standard deviations, and "
             "of k_eff in %; speed-up = reference steps (CPU) / steps (CPU):", "",
             "| class | N | config | speed-up (steps) | speed-up (CPU) | "
-            + " | ".join(STATE) + " | k solid % | k air % | lowest p | lowest p, paired |",
-            "|---|---|---|---|---|" + "---|" * (len(STATE) + 4)]
+            + " | ".join(STATE) + " | " + " | ".join(f"{k} %" for k in K_KEYS)
+            + " | lowest p | lowest p, paired |",
+            "|---|---|---|---|---|" + "---|" * (len(STATE) + len(K_KEYS) + 2)]
     for (cls, n, cfg), g in sorted(groups.items()):
         base = groups.get((cls, n, ref))
         if cfg == ref or not base:
@@ -107,7 +114,7 @@ def summarize(rows, ref):
         for key in STATE:
             shift = pooled_shift(_vals(base, key), _vals(g, key))
             cells.append("-" if shift is None else f"{shift:+.1f}")
-        for key in ("k_solid", "k_air"):
+        for key in K_KEYS:
             a, b = _vals(base, key), _vals(g, key)
             cells.append(f"{100 * (statistics.mean(b) / statistics.mean(a) - 1):+.1f}"
                          if a and b else "-")

@@ -115,3 +115,57 @@ def test_yade_table_shows_a_missing_k_eff_as_a_dash():
     line = BY.table([row]).splitlines()[-1]
     assert line.endswith("| 0.0123 | - |")
     assert line.count("|") == 18
+
+
+def _pair_factors(config, mix="R4-F40"):
+    """radius_factor of a config as run_one builds it: {"glass-glass": f, ...}."""
+    _, eng, comp, *mats = BL.CONFIGS[config]
+    sim = BL.mixture_scene(mix, 1000, 1, eng, 0.01, "periodic", comp, *mats)
+    real = BL.mixture_scene(mix, 1000, 1, eng, 0.01, "periodic", comp, *BL.real_overrides(mats))
+    names = list(sim.materials)
+    f = BL.radius_factor([(n, sim.materials[n]) for n in names], real.materials)
+    return {f"{a}-{b}": f[x, y] for x, a in enumerate(names) for y, b in enumerate(names)}
+
+
+def test_radius_factor_is_exactly_one_without_softening():
+    for config in ("default", "ref", "ds0.1", "rubber0.1", "p0.5"):
+        assert set(_pair_factors(config).values()) == {1.0}, config
+
+
+def test_radius_factor_of_softened_glass_by_hand():
+    f = _pair_factors("glassG0.25")
+    # glass-glass: E*_sim / E*_real = 1/4 (same Poisson), a_real = a_sim 4^(-1/3)
+    assert f["glass-glass"] == pytest.approx(0.6299605249474366, rel=1e-12)
+    # glass-rubber: 1/E* = (1 - 0.31^2)/(2 G_g 1.31) + (1 - 0.49^2)/(2 2.9e7 1.49), with
+    # G_g = 7.25e9 (sim) and 2.9e10 (real): (8.80500e-9 / 8.84069e-9)^(1/3)
+    assert f["glass-rubber"] == pytest.approx(0.9986525263425349, rel=1e-12)
+    assert f["rubber-glass"] == f["glass-rubber"]
+    assert f["rubber-rubber"] == 1.0
+    assert _pair_factors("glassG0.5")["glass-glass"] == pytest.approx(0.5 ** (1 / 3), rel=1e-12)
+
+
+def test_corrected_k_eff_of_a_softened_glass_packing():
+    # one material: every contact radius scales by 4^(-1/3), so bob's k_eff (linear in
+    # the radii) does too; the recomputed yun-evans network at factor 1 is the law's own
+    import numpy as np
+
+    from pyetc import synthetic
+    from pyetc.network import build_network
+
+    p = synthetic.jittered_packing(5, seed=3)
+    name, rec = p.materials[0]
+    real = {name: dict(rec)}
+    p.materials = [(name, {**rec, "shear_modulus": rec["shear_modulus"] / 4})]
+    k_sim = BL.conductivities(p)
+    k_corr = BL.conductivities(p, real_materials=real)
+    assert k_corr[0] == pytest.approx(k_sim[0] * 0.25 ** (1 / 3), rel=1e-9)
+    assert k_corr[1] < k_sim[1]
+    assert BL.conductivities(p, real_materials={name: p.materials[0][1]}) == k_sim
+    for law in ("bob", "yun-evans"):
+        net = build_network(p, law)
+        same = BL.rescaled_network(p, net, np.ones(net.n_edges))
+        np.testing.assert_allclose(same.H, net.H, rtol=1e-13)
+        half = BL.rescaled_network(p, net, np.full(net.n_edges, 0.5))
+        np.testing.assert_array_equal(half.overlap, net.overlap)
+        np.testing.assert_array_equal(half.a, 0.5 * net.a)
+        assert np.all(half.H <= net.H) and np.any(half.H < net.H)
