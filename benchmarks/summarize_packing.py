@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import statistics
 from pathlib import Path
 
@@ -189,13 +190,38 @@ def main(argv=None):
     ap.add_argument("--ref", default="ref", help="reference configuration (case) name")
     ap.add_argument("--cases", nargs="+", help="keep only these configurations (cases)")
     ap.add_argument("--classes", nargs="+", help="keep only these classes (e.g. R1-F40)")
+    ap.add_argument("--seeds", nargs="+", type=int,
+                    help="keep only these seeds (compare configurations over the same seeds)")
     args = ap.parse_args(argv)
     rows = [r for f in args.files for r in load(f)]
     if args.cases:
         rows = [r for r in rows if r["config"] in args.cases]
     if args.classes:
         rows = [r for r in rows if r["class"] in args.classes]
+    if args.seeds:
+        rows = [r for r in rows if r["seed"] in args.seeds]
+    for line in uneven_seeds(rows, args.ref):
+        print(line, file=sys.stderr)
     print(summarize(rows, args.ref))
+
+
+def uneven_seeds(rows, ref):
+    """Lines naming each configuration whose seeds differ from its reference's.
+
+    The two-sample shift of a mean over other seeds mixes the lever with the seeds'
+    own spread (R_D 4's slowest of six seeds took 2 x the steps of the others); the
+    paired test uses the shared seeds only.
+    """
+    seeds = {}
+    for r in rows:
+        seeds.setdefault((r["class"], r["N"], r["config"]), set()).add(r["seed"])
+    out = []
+    for (cls, n, cfg), have in sorted(seeds.items(), key=str):
+        base = seeds.get((cls, n, ref))
+        if cfg != ref and base is not None and have != base:
+            out.append(f"note: {cls} N {n} {cfg} ran seeds {sorted(have)}, {ref} "
+                       f"{sorted(base)}; --seeds compares the same ones")
+    return out
 
 
 if __name__ == "__main__":

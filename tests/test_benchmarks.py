@@ -169,3 +169,21 @@ def test_corrected_k_eff_of_a_softened_glass_packing():
         np.testing.assert_array_equal(half.overlap, net.overlap)
         np.testing.assert_array_equal(half.a, 0.5 * net.a)
         assert np.all(half.H <= net.H) and np.any(half.H < net.H)
+
+
+def test_summaries_say_when_a_lever_ran_other_seeds_and_filter_them(tmp_path, capsys):
+    from benchmarks import summarize_packing as SP
+
+    rows = [{"mixture": "R4-F40", "N": 3000, "config": cfg, "seed": s, "steps": 1000 * s,
+             "cpu": 1.0, "porosity": 0.3, "Z": 3.5, "P": 1e4}
+            for cfg, seeds in (("default", (1, 2, 3, 4)), ("lever", (1, 2, 3)))
+            for s in seeds]
+    path = tmp_path / "rows.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    SP.main([str(path), "--ref", "default"])
+    captured = capsys.readouterr()
+    assert "R4-F40 N 3000 lever ran seeds [1, 2, 3], default [1, 2, 3, 4]" in captured.err
+    SP.main([str(path), "--ref", "default", "--seeds", "1", "2", "3"])
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    assert "| R4-F40 | 3000 | default | 1,2,3 | 2000 ± 1000 |" in captured.out
