@@ -17,6 +17,8 @@ d = 1.29 with 6: judge by p, not by d alone.  And with k classes x 3 quantities
 compared, about 0.05 x 3k of them fall below p = 0.05 by chance alone.  The same
 seed gives both configurations the same initial cloud, so the last column repeats the
 test paired by seed (Student's paired t test over the seeds both ran, at least 3).
+A configuration that ran other seeds than its reference is named on stderr; ``--seeds``
+keeps the given seeds only, so that the two-sample columns compare the same ones.
 
 Usage (from the repository root)::
 
