@@ -10,7 +10,9 @@ column is which (columns of other names are ignored); any other header is
 skipped and the columns are x y z r [material], further ones ignored.  A header
 starting with an empty field over one more column marks pandas' index column,
 which is dropped.  Quotes around a field are dropped.  Contacts are derived
-from the geometry (:func:`pyetc.neighbors.contacts_from_geometry`).
+from the geometry (:func:`pyetc.neighbors.contacts_from_geometry`); the digits the
+table was written with are recorded, and reported when their rounding moves the
+contacts' overlaps (:mod:`pyetc.readers.precision`).
 """
 
 from __future__ import annotations
