@@ -990,7 +990,8 @@ def test_a_contact_listed_twice_must_be_the_same_contact(recorded, column, label
 def test_missing_sidecar_is_a_dump_format_error_as_for_yade(recorded):
     # it was a PyetcFileError (exit 4) where YADE's reader gives exit 3
     (recorded / drv.META).unlink()
-    with pytest.raises(DumpFormatError, match="no material sidecar") as info:
+    with pytest.raises(DumpFormatError, match="no material sidecar.*particle dump file "
+                                              "with --types") as info:
         drv.read_output(recorded)
     assert str(info.value).startswith(str(recorded / drv.META)) and info.value.exit_code == 3
 

@@ -616,7 +616,8 @@ def read_output(workdir, *, scene=None):
         # a part of the run directory that is missing: a dump format error (exit 3), as
         # the YADE reader says it
         raise DumpFormatError("no scene given and no material sidecar; cannot name the "
-                              "materials of this run", path=meta_path)
+                              "materials of this run (a run of another deck: import its "
+                              "particle dump file with --types)", path=meta_path)
 
     _, cols, pdata = read_snapshot(workdir / PARTICLE_DUMP, "atoms", PARTICLE_COLUMNS)
     col = {c: i for i, c in enumerate(cols)}
