@@ -87,8 +87,7 @@ def report_rounding(packing, position_unit, radius_unit, digits, path):
     position_unit, radius_unit : arrays
         As for :func:`overlap_rounding`.
     digits : int
-        The fewest significant digits of the position and radius columns (named in
-        the warning).
+        The significant digits the file was written with (named in the warning).
     path : str
 
     Returns
