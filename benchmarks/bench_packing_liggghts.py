@@ -102,10 +102,12 @@ import numpy as np  # noqa: E402
 from benchmarks._common import (command_line, failure_line, one_line, refuse_partial,  # noqa: E402
                                 replace_block)
 from pyetc import laws  # noqa: E402
+from pyetc.analytic.parallel_column import effective_modulus  # noqa: E402
 from pyetc.engines import liggghts as drv  # noqa: E402
 from pyetc.etc import solve_periodic  # noqa: E402
-from pyetc.network import build_network  # noqa: E402
+from pyetc.network import build_network, edge_conductances  # noqa: E402
 from pyetc.errors import ConfigError, EngineError  # noqa: E402
+from pyetc.materials import young_modulus  # noqa: E402
 from pyetc.scene import scene_from_dict  # noqa: E402
 
 RUBBER = {"R1": [2.5e-4, 3.0e-4], "R4": [8.5e-4, 1.13e-3], "R025": [1.12e-4, 1.12e-4],
@@ -260,45 +262,41 @@ def real_overrides(mats):
     return [{k: v for k, v in (m or {}).items() if k not in SOFTENING_FIELDS} for m in mats]
 
 
-def _compliance(record):
-    """(1 - nu^2) / E of a material record, E = 2 G (1 + nu), 1/Pa."""
-    nu = float(record["poisson"])
-    return (1.0 - nu * nu) / (2.0 * float(record["shear_modulus"]) * (1.0 + nu))
-
-
 def radius_factor(sim_materials, real_materials):
     """(M, M) array of a_real / a_sim = (E*_sim / E*_real)^(1/3) per material pair.
 
     ``sim_materials`` is the packing's list of (name, record) (the engine's, possibly
     softened, materials); ``real_materials`` maps the same names to the real records.
-    1/E* = (1 - nu_i^2)/E_i + (1 - nu_j^2)/E_j.  Exactly 1 for a pair whose materials
-    are unchanged.
+    E* of each pair from :func:`pyetc.analytic.parallel_column.effective_modulus`, E
+    from G and nu (:func:`pyetc.materials.young_modulus`);
+    exactly 1 for a pair whose materials are unchanged.
     """
-    sim = np.array([_compliance(rec) for _, rec in sim_materials])
-    real = np.array([_compliance(real_materials[name]) for name, _ in sim_materials])
-    # E*_sim / E*_real = (1/E*_real) / (1/E*_sim)
-    ratio = (real[:, None] + real[None, :]) / (sim[:, None] + sim[None, :])
-    return np.where(ratio == 1.0, 1.0, np.cbrt(ratio))
+    def pair_moduli(records):
+        # E from G, which is what a config overrides (a record's 'young' could be stale)
+        E = np.array([young_modulus(float(r["shear_modulus"]), float(r["poisson"]))
+                      for r in records])
+        nu = np.array([float(r["poisson"]) for r in records])
+        return effective_modulus(E[:, None], nu[:, None], E[None, :], nu[None, :])
+
+    sim = pair_moduli([rec for _, rec in sim_materials])
+    real = pair_moduli([real_materials[name] for name, _ in sim_materials])
+    return np.cbrt(sim / real)
 
 
 def rescaled_network(packing, net, scale):
     """``net`` with its contact radii times ``scale`` (per edge) and H recomputed.
 
     The same law, conductivities, chi and fluid as :func:`build_network` used
-    (read from ``net.params``); overlaps, gaps and near contacts are unchanged.
+    (read from ``net.params``, through :func:`pyetc.network.edge_conductances`);
+    overlaps, gaps and near contacts are unchanged.
     """
     prm = net.params
     a = net.a * scale
     k = np.array([prm["conductivity"][name] for name in packing.material_names])
     mi, mj = packing.material[net.i], packing.material[net.j]
-    if prm["law"] == "bob":
-        H = laws.bob(a, k[mi], k[mj])
-    elif prm["law"] == "yun-evans":
-        chi = laws.chi_matrix(packing.materials, prm["chi"])
-        H = laws.yun_evans(packing.radii[net.i], packing.radii[net.j], k[mi], k[mj], a,
-                           -net.overlap, chi=chi[mi, mj], kf=prm["fluid_conductivity"])
-    else:
-        raise ValueError(f"no radius correction for law {prm['law']!r}")
+    chi = laws.chi_matrix(packing.materials, prm["chi"] or None)
+    H = edge_conductances(prm["law"], a, packing.radii[net.i], packing.radii[net.j], k[mi],
+                          k[mj], -net.overlap, chi=chi[mi, mj], kf=prm["fluid_conductivity"])
     return dataclasses.replace(net, a=a, H=H)
 
 
@@ -318,9 +316,6 @@ def conductivities(packing, real_materials=None):
                 f = radius_factor(packing.materials, real_materials)
                 scale = f[packing.material[net.i], packing.material[net.j]]
                 if np.any(scale != 1.0):
-                    # the recomputation must reproduce the law's own H at factor 1
-                    same = rescaled_network(packing, net, np.ones_like(scale))
-                    assert np.allclose(same.H, net.H, rtol=1e-12, atol=0), law
                     net = rescaled_network(packing, net, scale)
             k.append(solve_periodic(packing, net).k_eff)
         except ConfigError as exc:

@@ -115,6 +115,30 @@ def _engine_area(packing, i, j):
     return out
 
 
+def edge_conductances(law, a, ri, rj, ki, kj, gap, *, chi, kf):
+    """Conductance H of each edge by the named law (docs/network.md, N1-N9).
+
+    Parameters
+    ----------
+    law : {'bob', 'yun-evans', 'liggghts', 'electrical'}
+    a : ndarray
+        Contact radius of each edge, m (0 for a near contact).
+    ri, rj, ki, kj : ndarray
+        Radii (m) and conductivities of its two particles.
+    gap : ndarray
+        Surface gap, m (negative: overlap); yun-evans only.
+    chi, kf : ndarray, float
+        Yun-Evans' chi of each edge and the fluid conductivity; unused by the others.
+    """
+    if law == "bob":
+        return laws.bob(a, ki, kj)
+    if law == "liggghts":
+        return laws.liggghts(a, ki, kj)
+    if law == "electrical":
+        return laws.electrical(a, ki, kj)
+    return laws.yun_evans(ri, rj, ki, kj, a, gap, chi=chi, kf=kf)
+
+
 def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPSILON,
                   chi=None, fluid_conductivity=None, conductivity=None,
                   insulator_ratio=1e-9):
@@ -206,15 +230,8 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
         # k_h/k_f): an edge was dropped or clipped, and k_eff came out 0 or wrong with a
         # RuntimeWarning at most
         with np.errstate(over="raise"):
-            if law == "bob":
-                H = laws.bob(a, ki, kj)
-            elif law == "liggghts":
-                H = laws.liggghts(a, ki, kj)
-            elif law == "electrical":
-                H = laws.electrical(a, ki, kj)
-            else:
-                H = laws.yun_evans(ri, rj, ki, kj, a, -overlap, chi=chim[mi, mj],
-                                   kf=fluid_conductivity)
+            H = edge_conductances(law, a, ri, rj, ki, kj, -overlap, chi=chim[mi, mj],
+                                  kf=fluid_conductivity)
         if not np.all(np.isfinite(H)):
             raise FloatingPointError("non-finite conductance")
     except FloatingPointError:

@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostParticlesError,
                       NoEquilibriumError, SceneError)
 from ..packing import Contacts, Packing
-from ..readers.dump import read_snapshot
+from ..readers.dump import atoms_by_id, read_snapshot
 from ..render import SIDECAR, meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from ..textfiles import read_text
@@ -621,14 +621,7 @@ def read_output(workdir, *, scene=None):
 
     _, cols, pdata = read_snapshot(workdir / PARTICLE_DUMP, "atoms", PARTICLE_COLUMNS)
     col = {c: i for i, c in enumerate(cols)}
-    ids = integer_column(pdata[:, col["id"]], "id", workdir / PARTICLE_DUMP)
-    types = integer_column(pdata[:, col["type"]], "type", workdir / PARTICLE_DUMP)
-    order = np.argsort(ids, kind="stable")
-    pdata, ids, types = pdata[order], ids[order], types[order]
-    # here, not in Packing.validate, which knows the run directory but not the file
-    dup = ids[1:][np.diff(ids) == 0]
-    if dup.size:
-        raise DumpFormatError(f"duplicate particle id {int(dup[0])}", path=workdir / PARTICLE_DUMP)
+    pdata, ids, types = atoms_by_id(pdata, col, workdir / PARTICLE_DUMP)
     pos = pdata[:, [col["x"], col["y"], col["z"]]]
     radii = pdata[:, col["radius"]]
     if np.any((types < 1) | (types > len(materials))):

@@ -118,6 +118,24 @@ def read_snapshot(path, kind, required):
     return header, cols, data
 
 
+def atoms_by_id(data, col, path):
+    """The rows of a particle dump sorted by id, with their ids and atom types.
+
+    Ids and types must be integers, and no id may appear twice (checked here, not in
+    :meth:`pyetc.packing.Packing.validate`, which does not know the file).
+    """
+    from ..engines import integer_column
+
+    ids = integer_column(data[:, col["id"]], "id", path)
+    types = integer_column(data[:, col["type"]], "type", path)
+    order = np.argsort(ids, kind="stable")
+    data, ids, types = data[order], ids[order], types[order]
+    dup = ids[1:][np.diff(ids) == 0]
+    if dup.size:
+        raise DumpFormatError(f"duplicate particle id {int(dup[0])}", path=path)
+    return data, ids, types
+
+
 def _positions(header, cols, data, path):
     """Centres from the first position columns the dump has, and those columns' names."""
     col = {c: i for i, c in enumerate(cols)}
@@ -169,16 +187,8 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
     periodic = np.array([flag == "pp" for flag in header["boundary"]])
     if not len(data):
         raise DumpFormatError("the dump holds no particles", path=path)
-    from ..engines import integer_column
-
     col = {c: i for i, c in enumerate(cols)}
-    ids = integer_column(data[:, col["id"]], "id", path)
-    typ = integer_column(data[:, col["type"]], "type", path)
-    order = np.argsort(ids, kind="stable")
-    data, ids, typ = data[order], ids[order], typ[order]
-    dup = ids[1:][np.diff(ids) == 0]
-    if dup.size:
-        raise DumpFormatError(f"duplicate particle id {int(dup[0])}", path=path)
+    data, ids, typ = atoms_by_id(data, col, path)
     if "radius" in col or "diameter" in col:
         size = "radius" if "radius" in col else "diameter"
         half = 1.0 if size == "radius" else 0.5
@@ -249,9 +259,8 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
 
 
 def _last_digit(header, periodic):
-    """One unit in the last written digit of the header's periodic bounds."""
-    largest = float(np.abs(header["bounds"][periodic]).max())
-    return 10.0 ** (np.floor(np.log10(largest)) - header["digits"] + 1)
+    """One unit in the last written digit of the header's largest periodic bound."""
+    return float(last_digit_unit(np.abs(header["bounds"][periodic]).max(), header["digits"]))
 
 
 def _check_periodic_lengths(lengths, header, periodic, path):
