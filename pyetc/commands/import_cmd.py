@@ -105,12 +105,12 @@ def run(args):
                 raise ConfigError(f"--{opt} is for tables and dump files; an engine run "
                                   f"directory takes its materials and box from the run (and "
                                   f"--scene)", field=opt, value=given)
+    # refused above for a run directory
+    mats = _materials_file(args.materials) if args.materials else None
     if dump:
-        mats = _materials_file(args.materials) if args.materials else None
         p = read_particle_dump(args.source, types=args.types, material=args.material,
                                materials=mats, box=args.box, materials_source=args.materials)
     elif args.kind == "table":
-        mats = _materials_file(args.materials) if args.materials else None
         p = read_table(args.source, material=args.material, materials=mats, box=args.box,
                        periodic=args.periodic, materials_source=args.materials)
     elif args.scene:
