@@ -48,6 +48,27 @@ def fabric_tensor(branch):
     return F, float(np.sqrt(1.5 * np.sum(dev * dev)))
 
 
+def contact_stress(branch, force, volume):
+    """Stress of contact forces over a volume, Pa, compression positive (3, 3).
+
+    sigma_ab = -(1/V) sum_c l_a f_b for a <= b, with l the branch vector from
+    particle i to j and f the force on i (docs/packing-format.md, "Contacts from a
+    LIGGGHTS contacts dump", eq. S1); the components below the diagonal mirror those
+    above it, as LIGGGHTS' ``compute pressure`` reports its virial (xy = sum l_x f_y).
+    A repulsive contact has f along -l, so its share of the trace is positive.
+
+    Parameters
+    ----------
+    branch, force : (C, 3) arrays
+        m and N.
+    volume : float
+        m^3.
+    """
+    s = -np.asarray(branch, float).T @ np.asarray(force, float) / float(volume)
+    upper = np.triu(s)
+    return upper + np.triu(s, 1).T
+
+
 def contact_angle_histogram(branch, axis=2, bins=18):
     """Histogram of contact polar angles from ``axis`` against the isotropic expectation.
 

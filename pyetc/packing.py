@@ -360,10 +360,14 @@ class Packing:
     def _check_contact_geometry(self, where):
         """PackingError unless each contact's branch is the minimum image of its centres'
         difference and its overlap r_i + r_j - |branch|, to CONTACT_GEOMETRY_RTOL of
-        r_i + r_j (a contact list that does not belong to the positions)."""
+        r_i + r_j plus the attribute ``contact_geometry_slack`` (m; the rounding of the
+        written numbers, for an engine's contacts read beside them) (a contact list that
+        does not belong to the positions)."""
         c = self.contacts
         rsum = self.radii[c.i] + self.radii[c.j]
-        tol = CONTACT_GEOMETRY_RTOL * rsum
+        # an engine's contacts next to centres written with few digits differ from their
+        # geometry by up to the rounding the reader recorded
+        tol = CONTACT_GEOMETRY_RTOL * rsum + float(self.attrs.get("contact_geometry_slack", 0.0))
         image = self.minimum_image(self.positions[c.j] - self.positions[c.i])
         off = np.flatnonzero(np.linalg.norm(c.branch - image, axis=1) > tol)
         if off.size:
@@ -424,7 +428,7 @@ ATTRIBUTE_UNITS = {
     "wall_time": "s", "max_overlap_fraction": "1", "contact_virial_pressure": "Pa",
     "unbalanced_engine": "1", "n_particles": "1", "n_contacts": "1", "n_requested": "1",
     "mpi_ranks": "1", "omp_threads": "1", "yade_timestep": "s", "yade_steps": "1",
-    "yade_unbalanced": "1",
+    "yade_unbalanced": "1", "contact_geometry_slack": "m",
 }
 
 

@@ -675,6 +675,96 @@ def test_a_walls_run_dump_imports_between_its_walls(packed_walls):
 
 @pytest.mark.engine
 @engine
+def test_a_walls_run_contacts_dump_gives_the_engine_contacts_and_virial(packed_walls):
+    """Both dumps of the run (pyetc import liggghts FILE --contacts ..., as for another
+    deck's): the engine's own contact list, and S1 over the walls' box is the deck's
+    contact virial."""
+    from pyetc.readers.dump import read_particle_dump
+
+    s, work, p = packed_walls
+    run = work / "run"
+    tom = json.loads((run / drv.META).read_text())["type_of_material"]
+    box = np.column_stack([p.box_lo, p.box_hi]).ravel().tolist()
+    d = read_particle_dump(run / drv.PARTICLE_DUMP, types=sorted(tom, key=tom.get), box=box,
+                           contacts=run / drv.CONTACT_DUMP,
+                           contact_keywords=list(drv.CONTACT_KEYWORDS))
+    key = lambda q: dict(zip(zip(q.ids[q.contacts.i].tolist(), q.ids[q.contacts.j].tolist()),
+                             range(len(q.contacts))))
+    kd, kp = key(d), key(p)
+    assert kd.keys() == kp.keys() and len(kd) > 300
+    order = [kd[k] for k in kp]
+    for field in ("overlap", "normal_force", "area"):
+        np.testing.assert_array_equal(getattr(d.contacts, field)[order],
+                                      getattr(p.contacts, field)[list(kp.values())])
+    # (measured 9e-8 apart)
+    assert np.trace(d.stress) / 3 == pytest.approx(p.attrs["contact_virial_pressure"], rel=1e-6)
+
+
+@pytest.mark.engine
+@engine
+@pytest.mark.parametrize("keywords, compute", [
+    # keywords in another order than the compute writes them
+    (["delta", "force", "id", "pos"], "compute pl all pair/gran/local delta force id pos"),
+    # none: pos vel id force torque history (3 for hertz with tangential history)
+    # contactArea
+    (["pos", "vel", "id", "force", "torque", "history:3", "contactArea"],
+     "compute pl all pair/gran/local"),
+])
+def test_a_contacts_dump_of_another_deck_gives_hertz_forces(tmp_path, keywords, compute):
+    """Two glass beads pressed 2e-8 m into each other, a third apart, in a deck that is
+    not pyetc's, dumped with LIGGGHTS' default 6 digits: the contact, its force
+    F = 4/3 Y* sqrt(R*) delta^1.5 and the stress F d / V along the pair."""
+    import subprocess
+
+    from pyetc.cli import main
+    from pyetc.packing import read_packing
+    from pyetc.readers.pair_local import pair_columns
+
+    width = len(pair_columns(keywords))
+    deck = tmp_path / "in.t"
+    deck.write_text("\n".join([
+        "atom_style granular", "atom_modify map array sort 0 0", "boundary p p p",
+        "newton off", "communicate single vel yes", "units si", "hard_particles yes",
+        "region reg block 0 0.001 0 0.001 0 0.001 units box", "create_box 1 reg",
+        "neighbor 0.0001 bin",
+        "fix m1 all property/global youngsModulus peratomtype 6.3e10",
+        "fix m2 all property/global poissonsRatio peratomtype 0.25",
+        "fix m3 all property/global coefficientRestitution peratomtypepair 1 0.5",
+        "fix m4 all property/global coefficientFriction peratomtypepair 1 0.5",
+        "pair_style gran model hertz tangential history", "pair_coeff * *",
+        "create_atoms 1 single 0.000512345678 0.000523456789 0.000534567891 units box",
+        "create_atoms 1 single 0.000762325678 0.000523456789 0.000534567891 units box",
+        "create_atoms 1 single 0.000012345678 0.000523456789 0.000534567891 units box",
+        "set atom * diameter 0.00025 density 2500", "fix integr all nve/sphere",
+        "timestep 1e-9", compute,
+        "dump d all custom 1 t.dump id type x y z radius",
+        "dump c all local 1 c.dump " + " ".join(f"c_pl[{k}]" for k in range(1, width + 1)),
+        "run 0", ""]))
+    run = subprocess.run([drv.EXECUTABLE, "-in", deck.name], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stdout[-2000:]
+    out = tmp_path / "p.h5"
+    assert main(["import", "liggghts", str(tmp_path / "t.dump"), "--material", "glass",
+                 "--contacts", str(tmp_path / "c.dump"), "--contact-keywords", *keywords,
+                 "-o", str(out)]) == 0
+    p = read_packing(out)
+    assert len(p.contacts) == 1 and sorted(p.ids[[p.contacts.i[0], p.contacts.j[0]]]) == [1, 2]
+    r, young, nu = 1.25e-4, 6.3e10, 0.25
+    y_star = young / (2 * (1 - nu ** 2))
+    d = 0.000762326 - 0.000512346            # the written centres' distance
+    delta = 2 * r - d
+    assert p.contacts.overlap[0] == pytest.approx(delta, rel=1e-5)
+    force = 4 / 3 * y_star * np.sqrt(r / 2) * delta ** 1.5
+    assert p.contacts.normal_force[0] == pytest.approx(force, rel=1e-4)
+    expected = np.zeros((3, 3))
+    expected[0, 0] = force * d / 1e-9
+    np.testing.assert_allclose(p.stress, expected, rtol=1e-4, atol=1e-6 * expected[0, 0])
+    if "contactArea" in keywords:
+        assert p.contacts.area[0] == pytest.approx(np.pi * (r * delta - delta ** 2 / 4), rel=1e-4)
+
+
+@pytest.mark.engine
+@engine
 def test_a_default_dump_custom_is_read_and_its_six_digits_reported(tmp_path, caplog):
     """LIGGGHTS' dump custom without dump_modify format writes %g: two glass beads
     pressed 2e-8 m into each other in a 1 mm cell come back rounded to 1e-9 m."""

@@ -35,6 +35,15 @@ def add_arguments(p):
                         "extent along the others); write a negative corner without an "
                         "exponent (-0.001, not -1e-3), which argparse would take for an option")
     p.add_argument("--periodic", action="store_true", help="table: the box is periodic")
+    p.add_argument("--contacts", metavar="FILE",
+                   help="dump file: the run's contacts, a dump local of compute "
+                        "pair/gran/local at the same step; its overlaps, forces and areas "
+                        "replace the geometry's contacts, and its forces give the stress")
+    p.add_argument("--contact-keywords", nargs="+", metavar="KEYWORD",
+                   help="with --contacts: the keywords of that compute as in its deck (pos vel "
+                        "id force force_normal force_tangential torque history:N contactArea "
+                        "delta heatFlux; a compute given none writes pos vel id force torque "
+                        "history contactArea)")
     p.add_argument("--scene", help="liggghts/yade: the scene the run was made from; checks the "
                    "target pressure, overlaps and particle count, and records provenance")
 
@@ -75,15 +84,23 @@ def run(args):
         # the packing would replace the table, or a dump of the run, it is made from
         raise ConfigError("the output would replace an input file; choose another name",
                           field="output", value=args.output)
-    for opt, given in (("materials", args.materials), ("scene", args.scene)):
+    for opt, given in (("materials", args.materials), ("scene", args.scene),
+                       ("contacts", args.contacts)):
         if given and os.path.exists(given) and same_file(out, given):
-            # the HDF5 packing would overwrite the YAML it is made with
+            # the HDF5 packing would overwrite a file it is made from
             raise ConfigError(f"the output would replace the --{opt} file {given}; choose "
                               "another name", field="output", value=args.output)
     if args.kind == "table" and args.scene:
         raise ConfigError("--scene is for engine runs (liggghts, yade); a table takes "
                           "--material/--materials", field="scene", value=args.scene)
     dump = args.kind == "liggghts" and os.path.isfile(src)
+    if not dump and (args.contacts or args.contact_keywords):
+        raise ConfigError("--contacts and --contact-keywords go with a LIGGGHTS particle dump "
+                          "file (a run directory and a table bring their own contacts or none)",
+                          field="contacts", value=args.contacts or args.contact_keywords)
+    if args.contact_keywords and not args.contacts:
+        raise ConfigError("--contact-keywords describes a --contacts file; none is given",
+                          field="contact_keywords", value=args.contact_keywords)
     if dump:
         for opt, given in (("scene", args.scene), ("periodic", args.periodic or None)):
             if given is not None:
@@ -109,7 +126,8 @@ def run(args):
     mats = _materials_file(args.materials) if args.materials else None
     if dump:
         p = read_particle_dump(args.source, types=args.types, material=args.material,
-                               materials=mats, box=args.box, materials_source=args.materials)
+                               materials=mats, box=args.box, materials_source=args.materials,
+                               contacts=args.contacts, contact_keywords=args.contact_keywords)
     elif args.kind == "table":
         p = read_table(args.source, material=args.material, materials=mats, box=args.box,
                        periodic=args.periodic, materials_source=args.materials)

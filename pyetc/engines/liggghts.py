@@ -33,12 +33,13 @@ import numpy as np
 
 from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostParticlesError,
                       NoEquilibriumError, SceneError)
-from ..packing import Contacts, Packing
+from ..packing import Packing
 from ..readers.dump import atoms_by_id, read_snapshot
+from ..readers.pair_local import engine_contacts, pair_columns, read_pair_dump
 from ..render import SIDECAR, meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from ..textfiles import read_text
-from . import integer_column, mean_masses
+from . import mean_masses
 from .runner import FAIL_RE, run_engine, which
 
 ENGINE = "liggghts"
@@ -50,11 +51,11 @@ PARTICLE_DUMP = "particles.dump"
 CONTACT_DUMP = "contacts.dump"
 STATE = "state.txt"
 
-#: Columns of ``compute pair/gran/local id force force_normal force_tangential
-#: contactArea delta`` in the order LIGGGHTS writes them (set by its code, not by
-#: the keyword order).
-CONTACT_COLUMNS = ("id1", "id2", "periodic", "fx", "fy", "fz", "fnx", "fny", "fnz",
-                   "ftx", "fty", "ftz", "contact_area", "delta")
+#: The keywords of the deck's ``compute pair/gran/local``, and the columns they write,
+#: in the order LIGGGHTS writes them (set by its code, not by the keyword order;
+#: :func:`pyetc.readers.pair_local.pair_columns`).
+CONTACT_KEYWORDS = ("id", "force", "force_normal", "force_tangential", "contactArea", "delta")
+CONTACT_COLUMNS = tuple(pair_columns(CONTACT_KEYWORDS))
 PARTICLE_COLUMNS = ("id", "type", "x", "y", "z", "radius")
 
 #: Deck settings that are not part of the scene schema.  Gains and damping rates
@@ -656,53 +657,17 @@ def read_output(workdir, *, scene=None):
         extra["contact_virial_pressure"] = float(np.trace(st["virial"]) / 3.0)
     lo, hi = box[:, 0], box[:, 1]
 
-    contact_cols = [f"c_fc[{k}]" for k in range(1, len(CONTACT_COLUMNS) + 1)]
-    _, ccols, cdata = read_snapshot(workdir / CONTACT_DUMP, "local", contact_cols)
-    cc = {c: i for i, c in enumerate(ccols)}
-    cd = {name: cdata[:, cc[c]] for name, c in zip(CONTACT_COLUMNS, contact_cols)}
     pk = Packing(positions=pos, radii=radii, material=material_index, materials=materials,
                  box_lo=lo, box_hi=hi, periodic=np.full(3, boundary != "walls"), ids=ids,
                  stress=stress)
-    if len(cdata):
-        # c_fc[1] and c_fc[2]: the particle ids of the pair
-        id1 = integer_column(cd["id1"], contact_cols[0], workdir / CONTACT_DUMP)
-        id2 = integer_column(cd["id2"], contact_cols[1], workdir / CONTACT_DUMP)
-        i = np.searchsorted(ids, id1)
-        j = np.searchsorted(ids, id2)
-        bad = (i >= ids.size) | (j >= ids.size)
-        bad |= ids[np.minimum(i, ids.size - 1)] != id1
-        bad |= ids[np.minimum(j, ids.size - 1)] != id2
-        if np.any(bad):
-            raise DumpFormatError(f"contact names particle id {int(id1[bad][0])} or "
-                                  f"{int(id2[bad][0])} absent from {PARTICLE_DUMP}",
-                                  path=workdir / CONTACT_DUMP)
-        same = np.flatnonzero(id1 == id2)
-        if same.size:
-            raise DumpFormatError(f"a contact joins particle id {int(id1[same[0]])} to itself",
-                                  path=workdir / CONTACT_DUMP)
-        a, b = np.minimum(i, j), np.maximum(i, j)
-        # each pair once (newton off writes a pair once; guard MPI/periodic duplicates)
-        key = a * ids.size + b
-        _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-        fn = np.stack([cd["fnx"], cd["fny"], cd["fnz"]], axis=1)
-        # a duplicate is a copy of the same contact; one with another overlap, force
-        # or area is a damaged dump, not a choice to make by keeping the first
-        for label, col in (("overlaps", cd["delta"]), ("normal forces", np.linalg.norm(fn, axis=1)),
-                           ("contact areas", cd["contact_area"])):
-            ref = col[first][inverse]
-            off = np.abs(col - ref) > 1e-6 * np.abs(ref)
-            if np.any(off):
-                k = int(np.flatnonzero(off)[0])
-                raise DumpFormatError(f"contact {int(id1[k])}-{int(id2[k])} is listed twice with "
-                                      f"different {label} ({float(ref[k])!r} and "
-                                      f"{float(col[k])!r})", path=workdir / CONTACT_DUMP)
-        first = np.sort(first)
-        a, b = a[first], b[first]
-        fn = fn[first]
-        branch = pk.minimum_image(pos[b] - pos[a])
-        pk.contacts = Contacts(a, b, cd["delta"][first], branch,
-                               normal_force=np.linalg.norm(fn, axis=1),
-                               area=cd["contact_area"][first])
+    _, values, written = read_pair_dump(workdir / CONTACT_DUMP, CONTACT_KEYWORDS)
+    missing = [f"c_fc[{k + 1}]" for k, name in enumerate(CONTACT_COLUMNS) if name not in values]
+    if missing:
+        raise DumpFormatError(f"dump lacks column(s) {', '.join(missing)}",
+                              path=workdir / CONTACT_DUMP)
+    pk.contacts, _ = engine_contacts(ids, pos, radii, pk.minimum_image, values,
+                                     workdir / CONTACT_DUMP, particle_file=PARTICLE_DUMP,
+                                     written=written)
     pk.attrs.update(extra)
     pk.attrs["engine"] = ENGINE
     pk.attrs.update(meta_provenance(meta))

@@ -4,8 +4,9 @@
 run directories (:func:`pyetc.engines.liggghts.read_output`) and for dumps of any
 LIGGGHTS run; :func:`read_particle_dump` turns a particle dump of any LIGGGHTS run
 (``pyetc import liggghts FILE``) into a packing, with the contacts derived from
-the geometry as for a particle table (docs/packing-format.md, "Importing a
-LIGGGHTS dump").
+the geometry as for a particle table, or read from the run's contacts dump
+(:mod:`pyetc.readers.pair_local`; docs/packing-format.md, "The dumps of any LIGGGHTS
+run" and "Contacts from a LIGGGHTS contacts dump").
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import DumpFormatError, SceneError
+from ..errors import ConfigError, DumpFormatError, SceneError
 from ..textfiles import is_number, read_text
 from .precision import (PRECISE_DIGITS, SAMPLE_ROWS, last_digit_unit, report_rounding,
                         significant_digits, written_digits)
@@ -147,7 +148,7 @@ def _positions(header, cols, data, path):
 
 
 def read_particle_dump(path, *, types=None, material=None, materials=None, box=None,
-                       materials_source=None):
+                       materials_source=None, contacts=None, contact_keywords=None):
     """A packing from the particle dump of any LIGGGHTS (or LAMMPS granular) run.
 
     Parameters
@@ -168,11 +169,18 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
         spheres' extent (the others).
     materials_source : path, optional
         File ``materials`` came from, named in errors about them.
+    contacts : path, optional
+        A ``dump local`` of ``compute pair/gran/local`` at the same step: the engine's
+        contacts (overlaps, forces, areas) instead of the geometry's, and the stress of
+        their forces (:mod:`pyetc.readers.pair_local`).
+    contact_keywords : sequence of str, optional
+        The keywords of that compute (needed with ``contacts``).
 
     Returns
     -------
     pyetc.packing.Packing
-        Contacts derived from the geometry; no stress (a particle dump has no forces).
+        Contacts derived from the geometry and no stress (a particle dump has no
+        forces), or the contacts dump's contacts and their stress.
     """
     from .table import given_box, spheres_packing
 
@@ -248,14 +256,111 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
     attrs["box_source"] = "--box" if box is not None else (
         f"dump header ({header['digits']} significant digits), non-periodic axes from "
         "the spheres' extent")
+    engine = None
+    if contacts is not None:
+        box_unit = (_last_digit(header, periodic) if box is None and periodic.any() else 0.0)
+        engine = _EngineContacts(path, contacts, contact_keywords, header["timestep"],
+                                 position_unit, radius_unit, box_unit)
+        attrs.update(engine.attrs)
     p = spheres_packing(pos, radii, names, lo, hi, periodic, path=path, materials=materials,
-                        materials_source=materials_source, attrs=attrs, ids=ids)
+                        materials_source=materials_source, attrs=attrs, ids=ids,
+                        contacts=engine)
     p.attrs["written_digits"] = digits
-    if digits < PRECISE_DIGITS:
+    if engine is not None and engine.force is not None:
+        from ..metrics import contact_stress
+
+        p.stress = contact_stress(p.contacts.branch, engine.force, float(np.prod(p.box_lengths)))
+        p.attrs["stress_source"] = (f"contact forces of {os.path.basename(os.fspath(contacts))} "
+                                    "over the box (docs/packing-format.md, eq. S1)")
+    # the engine's overlaps are its own: the rounding of the centres leaves them be
+    geometric = engine is None or not engine.has_delta
+    if digits < PRECISE_DIGITS and geometric:
         report_rounding(p, position_unit, radius_unit, digits, path)
-    if box is None and periodic.any() and header["digits"] < PRECISE_DIGITS:
+    if box is None and periodic.any() and header["digits"] < PRECISE_DIGITS and geometric:
         _report_box_precision(p, header, path)
     return p
+
+
+class _EngineContacts:
+    """The contacts of a packing from a contacts dump (the ``contacts`` callable of
+    :func:`pyetc.readers.table.spheres_packing`), keeping the forces for the stress.
+
+    The dump's overlaps are the engine's, computed from centres it held to 16 digits;
+    beside centres written with fewer, r_i + r_j - |branch| differs from them by up to
+    sqrt(3) (position unit + periodic box unit) + radius unit + half the overlap's own
+    last digit, which the packing records as ``contact_geometry_slack`` for
+    :meth:`pyetc.packing.Packing.validate`.
+    """
+
+    def __init__(self, particle_path, path, keywords, timestep, position_unit, radius_unit,
+                 box_unit):
+        from .pair_local import read_pair_dump
+
+        if keywords is None:
+            raise ConfigError("name the keywords of the compute pair/gran/local that wrote "
+                              "the contacts dump (--contact-keywords, e.g. id force "
+                              "contactArea delta)",
+                              field="contact_keywords")
+        self.particle_path, self.path = particle_path, os.fspath(path)
+        self.keywords = list(keywords)
+        step, self.values, self.written = read_pair_dump(self.path, self.keywords)
+        if step is not None and timestep is not None and step != timestep:
+            raise DumpFormatError(f"the contacts are of step {step}, the particles of "
+                                  f"{particle_path} of step {timestep}", path=self.path)
+        self.has_delta = "delta" in self.values
+        slack = np.sqrt(3.0) * float(np.max(position_unit)) + float(np.max(radius_unit))
+        if self.has_delta and len(self.values["delta"]):
+            slack += 0.5 * float(last_digit_unit(np.abs(self.values["delta"]).max(),
+                                                 self.written["delta"][1]))
+        # a contact across a periodic boundary also takes the header box's rounding
+        self.centre_slack, self.box_slack = slack, np.sqrt(3.0) * box_unit
+        slack += self.box_slack
+        self.attrs = {"contacts_file": os.path.abspath(self.path),
+                      "contact_keywords": " ".join(self.keywords)}
+        if slack > 0:
+            self.attrs["contact_geometry_slack"] = slack
+        self.force = None
+
+    def __call__(self, packing):
+        from .pair_local import engine_contacts
+
+        contacts, self.force = engine_contacts(
+            packing.ids, packing.positions, packing.radii, packing.minimum_image, self.values,
+            self.path, particle_file=self.particle_path, written=self.written)
+        if self.has_delta:
+            self._check_delta(packing, contacts)
+        else:
+            flat = np.flatnonzero(contacts.overlap <= 0)
+            if flat.size:
+                k = int(flat[0])
+                raise DumpFormatError(
+                    f"{flat.size} of the {len(contacts)} engine contacts do not overlap at the "
+                    f"centres of {self.particle_path}, the first {int(packing.ids[contacts.i[k]])}-"
+                    f"{int(packing.ids[contacts.j[k]])} (r_i + r_j - |branch| = "
+                    f"{float(contacts.overlap[k]):.3g} m): dump the compute's delta keyword, or "
+                    "the centres with more digits (dump_modify format)", path=self.path)
+        return contacts
+
+    def _check_delta(self, packing, c):
+        """DumpFormatError unless each engine overlap is r_i + r_j - |branch| to the
+        rounding of its own numbers (the box's only for contacts across it)."""
+        from ..packing import CONTACT_GEOMETRY_RTOL
+
+        rsum = packing.radii[c.i] + packing.radii[c.j]
+        geometric = rsum - np.linalg.norm(c.branch, axis=1)
+        direct = packing.positions[c.j] - packing.positions[c.i]
+        crossing = np.any(np.abs(direct - c.branch) > 0.5 * packing.box_lengths, axis=1)
+        allowed = (self.centre_slack + np.where(crossing, self.box_slack, 0.0)
+                   + CONTACT_GEOMETRY_RTOL * rsum)
+        off = np.flatnonzero(np.abs(c.overlap - geometric) > allowed)
+        if off.size:
+            k = int(off[0])
+            raise DumpFormatError(
+                f"{off.size} engine overlaps (delta) do not match the centres of "
+                f"{self.particle_path}, the first of contact {int(packing.ids[c.i[k]])}-"
+                f"{int(packing.ids[c.j[k]])}: delta {float(c.overlap[k]):.6g} m, r_i + r_j - "
+                f"|branch| {float(geometric[k]):.6g} m: are the two dumps of the same run and "
+                "step, and the keywords those of its compute?", path=self.path)
 
 
 def _last_digit(header, periodic):

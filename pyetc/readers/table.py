@@ -209,8 +209,8 @@ def given_box(box, path):
 
 
 def spheres_packing(positions, radii, names, box_lo, box_hi, periodic, *, path, materials=None,
-                    materials_source=None, attrs=None, ids=None):
-    """A checked packing of spheres whose contacts come from their geometry.
+                    materials_source=None, attrs=None, ids=None, contacts=None):
+    """A checked packing of spheres whose contacts come from their geometry (or an engine).
 
     Parameters
     ----------
@@ -228,6 +228,9 @@ def spheres_packing(positions, radii, names, box_lo, box_hi, periodic, *, path, 
         Provenance attributes of the packing.
     ids : ndarray of int, optional
         Particle ids (default 1..N).
+    contacts : callable, optional
+        Given the packing without contacts, returns its contacts (an engine's list,
+        :func:`pyetc.readers.pair_local.engine_contacts`) instead of the geometry's.
     """
     uniq = list(dict.fromkeys(names))
     mats = [(u, _material_record(u, materials, path, materials_source)) for u in uniq]
@@ -236,10 +239,14 @@ def spheres_packing(positions, radii, names, box_lo, box_hi, periodic, *, path, 
     p = Packing(positions, radii, mat_idx, mats, box_lo, box_hi, periodic, ids=ids)
     # the volume check waits for the contacts (their lenses)
     p.validate(source=path, volumes=False)
-    try:
-        p.contacts = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi, p.periodic)
-    except PackingError as exc:
-        raise PackingError(f"{path}: {exc}") from None
-    p.validate(source=path)      # again, with the contacts (porosity, overlaps)
     p.attrs.update(attrs or {})
+    if contacts is not None:
+        p.contacts = contacts(p)
+    else:
+        try:
+            p.contacts = contacts_from_geometry(p.positions, p.radii, p.box_lo, p.box_hi,
+                                                p.periodic)
+        except PackingError as exc:
+            raise PackingError(f"{path}: {exc}") from None
+    p.validate(source=path)      # again, with the contacts (porosity, overlaps)
     return p

@@ -1,0 +1,342 @@
+"""Contacts dumps of LIGGGHTS' ``compute pair/gran/local``: the engine's own contact list.
+
+A deck writes them with ``dump local N FILE c_ID[1] c_ID[2] ...``.  The compute lays
+its values out in its own order, whatever the order of its keywords (LIGGGHTS 3.8,
+``compute_pair_gran_local.cpp``; probed on the installed engine): ``pos`` (6),
+``vel`` (6), ``id`` (3: the two atom ids and a periodic flag), ``force`` (3, on the
+first atom), ``force_normal`` (3), ``force_tangential`` (3), ``torque`` (3),
+``history`` (as many values as the pair style keeps), ``contactArea`` (1), ``delta``
+(1), ``heatFlux`` (1).  Without keywords it writes ``pos vel id force torque history
+contactArea`` (name them so, with ``history:N``).  Column ``k`` of a dump is therefore known only from the keywords of
+the compute that wrote it, which the caller names (docs/packing-format.md, "Contacts
+from a LIGGGHTS contacts dump").
+
+:func:`read_pair_dump` parses such a file into named per-pair columns;
+:func:`engine_contacts` turns them into the contacts of a packing, for pyetc's own
+run directories and for dumps of any LIGGGHTS run.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from ..errors import ConfigError, DumpFormatError
+from ..packing import Contacts
+from .dump import read_snapshot
+
+#: The compute's keywords in the order it writes their values, with the names pyetc
+#: gives those values (``history`` has the pair style's own count: None here).
+LAYOUT = (
+    ("pos", ("x1", "y1", "z1", "x2", "y2", "z2")),
+    ("vel", ("vx1", "vy1", "vz1", "vx2", "vy2", "vz2")),
+    ("id", ("id1", "id2", "periodic")),
+    ("force", ("fx", "fy", "fz")),
+    ("force_normal", ("fnx", "fny", "fnz")),
+    ("force_tangential", ("ftx", "fty", "ftz")),
+    ("torque", ("tx", "ty", "tz")),
+    ("history", None),
+    ("contactArea", ("contact_area",)),
+    ("delta", ("delta",)),
+    ("heatFlux", ("heat_flux",)),
+)
+
+#: What the compute writes when it is given no keywords.
+DEFAULT_KEYWORDS = ("pos", "vel", "id", "force", "torque", "history", "contactArea")
+
+_COLUMN = re.compile(r"^c_([^\[\]\s]+)\[(\d+)\]$")
+
+
+def _history_width(word, after):
+    """Width of a ``history`` or ``history:N`` keyword; None when it is unknown and no
+    keyword after it is needed (its columns, the last ones, are then never read)."""
+    if word == "history":
+        if after:
+            raise ConfigError("the compute's history values come before "
+                              f"{', '.join(after)}, so their count decides which columns "
+                              "those are: write history:N, N the values the pair style "
+                              "keeps per contact (3 for hertz with tangential history)",
+                              field="contact_keywords", value=word)
+        return None
+    try:
+        width = int(word.split(":", 1)[1])
+    except ValueError:
+        width = -1
+    if width < 0:
+        raise ConfigError("history:N needs a count N >= 0", field="contact_keywords", value=word)
+    return width
+
+
+def pair_columns(keywords):
+    """Names of columns 1, 2, ... of a ``compute pair/gran/local`` with ``keywords``.
+
+    Parameters
+    ----------
+    keywords : sequence of str
+        The compute's keywords, in any order (``history:N`` gives the history width;
+        a compute given none writes :data:`DEFAULT_KEYWORDS`).
+
+    Returns
+    -------
+    list of str
+        Column names in the compute's order (history columns ``history1`` ...).
+
+    Raises
+    ------
+    ConfigError
+        An unknown or repeated keyword, or ``history`` without its count where
+        columns after it are read.
+    """
+    words = list(keywords)
+    known = [k for k, _ in LAYOUT]
+    base = [w.split(":", 1)[0] for w in words]
+    for w, b in zip(words, base):
+        if b not in known or (":" in w and b != "history"):
+            raise ConfigError(f"unknown compute pair/gran/local keyword (known: "
+                              f"{' '.join(known)}; a compute given none writes "
+                              f"{' '.join(DEFAULT_KEYWORDS)})", field="contact_keywords",
+                              value=w)
+    if len(set(base)) != len(base):
+        twice = next(b for b in base if base.count(b) > 1)
+        raise ConfigError("a keyword is given twice", field="contact_keywords", value=twice)
+    if "id" not in base:
+        raise ConfigError("the compute needs the id keyword: without the atom ids a contact "
+                          "names no particles", field="contact_keywords", value=words)
+    names = []
+    for key, cols in LAYOUT:
+        if key not in base:
+            continue
+        if cols is None:
+            after = [k for k, _ in LAYOUT[known.index("history") + 1:] if k in base]
+            width = _history_width(words[base.index(key)], after)
+            if width is None:
+                break
+            cols = tuple(f"history{m + 1}" for m in range(width))
+        names.extend(cols)
+    return names
+
+
+def read_pair_dump(path, keywords):
+    """Per-pair columns of the last snapshot of a ``compute pair/gran/local`` dump.
+
+    Parameters
+    ----------
+    path : path
+        ``dump local`` text file whose columns are ``c_ID[k]`` of one compute (an
+        ``index`` column is skipped).
+    keywords : sequence of str
+        The keywords of that compute (:func:`pair_columns`).
+
+    Returns
+    -------
+    timestep : int or None
+    values : dict
+        {name: (P,) array} for every column of the file (names of :data:`LAYOUT`).
+    written : dict
+        {name: (the file's name of the column, the significant digits it was written
+        with)}.
+
+    Raises
+    ------
+    DumpFormatError
+        The file is missing, truncated or malformed, or a column is not one of the
+        compute's.
+    """
+    names = pair_columns(keywords)
+    header, cols, data = read_snapshot(path, "local", ())
+    computes, values, written = set(), {}, {}
+    for c, col in enumerate(cols):
+        if col == "index":
+            continue
+        m = _COLUMN.match(col)
+        if m is None:
+            raise DumpFormatError(f"column {col!r} is not a column c_ID[k] of a compute "
+                                  "pair/gran/local", path=path)
+        computes.add(m.group(1))
+        k = int(m.group(2))
+        if not 1 <= k <= len(names):
+            raise DumpFormatError(f"column {col!r}: a compute pair/gran/local with keywords "
+                                  f"{' '.join(keywords)} writes {len(names)} columns",
+                                  path=path)
+        values[names[k - 1]] = data[:, c]
+        written[names[k - 1]] = (col, header["column_digits"][col])
+    if len(computes) > 1:
+        raise DumpFormatError(f"columns of several computes ({', '.join(sorted(computes))}); "
+                              "a contacts dump holds one compute pair/gran/local", path=path)
+    missing = [n for n in ("id1", "id2") if n not in values]
+    if missing:
+        raise DumpFormatError(f"the dump lacks the atom ids ({' '.join(missing)}: columns "
+                              f"{', '.join(f'[{names.index(n) + 1}]' for n in missing)} of the "
+                              "compute)", path=path)
+    return header["timestep"], values, written
+
+
+def _vector(values, prefix):
+    keys = [prefix + ax for ax in "xyz"]
+    if all(k in values for k in keys):
+        return np.column_stack([values[k] for k in keys])
+    return None
+
+
+def engine_contacts(ids, positions, radii, minimum_image, values, path, *, particle_file,
+                    written=None):
+    """The contacts of a packing from the per-pair values of a contacts dump.
+
+    Parameters
+    ----------
+    ids : (N,) int array, sorted
+        The packing's particle ids.
+    positions, radii : arrays
+        Centres (N, 3) and radii (N,), m.
+    minimum_image : callable
+        Maps centre differences to their minimum images (the packing's).
+    values : dict
+        Per-pair columns (:func:`read_pair_dump`): ``id1``, ``id2`` and any of
+        ``delta``, ``contact_area``, ``fx`` ..., ``fnx`` ..., ``ftx`` ....
+    path : path
+        The contacts dump, named in errors.
+    particle_file : path
+        The particle dump, named when a contact names an id it lacks.
+    written : dict, optional
+        {name: (column name in the file, digits)} (:func:`read_pair_dump`), for errors.
+
+    Returns
+    -------
+    contacts : Contacts
+        Each pair once, i < j; the overlap is the engine's ``delta`` where dumped and
+        r_i + r_j - |branch| otherwise; the normal force the magnitude of
+        ``force_normal``, or of ``force`` along the branch, NaN without either.
+    force : (P, 3) array or None
+        The contact force on particle ``i`` of each contact (``force``, or
+        ``force_normal + force_tangential``), None when the dump has neither.
+    """
+    from ..engines import integer_column
+
+    label = {name: (written or {}).get(name, (name,))[0] for name in ("id1", "id2")}
+    id1 = integer_column(values["id1"], label["id1"], path)
+    id2 = integer_column(values["id2"], label["id2"], path)
+    if not id1.size:
+        return Contacts.empty(), (np.zeros((0, 3)) if _total_force(values) is not None else None)
+    i = np.searchsorted(ids, id1)
+    j = np.searchsorted(ids, id2)
+    bad = (i >= ids.size) | (j >= ids.size)
+    bad |= ids[np.minimum(i, ids.size - 1)] != id1
+    bad |= ids[np.minimum(j, ids.size - 1)] != id2
+    if np.any(bad):
+        k = int(np.flatnonzero(bad)[0])
+        raise DumpFormatError(f"contact {int(id1[k])}-{int(id2[k])} names a particle id absent "
+                              f"from {particle_file}", path=path)
+    same = np.flatnonzero(id1 == id2)
+    if same.size:
+        raise DumpFormatError(f"a contact joins particle id {int(id1[same[0]])} to itself",
+                              path=path)
+    force = _total_force(values)
+    fn = _vector(values, "fn")
+    a, b = np.minimum(i, j), np.maximum(i, j)
+    # each pair once (newton off writes a pair once; guard MPI/periodic duplicates)
+    key = a * ids.size + b
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    # a duplicate is a copy of the same contact; one with another overlap, force or
+    # area is a damaged dump, not a choice to make by keeping the first
+    checks = [("overlaps", values.get("delta")), ("contact areas", values.get("contact_area"))]
+    if fn is not None:
+        checks.append(("normal forces", np.linalg.norm(fn, axis=1)))
+    for label, col in checks:
+        if col is None:
+            continue
+        ref = col[first][inverse]
+        off = np.abs(col - ref) > 1e-6 * np.abs(ref)
+        if np.any(off):
+            k = int(np.flatnonzero(off)[0])
+            raise DumpFormatError(f"contact {int(id1[k])}-{int(id2[k])} is listed twice with "
+                                  f"different {label} ({float(ref[k])!r} and "
+                                  f"{float(col[k])!r})", path=path)
+    first = np.sort(first)
+    a, b = a[first], b[first]
+    # the force is on id1; on i = min(id1, id2) it changes sign where id1 is the other
+    flip = np.where(i[first] == a, 1.0, -1.0)[:, None]
+    branch = minimum_image(positions[b] - positions[a])
+    if force is not None:
+        force = force[first] * flip
+    if "delta" in values:
+        overlap = values["delta"][first]
+    else:
+        overlap = radii[a] + radii[b] - np.linalg.norm(branch, axis=1)
+    if fn is not None:
+        normal = np.linalg.norm(fn[first], axis=1)
+    elif force is not None:
+        unit = branch / np.linalg.norm(branch, axis=1)[:, None]
+        normal = np.abs(np.einsum("ij,ij->i", force, unit))
+    else:
+        normal = None
+    area = values["contact_area"][first] if "contact_area" in values else None
+    contacts = Contacts(a, b, overlap, branch, normal_force=normal, area=area)
+    ft = _vector(values, "ft")
+    _check_columns(contacts, radii, None if fn is None else fn[first] * flip,
+                   None if ft is None else ft[first] * flip, force, path,
+                   engine_overlap="delta" in values)
+    return contacts, force
+
+
+#: Relative disagreement between columns that must agree (written with 6 digits or
+#: more) above which the keywords named are not the compute's.
+COLUMN_RTOL = 1e-3
+
+
+def lens_area(r1, r2, overlap):
+    """Area of the circle in which two spheres of radii r1, r2 overlapping by ``overlap``
+    intersect, m^2 (what ``contactArea`` of compute pair/gran/local reports)."""
+    d = r1 + r2 - overlap
+    x = (d * d - r2 * r2 + r1 * r1) / (2.0 * d)
+    return np.pi * np.maximum(r1 * r1 - x * x, 0.0)
+
+
+def _check_columns(contacts, radii, fn, ft, force, path, *, engine_overlap):
+    """DumpFormatError when columns that must agree do not: the keywords named are then
+    not those of the compute that wrote the file, and a column was read for another.
+
+    The contact area is the lens area of the engine's overlap (checked when the overlap
+    is the engine's ``delta``); the normal force lies along the branch, the tangential
+    force across it, and the two add up to the force.  ``fn``, ``ft`` and ``force``
+    are on particle i of each contact (None where not dumped).
+    """
+    c = contacts
+    if not len(c):
+        return
+    problems = []
+    if engine_overlap and np.isfinite(c.area).all():
+        want = lens_area(radii[c.i], radii[c.j], c.overlap)
+        problems.append(("contactArea", "is not the lens area of the delta column",
+                         np.abs(c.area - want) > COLUMN_RTOL * want))
+    unit = c.branch / np.linalg.norm(c.branch, axis=1)[:, None]
+    if fn is not None:
+        along = np.einsum("ij,ij->i", fn, unit)
+        size = np.linalg.norm(fn, axis=1)
+        problems.append(("force_normal", "does not lie along the branch vectors",
+                         np.linalg.norm(fn - along[:, None] * unit, axis=1) > COLUMN_RTOL * size))
+    if ft is not None:
+        problems.append(("force_tangential", "is not normal to the branch vectors",
+                         np.abs(np.einsum("ij,ij->i", ft, unit))
+                         > COLUMN_RTOL * np.linalg.norm(ft, axis=1)))
+    if force is not None and fn is not None and ft is not None:
+        problems.append(("force", "is not force_normal + force_tangential",
+                         np.linalg.norm(force - fn - ft, axis=1)
+                         > COLUMN_RTOL * np.linalg.norm(force, axis=1)))
+    for label, what, off in problems:
+        if np.any(off):
+            k = int(np.flatnonzero(off)[0])
+            raise DumpFormatError(f"the {label} column {what} (entry {k + 1} of the contacts "
+                                  "read): are the keywords those of the compute that wrote "
+                                  "the file?", path=path)
+
+
+def _total_force(values):
+    """The contact force on id1: ``force``, else ``force_normal + force_tangential``."""
+    f = _vector(values, "f")
+    if f is not None:
+        return f
+    fn, ft = _vector(values, "fn"), _vector(values, "ft")
+    if fn is not None and ft is not None:
+        return fn + ft
+    return None
