@@ -137,6 +137,11 @@ def test_other_keyword_sets_and_column_orders_give_the_same_contacts(tmp_path, r
     np.testing.assert_allclose(p.contacts.area[ip], q.contacts.area[iq], rtol=1e-15)
     # no delta: the overlaps are the (exact) centres'
     np.testing.assert_allclose(p.contacts.overlap[ip], q.contacts.overlap[iq], rtol=1e-8)
+    # history last, its count unknown: its columns are skipped
+    kw = ["id", "force", "history"]
+    path = write_pairs(tmp_path / "h.dump", recorded_pairs, ["id", "force", "history:3"])
+    p = read_particle_dump(DUMP, types=TYPES[1:], box=box, contacts=path, contact_keywords=kw)
+    np.testing.assert_allclose(p.stress, q.stress, rtol=0, atol=3e-8 * 1e4)
     # normal and tangential parts without the total give the total
     kw = ["id", "force_normal", "force_tangential"]
     path = write_pairs(tmp_path / "c.dump", recorded_pairs, kw)

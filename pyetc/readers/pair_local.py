@@ -7,9 +7,9 @@ its values out in its own order, whatever the order of its keywords (LIGGGHTS 3.
 first atom), ``force_normal`` (3), ``force_tangential`` (3), ``torque`` (3),
 ``history`` (as many values as the pair style keeps), ``contactArea`` (1), ``delta``
 (1), ``heatFlux`` (1).  Without keywords it writes ``pos vel id force torque history
-contactArea`` (name them so, with ``history:N``).  Column ``k`` of a dump is therefore known only from the keywords of
-the compute that wrote it, which the caller names (docs/packing-format.md, "Contacts
-from a LIGGGHTS contacts dump").
+contactArea`` (name them so, with ``history:N``).  Column ``k`` of a dump is therefore
+known only from the keywords of the compute that wrote it, which the caller names
+(docs/packing-format.md, "Contacts from a LIGGGHTS contacts dump").
 
 :func:`read_pair_dump` parses such a file into named per-pair columns;
 :func:`engine_contacts` turns them into the contacts of a packing, for pyetc's own
@@ -144,6 +144,8 @@ def read_pair_dump(path, keywords):
         compute's.
     """
     names = pair_columns(keywords)
+    # a bare history keyword is the last one read: columns beyond the names are its values
+    open_end = "history" in keywords
     header, cols, data = read_snapshot(path, "local", ())
     computes, values, written = set(), {}, {}
     for c, col in enumerate(cols):
@@ -155,6 +157,8 @@ def read_pair_dump(path, keywords):
                                   "pair/gran/local", path=path)
         computes.add(m.group(1))
         k = int(m.group(2))
+        if open_end and k > len(names):
+            continue
         if not 1 <= k <= len(names):
             raise DumpFormatError(f"column {col!r}: a compute pair/gran/local with keywords "
                                   f"{' '.join(keywords)} writes {len(names)} columns",
