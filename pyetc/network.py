@@ -97,6 +97,39 @@ def material_conductivities(packing, prop="conductivity", overrides=None):
     return k
 
 
+def listed_contacts(packing, i, j, branch, overlap):
+    """The pairs of a geometric search with the packing's contact list as its contacts.
+
+    For a packing whose contacts an engine reported beside centres written with few
+    digits (its reader recorded ``contact_geometry_slack``; docs/packing-format.md,
+    "Contacts from a LIGGGHTS contacts dump"), the geometry's overlaps are as rounded
+    as the centres: the contacts are the listed pairs with the engine's overlaps and
+    branch vectors, and a pair the geometry overlaps but the engine does not list
+    touches at most (overlap 0, a near contact of gap 0 for yun-evans) (docs/network.md,
+    "Edges").
+
+    Parameters
+    ----------
+    packing : Packing
+    i, j, branch, overlap : arrays
+        Pairs found from the geometry (:func:`pyetc.neighbors.find_pairs`), i < j.
+
+    Returns
+    -------
+    i, j, branch, overlap
+        The geometric pairs the list does not hold, then the listed contacts (i < j).
+    """
+    c = packing.contacts
+    n = np.int64(packing.n_particles)
+    ci, cj = np.minimum(c.i, c.j), np.maximum(c.i, c.j)
+    listed = np.isin(i.astype(np.int64) * n + j, ci.astype(np.int64) * n + cj)
+    rest = ~listed
+    cb = np.where((c.i < c.j)[:, None], c.branch, -c.branch)
+    return (np.concatenate([i[rest], ci]), np.concatenate([j[rest], cj]),
+            np.concatenate([branch[rest], cb]),
+            np.concatenate([np.minimum(overlap[rest], 0.0), c.overlap]))
+
+
 def _engine_area(packing, i, j):
     """Engine-reported contact area for pairs (i, j), NaN where the engine gave none."""
     c = packing.contacts
@@ -200,14 +233,20 @@ def build_network(packing, law="yun-evans", *, radius=None, epsilon=laws.LEE_EPS
         check_periodic_cell(packing.radii, packing.box_hi - packing.box_lo, packing.periodic)
         raise ConfigError(f"the periodic cell is too small for the effective zone of this "
                           f"epsilon ({exc}); lower it", field="epsilon", value=epsilon) from None
-    ri, rj = packing.radii[i], packing.radii[j]
     # an overlap within round-off of zero is touching, not a contact, as in the packing's
     # own contact list (pyetc.neighbors.round_off_overlap)
     touching = overlap <= round_off_overlap(packing.positions, packing.radii, i, j)
     overlap = np.where(touching, np.minimum(overlap, 0.0), overlap)
+    listed = bool(packing.attrs.get("contact_geometry_slack")) and len(packing.contacts) > 0
+    if listed:
+        i, j, branch, overlap = listed_contacts(packing, i, j, branch, overlap)
+    ri, rj = packing.radii[i], packing.radii[j]
     mi, mj = packing.material[i], packing.material[j]
     ki, kj = kmat[mi], kmat[mj]
     d = np.linalg.norm(branch, axis=1)
+    if listed:
+        # the engine's centre distance, not that of the rounded centres
+        d = np.where(overlap > 0, ri + rj - overlap, d)
     if law == "liggghts" and radius == "hertz":
         # eq. N5 is defined on the lens radius, as LIGGGHTS computes it; record and
         # store the radius the conductances were built from, not the one asked for

@@ -170,12 +170,25 @@ def test_six_digit_dumps_keep_the_engine_s_contact_list(tmp_path, run_packing, r
     assert_same_contacts(p, q, rtol=1e-5)
     assert p.attrs["written_digits"] == 6
     np.testing.assert_allclose(p.stress, q.stress, rtol=0, atol=1e-5 * 1e4)
-    # the geometry alone, from the same centres, has other overlaps
+    # the geometry alone, from the same centres, loses a contact and moves the others
     geo = read_particle_dump(parts, types=TYPES[1:], box=exact_box(q))
     a, b = by_pair(geo), by_pair(q)
     moved = [abs(geo.contacts.overlap[a[k]] - q.contacts.overlap[b[k]]) / q.contacts.overlap[b[k]]
              for k in a.keys() & b.keys()]
-    assert max(moved) > 0.05 or a.keys() != b.keys()
+    assert len(a) == 340 and len(b) == 341 and max(moved) > 0.05
+    # the network takes the listed contacts: k_eff as from the run directory (measured
+    # 2e-8 apart), where the geometry's rounding costs 0.3 %
+    from pyetc.etc import measure
+    from pyetc.network import build_network
+
+    k = {}
+    for name, packing in (("run", q), ("listed", p), ("geometry", geo)):
+        net = build_network(packing, "bob")
+        k[name] = measure(packing, net, boundary="periodic").k_eff
+        assert net.params["n_contacts"] == len(packing.contacts)
+    k = {name: np.trace(np.atleast_2d(v)) for name, v in k.items()}
+    assert abs(k["listed"] / k["run"] - 1) < 1e-6
+    assert abs(k["geometry"] / k["run"] - 1) > 1e-3
 
 
 def test_contact_stress_is_s1_with_the_engine_s_off_diagonal_convention():
@@ -281,3 +294,23 @@ def test_without_delta_a_contact_the_written_centres_do_not_overlap_is_refused(
     with pytest.raises(DumpFormatError, match="do not overlap at the centres.*delta keyword"):
         read_particle_dump(parts, types=TYPES[1:], box=exact_box(q), contacts=path,
                            contact_keywords=["id", "force"])
+
+
+def test_the_network_of_listed_contacts_follows_the_list(run_packing):
+    """A pair the geometry overlaps but the engine does not list touches at most: no
+    contact edge (bob), a near contact of gap 0 (yun-evans); without the reader's
+    contact_geometry_slack the network keeps the geometry's contacts."""
+    from pyetc.network import build_network
+    from pyetc.packing import replace
+
+    q = run_packing
+    dropped = replace(q, contacts=q.contacts.subset(np.arange(1, len(q.contacts))))
+    assert build_network(dropped, "bob").params["n_contacts"] == len(q.contacts)
+    listed = replace(dropped, attrs={**dropped.attrs, "contact_geometry_slack": 1e-12})
+    bob = build_network(listed, "bob")
+    assert bob.params["n_contacts"] == len(q.contacts) - 1
+    pair = (int(q.contacts.i[0]), int(q.contacts.j[0]))
+    assert pair not in set(zip(bob.i.tolist(), bob.j.tolist()))
+    ye = build_network(listed, "yun-evans")
+    k = [n for n, e in enumerate(zip(ye.i.tolist(), ye.j.tolist())) if e == tuple(sorted(pair))]
+    assert len(k) == 1 and ye.overlap[k[0]] == 0.0
