@@ -292,6 +292,11 @@ class Packing:
         if not (np.all(np.isnan(self.stress)) or np.all(np.isfinite(self.stress))):
             raise PackingError(f"{where}the stress tensor {self.stress.tolist()} Pa is not finite; "
                                "it must be finite, or all NaN when unknown")
+        slack = self.attrs.get("contact_geometry_slack", 0.0)
+        if not (isinstance(slack, (int, float, np.integer, np.floating))
+                and not isinstance(slack, bool) and np.isfinite(slack) and slack >= 0):
+            raise PackingError(f"{where}the attribute contact_geometry_slack is {slack!r}; it must "
+                               "be a finite length >= 0 (m)")
         c = self.contacts
         sizes = {c.i.size, c.j.size, c.overlap.size, len(c.branch), c.normal_force.size, c.area.size}
         if len(sizes) != 1 or c.branch.shape[1:] != (3,):

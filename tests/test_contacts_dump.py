@@ -314,3 +314,20 @@ def test_the_network_of_listed_contacts_follows_the_list(run_packing):
     ye = build_network(listed, "yun-evans")
     k = [n for n, e in enumerate(zip(ye.i.tolist(), ye.j.tolist())) if e == tuple(sorted(pair))]
     assert len(k) == 1 and ye.overlap[k[0]] == 0.0
+
+
+@pytest.mark.parametrize("value", ["1e-8", -1e-9, float("inf"), float("nan")])
+def test_a_damaged_slack_attribute_is_refused_on_reading(tmp_path, run_packing, value):
+    """The slack widens the check that the contacts belong to the centres: a file whose
+    slack is no length would pass any contact list."""
+    import h5py
+
+    from pyetc.errors import PackingError
+
+    p = read_particle_dump(DUMP, types=TYPES[1:], contacts=PAIRS, contact_keywords=DECK)
+    out = tmp_path / "p.h5"
+    p.write(out)
+    with h5py.File(out, "r+") as f:
+        f.attrs["contact_geometry_slack"] = value
+    with pytest.raises(PackingError, match="contact_geometry_slack"):
+        read_packing(out)
