@@ -4,7 +4,8 @@ Each edit changes the rendered periodic deck of a Lee et al. mixture
 (``bench_packing_liggghts.mixture_scene``); every seed runs with the shipped deck and
 with the edit.  Results and verdicts: docs/benchmarks.md, "A kinetic-energy quench",
 "An unload-reload cycle", "Its amplitude, an overload, repeated cycles, and the
-tangential dashpot", "Does the creep end?" and "Stronger contact dashpots".
+tangential dashpot", "Does the creep end?", "Stronger contact dashpots" and "A longer
+step for the creep".
 
 quench
     after every servo chunk, if the global power sum_i F_i . v_i is negative (the
@@ -32,7 +33,18 @@ restitution
 hold
     no hand-over: the servo holds the pressure for ``--steps`` steps, then the packing
     is written; the row adds the compaction rate per window of steps and the porosity
-    at the window ends (docs/benchmarks.md, "Does the creep end?").
+    at the window ends (docs/benchmarks.md, "Does the creep end?");
+creepstep
+    a longer integration step for the creep: the first time, at the end of a servo
+    chunk, that the pressure is within the servo's band (okP) and the mean coordination
+    is at least the deck's gas coordination (its kjam cap is on), the deck runs
+    ``timestep`` ``--factor`` x its step and divides kjam by the factor, so one servo
+    update strains the cell no more than before (k is capped at the new kjam at once,
+    which the deck's own cap line would do one chunk later).  Nothing else changes:
+    the drag gamma and the servo's strain rates are physical, and the servo's box
+    increments read ``dt``.  It fires once; the row records the step it fired at
+    (``creep_at``, -1: never) and the integration step dt the run ended with
+    (``dt_end``, s).
 
 Usage (from the repository root)::
 
@@ -42,6 +54,8 @@ Usage (from the repository root)::
         --n 1000 --seeds 1 2 3 --json benchmarks/data/u16_unload.jsonl
     .venv/bin/python benchmarks/deck_edits_liggghts.py --edit unload --amplitude 0.3 \\
         --cycles 3 --mixture R4-F40 --n 1000 --seeds 1 2 3 --json benchmarks/data/u17_cyc3.jsonl
+    .venv/bin/python benchmarks/deck_edits_liggghts.py --edit creepstep --factor 1.5 \\
+        --mixture R4-F40 --n 3000 --seeds 1 2 3 --json creep15.jsonl
 """
 
 from __future__ import annotations
@@ -168,8 +182,42 @@ def hold_deck(deck: str, *, hold_steps: int, **_) -> str:
     return deck.replace(SERVO_LIMIT, SERVO_LIMIT.replace("fail", "done"), 1)
 
 
+TIMESTEP = re.compile(r"^timestep\s+(\S+)$", re.M)
+KJAM = re.compile(r"^variable kjam\s+equal (\S+)$", re.M)
+CAP = re.compile(r'^if "\$\{zm\} >= (\S+) && \$\{k\} > \$\{kjam\}" then "variable k equal \$\{kjam\}"$',
+                 re.M)
+
+
+def creepstep_deck(deck: str, *, factor: float, **_) -> str:
+    """The rendered periodic deck with ``factor`` x its step once the creep begins.
+
+    At the end of the first servo chunk with the pressure within the servo's band
+    (okP) and the mean coordination at least the deck's gas coordination (the value of
+    its kjam cap line), the deck runs ``timestep`` factor x dt and sets kjam to
+    kjam / factor (capping k there at once): the strain per servo update is k dt x the
+    servo period, so the cap keeps it where it was.  The step stays for the rest of
+    the run (servo and relaxation); the drag, the servo's strain rates (k, per second)
+    and the protocol's step counts (chunk, relaxation rounds, max_steps) are
+    unchanged.  The deck prints the step it fired at (creep_at, -1: never) and its
+    final step dt (dt_end).
+    """
+    m_dt, m_kjam, m_cap = TIMESTEP.search(deck), KJAM.search(deck), CAP.search(deck)
+    assert m_dt and m_kjam and m_cap and HANDOVER in deck, "the deck's step or servo loop changed"
+    assert len(TIMESTEP.findall(deck)) == 1, "the deck sets its step more than once"
+    dt, kjam, gas = float(m_dt.group(1)), float(m_kjam.group(1)), m_cap.group(1)
+    setup = "variable creep equal 0\nvariable creepat equal -1\nvariable dtnow equal dt\n"
+    deck = deck.replace("variable nrelax   equal 0\n", "variable nrelax   equal 0\n" + setup, 1)
+    fire = (f'if "${{creep}} == 0 && ${{okP}} == 1 && ${{zm}} >= {gas}" then '
+            f'"variable creep equal 1" "variable creepat equal ${{stp}}" '
+            f'"timestep {dt * factor!r}" "variable kjam equal {kjam / factor!r}"\n'
+            f'if "${{creepat}} == ${{stp}} && ${{k}} > ${{kjam}}" then "variable k equal ${{kjam}}"\n')
+    deck = deck.replace(HANDOVER, fire + HANDOVER, 1)
+    report = 'print "PYETC_EDIT creep_at ${creepat}"\nprint "PYETC_EDIT dt_end ${dtnow}"\n'
+    return deck.replace(DONE, report + DONE, 1)
+
+
 EDITS = {"quench": quench_deck, "unload": unload_deck, "tdamp": tdamp_deck, "hold": hold_deck,
-         "restitution": restitution_deck}
+         "restitution": restitution_deck, "creepstep": creepstep_deck}
 WINDOWS = (25_000, 50_000, 100_000, 200_000, 400_000, 800_000)
 
 
@@ -261,13 +309,16 @@ def main(argv=None) -> None:
                          "and while unbalanced >= the equilibrium threshold (default: off)")
     ap.add_argument("--steps", type=int, default=400_000, help="hold: steps under the servo")
     ap.add_argument("--restitution", type=float, default=0.2, help="restitution: every pair's")
+    ap.add_argument("--factor", type=float, default=1.5,
+                    help="creepstep: the step during the creep, in units of the deck's step")
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--json", type=Path, required=True, help="JSON lines, appended")
     a = ap.parse_args(argv)
     params = {"unload": {"amplitude": a.amplitude, "hold": a.hold, "trigger": a.trigger,
                          "cycles": a.cycles, **({} if a.after is None else {"after": a.after})},
               "hold": {"hold_steps": a.steps},
-              "restitution": {"restitution": a.restitution}}.get(a.edit, {})
+              "restitution": {"restitution": a.restitution},
+              "creepstep": {"factor": a.factor}}.get(a.edit, {})
     a.json.parent.mkdir(parents=True, exist_ok=True)
     for seed in a.seeds:
         for edit in ([] if a.no_shipped else [None]) + [a.edit]:

@@ -187,3 +187,38 @@ def test_summaries_say_when_a_lever_ran_other_seeds_and_filter_them(tmp_path, ca
     captured = capsys.readouterr()
     assert captured.err == ""
     assert "| R4-F40 | 3000 | default | 1,2,3 | 2000 ± 1000 |" in captured.out
+
+
+def test_creepstep_edit_inserts_one_guarded_longer_step_and_the_kjam_rescale(tmp_path):
+    import re
+
+    from benchmarks import deck_edits_liggghts as DE
+    from pyetc.engines import liggghts as drv
+
+    # N 300 is below the smallest R4-F40 cell the driver accepts
+    drv.render(BL.mixture_scene("R4-F40", 1000, 1), tmp_path)
+    shipped = (tmp_path / drv.DECK).read_text()
+    edited = DE.creepstep_deck(shipped, factor=1.5, pressure=1e4)
+    (dt,) = re.findall(r"^timestep\s+(\S+)$", shipped, re.M)
+    (kjam,) = re.findall(r"^variable kjam\s+equal (\S+)$", shipped, re.M)
+    (gas,) = re.findall(r'^if "\$\{zm\} >= (\S+) && \$\{k\} > \$\{kjam\}"', shipped, re.M)
+    added = [ln for ln in edited.splitlines() if ln not in shipped.splitlines()]
+    # only lines are added: the shipped deck is the edited one without them
+    assert [ln for ln in edited.splitlines() if ln not in added] == shipped.splitlines()
+    steps = [ln for ln in added if "timestep" in ln]
+    assert len(steps) == 1 and len(re.findall(r"\btimestep ", edited)) == 2
+    fire = steps[0]
+    # fires once: at the first chunk end in the band with the kjam cap on, and disarms
+    assert fire.startswith(f'if "${{creep}} == 0 && ${{okP}} == 1 && ${{zm}} >= {gas}" then ')
+    assert '"variable creep equal 1"' in fire and "variable creep equal 0" in added
+    (new_dt,) = re.findall(r'"timestep (\S+)"', fire)
+    (new_kjam,) = re.findall(r'"variable kjam equal (\S+)"', fire)
+    assert float(new_dt) == pytest.approx(1.5 * float(dt), rel=1e-15)
+    assert float(new_kjam) == pytest.approx(float(kjam) / 1.5, rel=1e-15)
+    # k capped at the new kjam in the chunk it fired, and the firing step reported
+    assert 'if "${creepat} == ${stp} && ${k} > ${kjam}" then "variable k equal ${kjam}"' in added
+    assert 'print "PYETC_EDIT creep_at ${creepat}"' in added
+    # within the servo loop, just before its hand-over to relaxation
+    servo, relax = edited.index("label servo"), edited.index("label relax")
+    assert servo < edited.index(fire) < edited.index(DE.HANDOVER) < relax
+    assert edited.index(DE.HANDOVER) - edited.index(fire) < 2 * len(fire) + 100
