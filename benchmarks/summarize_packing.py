@@ -1,7 +1,9 @@
 """Tables of packing benchmarks: each lever against a reference, in units of the seed spread.
 
-Reads the raw rows that ``bench_packing_liggghts.py --json`` (JSON lines) and
-``bench_packing_yade.py --json`` (a JSON list) write, groups them by scene class,
+Reads the raw rows that ``bench_packing_liggghts.py --json`` (JSON lines),
+``deck_edits_liggghts.py --json`` (JSON lines; its wall time in the CPU column, the
+shipped deck as configuration ``shipped``) and ``bench_packing_yade.py --json`` (a JSON
+list) write, groups them by scene class,
 N and configuration, and prints markdown: mean ± standard deviation over seeds of
 steps, CPU time, porosity, coordination number Z, mean stress P and the network
 k_eff (``bob`` in vacuum and ``yun-evans`` in air, periodic cell; for a LIGGGHTS
@@ -45,6 +47,11 @@ K_KEYS = ("k_solid", "k_air", "k_solid_corr", "k_air_corr")
 CRITERION = ("porosity", "Z", "P")
 
 
+#: options of a deck edit (benchmarks/deck_edits_liggghts.py) that name its configuration
+EDIT_OPTIONS = ("factor", "amplitude", "hold", "trigger", "cycles", "after", "restitution",
+                "hold_steps")
+
+
 def load(path):
     """Rows as dicts with keys class, N, config, seed and the measured values."""
     text = Path(path).read_text().strip()
@@ -52,7 +59,17 @@ def load(path):
                                                           text.splitlines() if ln.strip()]
     rows = []
     for r in raw:
-        if "mixture" in r:  # LIGGGHTS script
+        if "edit" in r:  # deck_edits_liggghts.py: wall time only, the edit's options name it
+            opts = " ".join(f"{k}={r[k]:g}" for k in EDIT_OPTIONS if k in r)
+            row = {"class": r["mixture"], "N": r["n"], "seed": r["seed"],
+                   "config": r["edit"] + (f" {opts}" if opts else "")}
+            if "error" in r:
+                row["error"] = r["error"]
+            else:
+                row.update(steps=r["steps"], cpu=r["wall"], porosity=r["porosity"], Z=r["Z"],
+                           P=r["P"], k_solid=r.get("k_solid"), k_air=r.get("k_air"),
+                           k_solid_corr=None, k_air_corr=None)
+        elif "mixture" in r:  # LIGGGHTS script
             row = {"class": r["mixture"], "N": r["N"], "config": r["config"], "seed": r["seed"]}
             if "error" in r:
                 row["error"] = r["error"]
