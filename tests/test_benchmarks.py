@@ -189,6 +189,26 @@ def test_summaries_say_when_a_lever_ran_other_seeds_and_filter_them(tmp_path, ca
     assert "| R4-F40 | 3000 | default | 1,2,3 | 2000 ± 1000 |" in captured.out
 
 
+def test_summaries_read_deck_edit_rows_with_the_edit_options_as_configuration(tmp_path, capsys):
+    from benchmarks import summarize_packing as SP
+
+    rows = [{"mixture": "R4-F40", "n": 3000, "seed": s, "edit": edit, "steps": steps * s,
+             "wall": 2.0 * s, "porosity": 0.3, "Z": 3.5, "P": 1e4, "k_solid": 0.016, **opts}
+            for edit, steps, opts in (("shipped", 1000, {}), ("creepstep", 500, {"factor": 1.5}))
+            for s in (1, 2, 3)]
+    rows.append({"mixture": "R4-F40", "n": 3000, "seed": 4, "edit": "creepstep", "factor": 2.0,
+                 "error": "timeout"})
+    path = tmp_path / "edits.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    loaded = SP.load(path)
+    assert {r["config"] for r in loaded} == {"shipped", "creepstep factor=1.5",
+                                             "creepstep factor=2"}
+    assert next(r for r in loaded if r["seed"] == 2 and r["config"] == "shipped")["cpu"] == 4.0
+    SP.main([str(path), "--ref", "shipped"])
+    out = capsys.readouterr().out
+    assert "| R4-F40 | 3000 | creepstep factor=1.5 | 2.00 | 1.00 |" in out
+
+
 def test_creepstep_edit_inserts_one_guarded_longer_step_and_the_kjam_rescale(tmp_path):
     import re
 
