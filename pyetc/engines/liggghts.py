@@ -665,9 +665,8 @@ def read_output(workdir, *, scene=None):
     if missing:
         raise DumpFormatError(f"dump lacks column(s) {', '.join(missing)}",
                               path=workdir / CONTACT_DUMP)
-    pk.contacts, _ = engine_contacts(ids, pos, radii, pk.minimum_image, values,
-                                     workdir / CONTACT_DUMP, particle_file=PARTICLE_DUMP,
-                                     written=written)
+    pk.contacts, _ = engine_contacts(pk, values, workdir / CONTACT_DUMP,
+                                     particle_file=PARTICLE_DUMP, written=written)
     pk.attrs.update(extra)
     pk.attrs["engine"] = ENGINE
     pk.attrs.update(meta_provenance(meta))

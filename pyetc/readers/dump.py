@@ -269,7 +269,7 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
     if engine is not None and engine.force is not None:
         from ..metrics import contact_stress
 
-        p.stress = contact_stress(p.contacts.branch, engine.force, float(np.prod(p.box_lengths)))
+        p.stress = contact_stress(p.contacts.branch, engine.force, p.volume)
         p.attrs["stress_source"] = (f"contact forces of {os.path.basename(os.fspath(contacts))} "
                                     "over the box (docs/packing-format.md, eq. S1)")
     # the engine's overlaps are its own: the rounding of the centres leaves them be
@@ -324,9 +324,9 @@ class _EngineContacts:
     def __call__(self, packing):
         from .pair_local import engine_contacts
 
-        contacts, self.force = engine_contacts(
-            packing.ids, packing.positions, packing.radii, packing.minimum_image, self.values,
-            self.path, particle_file=self.particle_path, written=self.written)
+        contacts, self.force = engine_contacts(packing, self.values, self.path,
+                                               particle_file=self.particle_path,
+                                               written=self.written)
         if self.has_delta:
             self._check_delta(packing, contacts)
         else:
@@ -348,8 +348,7 @@ class _EngineContacts:
 
         rsum = packing.radii[c.i] + packing.radii[c.j]
         geometric = rsum - np.linalg.norm(c.branch, axis=1)
-        direct = packing.positions[c.j] - packing.positions[c.i]
-        crossing = np.any(np.abs(direct - c.branch) > 0.5 * packing.box_lengths, axis=1)
+        crossing = _crossing(packing, c)
         allowed = (self.centre_slack + np.where(crossing, self.box_slack, 0.0)
                    + CONTACT_GEOMETRY_RTOL * rsum)
         off = np.flatnonzero(np.abs(c.overlap - geometric) > allowed)
@@ -361,6 +360,13 @@ class _EngineContacts:
                 f"{int(packing.ids[c.j[k]])}: delta {float(c.overlap[k]):.6g} m, r_i + r_j - "
                 f"|branch| {float(geometric[k]):.6g} m: are the two dumps of the same run and "
                 "step, and the keywords those of its compute?", path=self.path)
+
+
+def _crossing(packing, contacts):
+    """Which contacts cross a periodic boundary (their branch is not the centres' direct
+    difference)."""
+    direct = packing.positions[contacts.j] - packing.positions[contacts.i]
+    return np.any(np.abs(direct - contacts.branch) > 0.5 * packing.box_lengths, axis=1)
 
 
 def _last_digit(header, periodic):
@@ -391,8 +397,7 @@ def _report_box_precision(packing, header, path):
     """
     unit = _last_digit(header, packing.periodic)
     c = packing.contacts
-    direct = packing.positions[c.j] - packing.positions[c.i]
-    crossing = np.any(np.abs(direct - c.branch) > 0.5 * (packing.box_hi - packing.box_lo), axis=1)
+    crossing = _crossing(packing, c)
     loose = int(np.count_nonzero(crossing & (c.overlap < 100.0 * unit)))
     if loose:
         log.warning("%s: the dump header gives the periodic box to %d significant digits, so "

@@ -23,6 +23,7 @@ import re
 import numpy as np
 
 from ..errors import ConfigError, DumpFormatError
+from ..laws import lens_radius
 from ..packing import Contacts
 from .dump import read_snapshot
 
@@ -183,18 +184,13 @@ def _vector(values, prefix):
     return None
 
 
-def engine_contacts(ids, positions, radii, minimum_image, values, path, *, particle_file,
-                    written=None):
+def engine_contacts(packing, values, path, *, particle_file, written=None):
     """The contacts of a packing from the per-pair values of a contacts dump.
 
     Parameters
     ----------
-    ids : (N,) int array, sorted
-        The packing's particle ids.
-    positions, radii : arrays
-        Centres (N, 3) and radii (N,), m.
-    minimum_image : callable
-        Maps centre differences to their minimum images (the packing's).
+    packing : pyetc.packing.Packing
+        Its particles (ids sorted) and box; its own contacts are not read.
     values : dict
         Per-pair columns (:func:`read_pair_dump`): ``id1``, ``id2`` and any of
         ``delta``, ``contact_area``, ``fx`` ..., ``fnx`` ..., ``ftx`` ....
@@ -218,6 +214,7 @@ def engine_contacts(ids, positions, radii, minimum_image, values, path, *, parti
     from ..engines import integer_column
 
     label = {name: (written or {}).get(name, (name,))[0] for name in ("id1", "id2")}
+    ids, positions, radii = packing.ids, packing.positions, packing.radii
     id1 = integer_column(values["id1"], label["id1"], path)
     id2 = integer_column(values["id2"], label["id2"], path)
     if not id1.size:
@@ -260,7 +257,7 @@ def engine_contacts(ids, positions, radii, minimum_image, values, path, *, parti
     a, b = a[first], b[first]
     # the force is on id1; on i = min(id1, id2) it changes sign where id1 is the other
     flip = np.where(i[first] == a, 1.0, -1.0)[:, None]
-    branch = minimum_image(positions[b] - positions[a])
+    branch = packing.minimum_image(positions[b] - positions[a])
     if force is not None:
         force = force[first] * flip
     if "delta" in values:
@@ -290,10 +287,9 @@ COLUMN_RTOL = 1e-3
 
 def lens_area(r1, r2, overlap):
     """Area of the circle in which two spheres of radii r1, r2 overlapping by ``overlap``
-    intersect, m^2 (what ``contactArea`` of compute pair/gran/local reports)."""
-    d = r1 + r2 - overlap
-    x = (d * d - r2 * r2 + r1 * r1) / (2.0 * d)
-    return np.pi * np.maximum(r1 * r1 - x * x, 0.0)
+    intersect, m^2 (what ``contactArea`` of compute pair/gran/local reports): pi a_g^2,
+    a_g the lens radius of docs/network.md eq. N3."""
+    return np.pi * lens_radius(r1, r2, r1 + r2 - overlap) ** 2
 
 
 def _check_columns(contacts, radii, fn, ft, force, path, *, engine_overlap):
