@@ -698,6 +698,16 @@ def test_a_walls_run_contacts_dump_gives_the_engine_contacts_and_virial(packed_w
                                       getattr(p.contacts, field)[list(kp.values())])
     # (measured 9e-8 apart)
     assert np.trace(d.stress) / 3 == pytest.approx(p.attrs["contact_virial_pressure"], rel=1e-6)
+    # with the deck's wall contacts (walls.dump), eq. S2 is the stress on the walls, which
+    # the particle contacts alone miss by 2 r / L (measured within 6e-5 of it)
+    w = read_particle_dump(run / drv.PARTICLE_DUMP, types=sorted(tom, key=tom.get), box=box,
+                           contacts=run / drv.CONTACT_DUMP,
+                           contact_keywords=list(drv.CONTACT_KEYWORDS),
+                           wall_contacts=run / drv.WALL_DUMP,
+                           wall_contact_keywords=list(drv.WALL_KEYWORDS))
+    assert w.attrs["wall_contacts"] > 50
+    np.testing.assert_allclose(np.diag(w.stress), np.diag(p.stress), rtol=1e-3)
+    assert np.all(np.diag(d.stress) < (1 - 0.05) * np.diag(p.stress))
 
 
 @pytest.mark.engine

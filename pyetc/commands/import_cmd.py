@@ -44,6 +44,14 @@ def add_arguments(p):
                         "id force force_normal force_tangential torque history:N contactArea "
                         "delta heatFlux; a compute given none writes pos vel id force torque "
                         "history contactArea)")
+    p.add_argument("--wall-contacts", metavar="FILE",
+                   help="with --contacts: the run's contacts with mesh walls, a dump local of "
+                        "compute wall/gran/local at the same step; their forces add the "
+                        "walls' share to the stress (eq. S2 of docs/packing-format.md)")
+    p.add_argument("--wall-contact-keywords", nargs="+", metavar="KEYWORD",
+                   help="with --wall-contacts: the keywords of that compute as in its deck "
+                        "(the same as for --contact-keywords; it needs id, the force, and pos "
+                        "or force_normal with delta)")
     p.add_argument("--scene", help="liggghts/yade: the scene the run was made from; checks the "
                    "target pressure, overlaps and particle count, and records provenance")
 
@@ -85,7 +93,7 @@ def run(args):
         raise ConfigError("the output would replace an input file; choose another name",
                           field="output", value=args.output)
     for opt, given in (("materials", args.materials), ("scene", args.scene),
-                       ("contacts", args.contacts)):
+                       ("contacts", args.contacts), ("wall-contacts", args.wall_contacts)):
         if given and os.path.exists(given) and same_file(out, given):
             # the HDF5 packing would overwrite a file it is made from
             raise ConfigError(f"the output would replace the --{opt} file {given}; choose "
@@ -101,6 +109,13 @@ def run(args):
     if args.contact_keywords and not args.contacts:
         raise ConfigError("--contact-keywords describes a --contacts file; none is given",
                           field="contact_keywords", value=args.contact_keywords)
+    if args.wall_contact_keywords and not args.wall_contacts:
+        raise ConfigError("--wall-contact-keywords describes a --wall-contacts file; none is "
+                          "given", field="wall_contact_keywords", value=args.wall_contact_keywords)
+    if args.wall_contacts and not args.contacts:
+        raise ConfigError("--wall-contacts adds the walls' share to the stress of the particle "
+                          "contacts: give the run's --contacts dump too", field="wall_contacts",
+                          value=args.wall_contacts)
     if dump:
         for opt, given in (("scene", args.scene), ("periodic", args.periodic or None)):
             if given is not None:
@@ -127,7 +142,9 @@ def run(args):
     if dump:
         p = read_particle_dump(args.source, types=args.types, material=args.material,
                                materials=mats, box=args.box, materials_source=args.materials,
-                               contacts=args.contacts, contact_keywords=args.contact_keywords)
+                               contacts=args.contacts, contact_keywords=args.contact_keywords,
+                               wall_contacts=args.wall_contacts,
+                               wall_contact_keywords=args.wall_contact_keywords)
     elif args.kind == "table":
         p = read_table(args.source, material=args.material, materials=mats, box=args.box,
                        periodic=args.periodic, materials_source=args.materials)

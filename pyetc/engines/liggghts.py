@@ -49,6 +49,7 @@ DATA = "particles.data"
 META = SIDECAR
 PARTICLE_DUMP = "particles.dump"
 CONTACT_DUMP = "contacts.dump"
+WALL_DUMP = "walls.dump"
 STATE = "state.txt"
 
 #: The keywords of the deck's ``compute pair/gran/local``, and the columns they write,
@@ -56,6 +57,11 @@ STATE = "state.txt"
 #: :func:`pyetc.readers.pair_local.pair_columns`).
 CONTACT_KEYWORDS = ("id", "force", "force_normal", "force_tangential", "contactArea", "delta")
 CONTACT_COLUMNS = tuple(pair_columns(CONTACT_KEYWORDS))
+#: The same for the walls deck's ``compute wall/gran/local`` (walls.dump): the
+#: particle-wall contacts, for the stress inside the walls (docs/packing-format.md, eq. S2).
+WALL_KEYWORDS = ("pos", "id", "force", "force_normal", "force_tangential", "contactArea",
+                 "delta")
+WALL_COLUMNS = tuple(pair_columns(WALL_KEYWORDS, wall=True))
 PARTICLE_COLUMNS = ("id", "type", "x", "y", "z", "radius")
 
 #: Deck settings that are not part of the scene schema.  Gains and damping rates
@@ -397,6 +403,10 @@ def render(scene, outdir, *, options=None):
         "walls": walls,
         "wall_type": len(names) + 1,
         "wall_list": wall_list,
+        "contact_keywords": CONTACT_KEYWORDS,
+        "n_contact_columns": len(CONTACT_COLUMNS),
+        "wall_keywords": WALL_KEYWORDS,
+        "n_wall_columns": len(WALL_COLUMNS),
         "young": [f"{x:.17g}" for x in young],
         "poisson": [f"{x:.17g}" for x in poisson],
         # mixing rules: mean restitution, smaller friction (as YADE's FrictMat does);
@@ -537,7 +547,7 @@ def run(scene, workdir, *, np=1, timeout, log_path):
     # ``np`` (the contract's name for MPI ranks) shadows numpy in this function
     workdir = Path(workdir)
     # a reused directory: the previous run's dumps must not pass for this run's
-    for name in (STATE, PARTICLE_DUMP, CONTACT_DUMP):
+    for name in (STATE, PARTICLE_DUMP, CONTACT_DUMP, WALL_DUMP):
         (workdir / name).unlink(missing_ok=True)
     try:
         info = run_engine(command(np), cwd=workdir, log_path=log_path, timeout=timeout,

@@ -148,7 +148,8 @@ def _positions(header, cols, data, path):
 
 
 def read_particle_dump(path, *, types=None, material=None, materials=None, box=None,
-                       materials_source=None, contacts=None, contact_keywords=None):
+                       materials_source=None, contacts=None, contact_keywords=None,
+                       wall_contacts=None, wall_contact_keywords=None):
     """A packing from the particle dump of any LIGGGHTS (or LAMMPS granular) run.
 
     Parameters
@@ -175,6 +176,12 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
         their forces (:mod:`pyetc.readers.pair_local`).
     contact_keywords : sequence of str, optional
         The keywords of that compute (needed with ``contacts``).
+    wall_contacts : path, optional
+        With ``contacts``: a ``dump local`` of ``compute wall/gran/local`` at the same
+        step, the particles' contacts with mesh walls, whose forces add the walls' share
+        to the stress (docs/packing-format.md, eq. S2).
+    wall_contact_keywords : sequence of str, optional
+        The keywords of that compute (needed with ``wall_contacts``).
 
     Returns
     -------
@@ -185,6 +192,14 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
     from .table import given_box, spheres_packing
 
     path = os.fspath(path)
+    if wall_contacts is not None and contacts is None:
+        raise ConfigError("wall contacts add the walls' share to the stress of the particle "
+                          "contacts: give the run's contacts dump too (--contacts)",
+                          field="wall_contacts", value=os.fspath(wall_contacts))
+    if wall_contacts is not None and wall_contact_keywords is None:
+        raise ConfigError("name the keywords of the compute wall/gran/local that wrote the "
+                          "wall contacts dump (--wall-contact-keywords, e.g. pos id force)",
+                          field="wall_contact_keywords")
     header, cols, data = read_snapshot(path, "atoms", ("id", "type"))
     if header["tilt"] is not None and np.any(header["tilt"] != 0):
         raise DumpFormatError(f"triclinic box (tilt xy xz yz = {header['tilt'].tolist()}); "
@@ -272,6 +287,9 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
         p.stress = contact_stress(p.contacts.branch, engine.force, p.volume)
         p.attrs["stress_source"] = (f"contact forces of {os.path.basename(os.fspath(contacts))} "
                                     "over the box (docs/packing-format.md, eq. S1)")
+    if wall_contacts is not None:
+        _add_wall_stress(p, engine, path, header["timestep"], wall_contacts,
+                         wall_contact_keywords, contacts)
     # the engine's overlaps are its own: the rounding of the centres leaves them be
     geometric = engine is None or not engine.has_delta
     if digits < PRECISE_DIGITS and geometric:
@@ -279,6 +297,33 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
     if box is None and periodic.any() and header["digits"] < PRECISE_DIGITS and geometric:
         _report_box_precision(p, header, path)
     return p
+
+
+def _add_wall_stress(p, engine, particle_path, timestep, path, keywords, contacts):
+    """Add the walls' share of eq. S2 to the stress of a packing's engine contacts, and
+    record the wall contacts dump in its attributes."""
+    from ..metrics import contact_stress
+    from .pair_local import read_pair_dump, wall_contacts
+
+    path = os.fspath(path)
+    if engine.force is None:
+        raise ConfigError("the wall contacts' share of the stress adds to the particle "
+                          "contacts' forces, and the contacts dump has none: its compute "
+                          "needs the force keyword, or force_normal and force_tangential",
+                          field="contact_keywords", value=" ".join(engine.keywords))
+    step, values, written = read_pair_dump(path, list(keywords), wall=True)
+    if step is not None and timestep is not None and step != timestep:
+        raise DumpFormatError(f"the wall contacts are of step {step}, the particles of "
+                              f"{particle_path} of step {timestep}", path=path)
+    w = wall_contacts(p, values, path, particle_file=particle_path, written=written)
+    p.stress = contact_stress(np.vstack([p.contacts.branch, w.lever]),
+                              np.vstack([engine.force, w.force]), p.volume)
+    p.attrs["stress_source"] = (
+        f"contact forces of {os.path.basename(os.fspath(contacts))} and wall contact forces "
+        f"of {os.path.basename(path)} over the box (docs/packing-format.md, eq. S2)")
+    p.attrs.update({"wall_contacts_file": os.path.abspath(path),
+                    "wall_contact_keywords": " ".join(keywords),
+                    "wall_contacts": len(w)})
 
 
 class _EngineContacts:

@@ -13,12 +13,16 @@ known only from the keywords of the compute that wrote it, which the caller name
 
 :func:`read_pair_dump` parses such a file into named per-pair columns;
 :func:`engine_contacts` turns them into the contacts of a packing, for pyetc's own
-run directories and for dumps of any LIGGGHTS run.
+run directories and for dumps of any LIGGGHTS run.  A ``compute wall/gran/local``
+writes the particles' contacts with mesh walls with the same keywords
+(:data:`WALL_LAYOUT`); :func:`wall_contacts` gives their lever arms and forces, the
+walls' share of the stress (docs/packing-format.md, eq. S2).
 """
 
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -46,10 +50,23 @@ LAYOUT = (
 #: What the compute writes when it is given no keywords.
 DEFAULT_KEYWORDS = ("pos", "vel", "id", "force", "torque", "history", "contactArea")
 
+#: The same keywords in ``compute wall/gran/local`` (contacts of particles with mesh
+#: walls) write other values in their first columns: ``pos`` the contact point on the
+#: wall and the particle's centre, ``vel`` the wall's velocity and the particle's, ``id``
+#: the mesh's index in its ``fix wall/gran``, the triangle and the particle id; the force
+#: is on the particle, and ``delta`` its overlap with the wall, r - |contact point -
+#: centre| (LIGGGHTS 3.8, ``add_wall_1`` and ``add_wall_2``; checked on the installed
+#: engine).
+WALL_LAYOUT = (
+    ("pos", ("cpx", "cpy", "cpz", "x", "y", "z")),
+    ("vel", ("vwx", "vwy", "vwz", "vx", "vy", "vz")),
+    ("id", ("mesh", "triangle", "id")),
+) + LAYOUT[3:]
+
 _COLUMN = re.compile(r"^c_([^\[\]\s]+)\[(\d+)\]$")
 
 
-def _history_width(word, after):
+def _history_width(word, after, field):
     """Width of a ``history`` or ``history:N`` keyword; None when it is unknown and no
     keyword after it is needed (its columns, the last ones, are then never read)."""
     if word == "history":
@@ -58,18 +75,18 @@ def _history_width(word, after):
                               f"{', '.join(after)}, so their count decides which columns "
                               "those are: write history:N, N the values the pair style "
                               "keeps per contact (3 for hertz with tangential history)",
-                              field="contact_keywords", value=word)
+                              field=field, value=word)
         return None
     try:
         width = int(word.split(":", 1)[1])
     except ValueError:
         width = -1
     if width < 0:
-        raise ConfigError("history:N needs a count N >= 0", field="contact_keywords", value=word)
+        raise ConfigError("history:N needs a count N >= 0", field=field, value=word)
     return width
 
 
-def pair_columns(keywords):
+def pair_columns(keywords, *, wall=False):
     """Names of columns 1, 2, ... of a ``compute pair/gran/local`` with ``keywords``.
 
     Parameters
@@ -77,6 +94,8 @@ def pair_columns(keywords):
     keywords : sequence of str
         The compute's keywords, in any order (``history:N`` gives the history width;
         a compute given none writes :data:`DEFAULT_KEYWORDS`).
+    wall : bool
+        The compute is a ``compute wall/gran/local`` (:data:`WALL_LAYOUT`).
 
     Returns
     -------
@@ -90,27 +109,29 @@ def pair_columns(keywords):
         columns after it are read.
     """
     words = list(keywords)
-    known = [k for k, _ in LAYOUT]
+    layout = WALL_LAYOUT if wall else LAYOUT
+    field = "wall_contact_keywords" if wall else "contact_keywords"
+    style = "wall/gran/local" if wall else "pair/gran/local"
+    known = [k for k, _ in layout]
     base = [w.split(":", 1)[0] for w in words]
     for w, b in zip(words, base):
         if b not in known or (":" in w and b != "history"):
-            raise ConfigError(f"unknown compute pair/gran/local keyword (known: "
+            raise ConfigError(f"unknown compute {style} keyword (known: "
                               f"{' '.join(known)}; a compute given none writes "
-                              f"{' '.join(DEFAULT_KEYWORDS)})", field="contact_keywords",
-                              value=w)
+                              f"{' '.join(DEFAULT_KEYWORDS)})", field=field, value=w)
     if len(set(base)) != len(base):
         twice = next(b for b in base if base.count(b) > 1)
-        raise ConfigError("a keyword is given twice", field="contact_keywords", value=twice)
+        raise ConfigError("a keyword is given twice", field=field, value=twice)
     if "id" not in base:
         raise ConfigError("the compute needs the id keyword: without the atom ids a contact "
-                          "names no particles", field="contact_keywords", value=words)
+                          "names no particles", field=field, value=words)
     names = []
-    for key, cols in LAYOUT:
+    for key, cols in layout:
         if key not in base:
             continue
         if cols is None:
-            after = [k for k, _ in LAYOUT[known.index("history") + 1:] if k in base]
-            width = _history_width(words[base.index(key)], after)
+            after = [k for k, _ in layout[known.index("history") + 1:] if k in base]
+            width = _history_width(words[base.index(key)], after, field)
             if width is None:
                 break
             cols = tuple(f"history{m + 1}" for m in range(width))
@@ -118,7 +139,7 @@ def pair_columns(keywords):
     return names
 
 
-def read_pair_dump(path, keywords):
+def read_pair_dump(path, keywords, *, wall=False):
     """Per-pair columns of the last snapshot of a ``compute pair/gran/local`` dump.
 
     Parameters
@@ -128,12 +149,15 @@ def read_pair_dump(path, keywords):
         ``index`` column is skipped).
     keywords : sequence of str
         The keywords of that compute (:func:`pair_columns`).
+    wall : bool
+        The dump is of a ``compute wall/gran/local`` (:data:`WALL_LAYOUT`).
 
     Returns
     -------
     timestep : int or None
     values : dict
-        {name: (P,) array} for every column of the file (names of :data:`LAYOUT`).
+        {name: (P,) array} for every column of the file (names of :data:`LAYOUT`, or
+        of :data:`WALL_LAYOUT`).
     written : dict
         {name: (the file's name of the column, the significant digits it was written
         with)}.
@@ -144,7 +168,8 @@ def read_pair_dump(path, keywords):
         The file is missing, truncated or malformed, or a column is not one of the
         compute's.
     """
-    names = pair_columns(keywords)
+    names = pair_columns(keywords, wall=wall)
+    style = "wall/gran/local" if wall else "pair/gran/local"
     # a bare history keyword is the last one read: columns beyond the names are its values
     open_end = "history" in keywords
     header, cols, data = read_snapshot(path, "local", ())
@@ -155,21 +180,21 @@ def read_pair_dump(path, keywords):
         m = _COLUMN.match(col)
         if m is None:
             raise DumpFormatError(f"column {col!r} is not a column c_ID[k] of a compute "
-                                  "pair/gran/local", path=path)
+                                  f"{style}", path=path)
         computes.add(m.group(1))
         k = int(m.group(2))
         if open_end and k > len(names):
             continue
         if not 1 <= k <= len(names):
-            raise DumpFormatError(f"column {col!r}: a compute pair/gran/local with keywords "
+            raise DumpFormatError(f"column {col!r}: a compute {style} with keywords "
                                   f"{' '.join(keywords)} writes {len(names)} columns",
                                   path=path)
         values[names[k - 1]] = data[:, c]
         written[names[k - 1]] = (col, header["column_digits"][col])
     if len(computes) > 1:
         raise DumpFormatError(f"columns of several computes ({', '.join(sorted(computes))}); "
-                              "a contacts dump holds one compute pair/gran/local", path=path)
-    missing = [n for n in ("id1", "id2") if n not in values]
+                              f"a contacts dump holds one compute {style}", path=path)
+    missing = [n for n in (("id",) if wall else ("id1", "id2")) if n not in values]
     if missing:
         raise DumpFormatError(f"the dump lacks the atom ids ({' '.join(missing)}: columns "
                               f"{', '.join(f'[{names.index(n) + 1}]' for n in missing)} of the "
@@ -219,11 +244,8 @@ def engine_contacts(packing, values, path, *, particle_file, written=None):
     id2 = integer_column(values["id2"], label["id2"], path)
     if not id1.size:
         return Contacts.empty(), (np.zeros((0, 3)) if _total_force(values) is not None else None)
-    i = np.searchsorted(ids, id1)
-    j = np.searchsorted(ids, id2)
-    bad = (i >= ids.size) | (j >= ids.size)
-    bad |= ids[np.minimum(i, ids.size - 1)] != id1
-    bad |= ids[np.minimum(j, ids.size - 1)] != id2
+    i, j = _indices(ids, id1), _indices(ids, id2)
+    bad = (i < 0) | (j < 0)
     if np.any(bad):
         k = int(np.flatnonzero(bad)[0])
         raise DumpFormatError(f"contact {int(id1[k])}-{int(id2[k])} names a particle id absent "
@@ -280,6 +302,146 @@ def engine_contacts(packing, values, path, *, particle_file, written=None):
     return contacts, force
 
 
+def _indices(ids, tags):
+    """Positions of ``tags`` in the sorted ``ids``, -1 where a tag is absent."""
+    k = np.searchsorted(ids, tags)
+    ok = k < ids.size
+    ok[ok] = ids[k[ok]] == tags[ok]
+    return np.where(ok, k, -1)
+
+
+@dataclass
+class WallContacts:
+    """Contacts of particles with walls, from a ``compute wall/gran/local`` dump.
+
+    Attributes
+    ----------
+    index : (W,) int array
+        The particle of each contact (position in the packing).
+    lever : (W, 3) array
+        From the particle's centre to the contact point, m.
+    force : (W, 3) array
+        The wall's force on the particle, N.
+    overlap : (W,) array
+        r - |lever|, m.
+    mesh : (W,) int array or None
+        The wall's mesh (its index among the meshes of the ``fix wall/gran``).
+    """
+
+    index: np.ndarray
+    lever: np.ndarray
+    force: np.ndarray
+    overlap: np.ndarray
+    mesh: np.ndarray | None = None
+
+    def __len__(self):
+        return len(self.index)
+
+
+def wall_contacts(packing, values, path, *, particle_file, written=None):
+    """The particle-wall contacts of a packing from the values of a wall contacts dump.
+
+    Parameters
+    ----------
+    packing : pyetc.packing.Packing
+        Its particles (ids sorted).
+    values : dict
+        Per-contact columns (:func:`read_pair_dump` with ``wall=True``): ``id``, the
+        force (``force``, or ``force_normal`` and ``force_tangential``), and the contact
+        point (``pos``) or ``force_normal`` with ``delta`` for the lever arm.
+    path : path
+        The wall contacts dump, named in errors.
+    particle_file : path
+        The particle dump, named when a contact names an id it lacks.
+    written : dict, optional
+        {name: (column name in the file, digits)} (:func:`read_pair_dump`), for errors.
+
+    Returns
+    -------
+    WallContacts
+        The lever arm is contact point - centre as the dump wrote both; without ``pos``
+        it is -(r - delta) along the normal force (which pushes the particle off the
+        wall), and zero for a contact without normal force.
+
+    Raises
+    ------
+    ConfigError
+        The keywords give no force or no lever arm.
+    DumpFormatError
+        An id absent from the particle dump, or columns that disagree (the keywords are
+        not those of the compute that wrote the file).
+    """
+    from ..engines import integer_column
+
+    label = (written or {}).get("id", ("id",))[0]
+    tags = integer_column(values["id"], label, path)
+    index = _indices(packing.ids, tags)
+    if np.any(index < 0):
+        k = int(np.flatnonzero(index < 0)[0])
+        raise DumpFormatError(f"wall contact {k + 1} names particle id {int(tags[k])}, absent "
+                              f"from {particle_file}", path=path)
+    force = _total_force(values)
+    if force is None:
+        raise ConfigError("the wall contacts' forces are needed for their share of the stress: "
+                          "the compute wall/gran/local needs the force keyword, or "
+                          "force_normal and force_tangential", field="wall_contact_keywords")
+    r = packing.radii[index]
+    fn = _vector(values, "fn")
+    point, centre = _vector(values, "cp"), _vector(values, "")
+    delta = values.get("delta")
+    if point is not None:
+        lever = point - centre
+    elif fn is not None and delta is not None:
+        size = np.linalg.norm(fn, axis=1)
+        unit = np.divide(fn, size[:, None], out=np.zeros_like(fn), where=size[:, None] > 0)
+        lever = -(r - delta)[:, None] * unit
+    else:
+        raise ConfigError("the wall contacts' lever arms are needed for their share of the "
+                          "stress: the compute wall/gran/local needs the pos keyword (the "
+                          "contact point), or force_normal and delta",
+                          field="wall_contact_keywords")
+    reach = np.linalg.norm(lever, axis=1)
+    overlap = r - reach
+    problems = []
+    if point is not None and delta is not None:
+        problems.append(("delta", "is not r - |contact point - centre|",
+                         np.abs(overlap - delta) > COLUMN_RTOL * r))
+    if "contact_area" in values and delta is not None:
+        # (not from written centres: r - |lever| cancels most of their digits)
+        want = np.pi * (2.0 * r - delta) * delta
+        problems.append(("contactArea", "is not the area of the particle's cut by the wall",
+                         np.abs(values["contact_area"] - want) > COLUMN_RTOL * want))
+    unit = np.divide(lever, reach[:, None], out=np.zeros_like(lever), where=reach[:, None] > 0)
+    if point is not None and fn is not None:
+        along = np.einsum("ij,ij->i", fn, unit)
+        problems.append(("force_normal", "does not lie along the lever arms",
+                         np.linalg.norm(fn - along[:, None] * unit, axis=1)
+                         > COLUMN_RTOL * np.linalg.norm(fn, axis=1)))
+    ft = _vector(values, "ft")
+    if ft is not None:
+        problems.append(("force_tangential", "is not normal to the lever arms",
+                         np.abs(np.einsum("ij,ij->i", ft, unit))
+                         > COLUMN_RTOL * np.linalg.norm(ft, axis=1)))
+    if "fx" in values and fn is not None and ft is not None:
+        problems.append(("force", "is not force_normal + force_tangential",
+                         np.linalg.norm(force - fn - ft, axis=1)
+                         > COLUMN_RTOL * np.linalg.norm(force, axis=1)))
+    _raise_first(problems, "wall contacts", path)
+    mesh = integer_column(values["mesh"], (written or {}).get("mesh", ("mesh",))[0], path) \
+        if "mesh" in values else None
+    return WallContacts(index, lever, force, overlap, mesh)
+
+
+def _raise_first(problems, what, path):
+    """DumpFormatError for the first entry that a (label, what is wrong, mask) flags."""
+    for label, wrong, off in problems:
+        if np.any(off):
+            k = int(np.flatnonzero(off)[0])
+            raise DumpFormatError(f"the {label} column {wrong} (entry {k + 1} of the {what} "
+                                  "read): are the keywords those of the compute that wrote "
+                                  "the file?", path=path)
+
+
 #: Relative disagreement between columns that must agree (written with 6 digits or
 #: more) above which the keywords named are not the compute's.
 COLUMN_RTOL = 1e-3
@@ -323,12 +485,7 @@ def _check_columns(contacts, radii, fn, ft, force, path, *, engine_overlap):
         problems.append(("force", "is not force_normal + force_tangential",
                          np.linalg.norm(force - fn - ft, axis=1)
                          > COLUMN_RTOL * np.linalg.norm(force, axis=1)))
-    for label, what, off in problems:
-        if np.any(off):
-            k = int(np.flatnonzero(off)[0])
-            raise DumpFormatError(f"the {label} column {what} (entry {k + 1} of the contacts "
-                                  "read): are the keywords those of the compute that wrote "
-                                  "the file?", path=path)
+    _raise_first(problems, "contacts", path)
 
 
 def _total_force(values):
