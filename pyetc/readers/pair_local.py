@@ -412,20 +412,7 @@ def wall_contacts(packing, values, path, *, particle_file, written=None):
         problems.append(("contactArea", "is not the area of the particle's cut by the wall",
                          np.abs(values["contact_area"] - want) > COLUMN_RTOL * want))
     unit = np.divide(lever, reach[:, None], out=np.zeros_like(lever), where=reach[:, None] > 0)
-    if point is not None and fn is not None:
-        along = np.einsum("ij,ij->i", fn, unit)
-        problems.append(("force_normal", "does not lie along the lever arms",
-                         np.linalg.norm(fn - along[:, None] * unit, axis=1)
-                         > COLUMN_RTOL * np.linalg.norm(fn, axis=1)))
-    ft = _vector(values, "ft")
-    if ft is not None:
-        problems.append(("force_tangential", "is not normal to the lever arms",
-                         np.abs(np.einsum("ij,ij->i", ft, unit))
-                         > COLUMN_RTOL * np.linalg.norm(ft, axis=1)))
-    if "fx" in values and fn is not None and ft is not None:
-        problems.append(("force", "is not force_normal + force_tangential",
-                         np.linalg.norm(force - fn - ft, axis=1)
-                         > COLUMN_RTOL * np.linalg.norm(force, axis=1)))
+    problems += _force_problems(unit, fn, _vector(values, "ft"), force, "lever arms")
     _raise_first(problems, "wall contacts", path)
     mesh = integer_column(values["mesh"], (written or {}).get("mesh", ("mesh",))[0], path) \
         if "mesh" in values else None
@@ -472,20 +459,29 @@ def _check_columns(contacts, radii, fn, ft, force, path, *, engine_overlap):
         problems.append(("contactArea", "is not the lens area of the delta column",
                          np.abs(c.area - want) > COLUMN_RTOL * want))
     unit = c.branch / np.linalg.norm(c.branch, axis=1)[:, None]
+    problems += _force_problems(unit, fn, ft, force, "branch vectors")
+    _raise_first(problems, "contacts", path)
+
+
+def _force_problems(unit, fn, ft, force, arms):
+    """(label, what is wrong, mask) where the normal force does not lie along the unit
+    vectors, the tangential force not across them, or the two do not add up to the
+    force (each checked where its columns were dumped, None otherwise)."""
+    problems = []
     if fn is not None:
         along = np.einsum("ij,ij->i", fn, unit)
-        size = np.linalg.norm(fn, axis=1)
-        problems.append(("force_normal", "does not lie along the branch vectors",
-                         np.linalg.norm(fn - along[:, None] * unit, axis=1) > COLUMN_RTOL * size))
+        problems.append(("force_normal", f"does not lie along the {arms}",
+                         np.linalg.norm(fn - along[:, None] * unit, axis=1)
+                         > COLUMN_RTOL * np.linalg.norm(fn, axis=1)))
     if ft is not None:
-        problems.append(("force_tangential", "is not normal to the branch vectors",
+        problems.append(("force_tangential", f"is not normal to the {arms}",
                          np.abs(np.einsum("ij,ij->i", ft, unit))
                          > COLUMN_RTOL * np.linalg.norm(ft, axis=1)))
     if force is not None and fn is not None and ft is not None:
         problems.append(("force", "is not force_normal + force_tangential",
                          np.linalg.norm(force - fn - ft, axis=1)
                          > COLUMN_RTOL * np.linalg.norm(force, axis=1)))
-    _raise_first(problems, "contacts", path)
+    return problems
 
 
 def _total_force(values):
