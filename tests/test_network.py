@@ -763,3 +763,31 @@ def test_planes_of_a_bed_a_few_layers_thick(n, axis):
     p = synthetic.simple_cubic(n, periodic=False)
     r = solve_walls(p, build_network(p, "bob"), axis=axis)
     assert r.n_planes == 50 and r.k_planes == pytest.approx(r.k_eff, rel=1e-12)
+
+
+def test_engine_radius_takes_the_engine_s_contact_areas():
+    """--radius engine: a = sqrt(A / pi) of the dumped contactArea (eq. N3's lens area in
+    LIGGGHTS), so on a LIGGGHTS run it is the lens radius of the engine's overlaps, and a
+    packing whose contacts carry no engine area is refused."""
+    from pathlib import Path
+
+    from pyetc.engines import liggghts
+
+    p = liggghts.read_output(Path(__file__).parent / "data" / "liggghts")
+    assert np.isfinite(p.contacts.area).all() and len(p.contacts) > 100
+    eng = build_network(p, "bob", radius="engine")
+    lens = build_network(p, "bob", radius="lens")
+    touching = eng.a > 0
+    assert touching.sum() == len(p.contacts)
+    np.testing.assert_allclose(eng.a, lens.a, rtol=1e-9)
+    np.testing.assert_allclose(eng.H, lens.H, rtol=1e-9)
+    assert eng.params["radius"] == "engine"
+    # an area the engine reported differently moves the conductance with it
+    p.contacts.area = p.contacts.area * 4.0
+    doubled = build_network(p, "bob", radius="engine")
+    np.testing.assert_allclose(doubled.a[touching], 2.0 * eng.a[touching], rtol=1e-12)
+    # a packing from geometry alone has no engine areas
+    g = synthetic.simple_cubic(3, overlap=1e-5, periodic=True)
+    with pytest.raises(ConfigError, match="no engine contact area") as exc:
+        build_network(g, "bob", radius="engine")
+    assert exc.value.field == "radius"
