@@ -791,3 +791,10 @@ def test_engine_radius_takes_the_engine_s_contact_areas():
     with pytest.raises(ConfigError, match="no engine contact area") as exc:
         build_network(g, "bob", radius="engine")
     assert exc.value.field == "radius"
+
+
+def test_an_unknown_contact_radius_is_refused():
+    p = synthetic.simple_cubic(3, overlap=1e-5, periodic=True)
+    with pytest.raises(ConfigError, match="unknown contact radius") as exc:
+        build_network(p, "bob", radius="hertzian")
+    assert exc.value.field == "radius" and exc.value.value == "hertzian"

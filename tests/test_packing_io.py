@@ -878,3 +878,26 @@ def test_the_coordination_of_an_absent_material_is_undefined():
     z = pair_coordination(np.array([0, 0, 0]), np.array([0, 1]), np.array([1, 2]), 2)
     np.testing.assert_allclose(z[0], [4 / 3, 0.0])
     assert np.all(np.isnan(z[1]))
+
+
+def test_contact_angle_histogram_against_its_isotropic_expectation():
+    """The rose diagram's histogram of polar angles from the axis: isotropic normals
+    fill the bins as the difference of cos (uniform |cos theta|), normals along the
+    axis fall in the first bin, normals across it in the last."""
+    from pyetc.metrics import contact_angle_histogram
+
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=(40000, 3))
+    edges, counts, expected = contact_angle_histogram(v, axis=2, bins=9)
+    assert edges[0] == 0 and edges[-1] == pytest.approx(np.pi / 2) and len(counts) == 9
+    assert counts.sum() == 40000 and expected.sum() == pytest.approx(40000)
+    chi2 = float(((counts - expected) ** 2 / expected).sum())
+    assert chi2 < 30                    # 8 degrees of freedom: p ~ 2e-4 at 30
+    # the sign of a normal does not matter (|cos|), nor the axis named
+    along = np.tile([0.0, 0.0, -1.0], (10, 1))
+    assert contact_angle_histogram(along, axis=2, bins=9)[1][0] == 10
+    assert contact_angle_histogram(along, axis=0, bins=9)[1][-1] == 10
+    # a fabric stretched along z: too many small angles
+    stretched = v * [1.0, 1.0, 3.0]
+    _, c2, e2 = contact_angle_histogram(stretched, axis=2, bins=9)
+    assert c2[0] > 2 * e2[0] and c2[-1] < 0.5 * e2[-1]
