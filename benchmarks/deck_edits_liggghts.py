@@ -44,7 +44,12 @@ creepstep
     the drag gamma and the servo's strain rates are physical, and the servo's box
     increments read ``dt``.  It fires once; the row records the step it fired at
     (``creep_at``, -1: never) and the integration step dt the run ended with
-    (``dt_end``, s).
+    (``dt_end``, s);
+freeze
+    held under the servo to step ``--at`` (no hand-over), then the box is fixed for
+    ``--rounds`` relaxation-length runs, each reporting the pressure, the unbalanced
+    ratio and Z; ``--factor`` != 1 lengthens the step as ``creepstep`` does.  Tells
+    whether an unbalanced-ratio floor is the servo's or the integration's.
 
 Usage (from the repository root)::
 
@@ -56,6 +61,8 @@ Usage (from the repository root)::
         --cycles 3 --mixture R4-F40 --n 1000 --seeds 1 2 3 --json benchmarks/data/u17_cyc3.jsonl
     .venv/bin/python benchmarks/deck_edits_liggghts.py --edit creepstep --factor 1.5 \\
         --mixture R4-F40 --n 3000 --seeds 1 2 3 --json creep15.jsonl
+    .venv/bin/python benchmarks/deck_edits_liggghts.py --edit freeze --factor 2 --at 170000 \\
+        --rounds 40 --mixture R4-F40 --n 3000 --seeds 1 --no-shipped --json floor.jsonl
 """
 
 from __future__ import annotations
@@ -216,8 +223,44 @@ def creepstep_deck(deck: str, *, factor: float, **_) -> str:
     return deck.replace(DONE, report + DONE, 1)
 
 
+RELAX_RUN = re.compile(r'^run (\d+) post no\nprint "PYETC_PROGRESS \$\{stp\} \$\{maxsteps\} relax',
+                       re.M)
+FROZEN = re.compile(r"^PYETC_FROZEN (\S+) P=(\S+) unb=(\S+) Z=(\S+)$", re.M)
+SERVO = re.compile(r"^PYETC_PROGRESS (\d+) \d+ servo P=(\S+) unb=(\S+) k=\S+ Z=(\S+)", re.M)
+
+
+def freeze_deck(deck: str, *, at: int, rounds: int, factor: float = 1.0, **_) -> str:
+    """The rendered periodic deck held under the servo to step ``at``, then frozen.
+
+    No hand-over to relaxation before ``at`` (as ``hold``); from the first chunk end at
+    or after it the box stays fixed for ``rounds`` runs of the deck's relaxation length,
+    each followed by a ``PYETC_FROZEN step P unb Z`` line, and the packing is written.
+    Whether the unbalanced ratio falls once the servo stops tells a floor the servo
+    drives from one the integration leaves.  ``factor`` != 1 applies ``creepstep``
+    first.
+    """
+    if factor != 1:
+        deck = creepstep_deck(deck, factor=factor)
+    m = RELAX_RUN.search(deck)
+    assert m and HANDOVER in deck and "\nlabel fail\n" in deck, "the deck's servo loop changed"
+    deck = deck.replace(HANDOVER, f'if "${{stp}} >= {int(at)}" then "jump SELF frozen"', 1)
+    block = (f"label frozen\nvariable nf loop {int(rounds)}\nlabel frozen_round\n"
+             f"run {m.group(1)} post no\n"
+             'print "PYETC_FROZEN ${stp} P=${pm} unb=${unb} Z=${zm}"\n'
+             "next nf\njump SELF frozen_round\njump SELF done\n\n")
+    return deck.replace("\nlabel fail\n", "\n" + block + "label fail\n", 1)
+
+
+def freeze_summary(log: str, at: int, window: int = 20_000) -> dict:
+    """The servo's chunk-end (step, P, unbalanced ratio, Z) over the ``window`` steps
+    before ``at`` and the frozen rounds' after it, from a ``freeze`` run's log."""
+    servo = [[float(x) for x in r] for r in SERVO.findall(log)]
+    return {"servo_before": [r for r in servo if at - window < r[0] <= at],
+            "frozen": [[float(x) for x in r] for r in FROZEN.findall(log)]}
+
+
 EDITS = {"quench": quench_deck, "unload": unload_deck, "tdamp": tdamp_deck, "hold": hold_deck,
-         "restitution": restitution_deck, "creepstep": creepstep_deck}
+         "restitution": restitution_deck, "creepstep": creepstep_deck, "freeze": freeze_deck}
 WINDOWS = (25_000, 50_000, 100_000, 200_000, 400_000, 800_000)
 
 
@@ -288,6 +331,8 @@ def run_one(mixture, n, seed, edit, timeout, **params) -> dict:
         if edit == "hold":
             row["k_air"] = k_air
             row.update(creep_summary(log, p.solid_volume()))
+        if edit == "freeze":
+            row.update(freeze_summary(log, params["at"]))
         return row
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -311,6 +356,10 @@ def main(argv=None) -> None:
     ap.add_argument("--restitution", type=float, default=0.2, help="restitution: every pair's")
     ap.add_argument("--factor", type=float, default=1.5,
                     help="creepstep: the step during the creep, in units of the deck's step")
+    ap.add_argument("--at", type=int, default=170_000,
+                    help="freeze: the step from which the box stays fixed")
+    ap.add_argument("--rounds", type=int, default=40,
+                    help="freeze: relaxation-length runs with the box fixed")
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--json", type=Path, required=True, help="JSON lines, appended")
     a = ap.parse_args(argv)
@@ -318,7 +367,8 @@ def main(argv=None) -> None:
                          "cycles": a.cycles, **({} if a.after is None else {"after": a.after})},
               "hold": {"hold_steps": a.steps},
               "restitution": {"restitution": a.restitution},
-              "creepstep": {"factor": a.factor}}.get(a.edit, {})
+              "creepstep": {"factor": a.factor},
+              "freeze": {"at": a.at, "rounds": a.rounds, "factor": a.factor}}.get(a.edit, {})
     a.json.parent.mkdir(parents=True, exist_ok=True)
     for seed in a.seeds:
         for edit in ([] if a.no_shipped else [None]) + [a.edit]:

@@ -242,3 +242,38 @@ def test_creepstep_edit_inserts_one_guarded_longer_step_and_the_kjam_rescale(tmp
     servo, relax = edited.index("label servo"), edited.index("label relax")
     assert servo < edited.index(fire) < edited.index(DE.HANDOVER) < relax
     assert edited.index(DE.HANDOVER) - edited.index(fire) < 2 * len(fire) + 100
+
+
+def test_freeze_edit_holds_the_servo_to_a_step_then_fixes_the_box(tmp_path):
+    import re
+
+    from benchmarks import deck_edits_liggghts as DE
+    from pyetc.engines import liggghts as drv
+
+    drv.render(BL.mixture_scene("R4-F40", 1000, 1), tmp_path)
+    shipped = (tmp_path / drv.DECK).read_text()
+    edited = DE.freeze_deck(shipped, at=170000, rounds=40, pressure=1e4)
+    # the hand-over now waits for the step, and jumps to the frozen loop instead
+    assert DE.HANDOVER not in edited
+    assert edited.count('if "${stp} >= 170000" then "jump SELF frozen"') == 1
+    (relax,) = re.findall(r'^run (\d+) post no\nprint "PYETC_PROGRESS \$\{stp\} \$\{maxsteps\} relax',
+                          shipped, re.M)
+    block = edited.split("label frozen\n", 1)[1].split("label fail\n", 1)[0]
+    assert "variable nf loop 40" in block and f"run {relax} post no" in block
+    assert block.rstrip().endswith("jump SELF done")
+    assert edited.index("label frozen\n") < edited.index("label fail\n")
+    # no fix deform in the frozen loop: the box stays where the servo left it
+    assert "fix servo" not in block
+    # with a factor, the creep step comes first, as the creepstep edit writes it
+    both = DE.freeze_deck(shipped, at=170000, rounds=40, factor=2.0)
+    assert DE.creepstep_deck(shipped, factor=2.0).split("label fail")[1] in both
+    assert 'print "PYETC_EDIT creep_at ${creepat}"' in both
+    assert "timestep" in [ln for ln in both.splitlines() if ln not in shipped.splitlines()
+                          and ln.startswith("if ")][0]
+    log = ("PYETC_PROGRESS 149000 3000000 servo P=9999.1 unb=0.004 k=710 Z=3.6 sd=0.1\n"
+           "PYETC_PROGRESS 169800 3000000 servo P=9998.9 unb=0.005 k=710 Z=3.5 sd=0.1\n"
+           "PYETC_FROZEN 170649 P=9998.0 unb=0.0053 Z=3.5\n"
+           "PYETC_FROZEN 171215 P=9997.0 unb=0.0049 Z=3.51\n")
+    s = DE.freeze_summary(log, 170000)
+    assert s["servo_before"] == [[169800.0, 9998.9, 0.005, 3.5]]
+    assert s["frozen"] == [[170649.0, 9998.0, 0.0053, 3.5], [171215.0, 9997.0, 0.0049, 3.51]]
