@@ -48,7 +48,8 @@ creepstep
 freeze
     held under the servo to step ``--at`` (no hand-over), then the box is fixed for
     ``--rounds`` relaxation-length runs, each reporting the pressure, the unbalanced
-    ratio and Z; ``--factor`` != 1 lengthens the step as ``creepstep`` does.  Tells
+    ratio and Z; ``--factor`` != 1 lengthens the step as ``creepstep`` does, and
+    ``--zero-spin`` zeroes the angular velocities before each of those runs.  Tells
     whether an unbalanced-ratio floor is the servo's or the integration's.
 
 Usage (from the repository root)::
@@ -229,7 +230,8 @@ FROZEN = re.compile(r"^PYETC_FROZEN (\S+) P=(\S+) unb=(\S+) Z=(\S+)$", re.M)
 SERVO = re.compile(r"^PYETC_PROGRESS (\d+) \d+ servo P=(\S+) unb=(\S+) k=\S+ Z=(\S+)", re.M)
 
 
-def freeze_deck(deck: str, *, at: int, rounds: int, factor: float = 1.0, **_) -> str:
+def freeze_deck(deck: str, *, at: int, rounds: int, factor: float = 1.0, zero_spin: bool = False,
+                **_) -> str:
     """The rendered periodic deck held under the servo to step ``at``, then frozen.
 
     No hand-over to relaxation before ``at`` (as ``hold``); from the first chunk end at
@@ -237,15 +239,17 @@ def freeze_deck(deck: str, *, at: int, rounds: int, factor: float = 1.0, **_) ->
     each followed by a ``PYETC_FROZEN step P unb Z`` line, and the packing is written.
     Whether the unbalanced ratio falls once the servo stops tells a floor the servo
     drives from one the integration leaves.  ``factor`` != 1 applies ``creepstep``
-    first.
+    first; ``zero_spin`` sets every angular velocity to zero before each frozen run
+    (which tells a floor the spins ring from one of the translations).
     """
     if factor != 1:
         deck = creepstep_deck(deck, factor=factor)
     m = RELAX_RUN.search(deck)
     assert m and HANDOVER in deck and "\nlabel fail\n" in deck, "the deck's servo loop changed"
     deck = deck.replace(HANDOVER, f'if "${{stp}} >= {int(at)}" then "jump SELF frozen"', 1)
+    spin = "set group all omegax 0.0 omegay 0.0 omegaz 0.0\n" if zero_spin else ""
     block = (f"label frozen\nvariable nf loop {int(rounds)}\nlabel frozen_round\n"
-             f"run {m.group(1)} post no\n"
+             f"{spin}run {m.group(1)} post no\n"
              'print "PYETC_FROZEN ${stp} P=${pm} unb=${unb} Z=${zm}"\n'
              "next nf\njump SELF frozen_round\njump SELF done\n\n")
     return deck.replace("\nlabel fail\n", "\n" + block + "label fail\n", 1)
@@ -360,6 +364,8 @@ def main(argv=None) -> None:
                     help="freeze: the step from which the box stays fixed")
     ap.add_argument("--rounds", type=int, default=40,
                     help="freeze: relaxation-length runs with the box fixed")
+    ap.add_argument("--zero-spin", action="store_true",
+                    help="freeze: zero every angular velocity before each fixed-box run")
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--json", type=Path, required=True, help="JSON lines, appended")
     a = ap.parse_args(argv)
@@ -368,7 +374,8 @@ def main(argv=None) -> None:
               "hold": {"hold_steps": a.steps},
               "restitution": {"restitution": a.restitution},
               "creepstep": {"factor": a.factor},
-              "freeze": {"at": a.at, "rounds": a.rounds, "factor": a.factor}}.get(a.edit, {})
+              "freeze": {"at": a.at, "rounds": a.rounds, "factor": a.factor,
+                         "zero_spin": a.zero_spin}}.get(a.edit, {})
     a.json.parent.mkdir(parents=True, exist_ok=True)
     for seed in a.seeds:
         for edit in ([] if a.no_shipped else [None]) + [a.edit]:

@@ -270,6 +270,11 @@ def test_freeze_edit_holds_the_servo_to_a_step_then_fixes_the_box(tmp_path):
     assert 'print "PYETC_EDIT creep_at ${creepat}"' in both
     assert "timestep" in [ln for ln in both.splitlines() if ln not in shipped.splitlines()
                           and ln.startswith("if ")][0]
+    # zero_spin: every frozen run starts with the spins zeroed, and only those runs
+    spun = DE.freeze_deck(shipped, at=170000, rounds=40, zero_spin=True)
+    zero = "set group all omegax 0.0 omegay 0.0 omegaz 0.0"
+    assert spun.count(zero) == 1 and zero not in shipped
+    assert spun.split("label frozen_round\n", 1)[1].startswith(zero + f"\nrun {relax} post no")
     log = ("PYETC_PROGRESS 149000 3000000 servo P=9999.1 unb=0.004 k=710 Z=3.6 sd=0.1\n"
            "PYETC_PROGRESS 169800 3000000 servo P=9998.9 unb=0.005 k=710 Z=3.5 sd=0.1\n"
            "PYETC_FROZEN 170649 P=9998.0 unb=0.0053 Z=3.5\n"
