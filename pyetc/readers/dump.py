@@ -284,12 +284,23 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
     if engine is not None and engine.force is not None:
         from ..metrics import contact_stress
 
-        p.stress = contact_stress(p.contacts.branch, engine.force, p.volume)
-        p.attrs["stress_source"] = (f"contact forces of {os.path.basename(os.fspath(contacts))} "
-                                    "over the box (docs/packing-format.md, eq. S1)")
-    if wall_contacts is not None:
-        _add_wall_stress(p, engine, path, header["timestep"], wall_contacts,
-                         wall_contact_keywords, contacts)
+        branch, force = p.contacts.branch, engine.force
+        source, eq = f"contact forces of {os.path.basename(os.fspath(contacts))}", "S1"
+        if wall_contacts is not None:
+            w = _wall_contacts(p, path, header["timestep"], wall_contacts, wall_contact_keywords)
+            branch, force = np.vstack([branch, w.lever]), np.vstack([force, w.force])
+            source += f" and wall contact forces of {os.path.basename(os.fspath(wall_contacts))}"
+            eq = "S2"
+            p.attrs.update({"wall_contacts_file": os.path.abspath(wall_contacts),
+                            "wall_contact_keywords": " ".join(wall_contact_keywords),
+                            "wall_contacts": len(w)})
+        p.stress = contact_stress(branch, force, p.volume)
+        p.attrs["stress_source"] = f"{source} over the box (docs/packing-format.md, eq. {eq})"
+    elif wall_contacts is not None:
+        raise ConfigError("the wall contacts' share of the stress adds to the particle "
+                          "contacts' forces, and the contacts dump has none: its compute "
+                          "needs the force keyword, or force_normal and force_tangential",
+                          field="contact_keywords", value=" ".join(engine.keywords))
     # the engine's overlaps are its own: the rounding of the centres leaves them be
     geometric = engine is None or not engine.has_delta
     if digits < PRECISE_DIGITS and geometric:
@@ -299,31 +310,22 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
     return p
 
 
-def _add_wall_stress(p, engine, particle_path, timestep, path, keywords, contacts):
-    """Add the walls' share of eq. S2 to the stress of a packing's engine contacts, and
-    record the wall contacts dump in its attributes."""
-    from ..metrics import contact_stress
+def _check_step(step, timestep, particle_path, path, what):
+    """DumpFormatError unless a dump of ``what`` is of the particle dump's step."""
+    if step is not None and timestep is not None and step != timestep:
+        raise DumpFormatError(f"the {what} are of step {step}, the particles of "
+                              f"{particle_path} of step {timestep}", path=path)
+
+
+def _wall_contacts(p, particle_path, timestep, path, keywords):
+    """The wall contacts dump at ``path`` (:func:`pyetc.readers.pair_local.wall_contacts`),
+    checked to be of the particle dump's step."""
     from .pair_local import read_pair_dump, wall_contacts
 
     path = os.fspath(path)
-    if engine.force is None:
-        raise ConfigError("the wall contacts' share of the stress adds to the particle "
-                          "contacts' forces, and the contacts dump has none: its compute "
-                          "needs the force keyword, or force_normal and force_tangential",
-                          field="contact_keywords", value=" ".join(engine.keywords))
     step, values, written = read_pair_dump(path, list(keywords), wall=True)
-    if step is not None and timestep is not None and step != timestep:
-        raise DumpFormatError(f"the wall contacts are of step {step}, the particles of "
-                              f"{particle_path} of step {timestep}", path=path)
-    w = wall_contacts(p, values, path, particle_file=particle_path, written=written)
-    p.stress = contact_stress(np.vstack([p.contacts.branch, w.lever]),
-                              np.vstack([engine.force, w.force]), p.volume)
-    p.attrs["stress_source"] = (
-        f"contact forces of {os.path.basename(os.fspath(contacts))} and wall contact forces "
-        f"of {os.path.basename(path)} over the box (docs/packing-format.md, eq. S2)")
-    p.attrs.update({"wall_contacts_file": os.path.abspath(path),
-                    "wall_contact_keywords": " ".join(keywords),
-                    "wall_contacts": len(w)})
+    _check_step(step, timestep, particle_path, path, "wall contacts")
+    return wall_contacts(p, values, path, particle_file=particle_path, written=written)
 
 
 class _EngineContacts:
@@ -349,9 +351,7 @@ class _EngineContacts:
         self.particle_path, self.path = particle_path, os.fspath(path)
         self.keywords = list(keywords)
         step, self.values, self.written = read_pair_dump(self.path, self.keywords)
-        if step is not None and timestep is not None and step != timestep:
-            raise DumpFormatError(f"the contacts are of step {step}, the particles of "
-                                  f"{particle_path} of step {timestep}", path=self.path)
+        _check_step(step, timestep, particle_path, self.path, "contacts")
         self.has_delta = "delta" in self.values
         slack = np.sqrt(3.0) * float(np.max(position_unit)) + float(np.max(radius_unit))
         if self.has_delta and len(self.values["delta"]):

@@ -324,15 +324,12 @@ class WallContacts:
         The wall's force on the particle, N.
     overlap : (W,) array
         r - |lever|, m.
-    mesh : (W,) int array or None
-        The wall's mesh (its index among the meshes of the ``fix wall/gran``).
     """
 
     index: np.ndarray
     lever: np.ndarray
     force: np.ndarray
     overlap: np.ndarray
-    mesh: np.ndarray | None = None
 
     def __len__(self):
         return len(self.index)
@@ -414,9 +411,7 @@ def wall_contacts(packing, values, path, *, particle_file, written=None):
     unit = np.divide(lever, reach[:, None], out=np.zeros_like(lever), where=reach[:, None] > 0)
     problems += _force_problems(unit, fn, _vector(values, "ft"), force, "lever arms")
     _raise_first(problems, "wall contacts", path)
-    mesh = integer_column(values["mesh"], (written or {}).get("mesh", ("mesh",))[0], path) \
-        if "mesh" in values else None
-    return WallContacts(index, lever, force, overlap, mesh)
+    return WallContacts(index, lever, force, overlap)
 
 
 def _raise_first(problems, what, path):
