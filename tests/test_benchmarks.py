@@ -207,6 +207,15 @@ def test_summaries_read_deck_edit_rows_with_the_edit_options_as_configuration(tm
     SP.main([str(path), "--ref", "shipped"])
     out = capsys.readouterr().out
     assert "| R4-F40 | 3000 | creepstep factor=1.5 | 2.00 | 1.00 |" in out
+    # freeze rows differ by where and how long the box was fixed, and by the spins
+    frozen = [{"mixture": "R4-F40", "n": 3000, "seed": 1, "edit": "freeze", "steps": 192723,
+               "wall": 160.0, "porosity": 0.3, "Z": 3.5, "P": 9.9e3, "k_solid": 0.016,
+               "factor": 2.0, "at": 170000, "rounds": 40, "zero_spin": spin}
+              for spin in (False, True)]
+    path.write_text("".join(json.dumps(r) + "\n" for r in frozen))
+    assert [r["config"] for r in SP.load(path)] == [
+        "freeze factor=2 at=170000 rounds=40 zero_spin=0",
+        "freeze factor=2 at=170000 rounds=40 zero_spin=1"]
 
 
 def test_creepstep_edit_inserts_one_guarded_longer_step_and_the_kjam_rescale(tmp_path):
