@@ -433,7 +433,8 @@ ATTRIBUTE_UNITS = {
     "wall_time": "s", "max_overlap_fraction": "1", "contact_virial_pressure": "Pa",
     "unbalanced_engine": "1", "n_particles": "1", "n_contacts": "1", "n_requested": "1",
     "mpi_ranks": "1", "omp_threads": "1", "yade_timestep": "s", "yade_steps": "1",
-    "yade_unbalanced": "1", "contact_geometry_slack": "m",
+    "yade_unbalanced": "1", "contact_geometry_slack": "m", "wall_stress": "Pa",
+    "wall_contacts": "1",
 }
 
 

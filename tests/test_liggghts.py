@@ -589,10 +589,26 @@ def packed_walls(tmp_path_factory):
 def test_walls_pack_reaches_target_wall_stress(packed_walls):
     s, work, p = packed_walls
     assert not np.any(p.periodic)
-    diag = np.diag(p.stress)
-    assert np.all(np.abs(diag - 1e4) <= 0.01 * 1e4), diag
-    # frictionless walls: no shear traction
-    assert np.all(p.stress[np.triu_indices(3, 1)] == 0)
+    walls = p.attrs["wall_stress"]
+    assert np.all(np.abs(walls - 1e4) <= 0.01 * 1e4), walls
+    # the stress is S2 of walls.dump: the walls' normal stresses on its diagonal, to the
+    # packing's residual imbalance (6e-5 on the recorded run)
+    assert "eq. S2" in p.attrs["stress_source"] and p.attrs["wall_contacts"] > 50
+    np.testing.assert_allclose(np.diag(p.stress), walls, rtol=1e-3)
+    # frictionless walls add no shear traction: the shear is the particle contacts' (S1
+    # of contacts.dump; the deck's contact virial, of the step before, is 4e-5 P off)
+    from pyetc.readers.dump import read_particle_dump
+
+    run = work / "run"
+    tom = json.loads((run / drv.META).read_text())["type_of_material"]
+    s1 = read_particle_dump(run / drv.PARTICLE_DUMP, types=sorted(tom, key=tom.get),
+                            box=np.column_stack([p.box_lo, p.box_hi]).ravel().tolist(),
+                            contacts=run / drv.CONTACT_DUMP,
+                            contact_keywords=list(drv.CONTACT_KEYWORDS)).stress
+    off = np.triu_indices(3, 1)
+    np.testing.assert_allclose(p.stress[off], s1[off], rtol=1e-9)
+    virial = drv.read_state(run / drv.STATE)["virial"]
+    np.testing.assert_allclose(p.stress[off], virial[off], atol=1e-4 * walls.mean())
     # every particle between the walls (up to its overlap with the wall)
     lo = p.positions - p.radii[:, None] - p.box_lo
     hi = p.box_hi - (p.positions + p.radii[:, None])
@@ -705,9 +721,53 @@ def test_a_walls_run_contacts_dump_gives_the_engine_contacts_and_virial(packed_w
                            contact_keywords=list(drv.CONTACT_KEYWORDS),
                            wall_contacts=run / drv.WALL_DUMP,
                            wall_contact_keywords=list(drv.WALL_KEYWORDS))
-    assert w.attrs["wall_contacts"] > 50
-    np.testing.assert_allclose(np.diag(w.stress), np.diag(p.stress), rtol=1e-3)
-    assert np.all(np.diag(d.stress) < (1 - 0.05) * np.diag(p.stress))
+    assert w.attrs["wall_contacts"] == p.attrs["wall_contacts"]
+    np.testing.assert_allclose(np.diag(w.stress), p.attrs["wall_stress"], rtol=1e-3)
+    np.testing.assert_allclose(np.diag(w.stress), np.diag(p.stress), rtol=1e-12)
+    assert np.all(np.diag(d.stress) < (1 - 0.05) * p.attrs["wall_stress"])
+
+
+@pytest.mark.engine
+@engine
+def test_frictionless_walls_carry_no_tangential_force_but_the_compute_reports_some(tmp_path):
+    """Why a walls run's S2 takes the normal parts of walls.dump: in the dynamics the
+    meshes (friction 0) carry no tangential force at all, the mesh/surface/stress totals
+    before the final ``run 0`` have zero tangential components; the compute
+    wall/gran/local re-evaluates the contacts with the history LIGGGHTS zeroed and
+    reports tangential damping, which ``run 0`` then adds to the meshes' totals once more
+    (their normal totals double). The recorded run's scene (150 particles, seed 7)."""
+    s = study_scene("R1", 0.4, 150, seed=7, tolerance=0.01)
+    s = scene_from_dict({**s.raw, "boundary": "walls"})
+    drv.render(s, tmp_path)
+    deck = (tmp_path / drv.DECK).read_text()
+    walls = ["wxlo", "wxhi", "wylo", "wyhi", "wzlo", "wzhi"]
+    lines = [f"variable t{w}{k} equal f_{w}[{k}]" for w in walls for k in (1, 2, 3)]
+    show = " ".join(f"${{t{w}{k}}}" for w in walls for k in (1, 2, 3))
+    assert deck.count("\nrun 0\n") == 1
+    deck = deck.replace("\nrun 0\n", "\n" + "\n".join(lines) + f'\nprint "MESH_BEFORE {show}"'
+                        f'\nrun 0\nprint "MESH_AFTER {show}"\n')
+    (tmp_path / drv.DECK).write_text(deck)
+    drv.run(s, tmp_path, timeout=300, log_path=tmp_path / "log.txt")
+    log = (tmp_path / "log.txt").read_text()
+
+    def totals(tag):
+        line = [ln for ln in log.splitlines() if ln.startswith(tag)][-1]
+        return np.array(line.split()[1:], float).reshape(6, 3)
+
+    before, after = totals("MESH_BEFORE"), totals("MESH_AFTER")
+    normal = np.eye(3, dtype=bool)[[0, 0, 1, 1, 2, 2]]
+    assert np.all(before[~normal] == 0.0) and np.all(np.abs(before[normal]) > 0)
+    _, values, _ = drv.read_pair_dump(tmp_path / drv.WALL_DUMP, drv.WALL_KEYWORDS, wall=True)
+    force = np.column_stack([values[f"f{a}"] for a in "xyz"])
+    mesh = values["mesh"].astype(int)
+    dumped = -np.array([force[mesh == k].sum(axis=0) for k in range(6)])
+    # the dump's normal totals are the dynamics' (its normal damping, of the step's end
+    # velocities, moves them by 7e-8), its tangential ones are not zero
+    np.testing.assert_allclose(dumped[normal], before[normal], rtol=1e-6)
+    # (measured: up to 1.4 % of the normal totals)
+    assert np.abs(dumped[~normal]).max() > 1e-3 * np.abs(before[normal]).mean()
+    np.testing.assert_allclose(after, before + dumped, rtol=1e-9,
+                               atol=1e-9 * np.abs(before).max())
 
 
 @pytest.mark.engine

@@ -119,9 +119,80 @@ def test_the_cli_records_the_wall_contacts(tmp_path, types, state):
     np.testing.assert_allclose(np.diag(p.stress), np.diag(state["stress"]), rtol=2e-4)
 
 
+def s1_stress(types, state):
+    return read_particle_dump(DUMP, types=types, box=state["box"].ravel().tolist(),
+                              contacts=PAIRS, contact_keywords=DECK).stress
+
+
+def test_frictionless_walls_add_no_shear(types, state, walls_values):
+    """The recorded walls have friction 0, but walls.dump reports tangential forces (the
+    compute's re-evaluation of the zeroed history takes LIGGGHTS' tangential damping
+    branch, ``Frictionless walls`` in docs/packing-format.md): median 0.6 % of the normal
+    force, 112 % at most. --frictionless-walls drops them, so the walls add only normal
+    stresses and the shear is the particle contacts' (S1's); the diagonal is unchanged."""
+    ft = np.column_stack([walls_values[f"ft{a}"] for a in "xyz"])
+    fn = np.column_stack([walls_values[f"fn{a}"] for a in "xyz"])
+    ratio = np.linalg.norm(ft, axis=1) / np.linalg.norm(fn, axis=1)
+    assert 1e-3 < np.median(ratio) < 1e-2 and ratio.max() > 1
+    s1 = s1_stress(types, state)
+    dumped, normal = read(types, state), read(types, state, frictionless_walls=True)
+    off = np.triu_indices(3, 1)
+    np.testing.assert_allclose(normal.stress[off], s1[off], rtol=1e-12)
+    # the dumped tangential parts move the shear by 2.6-9.7 Pa of 435-524
+    assert np.all(np.abs(dumped.stress[off] - s1[off]) > 2.0)
+    np.testing.assert_allclose(np.diag(normal.stress), np.diag(dumped.stress), rtol=1e-12)
+    assert normal.attrs["frictionless_walls"] and not dumped.attrs["frictionless_walls"]
+    assert "frictionless walls" in normal.attrs["stress_source"]
+
+
+def test_a_walls_run_directory_gives_s2_of_its_walls_dump(tmp_path, types, state):
+    """``pyetc import liggghts RUNDIR`` of a walls run: the stress is S2 of its dumps, the
+    walls taken frictionless as the deck makes them, and the deck's wall stresses are kept
+    as ``wall_stress``; a run directory without walls.dump (a deck before it) keeps them
+    as its stress, shear zero, and says so."""
+    import shutil
+
+    p = liggghts.read_output(RECORDED)
+    assert p.attrs["wall_contacts"] == 103 and p.attrs["frictionless_walls"]
+    assert "eq. S2" in p.attrs["stress_source"]
+    np.testing.assert_array_equal(p.attrs["wall_stress"], np.diag(state["stress"]))
+    # measured within 6.2e-5
+    np.testing.assert_allclose(np.diag(p.stress), np.diag(state["stress"]), rtol=1e-4)
+    off = np.triu_indices(3, 1)
+    s1 = s1_stress(types, state)
+    np.testing.assert_allclose(p.stress[off], s1[off], rtol=1e-9)
+    assert np.all(np.abs(p.stress[off]) > 0.04 * np.trace(p.stress) / 3)
+    # the CLI writes what the reader read
+    out = tmp_path / "p.h5"
+    assert main(["import", "liggghts", str(RECORDED), "-o", str(out)]) == 0
+    q = read_packing(out)
+    np.testing.assert_array_equal(q.stress, p.stress)
+    assert q.attrs["wall_contacts"] == 103
+    # without walls.dump
+    old = tmp_path / "old"
+    shutil.copytree(RECORDED, old)
+    (old / liggghts.WALL_DUMP).unlink()
+    o = liggghts.read_output(old)
+    np.testing.assert_array_equal(o.stress, state["stress"])
+    assert "no walls.dump" in o.attrs["stress_source"] and "wall_contacts" not in o.attrs
+
+
+def test_a_walls_run_directory_refuses_a_walls_dump_of_another_step(tmp_path, walls_values):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(RECORDED, run)
+    write_walls(run / liggghts.WALL_DUMP, walls_values, WALL_DECK, timestep=46000)
+    with pytest.raises(DumpFormatError, match="wall contacts are of step 46000") as err:
+        liggghts.read_output(run)
+    assert str(run / liggghts.WALL_DUMP) in str(err.value)
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["--wall-contacts", str(WALLS), "--wall-contact-keywords", *WALL_DECK],
      "give the run's --contacts dump too"),
+    (["--contacts", str(PAIRS), "--contact-keywords", *DECK, "--frictionless-walls"],
+     "--frictionless-walls says how to read a --wall-contacts file"),
     (["--contacts", str(PAIRS), "--contact-keywords", *DECK,
       "--wall-contact-keywords", *WALL_DECK], "none is given"),
     (["--contacts", str(PAIRS), "--contact-keywords", *DECK, "--wall-contacts", str(WALLS)],

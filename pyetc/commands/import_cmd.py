@@ -52,6 +52,10 @@ def add_arguments(p):
                    help="with --wall-contacts: the keywords of that compute as in its deck "
                         "(the same as for --contact-keywords; it needs id, the force, and pos "
                         "or force_normal with delta)")
+    p.add_argument("--frictionless-walls", action="store_true",
+                   help="with --wall-contacts: the walls have friction 0; take their forces "
+                        "along the lever arms, without the tangential damping that compute "
+                        "wall/gran/local reports for them but LIGGGHTS did not apply")
     p.add_argument("--scene", help="liggghts/yade: the scene the run was made from; checks the "
                    "target pressure, overlaps and particle count, and records provenance")
 
@@ -112,6 +116,9 @@ def run(args):
     if args.wall_contact_keywords and not args.wall_contacts:
         raise ConfigError("--wall-contact-keywords describes a --wall-contacts file; none is "
                           "given", field="wall_contact_keywords", value=args.wall_contact_keywords)
+    if args.frictionless_walls and not args.wall_contacts:
+        raise ConfigError("--frictionless-walls says how to read a --wall-contacts file; none "
+                          "is given", field="frictionless_walls", value=True)
     if args.wall_contacts and not args.contacts:
         raise ConfigError("--wall-contacts adds the walls' share to the stress of the particle "
                           "contacts: give the run's --contacts dump too", field="wall_contacts",
@@ -144,7 +151,8 @@ def run(args):
                                materials=mats, box=args.box, materials_source=args.materials,
                                contacts=args.contacts, contact_keywords=args.contact_keywords,
                                wall_contacts=args.wall_contacts,
-                               wall_contact_keywords=args.wall_contact_keywords)
+                               wall_contact_keywords=args.wall_contact_keywords,
+                               frictionless_walls=args.frictionless_walls)
     elif args.kind == "table":
         p = read_table(args.source, material=args.material, materials=mats, box=args.box,
                        periodic=args.periodic, materials_source=args.materials)

@@ -35,7 +35,7 @@ from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostPart
                       NoEquilibriumError, SceneError)
 from ..packing import Packing
 from ..readers.dump import atoms_by_id, read_snapshot
-from ..readers.pair_local import engine_contacts, pair_columns, read_pair_dump
+from ..readers.pair_local import engine_contacts, pair_columns, read_pair_dump, wall_contacts
 from ..render import SIDECAR, meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from ..textfiles import read_text
@@ -594,6 +594,42 @@ def run(scene, workdir, *, np=1, timeout, log_path):
     return info
 
 
+def _walls_stress(pk, force, workdir, deck_stress, particle_step):
+    """The stress inside the walls of a walls run, set on ``pk``; its attributes.
+
+    With the run's ``walls.dump`` the stress is S2 of the particle and wall contacts
+    (docs/packing-format.md, eq. S2; the walls' normal forces, as they are frictionless),
+    which keeps the packing's shear; the deck's wall
+    stresses (mean normal force per wall area, shear zero by construction) are kept as
+    ``wall_stress``. A run directory of a deck before ``walls.dump`` keeps the deck's
+    stress, and says so.
+    """
+    attrs = {"wall_stress": np.diag(deck_stress).copy()}
+    path = workdir / WALL_DUMP
+    if not path.exists():
+        attrs["stress_source"] = (f"the deck's wall stresses ({STATE}; no {WALL_DUMP} in "
+                                  "the run directory), shear zero by construction")
+        return attrs
+    from ..metrics import contact_stress
+
+    step, values, written = read_pair_dump(path, WALL_KEYWORDS, wall=True)
+    if step is not None and particle_step is not None and step != particle_step:
+        raise DumpFormatError(f"the wall contacts are of step {step}, the particles of "
+                              f"{PARTICLE_DUMP} of step {particle_step}", path=path)
+    # the deck's walls have friction 0 (the tangential parts in walls.dump were never applied)
+    w = wall_contacts(pk, values, path, particle_file=PARTICLE_DUMP, written=written,
+                      frictionless=True)
+    pk.stress = contact_stress(np.vstack([pk.contacts.branch, w.lever]),
+                               np.vstack([force, w.force]), pk.volume)
+    attrs.update({"wall_contacts": len(w), "wall_contacts_file": WALL_DUMP,
+                  "frictionless_walls": True,
+                  "stress_source": f"contact forces of {CONTACT_DUMP} and wall contact "
+                                   f"forces of {WALL_DUMP} (normal parts: frictionless "
+                                   "walls) over the space between the walls "
+                                   "(docs/packing-format.md, eq. S2)"})
+    return attrs
+
+
 def _trace(a):
     return float(np.trace(np.asarray(a)))
 
@@ -630,7 +666,7 @@ def read_output(workdir, *, scene=None):
                               "materials of this run (a run of another deck: import its "
                               "particle dump file with --types)", path=meta_path)
 
-    _, cols, pdata = read_snapshot(workdir / PARTICLE_DUMP, "atoms", PARTICLE_COLUMNS)
+    pheader, cols, pdata = read_snapshot(workdir / PARTICLE_DUMP, "atoms", PARTICLE_COLUMNS)
     col = {c: i for i, c in enumerate(cols)}
     pdata, ids, types = atoms_by_id(pdata, col, workdir / PARTICLE_DUMP)
     pos = pdata[:, [col["x"], col["y"], col["z"]]]
@@ -675,8 +711,10 @@ def read_output(workdir, *, scene=None):
     if missing:
         raise DumpFormatError(f"dump lacks column(s) {', '.join(missing)}",
                               path=workdir / CONTACT_DUMP)
-    pk.contacts, _ = engine_contacts(pk, values, workdir / CONTACT_DUMP,
-                                     particle_file=PARTICLE_DUMP, written=written)
+    pk.contacts, force = engine_contacts(pk, values, workdir / CONTACT_DUMP,
+                                         particle_file=PARTICLE_DUMP, written=written)
+    if boundary == "walls":
+        extra.update(_walls_stress(pk, force, workdir, stress, pheader["timestep"]))
     pk.attrs.update(extra)
     pk.attrs["engine"] = ENGINE
     pk.attrs.update(meta_provenance(meta))

@@ -149,7 +149,8 @@ def _positions(header, cols, data, path):
 
 def read_particle_dump(path, *, types=None, material=None, materials=None, box=None,
                        materials_source=None, contacts=None, contact_keywords=None,
-                       wall_contacts=None, wall_contact_keywords=None):
+                       wall_contacts=None, wall_contact_keywords=None,
+                       frictionless_walls=False):
     """A packing from the particle dump of any LIGGGHTS (or LAMMPS granular) run.
 
     Parameters
@@ -182,6 +183,10 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
         to the stress (docs/packing-format.md, eq. S2).
     wall_contact_keywords : sequence of str, optional
         The keywords of that compute (needed with ``wall_contacts``).
+    frictionless_walls : bool
+        The walls have friction 0: their forces are taken along the lever arms, without
+        the tangential damping the compute reports but the engine did not apply
+        (:func:`pyetc.readers.pair_local.wall_contacts`).
 
     Returns
     -------
@@ -200,6 +205,10 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
         raise ConfigError("name the keywords of the compute wall/gran/local that wrote the "
                           "wall contacts dump (--wall-contact-keywords, e.g. pos id force)",
                           field="wall_contact_keywords")
+    if frictionless_walls and wall_contacts is None:
+        raise ConfigError("frictionless walls name how to read the wall contacts dump, and "
+                          "none was given (--wall-contacts)", field="frictionless_walls",
+                          value=True)
     header, cols, data = read_snapshot(path, "atoms", ("id", "type"))
     if header["tilt"] is not None and np.any(header["tilt"] != 0):
         raise DumpFormatError(f"triclinic box (tilt xy xz yz = {header['tilt'].tolist()}); "
@@ -287,13 +296,16 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
         branch, force = p.contacts.branch, engine.force
         source, eq = f"contact forces of {os.path.basename(os.fspath(contacts))}", "S1"
         if wall_contacts is not None:
-            w = _wall_contacts(p, path, header["timestep"], wall_contacts, wall_contact_keywords)
+            w = _wall_contacts(p, path, header["timestep"], wall_contacts, wall_contact_keywords,
+                               frictionless_walls)
             branch, force = np.vstack([branch, w.lever]), np.vstack([force, w.force])
-            source += f" and wall contact forces of {os.path.basename(os.fspath(wall_contacts))}"
+            source += (f" and wall contact forces of {os.path.basename(os.fspath(wall_contacts))}"
+                       + (" (normal parts: frictionless walls)" if frictionless_walls else ""))
             eq = "S2"
             p.attrs.update({"wall_contacts_file": os.path.abspath(wall_contacts),
                             "wall_contact_keywords": " ".join(wall_contact_keywords),
-                            "wall_contacts": len(w)})
+                            "wall_contacts": len(w),
+                            "frictionless_walls": bool(frictionless_walls)})
         p.stress = contact_stress(branch, force, p.volume)
         p.attrs["stress_source"] = f"{source} over the box (docs/packing-format.md, eq. {eq})"
     elif wall_contacts is not None:
@@ -317,7 +329,7 @@ def _check_step(step, timestep, particle_path, path, what):
                               f"{particle_path} of step {timestep}", path=path)
 
 
-def _wall_contacts(p, particle_path, timestep, path, keywords):
+def _wall_contacts(p, particle_path, timestep, path, keywords, frictionless=False):
     """The wall contacts dump at ``path`` (:func:`pyetc.readers.pair_local.wall_contacts`),
     checked to be of the particle dump's step."""
     from .pair_local import read_pair_dump, wall_contacts
@@ -325,7 +337,8 @@ def _wall_contacts(p, particle_path, timestep, path, keywords):
     path = os.fspath(path)
     step, values, written = read_pair_dump(path, list(keywords), wall=True)
     _check_step(step, timestep, particle_path, path, "wall contacts")
-    return wall_contacts(p, values, path, particle_file=particle_path, written=written)
+    return wall_contacts(p, values, path, particle_file=particle_path, written=written,
+                         frictionless=frictionless)
 
 
 class _EngineContacts:

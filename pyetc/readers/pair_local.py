@@ -335,7 +335,7 @@ class WallContacts:
         return len(self.index)
 
 
-def wall_contacts(packing, values, path, *, particle_file, written=None):
+def wall_contacts(packing, values, path, *, particle_file, written=None, frictionless=False):
     """The particle-wall contacts of a packing from the values of a wall contacts dump.
 
     Parameters
@@ -352,6 +352,12 @@ def wall_contacts(packing, values, path, *, particle_file, written=None):
         The particle dump, named when a contact names an id it lacks.
     written : dict, optional
         {name: (column name in the file, digits)} (:func:`read_pair_dump`), for errors.
+    frictionless : bool
+        The walls are frictionless: the force is its part along the lever arm. With
+        ``tangential history`` and wall friction 0 the dumped tangential part is not
+        what the engine applied: the compute re-evaluates the contacts with the
+        history LIGGGHTS had just zeroed, which takes the tangential damping branch
+        (docs/packing-format.md, "Frictionless walls").
 
     Returns
     -------
@@ -411,6 +417,8 @@ def wall_contacts(packing, values, path, *, particle_file, written=None):
     unit = np.divide(lever, reach[:, None], out=np.zeros_like(lever), where=reach[:, None] > 0)
     problems += _force_problems(unit, fn, _vector(values, "ft"), force, "lever arms")
     _raise_first(problems, "wall contacts", path)
+    if frictionless:
+        force = np.einsum("ij,ij->i", force, unit)[:, None] * unit
     return WallContacts(index, lever, force, overlap)
 
 
