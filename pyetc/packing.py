@@ -434,7 +434,7 @@ ATTRIBUTE_UNITS = {
     "unbalanced_engine": "1", "n_particles": "1", "n_contacts": "1", "n_requested": "1",
     "mpi_ranks": "1", "omp_threads": "1", "yade_timestep": "s", "yade_steps": "1",
     "yade_unbalanced": "1", "contact_geometry_slack": "m", "wall_stress": "Pa",
-    "wall_contacts": "1",
+    "wall_contacts": "1", "yade_wall_force_off_normal": "1",
 }
 
 

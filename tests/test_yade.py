@@ -682,7 +682,14 @@ def test_walls_reach_target(tmp_path):
     s = walls_scene()
     p = pack(s, tmp_path / "walls.h5")
     # walls: check_packing tests the mean of the wall stresses; each axis is servoed too
-    np.testing.assert_allclose(np.diag(p.stress), 1e4, rtol=s.compression["tolerance"])
+    np.testing.assert_allclose(p.attrs["wall_stress"], 1e4, rtol=s.compression["tolerance"])
+    # the stress is S2 of every contact: the wall stresses on its diagonal to the
+    # residual imbalance (9e-6 on the recorded run), with the packing's shear; the
+    # frictionless walls push along their normals only
+    assert "eq. S2" in p.attrs["stress_source"] and p.attrs["wall_contacts"] > 10
+    np.testing.assert_allclose(np.diag(p.stress), p.attrs["wall_stress"], rtol=1e-4)
+    assert np.abs(p.stress[np.triu_indices(3, 1)]).max() > 1e-3 * 1e4
+    assert p.attrs["yade_wall_force_off_normal"] == 0.0
     assert not np.any(p.periodic)
     assert p.attrs["yade_unbalanced"] <= s.compression["unbalanced"]
     # every sphere inside the walls, up to its Hertz overlap with the wall: 5 % of its

@@ -607,6 +607,20 @@ def _check_result_scalars(res, path):
     if res.get("boundary", "periodic") not in ("periodic", "walls"):
         raise DumpFormatError(f"'boundary' must be 'periodic' or 'walls', got "
                               f"{res['boundary']!r}", path=path)
+    if "wall_stress" in res:
+        try:
+            ws = np.asarray(res["wall_stress"], float)
+        except (TypeError, ValueError):
+            ws = None
+        if ws is None or ws.shape != (3,) or not np.all(np.isfinite(ws)):
+            raise DumpFormatError(f"'wall_stress' must be 3 finite stresses (Pa), got "
+                                  f"{res['wall_stress']!r}", path=path)
+        for key in ("wall_contacts", "wall_force_off_normal"):
+            value = res.get(key)
+            if not _is_number(value) or (key == "wall_contacts" and not isinstance(value, int)):
+                raise DumpFormatError(f"'{key}' must be a " + (
+                    "count" if key == "wall_contacts" else "number") + f", got {value!r}",
+                    path=path)
 
 
 def read_output(workdir, *, scene=None):
@@ -713,4 +727,20 @@ def read_output(workdir, *, scene=None):
                              # servo, damping, collider and restitution settings of the deck
                              "yade_servo": json.dumps(meta.get("servo", {}), sort_keys=True),
                              "contact_radius_definition": "sqrt(R* overlap) (Hertz), not stored"})
+    if walls:
+        packing.attrs.update(_walls_attrs(res))
     return packing.validate(source=str(ppath))
+
+
+def _walls_attrs(res):
+    """The stress attributes of a walls run: S2 of every contact with the deck's wall
+    stresses beside it (``wall_stress``), or, from a deck before S2, the wall stresses
+    as the stress (shear zero) and a ``stress_source`` that says so."""
+    if "wall_stress" not in res:
+        return {"stress_source": f"the deck's wall stresses ({RESULT_OUT}, a deck before "
+                                 "eq. S2), shear zero by construction"}
+    return {"wall_stress": np.asarray(res["wall_stress"], float),
+            "wall_contacts": int(res["wall_contacts"]),
+            "yade_wall_force_off_normal": float(res["wall_force_off_normal"]),
+            "stress_source": "sphere-sphere and sphere-wall contact forces over the space "
+                             "between the walls (docs/packing-format.md, eq. S2)"}
