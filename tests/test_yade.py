@@ -301,8 +301,8 @@ def test_time_step_factor_keeps_the_physical_protocol(tmp_path, factor):
         assert _deck_constant(t, name) == _deck_constant(tref, name), name
 
 
-def walls_scene():
-    raw = single_scene("rubber").as_dict()
+def walls_scene(material="rubber"):
+    raw = single_scene(material).as_dict()
     raw["boundary"] = "walls"
     return scene_from_dict(raw)
 
@@ -678,16 +678,19 @@ def test_local_damping_deck_runs_to_the_target(tmp_path):
 
 @pytest.mark.engine
 @needs_yade
-def test_walls_reach_target(tmp_path):
-    s = walls_scene()
+@pytest.mark.parametrize("material", ["rubber", "glass"])
+def test_walls_reach_target(tmp_path, material):
+    s = walls_scene(material)
     p = pack(s, tmp_path / "walls.h5")
     # walls: check_packing tests the mean of the wall stresses; each axis is servoed too
     np.testing.assert_allclose(p.attrs["wall_stress"], 1e4, rtol=s.compression["tolerance"])
-    # the stress is S2 of every contact: the wall stresses on its diagonal to the
-    # residual imbalance (9e-6 on the recorded run), with the packing's shear; the
-    # frictionless walls push along their normals only
+    # the stress is S2 of every contact: the wall stresses on its diagonal up to the
+    # moment of the residual net forces, (1/V) sum x_i (x) F_i, which the unbalanced
+    # threshold bounds (measured 9e-6 rubber, 1.5e-4 glass), with the packing's shear;
+    # the frictionless walls push along their normals only
     assert "eq. S2" in p.attrs["stress_source"] and p.attrs["wall_contacts"] > 10
-    np.testing.assert_allclose(np.diag(p.stress), p.attrs["wall_stress"], rtol=1e-4)
+    np.testing.assert_allclose(np.diag(p.stress), p.attrs["wall_stress"],
+                               rtol=s.compression["unbalanced"])
     assert np.abs(p.stress[np.triu_indices(3, 1)]).max() > 1e-3 * 1e4
     assert p.attrs["yade_wall_force_off_normal"] == 0.0
     assert not np.any(p.periodic)
