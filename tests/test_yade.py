@@ -688,7 +688,11 @@ def test_walls_reach_target(tmp_path, material):
     # moment of the residual net forces, (1/V) sum x_i (x) F_i, which the unbalanced
     # threshold bounds (measured 9e-6 rubber, 1.5e-4 glass), with the packing's shear;
     # the frictionless walls push along their normals only
-    assert "eq. S2" in p.attrs["stress_source"] and p.attrs["wall_contacts"] > 10
+    assert "eq. S2" in p.attrs["stress_source"]
+    # one contact per sphere reaching past a wall's plane (85 rubber, 79 glass)
+    r = p.radii[:, None]
+    assert p.attrs["wall_contacts"] == (np.sum(p.positions - r < p.box_lo)
+                                        + np.sum(p.positions + r > p.box_hi)) > 10
     np.testing.assert_allclose(np.diag(p.stress), p.attrs["wall_stress"],
                                rtol=s.compression["unbalanced"])
     assert np.abs(p.stress[np.triu_indices(3, 1)]).max() > 1e-3 * 1e4

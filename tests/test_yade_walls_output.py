@@ -48,10 +48,10 @@ def test_a_walls_run_gives_the_stress_inside_the_walls():
     np.testing.assert_array_equal(p.stress, p.stress.T)
     assert p.attrs["wall_contacts"] == 85 and p.attrs["yade_wall_force_off_normal"] == 0.0
     assert "eq. S2" in p.attrs["stress_source"]
-    # every sphere that reaches past a wall's plane is one of its contacts
+    # the sphere-wall contacts are the spheres that reach past a wall's plane
     r = p.radii[:, None]
     reach = np.sum(p.positions - r < p.box_lo) + np.sum(p.positions + r > p.box_hi)
-    assert 10 < reach <= p.attrs["wall_contacts"]
+    assert reach == p.attrs["wall_contacts"]
 
 
 def test_the_cli_writes_the_walls_attributes(tmp_path):
