@@ -248,6 +248,32 @@ def scene_fingerprint(config, sample):
     return json.dumps(_packing_scene(config, sample), sort_keys=True)
 
 
+def deck_inputs(config, sample):
+    """What a sample's rendered deck depends on beyond its scene file and the template,
+    as a digest: the render rule's tracked param.
+
+    The scene as pyetc resolves it (schema defaults filled in, each material's
+    properties with its preset's values) and the engine driver's own deck settings
+    (:func:`pyetc.engines.liggghts.deck_defaults`, :func:`pyetc.engines.yade.deck_defaults`).
+    A newer pyetc that changes a default, a preset or a driver setting then renders the
+    decks again and re-makes their packings, instead of mixing packings of two decks in
+    one sweep; the engine timeout is left out, as in :func:`scene_fingerprint`.
+    """
+    import hashlib
+
+    from .engines import driver
+
+    scene = scene_from_dict(scene_dict(config, sample))
+    raw = copy.deepcopy(scene.raw)
+    raw["engine_options"].pop("timeout", None)
+    text = json.dumps(_canonical({
+        "scene": raw,
+        "materials": {nm: scene.materials[nm] for nm in scene.material_names},
+        "deck_defaults": driver(scene.engine).deck_defaults(),
+    }), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def packing_key(config, sample):
     """What a sample's packing depends on: its fingerprint without the name.
 

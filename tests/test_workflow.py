@@ -342,6 +342,18 @@ def test_tiny_sweep_end_to_end(tmp_path):
     counts = job_counts(r.stdout + r.stderr)
     made_liggghts = {row["packing"] for row in rows if row["engine"] == "liggghts"}
     assert counts.get("render") == counts.get("dem") == len(made_liggghts)
+    # ... and so does a newer pyetc whose LIGGGHTS driver has another deck default (the
+    # scene and the template unchanged: the sweep went on with the old decks' packings),
+    # here a servo gain changed before Snakemake imports pyetc
+    newer = tmp_path / "newer"
+    newer.mkdir()
+    (newer / "sitecustomize.py").write_text(
+        "from pyetc.engines import liggghts\n"
+        "liggghts.DEFAULT_OPTIONS['gain_per_step'] *= 1.5\n")
+    r = snakemake("-n", "--configfile", str(fixed), env={"PYTHONPATH": str(newer)})
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    counts = job_counts(r.stdout + r.stderr)
+    assert counts.get("render") == counts.get("dem") == len(made_liggghts)
     # 7. the same sweep written otherwise (keys re-ordered, 10000 for 1.0e4) with a
     # longer engine timeout makes nothing again: the scene param was the dict as
     # written, so each of these re-ran every packing; the timeout reaches the engine
@@ -407,6 +419,58 @@ def test_identical_scenes_share_one_packing(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert job_counts(r.stdout + r.stderr)["convergence"] == 1
     assert "runs/liggghts_R1_F1.00_N3000_s1/convergence.json" in r.stdout + r.stderr
+
+
+def _tiny_config():
+    """tests/workflow_tiny.yaml as the pipeline reads it (numbers coerced by the schema)."""
+    from pyetc.yamlio import coerce_numbers, load_yaml
+
+    cfg = yaml.safe_load((ROOT / "tests/workflow_tiny.yaml").read_text())
+    with open(ROOT / "workflows/schemas/config.schema.yaml") as fh:
+        coerce_numbers(cfg, load_yaml(fh))
+    return cfg
+
+
+def test_deck_inputs_track_what_a_newer_pyetc_may_change(monkeypatch):
+    """The render rule's deck_inputs param: a driver's deck setting, a preset's value or
+    a scene default changed by a newer pyetc changes it (so its decks are rendered and
+    packed again); the engine timeout, the config's spelling and the other engine's
+    settings do not."""
+    import copy
+
+    from pyetc import materials, scene as scene_module, sweep
+    from pyetc.engines import liggghts, yade
+
+    cfg = _tiny_config()
+    first = {}
+    for s in sweep.samples(cfg):
+        first.setdefault(s.engine, s)
+    lig, yad = first["liggghts"], first["yade"]
+
+    def digests(c=cfg):
+        return sweep.deck_inputs(c, lig), sweep.deck_inputs(c, yad)
+
+    base = digests()
+    other = copy.deepcopy(cfg)
+    other["engine_options"] = {**cfg.get("engine_options", {}), "timeout": 5000}
+    other["compression"] = {k: float(v) for k, v in cfg["compression"].items()}
+    assert digests(other) == base
+    with monkeypatch.context() as m:
+        m.setitem(liggghts.DEFAULT_OPTIONS, "gain_per_step", 3.0e-5)
+        got = digests()
+        assert got[0] != base[0] and got[1] == base[1]
+    with monkeypatch.context() as m:
+        m.setitem(yade.DEFAULT_SERVO, "gain", 2.0)
+        got = digests()
+        assert got[0] == base[0] and got[1] != base[1]
+    with monkeypatch.context() as m:
+        m.setitem(materials.PRESETS["glass-bead"], "conductivity", 1.0)
+        assert all(a != b for a, b in zip(digests(), base))
+    with monkeypatch.context() as m:
+        m.setitem(scene_module.DEFAULT_TIMESTEP_FACTOR, "liggghts", 0.6)
+        got = digests()
+        assert got[0] != base[0] and got[1] == base[1]
+    assert digests() == base
 
 
 def test_sample_ids_keep_the_fraction_and_never_collide():

@@ -296,6 +296,15 @@ def _write_wall_meshes(outdir, w_lo, w_hi, b_lo, b_hi):
 
 
 # --------------------------------------------------------------------------- render
+def deck_defaults():
+    """The settings a rendered deck takes from this driver rather than the scene: what a
+    newer pyetc may change without touching the scene or the template (the pipeline's
+    render rule tracks them, :func:`pyetc.sweep.deck_inputs`)."""
+    return {"options": dict(DEFAULT_OPTIONS), "wall_box_margin": WALL_BOX_MARGIN,
+            "protocol_timestep_factor": PROTOCOL_TIMESTEP_FACTOR,
+            "contact_keywords": list(CONTACT_KEYWORDS), "wall_keywords": list(WALL_KEYWORDS)}
+
+
 def render(scene, outdir, *, options=None):
     """Write the deck, the initial cloud and the metadata sidecar into ``outdir``.
 

@@ -369,6 +369,15 @@ def _wall_material(scene, scales):
 
 
 # ------------------------------------------------------------------- render
+
+def deck_defaults():
+    """The settings a rendered deck takes from this driver rather than the scene: what a
+    newer pyetc may change without touching the scene or the template (the pipeline's
+    render rule tracks them, :func:`pyetc.sweep.deck_inputs`)."""
+    return {"servo": dict(DEFAULT_SERVO), "servo_phi_z": SERVO_PHI_Z,
+            "protocol_timestep_factor": PROTOCOL_TIMESTEP_FACTOR}
+
+
 def render(scene, outdir, *, servo=None, density_scale=None):
     """Write the YADE deck, its particle file and the metadata sidecar into ``outdir``.
 

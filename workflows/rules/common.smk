@@ -14,8 +14,8 @@ from pyetc.laws import AIR_CONDUCTIVITY
 from pyetc.render import template_hash
 from pyetc.textfiles import read_yaml
 from pyetc.sweep import (adiabatic_variant, check_config, convergence_samples as sweep_convergence_samples,
-                         engine_timeout, samples, scene_dict, scene_fingerprint, schema_error,
-                         shared_packings)
+                         deck_inputs, engine_timeout, samples, scene_dict, scene_fingerprint,
+                         schema_error, shared_packings)
 from pyetc.yamlio import coerce_numbers, load_yaml
 
 report: "../report/workflow.rst"
@@ -103,6 +103,9 @@ def sample(wildcards):
 # edited template renders the decks again (and the packings after them) rather than
 # mix packings of two decks in one sweep
 TEMPLATE_HASHES = {e: template_hash(e) for e in sorted({s.engine for s in SAMPLES.values()})}
+# and what else each deck depends on (sweep.deck_inputs: the resolved scene and the
+# driver's deck settings), so that a newer pyetc's defaults re-make the packings too
+DECK_INPUTS = {s: deck_inputs(config, SAMPLES[s]) for s in MADE}
 
 
 def run_dir(*parts):

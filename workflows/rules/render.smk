@@ -23,9 +23,12 @@ rule render:
         directory(run_dir("deck")),
     log:
         os.path.join(OUT, "logs", "render", "{sample}.log"),
+    # tracked too: the resolved scene (defaults, presets) and the driver's deck settings
+    # (sweep.deck_inputs), which a newer pyetc may change without the scene or template
     params:
         pyetc=PYETC,
         template_hash=lambda wildcards: TEMPLATE_HASHES[sample(wildcards).engine],
+        deck_inputs=lambda wildcards: DECK_INPUTS[wildcards.sample],
     conda:
         "../envs/pyetc.yaml"
     shell:
