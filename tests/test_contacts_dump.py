@@ -331,3 +331,31 @@ def test_a_damaged_slack_attribute_is_refused_on_reading(tmp_path, run_packing, 
         f.attrs["contact_geometry_slack"] = value
     with pytest.raises(PackingError, match="contact_geometry_slack"):
         read_packing(out)
+
+
+def test_contact_areas_at_round_off_overlaps_are_the_engine_s_round_off():
+    """LIGGGHTS' contactArea of a pair touching to round-off (overlap 1e-18 m: an R_D 4
+    packing held still, docs/benchmarks.md "Which degree of freedom") is pi eps r^2
+    off the lens area by its own round-off, 1 % of such an area: accepted; an area
+    1e-3 off at a real overlap, or 96 pi eps r^2 off at a round-off one, is refused."""
+    from pyetc.packing import Contacts
+    from pyetc.readers.pair_local import AREA_ROUNDOFF, _check_columns, lens_area
+
+    r = np.array([1.2e-4, 5.0e-4])
+    unit = np.pi * np.finfo(float).eps * r.max() ** 2
+
+    def check(delta, area):
+        c = Contacts(np.array([0]), np.array([1]), np.array([delta]),
+                     np.array([[r.sum() - delta, 0.0, 0.0]]), np.array([1e-3]),
+                     np.array([area]))
+        _check_columns(c, r, None, None, None, "pairs.dump", engine_overlap=True)
+
+    tiny = 1.03e-18
+    check(tiny, float(lens_area(r[0], r[1], tiny)) + 1.8 * unit)     # as measured
+    assert 1.8 * unit > 1e-2 * float(lens_area(r[0], r[1], tiny))
+    with pytest.raises(DumpFormatError, match="contactArea column is not the lens area"):
+        check(tiny, float(lens_area(r[0], r[1], tiny)) + 6 * AREA_ROUNDOFF * unit)
+    real = 1.4e-8
+    check(real, float(lens_area(r[0], r[1], real)) * (1 + 5e-4))
+    with pytest.raises(DumpFormatError, match="contactArea column is not the lens area"):
+        check(real, float(lens_area(r[0], r[1], real)) * (1 + 2e-3))

@@ -413,7 +413,7 @@ def wall_contacts(packing, values, path, *, particle_file, written=None, frictio
         # (not from written centres: r - |lever| cancels most of their digits)
         want = np.pi * (2.0 * r - delta) * delta
         problems.append(("contactArea", "is not the area of the particle's cut by the wall",
-                         np.abs(values["contact_area"] - want) > COLUMN_RTOL * want))
+                         np.abs(values["contact_area"] - want) > _area_slack(want, r)))
     unit = np.divide(lever, reach[:, None], out=np.zeros_like(lever), where=reach[:, None] > 0)
     problems += _force_problems(unit, fn, _vector(values, "ft"), force, "lever arms")
     _raise_first(problems, "wall contacts", path)
@@ -435,6 +435,17 @@ def _raise_first(problems, what, path):
 #: Relative disagreement between columns that must agree (written with 6 digits or
 #: more) above which the keywords named are not the compute's.
 COLUMN_RTOL = 1e-3
+#: Round-off of the engine's contact area, in units of pi eps r^2 (r the larger
+#: radius): LIGGGHTS computes it as a difference of squares of the radii, so at an
+#: overlap of 1e-18 m (touching to round-off) it is pi eps r^2 off by itself, however
+#: many digits are written (measured up to 1.8 on an R_D 4 packing, 1 % of such an area).
+AREA_ROUNDOFF = 16.0
+
+
+def _area_slack(want, r):
+    """The largest |contactArea - want| of columns that agree: COLUMN_RTOL of the area,
+    plus the engine's round-off (:data:`AREA_ROUNDOFF`) for radius ``r``."""
+    return COLUMN_RTOL * want + AREA_ROUNDOFF * np.pi * np.finfo(float).eps * r ** 2
 
 
 def lens_area(r1, r2, overlap):
@@ -460,7 +471,8 @@ def _check_columns(contacts, radii, fn, ft, force, path, *, engine_overlap):
     if engine_overlap and np.isfinite(c.area).all():
         want = lens_area(radii[c.i], radii[c.j], c.overlap)
         problems.append(("contactArea", "is not the lens area of the delta column",
-                         np.abs(c.area - want) > COLUMN_RTOL * want))
+                         np.abs(c.area - want)
+                         > _area_slack(want, np.maximum(radii[c.i], radii[c.j]))))
     unit = c.branch / np.linalg.norm(c.branch, axis=1)[:, None]
     problems += _force_problems(unit, fn, ft, force, "branch vectors")
     _raise_first(problems, "contacts", path)
