@@ -49,8 +49,10 @@ freeze
     held under the servo to step ``--at`` (no hand-over), then the box is fixed for
     ``--rounds`` relaxation-length runs, each reporting the pressure, the unbalanced
     ratio and Z; ``--factor`` != 1 lengthens the step as ``creepstep`` does, and
-    ``--zero-spin`` zeroes the angular velocities before each of those runs.  Tells
-    whether an unbalanced-ratio floor is the servo's or the integration's.
+    ``--zero-spin`` zeroes the angular velocities before each of those runs, and
+    ``--no-rotation`` zeroes them once and integrates the translations only.  Tells
+    whether an unbalanced-ratio floor is the servo's or the integration's, and which
+    degrees of freedom it is in.
 
 Usage (from the repository root)::
 
@@ -84,6 +86,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_packing_liggghts import conductivities, mixture_scene  # noqa: E402
 
 from pyetc.engines import liggghts as drv  # noqa: E402
+from pyetc.errors import PyetcError  # noqa: E402
 
 HANDOVER = 'if "${okP} == 1 && ${okUs} == 1" then "jump SELF relax"'
 DONE = 'print "PYETC_DONE'
@@ -231,7 +234,7 @@ SERVO = re.compile(r"^PYETC_PROGRESS (\d+) \d+ servo P=(\S+) unb=(\S+) k=\S+ Z=(
 
 
 def freeze_deck(deck: str, *, at: int, rounds: int, factor: float = 1.0, zero_spin: bool = False,
-                **_) -> str:
+                no_rotation: bool = False, **_) -> str:
     """The rendered periodic deck held under the servo to step ``at``, then frozen.
 
     No hand-over to relaxation before ``at`` (as ``hold``); from the first chunk end at
@@ -240,15 +243,21 @@ def freeze_deck(deck: str, *, at: int, rounds: int, factor: float = 1.0, zero_sp
     Whether the unbalanced ratio falls once the servo stops tells a floor the servo
     drives from one the integration leaves.  ``factor`` != 1 applies ``creepstep``
     first; ``zero_spin`` sets every angular velocity to zero before each frozen run
-    (which tells a floor the spins ring from one of the translations).
+    (which tells a floor the spins ring from one of the translations); ``no_rotation``
+    zeroes them once and integrates the translations only from then on (``fix nve``
+    instead of ``nve/sphere``: torques no longer turn the spheres), which tells a floor
+    of the rotations' integration from one of the translations'.
     """
     if factor != 1:
         deck = creepstep_deck(deck, factor=factor)
     m = RELAX_RUN.search(deck)
     assert m and HANDOVER in deck and "\nlabel fail\n" in deck, "the deck's servo loop changed"
     deck = deck.replace(HANDOVER, f'if "${{stp}} >= {int(at)}" then "jump SELF frozen"', 1)
-    spin = "set group all omegax 0.0 omegay 0.0 omegaz 0.0\n" if zero_spin else ""
-    block = (f"label frozen\nvariable nf loop {int(rounds)}\nlabel frozen_round\n"
+    assert "\nfix integr all nve/sphere\n" in deck, "the deck's integrator changed"
+    zero = "set group all omegax 0.0 omegay 0.0 omegaz 0.0\n"
+    spin = zero if zero_spin else ""
+    still = (zero + "unfix integr\nfix integr all nve\n") if no_rotation else ""
+    block = (f"label frozen\n{still}variable nf loop {int(rounds)}\nlabel frozen_round\n"
              f"{spin}run {m.group(1)} post no\n"
              'print "PYETC_FROZEN ${stp} P=${pm} unb=${unb} Z=${zm}"\n'
              "next nf\njump SELF frozen_round\njump SELF done\n\n")
@@ -322,8 +331,18 @@ def run_one(mixture, n, seed, edit, timeout, **params) -> dict:
             deck = work / drv.DECK
             deck.write_text(EDITS[edit](deck.read_text(), pressure=scene.compression["pressure"], **params))
         info = drv.run(scene, work, timeout=timeout, log_path=work / "log.txt")
-        p = drv.read_output(work, scene=scene)
         log = (work / "log.txt").read_text()
+        try:
+            p = drv.read_output(work, scene=scene)
+        except PyetcError as exc:
+            # a packing the reader refuses (an edit that leaves it unstable) is a result
+            # too: its row keeps the run's trace, instead of a traceback losing it
+            row = {"mixture": mixture, "n": n, "seed": seed, "edit": edit,
+                   "steps": info["steps"], "wall": info["wall"], **params,
+                   "error": f"{type(exc).__name__}: {exc}"}
+            if edit == "freeze":
+                row.update(freeze_summary(log, params["at"]))
+            return row
         found = re.findall(r"^PYETC_EDIT (\S+) (\S+)", log, re.M)
         k_solid, k_air = conductivities(p)
         row = {"mixture": mixture, "n": n, "seed": seed, "edit": edit or "shipped",
@@ -366,6 +385,9 @@ def main(argv=None) -> None:
                     help="freeze: relaxation-length runs with the box fixed")
     ap.add_argument("--zero-spin", action="store_true",
                     help="freeze: zero every angular velocity before each fixed-box run")
+    ap.add_argument("--no-rotation", action="store_true",
+                    help="freeze: zero the spins once and integrate the translations only "
+                         "(fix nve) during the fixed-box runs")
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--json", type=Path, required=True, help="JSON lines, appended")
     a = ap.parse_args(argv)
@@ -375,7 +397,9 @@ def main(argv=None) -> None:
               "restitution": {"restitution": a.restitution},
               "creepstep": {"factor": a.factor},
               "freeze": {"at": a.at, "rounds": a.rounds, "factor": a.factor,
-                         "zero_spin": a.zero_spin}}.get(a.edit, {})
+                         "zero_spin": a.zero_spin,
+                         # only when set: rows of runs before the option keep their name
+                         **({"no_rotation": True} if a.no_rotation else {})}}.get(a.edit, {})
     a.json.parent.mkdir(parents=True, exist_ok=True)
     for seed in a.seeds:
         for edit in ([] if a.no_shipped else [None]) + [a.edit]:

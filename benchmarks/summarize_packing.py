@@ -49,7 +49,7 @@ CRITERION = ("porosity", "Z", "P")
 
 #: options of a deck edit (benchmarks/deck_edits_liggghts.py) that name its configuration
 EDIT_OPTIONS = ("factor", "amplitude", "hold", "trigger", "cycles", "after", "restitution",
-                "hold_steps", "at", "rounds", "zero_spin")
+                "hold_steps", "at", "rounds", "zero_spin", "no_rotation")
 
 
 def load(path):

@@ -213,9 +213,12 @@ def test_summaries_read_deck_edit_rows_with_the_edit_options_as_configuration(tm
                "factor": 2.0, "at": 170000, "rounds": 40, "zero_spin": spin}
               for spin in (False, True)]
     path.write_text("".join(json.dumps(r) + "\n" for r in frozen))
+    frozen.append({**frozen[0], "no_rotation": True})
+    path.write_text("".join(json.dumps(r) + "\n" for r in frozen))
     assert [r["config"] for r in SP.load(path)] == [
         "freeze factor=2 at=170000 rounds=40 zero_spin=0",
-        "freeze factor=2 at=170000 rounds=40 zero_spin=1"]
+        "freeze factor=2 at=170000 rounds=40 zero_spin=1",
+        "freeze factor=2 at=170000 rounds=40 zero_spin=0 no_rotation=1"]
 
 
 def test_creepstep_edit_inserts_one_guarded_longer_step_and_the_kjam_rescale(tmp_path):
@@ -284,6 +287,13 @@ def test_freeze_edit_holds_the_servo_to_a_step_then_fixes_the_box(tmp_path):
     zero = "set group all omegax 0.0 omegay 0.0 omegaz 0.0"
     assert spun.count(zero) == 1 and zero not in shipped
     assert spun.split("label frozen_round\n", 1)[1].startswith(zero + f"\nrun {relax} post no")
+    # no_rotation: the spins zeroed once, then the translations only (fix nve), for the
+    # frozen runs alone
+    still = DE.freeze_deck(shipped, at=170000, rounds=40, no_rotation=True)
+    head = still.split("label frozen\n", 1)
+    assert "fix integr all nve\n" not in head[0]
+    assert head[1].startswith(zero + "\nunfix integr\nfix integr all nve\nvariable nf loop 40\n")
+    assert still.count("unfix integr") == 1
     log = ("PYETC_PROGRESS 149000 3000000 servo P=9999.1 unb=0.004 k=710 Z=3.6 sd=0.1\n"
            "PYETC_PROGRESS 169800 3000000 servo P=9998.9 unb=0.005 k=710 Z=3.5 sd=0.1\n"
            "PYETC_FROZEN 170649 P=9998.0 unb=0.0053 Z=3.5\n"
