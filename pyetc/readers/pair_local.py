@@ -436,9 +436,11 @@ def _raise_first(problems, what, path):
 #: more) above which the keywords named are not the compute's.
 COLUMN_RTOL = 1e-3
 #: Round-off of the engine's contact area, in units of pi eps r^2 (r the larger
-#: radius): LIGGGHTS computes it as a difference of squares of the radii, so at an
-#: overlap of 1e-18 m (touching to round-off) it is pi eps r^2 off by itself, however
-#: many digits are written (measured up to 1.8 on an R_D 4 packing, 1 % of such an area).
+#: radius). LIGGGHTS 3.8 (``compute_pair_gran_local.cpp``) takes a pair's area from
+#: the factor r - r_i - r_j and its delta as r_i + r_j - r, rounded in another order,
+#: and a wall contact's area from r^2 - |d|^2: each is off by about eps r^2 by itself,
+#: however many digits are written. At an overlap of 1e-18 m (touching to round-off)
+#: that is 1 % of the area (measured up to 1.8 pi eps r^2 on an R_D 4 packing).
 AREA_ROUNDOFF = 16.0
 
 
