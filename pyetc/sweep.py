@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import csv
 import dataclasses
+import hashlib
 import json
 import math
 import os
@@ -259,8 +260,6 @@ def deck_inputs(config, sample):
     decks again and re-makes their packings, instead of mixing packings of two decks in
     one sweep; the engine timeout is left out, as in :func:`scene_fingerprint`.
     """
-    import hashlib
-
     from .engines import driver
 
     scene = scene_from_dict(scene_dict(config, sample))

@@ -34,8 +34,8 @@ import numpy as np
 from ..errors import (DumpFormatError, EngineError, EngineTimeoutError, LostParticlesError,
                       NoEquilibriumError, SceneError)
 from ..packing import Packing
-from ..readers.dump import atoms_by_id, read_snapshot
-from ..readers.pair_local import engine_contacts, pair_columns, read_pair_dump, wall_contacts
+from ..readers.dump import atoms_by_id, read_snapshot, read_wall_contacts
+from ..readers.pair_local import engine_contacts, pair_columns, read_pair_dump
 from ..render import SIDECAR, meta_provenance, read_sidecar, render_template, template_hash
 from ..scene import PROTOCOL_TIMESTEP_FACTOR, hertz_overlap, mean_contact_force
 from ..textfiles import read_text
@@ -621,13 +621,9 @@ def _walls_stress(pk, force, workdir, deck_stress, particle_step):
         return attrs
     from ..metrics import contact_stress
 
-    step, values, written = read_pair_dump(path, WALL_KEYWORDS, wall=True)
-    if step is not None and particle_step is not None and step != particle_step:
-        raise DumpFormatError(f"the wall contacts are of step {step}, the particles of "
-                              f"{PARTICLE_DUMP} of step {particle_step}", path=path)
     # the deck's walls have friction 0 (the tangential parts in walls.dump were never applied)
-    w = wall_contacts(pk, values, path, particle_file=PARTICLE_DUMP, written=written,
-                      frictionless=True)
+    w = read_wall_contacts(pk, PARTICLE_DUMP, particle_step, path, WALL_KEYWORDS,
+                           frictionless=True)
     pk.stress = contact_stress(np.vstack([pk.contacts.branch, w.lever]),
                                np.vstack([force, w.force]), pk.volume)
     attrs.update({"wall_contacts": len(w), "wall_contacts_file": WALL_DUMP,

@@ -296,8 +296,8 @@ def read_particle_dump(path, *, types=None, material=None, materials=None, box=N
         branch, force = p.contacts.branch, engine.force
         source, eq = f"contact forces of {os.path.basename(os.fspath(contacts))}", "S1"
         if wall_contacts is not None:
-            w = _wall_contacts(p, path, header["timestep"], wall_contacts, wall_contact_keywords,
-                               frictionless_walls)
+            w = read_wall_contacts(p, path, header["timestep"], wall_contacts,
+                                   wall_contact_keywords, frictionless_walls)
             branch, force = np.vstack([branch, w.lever]), np.vstack([force, w.force])
             source += (f" and wall contact forces of {os.path.basename(os.fspath(wall_contacts))}"
                        + (" (normal parts: frictionless walls)" if frictionless_walls else ""))
@@ -329,9 +329,10 @@ def _check_step(step, timestep, particle_path, path, what):
                               f"{particle_path} of step {timestep}", path=path)
 
 
-def _wall_contacts(p, particle_path, timestep, path, keywords, frictionless=False):
+def read_wall_contacts(p, particle_path, timestep, path, keywords, frictionless=False):
     """The wall contacts dump at ``path`` (:func:`pyetc.readers.pair_local.wall_contacts`),
-    checked to be of the particle dump's step."""
+    checked to be of the particle dump's step ``timestep`` (DumpFormatError otherwise);
+    also the LIGGGHTS run-directory reader's."""
     from .pair_local import read_pair_dump, wall_contacts
 
     path = os.fspath(path)
