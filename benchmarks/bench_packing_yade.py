@@ -192,9 +192,27 @@ for _name, _cfg in CASES.items():
     if _name != "default":
         _cfg["servo"] = {**PREVIOUS_DAMPING, **_cfg["servo"]}
 
+# measured on the shipped damping (the drag), so added after the loop above
+CASES.update({
+    # heavier spins (each sphere's moment of inertia x 2.5 / x 5 / x 10, set in the
+    # rendered deck by edit_inertia) with a longer step: 0.9 or 1.0 t_R (timestep_factor
+    # is at most 1), the contact bound at 21 or 16 steps per Hertz period instead of 32;
+    # I1-*: the longer step alone
+    "I5-tf0.9": {"density": None, "servo": {}, "phi0": 0.15, "inertia": 5.0,
+                 "tf": 0.9, "spc": 21},
+    "I5-tf1.0": {"density": None, "servo": {}, "phi0": 0.15, "inertia": 5.0,
+                 "tf": 1.0, "spc": 16},
+    "I10-tf1.0": {"density": None, "servo": {}, "phi0": 0.15, "inertia": 10.0,
+                  "tf": 1.0, "spc": 16},
+    "I2.5-tf0.9": {"density": None, "servo": {}, "phi0": 0.15, "inertia": 2.5,
+                   "tf": 0.9, "spc": 21},
+    "I1-tf0.9": {"density": None, "servo": {}, "phi0": 0.15, "tf": 0.9, "spc": 21},
+    "I1-tf1.0": {"density": None, "servo": {}, "phi0": 0.15, "tf": 1.0, "spc": 16},
+})
+
 
 def lee_scene(n, rd, f_glass, seed, *, phi0, density_scale=1.0, pressure=1.0e4,
-              tolerance=0.01, timestep_factor=None, unbalanced=None):
+              tolerance=0.01, timestep_factor=None, unbalanced=None, steps_per_contact=None):
     """Lee et al. (2015) mixture: glass 0.212-0.3 mm, rubber scaled by R_D, F = glass volume share."""
     g = [2.12e-4, 3.0e-4]
     comps = []
@@ -214,15 +232,40 @@ def lee_scene(n, rd, f_glass, seed, *, phi0, density_scale=1.0, pressure=1.0e4,
                         **({} if unbalanced is None else {"unbalanced": unbalanced})},
         "engine_options": {"density_scale": density_scale, "timeout": 3000,
                            **({} if timestep_factor is None
-                              else {"timestep_factor": timestep_factor})},
+                              else {"timestep_factor": timestep_factor}),
+                           **({} if steps_per_contact is None
+                              else {"steps_per_contact": steps_per_contact})},
     })
+
+
+#: the deck's line after which edit_inertia scales the spheres' moments of inertia
+INERTIA_ANCHOR = "N = len(ids)\n"
+
+
+def edit_inertia(deck, factor):
+    """Multiply every sphere's moment of inertia in a rendered YADE deck by ``factor``.
+
+    Without gravity the static state does not depend on inertia, as on mass; heavier
+    spins only slow the rotations, which set the longest stable step of the creep
+    (docs/benchmarks.md, "Heavier spins in YADE").  An edit of the rendered deck, not
+    a driver option: the shipped template, and so every pipeline's deck hash, stay
+    as they are for a lever that is only measured.
+    """
+    text = Path(deck).read_text()
+    if text.count(INERTIA_ANCHOR) != 1:
+        raise RuntimeError(f"{deck}: the line {INERTIA_ANCHOR!r} is not there once; "
+                           "the deck changed, update edit_inertia")
+    loop = ("for _i in ids:  # benchmark edit: heavier spins\n"
+            f"    O.bodies[_i].state.inertia = O.bodies[_i].state.inertia * {float(factor)!r}\n")
+    Path(deck).write_text(text.replace(INERTIA_ANCHOR, INERTIA_ANCHOR + loop))
 
 
 def run_case(n, rd, f_glass, seed, case, timeout, tolerance=0.01):
     """Make one packing with the settings of ``case``; return a result row."""
     cfg = CASES[case]
     scene = lee_scene(n, rd, f_glass, seed, phi0=cfg["phi0"], tolerance=tolerance,
-                      timestep_factor=cfg.get("tf"), unbalanced=cfg.get("unbalanced"))
+                      timestep_factor=cfg.get("tf"), unbalanced=cfg.get("unbalanced"),
+                      steps_per_contact=cfg.get("spc"))
     row = {"N": n, "R_D": rd, "F": f_glass, "seed": seed, "case": case, "tolerance": tolerance}
     # render/run/read/check as pack() does, with the lever's settings
     # a failed run's directory (script, log) is kept: the failure message points to it
@@ -230,7 +273,9 @@ def run_case(n, rd, f_glass, seed, case, timeout, tolerance=0.01):
     try:
         t0 = time.monotonic()
         try:
-            Y.render(scene, tmp, servo=dict(cfg["servo"]), density_scale=cfg["density"])
+            deck = Y.render(scene, tmp, servo=dict(cfg["servo"]), density_scale=cfg["density"])
+            if cfg.get("inertia", 1.0) != 1.0:
+                edit_inertia(deck, cfg["inertia"])
             meta = json.loads((Path(tmp) / Y.META).read_text())
             info = Y.run(scene, tmp, np=cfg.get("threads", 1), timeout=timeout,
                          log_path=Path(tmp) / "yade.log")

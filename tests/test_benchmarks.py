@@ -301,3 +301,29 @@ def test_freeze_edit_holds_the_servo_to_a_step_then_fixes_the_box(tmp_path):
     s = DE.freeze_summary(log, 170000)
     assert s["servo_before"] == [[169800.0, 9998.9, 0.005, 3.5]]
     assert s["frozen"] == [[170649.0, 9998.0, 0.0053, 3.5], [171215.0, 9997.0, 0.0049, 3.51]]
+
+
+def test_inertia_edit_scales_every_sphere_once_after_they_are_made(tmp_path):
+    from pyetc.engines import yade as Y
+
+    scene = BY.lee_scene(300, 1, 0.4, 1, phi0=0.15, timestep_factor=0.9, steps_per_contact=21)
+    deck = Y.render(scene, tmp_path)
+    shipped = deck.read_text()
+    BY.edit_inertia(deck, 2.5)
+    edited = deck.read_text()
+    added = [ln for ln in edited.splitlines() if ln not in shipped.splitlines()]
+    # only two lines added, the loop over the spheres' ids with the factor
+    assert [ln for ln in edited.splitlines() if ln not in added] == shipped.splitlines()
+    assert added == ["for _i in ids:  # benchmark edit: heavier spins",
+                     "    O.bodies[_i].state.inertia = O.bodies[_i].state.inertia * 2.5"]
+    # after the spheres exist, before walls (whose inertia is not the spheres') are added
+    at = edited.index(added[0])
+    assert edited.index(BY.INERTIA_ANCHOR) < at < edited.index("if WALLS:")
+    # the case's longer step: min(0.9 t_R, the contact period / 21)
+    assert scene.engine_options["steps_per_contact"] == 21
+    assert scene.timestep() == pytest.approx(min(0.9 * scene.rayleigh_timestep(),
+                                                 scene.contact_timestep()), rel=1e-15)
+    # a deck without the anchor (another template) is refused, not edited elsewhere
+    deck.write_text(shipped.replace(BY.INERTIA_ANCHOR, "N = len(ids)  # moved\n"))
+    with pytest.raises(RuntimeError, match="not there once"):
+        BY.edit_inertia(deck, 2.5)
