@@ -198,8 +198,6 @@ CASES.update({
     # rendered deck by edit_inertia) with a longer step: 0.9 or 1.0 t_R (timestep_factor
     # is at most 1), the contact bound at 21 or 16 steps per Hertz period instead of 32;
     # I1-*: the longer step alone
-    "I5-tf0.9": {"density": None, "servo": {}, "phi0": 0.15, "inertia": 5.0,
-                 "tf": 0.9, "spc": 21},
     "I5-tf1.0": {"density": None, "servo": {}, "phi0": 0.15, "inertia": 5.0,
                  "tf": 1.0, "spc": 16},
     "I10-tf1.0": {"density": None, "servo": {}, "phi0": 0.15, "inertia": 10.0,
