@@ -332,30 +332,25 @@ def run_one(mixture, n, seed, edit, timeout, **params) -> dict:
             deck.write_text(EDITS[edit](deck.read_text(), pressure=scene.compression["pressure"], **params))
         info = drv.run(scene, work, timeout=timeout, log_path=work / "log.txt")
         log = (work / "log.txt").read_text()
+        row = {"mixture": mixture, "n": n, "seed": seed, "edit": edit or "shipped",
+               "steps": info["steps"], "wall": info["wall"], **(params if edit else {})}
+        if edit == "freeze":
+            row.update(freeze_summary(log, params["at"]))
         try:
             p = drv.read_output(work, scene=scene)
         except PyetcError as exc:
             # a packing the reader refuses (an edit that leaves it unstable) is a result
             # too: its row keeps the run's trace, instead of a traceback losing it
-            row = {"mixture": mixture, "n": n, "seed": seed, "edit": edit,
-                   "steps": info["steps"], "wall": info["wall"], **params,
-                   "error": f"{type(exc).__name__}: {exc}"}
-            if edit == "freeze":
-                row.update(freeze_summary(log, params["at"]))
+            row["error"] = f"{type(exc).__name__}: {exc}"
             return row
         found = re.findall(r"^PYETC_EDIT (\S+) (\S+)", log, re.M)
         k_solid, k_air = conductivities(p)
-        row = {"mixture": mixture, "n": n, "seed": seed, "edit": edit or "shipped",
-               "steps": info["steps"], "wall": info["wall"], "porosity": p.porosity(),
-               "Z": p.coordination(), "P": info["pressure"], "k_solid": k_solid}
-        if edit:
-            row.update(params)
+        row.update({"porosity": p.porosity(), "Z": p.coordination(), "P": info["pressure"],
+                    "k_solid": k_solid})
         row.update({k: float(v) for k, v in found})
         if edit == "hold":
             row["k_air"] = k_air
             row.update(creep_summary(log, p.solid_volume()))
-        if edit == "freeze":
-            row.update(freeze_summary(log, params["at"]))
         return row
     finally:
         shutil.rmtree(work, ignore_errors=True)

@@ -369,7 +369,6 @@ def _wall_material(scene, scales):
 
 
 # ------------------------------------------------------------------- render
-
 def deck_defaults():
     """The settings a rendered deck takes from this driver rather than the scene: what a
     newer pyetc may change without touching the scene or the template (the pipeline's
